@@ -1,0 +1,18 @@
+# lfd_ros: the two commands are `make demo` (set-up + main job) and `make test`.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+RUN    := . ./lfd_env.sh &&
+
+.PHONY: setup test bench clean
+
+setup:
+	@$(PYTHON) scripts/setup_env.py
+
+test: setup
+	@$(RUN) python -m pytest -q test
+
+bench: setup
+	@$(RUN) for b in benchmarks/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+clean:
+	rm -rf build $(VENV) lfd_env.sh

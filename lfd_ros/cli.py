@@ -1,0 +1,56 @@
+"""The ``lfd`` command: every subcommand is a module of ``lfd_ros.commands``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from types import ModuleType
+
+import lfd_ros
+import lfd_ros.commands as commands
+from lfd_ros.commands import CommandError
+
+
+def discover() -> dict[str, ModuleType]:
+    """Import every subcommand module, keyed by its ``NAME``."""
+    found: dict[str, ModuleType] = {}
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        module = importlib.import_module(f'{commands.__name__}.{info.name}')
+        name = getattr(module, 'NAME', None)
+        if name:
+            found[name] = module
+    return found
+
+
+def build_parser(subcommands: dict[str, ModuleType]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='lfd', description='lfd_ros: learning skills from teleoperated demonstrations.')
+    parser.add_argument('--version', action='version', version=f'lfd_ros {lfd_ros.__version__}')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    for name, module in subcommands.items():
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    subcommands = discover()
+    parser = build_parser(subcommands)
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help()
+        return 2
+    try:
+        return int(subcommands[args.command].run(args) or 0)
+    except KeyboardInterrupt:
+        print('lfd: interrupted', file=sys.stderr)
+        return 130
+    except (CommandError, lfd_ros.LfdError) as err:
+        print(f'lfd {args.command}: error: {err}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,15 @@
+"""Errors of lfd_ros.io."""
+
+from lfd_ros.errors import LfdError
+
+
+class LfdIOError(LfdError):
+    """Base of lfd_ros.io errors."""
+
+
+class BagError(LfdIOError):
+    """A bag cannot be read or written (missing, corrupt, wrong types, ...)."""
+
+
+class StoreError(LfdIOError):
+    """The skill store cannot be read or written."""

@@ -1,0 +1,6 @@
+# Health of the lfd_ros graph, as seen by the monitor.
+std_msgs/Header header
+string version
+string rmw_implementation
+string distro
+NodeStatus[] nodes
