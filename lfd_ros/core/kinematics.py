@@ -1,0 +1,280 @@
+r"""Forward and inverse kinematics of an MJCF robot on Pinocchio.
+
+The model is read with ``pinocchio.buildModelFromMJCF`` from the same MJCF file the simulation
+loads. A free joint (floating base) is locked at a given base pose, so that every configuration
+vector ``q`` of this module holds the model's 1-DoF joints (hinges and slides) only, in the order
+of :attr:`Kinematics.joint_names` (the MJCF order).
+
+Inverse kinematics is damped least squares (Levenberg-Marquardt) on the end-effector frame's
+pose error, projected onto the joint limits after each step:
+
+.. math::
+
+    e = \begin{bmatrix} p^* - p(q) \\ w_r \log(R^* R(q)^\top) \end{bmatrix}, \qquad
+    \Delta q = J^\top (J J^\top + \lambda^2 I)^{-1} e, \qquad
+    q \leftarrow \Pi_{[q_{min}, q_{max}]}(q + \Delta q)
+
+(Eq. (11) of [1]_, with the world-aligned frame Jacobian :math:`J` of [2]_). A target the limits
+do not allow is tracked as closely as they allow, and the result says it was not reached.
+
+References
+----------
+.. [1] S. R. Buss, "Introduction to inverse kinematics with Jacobian transpose, pseudoinverse and
+   damped least squares methods", 2004.
+.. [2] J. Carpentier et al., "The Pinocchio C++ library", IEEE/SICE SII, 2019.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from lfd_ros.core.errors import KinematicsError
+
+#: Joint speed limit used when the model gives none (rad/s or m/s).
+DEFAULT_VELOCITY_LIMIT = 3.0
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of one inverse-kinematics solve.
+
+    ``q`` is the full configuration (``Kinematics.joint_names`` order), ``success`` whether the
+    target was reached within tolerance, ``pos_error`` (m) and ``rot_error`` (rad) the remaining
+    errors, ``iterations`` the iterations used.
+    """
+
+    q: np.ndarray
+    success: bool
+    pos_error: float
+    rot_error: float
+    iterations: int
+
+
+def quat_wxyz_to_matrix(quat: Sequence[float]) -> np.ndarray:
+    """Unit quaternion ``[w, x, y, z]`` -> 3x3 rotation matrix."""
+    w, x, y, z = (float(v) for v in quat)
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    if not np.isfinite(n) or n < 1e-9:
+        msg = f'quaternion {list(quat)} has no direction (norm {n})'
+        raise KinematicsError(msg)
+    return pin.Quaternion(w / n, x / n, y / n, z / n).toRotationMatrix()
+
+
+def matrix_to_quat_wxyz(rot: np.ndarray) -> np.ndarray:
+    """3x3 rotation matrix -> unit quaternion ``[w, x, y, z]`` with ``w >= 0``."""
+    q = pin.Quaternion(np.asarray(rot, dtype=float))
+    out = np.array([q.w, q.x, q.y, q.z])
+    return -out if out[0] < 0 else out
+
+
+class Kinematics:
+    """Kinematic model of a robot read from MJCF, with named end-effector frames.
+
+    Use :meth:`from_mjcf`. ``ee_frames`` maps a hand name (``'right'``) to an MJCF site or body
+    name. Attributes: ``joint_names``, ``lower``, ``upper``, ``velocity_limit`` (arrays in
+    ``joint_names`` order), ``hands``.
+    """
+
+    def __init__(self, model: pin.Model, ee_frames: dict[str, str], *,
+                 velocity_limit: float | None = None) -> None:
+        if model.nq != model.nv:
+            msg = (f'the model has nq={model.nq} != nv={model.nv}: only 1-DoF joints are '
+                   'supported once the base is locked')
+            raise KinematicsError(msg)
+        self.model = model
+        self.data = model.createData()
+        self.joint_names: list[str] = [model.names[i] for i in range(1, model.njoints)]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        # unlimited joints come as +-huge or 0/0; keep them unlimited
+        bad = ~(self.lower < self.upper)
+        self.lower[bad], self.upper[bad] = -np.inf, np.inf
+        vel = np.array(model.velocityLimit, dtype=float)
+        default = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
+        vel[~np.isfinite(vel) | (vel <= 0) | (vel > 1e6)] = default
+        self.velocity_limit = vel
+        self._frames: dict[str, int] = {}
+        self._chains: dict[str, np.ndarray] = {}
+        for hand, frame in ee_frames.items():
+            if not model.existFrame(frame):
+                valid = sorted({f.name for f in model.frames})
+                msg = f'end-effector frame {frame!r} of hand {hand!r} is not in the model ' \
+                      f'(frames: {", ".join(valid[:60])})'
+                raise KinematicsError(msg)
+            fid = model.getFrameId(frame)
+            self._frames[hand] = fid
+            joint = model.frames[fid].parentJoint
+            support = [j for j in model.supports[joint] if j > 0]
+            self._chains[hand] = np.array([model.idx_vs[j] for j in support], dtype=int)
+        self.hands = tuple(ee_frames)
+
+    @classmethod
+    def from_mjcf(cls, path_or_xml: str, *, ee_frames: dict[str, str],
+                  base_pose: Sequence[float] | None = None,
+                  velocity_limit: float | None = None) -> Kinematics:
+        """Build from an MJCF file path or an MJCF XML string.
+
+        A free joint is locked so that its body sits at ``base_pose`` ``[x, y, z, qw, qx, qy,
+        qz]`` (default: the world origin). ``velocity_limit`` replaces missing joint
+        speed limits (default :data:`DEFAULT_VELOCITY_LIMIT`).
+        """
+        text = str(path_or_xml)
+        if text.lstrip().startswith('<'):
+            fd, tmp = tempfile.mkstemp(suffix='.xml', prefix='lfd_kin_')
+            try:
+                with os.fdopen(fd, 'w') as f:
+                    f.write(text)
+                model = _load(tmp)
+            finally:
+                os.unlink(tmp)
+        else:
+            if not os.path.isfile(text):
+                msg = f'MJCF file {text!r} does not exist'
+                raise KinematicsError(msg)
+            model = _load(text)
+        model = _lock_free_joints(model, base_pose)
+        return cls(model, ee_frames, velocity_limit=velocity_limit)
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def nq(self) -> int:
+        return len(self.joint_names)
+
+    def joint_indices(self, names: Sequence[str]) -> np.ndarray:
+        """Indices of ``names`` in :attr:`joint_names`; unknown names raise KinematicsError."""
+        index = {n: i for i, n in enumerate(self.joint_names)}
+        missing = [n for n in names if n not in index]
+        if missing:
+            msg = f'unknown joints {missing}; the model has {self.joint_names}'
+            raise KinematicsError(msg)
+        return np.array([index[n] for n in names], dtype=int)
+
+    def chain(self, hand: str) -> list[str]:
+        """Joints from the root to ``hand``'s frame."""
+        return [self.joint_names[i] for i in self._chains[self._frame_hand(hand)]]
+
+    def _frame_hand(self, hand: str) -> str:
+        if hand not in self._frames:
+            msg = f'unknown hand {hand!r}; valid hands: {sorted(self._frames)}'
+            raise KinematicsError(msg)
+        return hand
+
+    def _check_q(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.nq,):
+            msg = f'q has shape {arr.shape}, the model has {self.nq} joints'
+            raise KinematicsError(msg)
+        if not np.all(np.isfinite(arr)):
+            msg = 'q holds NaN or infinite values'
+            raise KinematicsError(msg)
+        return arr
+
+    def fk(self, q: Sequence[float] | np.ndarray, hand: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position ``[3]`` and orientation ``[w, x, y, z]`` of ``hand``'s frame at ``q``."""
+        fid = self._frames[self._frame_hand(hand)]
+        arr = self._check_q(q)
+        pin.forwardKinematics(self.model, self.data, arr)
+        placement = pin.updateFramePlacement(self.model, self.data, fid)
+        return np.array(placement.translation), matrix_to_quat_wxyz(placement.rotation)
+
+    def jacobian(self, q: Sequence[float] | np.ndarray, hand: str) -> np.ndarray:
+        """6 x nq world-aligned Jacobian (linear rows first) of ``hand``'s frame at ``q``."""
+        fid = self._frames[self._frame_hand(hand)]
+        arr = self._check_q(q)
+        return np.array(pin.computeFrameJacobian(self.model, self.data, arr, fid,
+                                                 pin.LOCAL_WORLD_ALIGNED))
+
+    def ik(self, hand: str, pos: Sequence[float], quat_wxyz: Sequence[float] | None,
+           q0: Sequence[float] | np.ndarray, *, joints: Sequence[str] | None = None,
+           max_iterations: int = 100, pos_tolerance: float = 1e-4,
+           rot_tolerance: float = 1e-3, rot_weight: float = 0.5, damping: float = 1e-2,
+           max_step: float = 0.2) -> IKResult:
+        """Joint configuration placing ``hand``'s frame at ``pos`` (and ``quat_wxyz``).
+
+        Damped least squares from ``q0``, only on ``joints`` (default: the chain from the root
+        to the hand), clipped to the joint limits. ``quat_wxyz=None`` solves for position only.
+        The result's ``success`` is False when the tolerances are not met (an unreachable or
+        limit-blocked target); ``q`` is then the closest configuration found.
+        """
+        fid = self._frames[self._frame_hand(hand)]
+        q = np.clip(self._check_q(q0).copy(), self.lower, self.upper)
+        idx = self._chains[hand] if joints is None else self.joint_indices(list(joints))
+        target = np.asarray(pos, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            msg = f'target position must be 3 finite values, got {list(np.ravel(pos))}'
+            raise KinematicsError(msg)
+        rot_target = None if quat_wxyz is None else quat_wxyz_to_matrix(quat_wxyz)
+        lo, hi = self.lower[idx], self.upper[idx]
+        rows = 3 if rot_target is None else 6
+        eye = np.eye(rows) * damping ** 2
+        best_q, best_cost, best_errs = q.copy(), np.inf, (np.inf, np.inf)
+        stall = 0
+        iterations = 0
+        model, data = self.model, self.data
+        for iterations in range(1, max_iterations + 1):
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            placement = pin.updateFramePlacement(model, data, fid)
+            e_pos = target - placement.translation
+            pos_err = float(np.linalg.norm(e_pos))
+            if rot_target is None:
+                err = e_pos
+                rot_err = 0.0
+                jac_a = jac[:3, idx]
+            else:
+                e_rot = pin.log3(rot_target @ placement.rotation.T)
+                rot_err = float(np.linalg.norm(e_rot))
+                err = np.concatenate([e_pos, rot_weight * e_rot])
+                jac_a = jac[:, idx].copy()
+                jac_a[3:] *= rot_weight
+            cost = pos_err + rot_weight * rot_err
+            if cost < best_cost - 1e-9:
+                best_q, best_cost, best_errs = q.copy(), cost, (pos_err, rot_err)
+                stall = 0
+            else:
+                stall += 1
+            if pos_err < pos_tolerance and rot_err < rot_tolerance:
+                return IKResult(q, True, pos_err, rot_err, iterations)
+            if stall >= 8:
+                break
+            dq = jac_a.T @ np.linalg.solve(jac_a @ jac_a.T + eye, err)
+            step = float(np.max(np.abs(dq)))
+            if step > max_step:
+                dq *= max_step / step
+            q[idx] = np.clip(q[idx] + dq, lo, hi)
+        pos_err, rot_err = best_errs
+        ok = pos_err < pos_tolerance and rot_err < rot_tolerance
+        return IKResult(best_q, bool(ok), float(pos_err), float(rot_err), iterations)
+
+
+def _load(path: str) -> pin.Model:
+    try:
+        return pin.buildModelFromMJCF(path)
+    except Exception as err:  # pinocchio raises plain RuntimeError / ValueError
+        msg = f'cannot build a Pinocchio model from {path!r}: {err}'
+        raise KinematicsError(msg) from None
+
+
+def _lock_free_joints(model: pin.Model, base_pose: Sequence[float] | None) -> pin.Model:
+    """Lock every free joint; the first one at ``base_pose`` (world pose of its body)."""
+    free = [j for j in range(1, model.njoints) if model.joints[j].nq == 7]
+    if not free:
+        return model
+    q_ref = pin.neutral(model)
+    if base_pose is not None:
+        bp = np.asarray(base_pose, dtype=float)
+        if bp.shape != (7,):
+            msg = f'base_pose must be [x, y, z, qw, qx, qy, qz], got {bp.tolist()}'
+            raise KinematicsError(msg)
+        world = pin.SE3(quat_wxyz_to_matrix(bp[3:]), bp[:3])
+        joint = free[0]
+        rel = model.jointPlacements[joint].inverse() * world
+        quat = pin.Quaternion(rel.rotation)
+        i = model.idx_qs[joint]
+        q_ref[i:i + 7] = np.concatenate([rel.translation, [quat.x, quat.y, quat.z, quat.w]])
+    return pin.buildReducedModel(model, free, q_ref)
