@@ -21,3 +21,7 @@ class ScoringError(CoreError):
 
 class SegmentationError(CoreError):
     """A signal cannot be segmented: bad shape, wrong feature count, bad hyperparameters..."""
+
+
+class KinematicsError(CoreError):
+    """A kinematic model cannot be built or queried (unknown frame or joint, bad vector size...)."""
