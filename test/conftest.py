@@ -20,7 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 230))  # Fast DDS allows 0..232
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MUJOCO_GL', 'egl')
@@ -97,19 +97,20 @@ def start_node(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
 
 @pytest.fixture
 def ros_node() -> Iterator[object]:
-    """An rclpy node in the test process (its own context), destroyed at teardown."""
+    """An rclpy node in the test process (default context), destroyed at teardown.
+
+    Spin it with ``rclpy.spin_once(node, timeout_sec=...)`` inside :func:`wait_for`.
+    """
     import rclpy
-    from rclpy.context import Context
     from rclpy.node import Node
 
-    context = Context()
-    rclpy.init(context=context)
-    node = Node(f'test_client_{os.getpid()}', context=context)
+    rclpy.init()
+    node = Node(f'test_client_{os.getpid()}')
     try:
         yield node
     finally:
         node.destroy_node()
-        rclpy.shutdown(context=context)
+        rclpy.try_shutdown()
 
 
 def jvrc1_dir() -> Path | None:

@@ -18,6 +18,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
@@ -224,13 +226,26 @@ def read_bag(path: str | Path, *, topics: Sequence[str] | None = None,
         reader.close()
 
 
+def _bag_metadata(path: Path) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of a bag's metadata.yaml."""
+    meta = path / 'metadata.yaml'
+    try:
+        info = yaml.safe_load(meta.read_text()).get('rosbag2_bagfile_information')
+    except (OSError, AttributeError, yaml.YAMLError):
+        info = None
+    if not isinstance(info, dict):
+        msg = f'cannot read bag {path}: {meta} is missing or not rosbag2 metadata'
+        raise BagError(msg)
+    return info
+
+
 def custom_data(path: str | Path) -> dict[str, Any]:
     """The demonstration metadata stored in a bag (empty if it has none)."""
-    reader = _open_reader(path)
-    try:
-        raw = (reader.custom_data or {}).get(CUSTOM_DATA_KEY)
-    finally:
-        reader.close()
+    path = Path(path)
+    if not path.exists():
+        msg = f'bag {path} does not exist'
+        raise BagError(msg)
+    raw = (_bag_metadata(path).get('custom_data') or {}).get(CUSTOM_DATA_KEY)
     if not raw:
         return {}
     try:
@@ -246,17 +261,14 @@ def bag_info(path: str | Path) -> BagInfo:
     reader = _open_reader(path)
     try:
         topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        storage = 'mcap' if any(str(p).endswith('.mcap') for p in reader.paths) else 'sqlite3'
-        info = BagInfo(path=Path(path), storage=storage, duration_ns=reader.duration,
-                       start_ns=reader.start_time if reader.message_count else 0,
-                       message_count=reader.message_count, topics=topics)
-        raw = (reader.custom_data or {}).get(CUSTOM_DATA_KEY)
+        duration, count = reader.duration, reader.message_count
+        start = reader.start_time if count else 0
     finally:
         reader.close()
-    meta = json.loads(raw) if raw else {}
-    return BagInfo(path=info.path, storage=info.storage, duration_ns=info.duration_ns,
-                   start_ns=info.start_ns, message_count=info.message_count,
-                   topics=info.topics, custom_data=meta)
+    path = Path(path)
+    storage = str(_bag_metadata(path).get('storage_identifier', 'unknown'))
+    return BagInfo(path=path, storage=storage, duration_ns=duration, start_ns=start,
+                   message_count=count, topics=topics, custom_data=custom_data(path))
 
 
 def find_bags(folder: str | Path) -> list[Path]:
