@@ -43,8 +43,8 @@ def test_importing_the_core_loads_no_rclpy() -> None:
             '    importlib.import_module(m)\n'
             'print(sorted(m for m in sys.modules if m.split(".")[0] in '
             f'{ROS_MODULES!r}))\n')
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == '[]', out.stdout
 
 
