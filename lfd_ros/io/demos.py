@@ -1,0 +1,138 @@
+"""Bags -> :class:`~lfd_ros.core.demo.Demonstration` objects.
+
+A demonstration bag holds the robot's topics (see :mod:`lfd_ros.topics`), the ground-truth phases
+(``/lfd/demo_phase``) and, in its metadata (``custom_data['lfd']``), the task, demo id, robot, task
+parameters and outcome. The feature extraction itself is :mod:`lfd_ros.core.features`; when the bag
+lacks the Cartesian hand signals they are computed from the joints by forward kinematics, if the
+robot's model is available (:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.robots`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lfd_ros.core.demo import Demonstration, check_consistent
+from lfd_ros.core.errors import CoreError, DemoError
+from lfd_ros.core.features import DEFAULT_RATE, StreamCollector, cartesian_features, resample
+from lfd_ros.io.bags import custom_data, find_bags, read_bag
+from lfd_ros.io.errors import BagError
+
+log = logging.getLogger(__name__)
+AUTO = 'auto'
+
+
+def robot_kinematics(robot: str) -> tuple[Any, list[str]] | None:
+    """``(Kinematics, hands)`` of a robot by name, or None when the model or modules are absent."""
+    try:
+        from lfd_ros.core.kinematics import Kinematics  # type: ignore[import-not-found]
+        from lfd_ros.sim.robots import load_robot  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    try:
+        config = load_robot(robot or 'default')
+        kin = Kinematics.from_mjcf(str(config.mjcf_path), ee_frames=dict(config.ee_site))
+    except Exception as err:  # a missing model must not stop loading the measured features
+        log.warning('no kinematics for robot %r: %s', robot, err)
+        return None
+    return kin, list(config.ee_site)
+
+
+def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
+                       kinematics: Any = AUTO, hands: Sequence[str] | None = None
+                       ) -> Demonstration:
+    """Read one demonstration bag into features on a ``rate`` Hz time base.
+
+    Args:
+        bag_path: the bag directory.
+        rate: base rate (Hz) of the resampled features.
+        kinematics: used to add the hand poses and twists when the bag has none: ``'auto'``
+            (the robot's model, if available), None (never), or a
+            :class:`~lfd_ros.core.kinematics.Kinematics`-like object (then ``hands`` names
+            its end effectors).
+        hands: the hands for ``kinematics`` (default: ``right``, ``left``).
+
+    Raises:
+        BagError: the bag cannot be read.
+        DemoError: it holds no usable features, or NaN values.
+    """
+    path = Path(bag_path)
+    meta = custom_data(path)
+    collector = StreamCollector()
+    try:
+        for m in read_bag(path):
+            collector.add(m.topic, m.msgtype, m.timestamp, m.data)
+        series = resample(collector, rate=rate)
+    except CoreError as err:
+        msg = f'bag {path}: {err}'
+        raise DemoError(msg) from None
+    names = list(series.feature_names)
+    x = series.features
+    robot = str(meta.get('robot') or 'unknown')
+    has_cartesian = any(n.endswith('_hand/position_x') for n in names)
+    has_joints = any(n.startswith('joint/') and n.endswith('/position') for n in names)
+    if not has_cartesian and has_joints and kinematics is not None:
+        kin_hands: tuple[Any, list[str]] | None
+        if kinematics == AUTO:
+            kin_hands = robot_kinematics(robot)
+        else:
+            kin_hands = (kinematics, list(hands or ('right', 'left')))
+        if kin_hands is not None:
+            kin, kin_list = kin_hands
+            try:
+                extra_names, extra = cartesian_features(series.t, names, x, kin, kin_list)
+            except Exception as err:
+                msg = f'bag {path}: forward kinematics failed: {err}'
+                raise DemoError(msg) from None
+            names += extra_names
+            x = np.hstack([x, extra])
+    bad = ~np.isfinite(x)
+    if bad.any():
+        cols = sorted({names[j] for j in np.flatnonzero(bad.any(axis=0))})
+        msg = f'bag {path}: NaN/inf values in {len(cols)} feature(s): {cols[:6]}'
+        raise DemoError(msg)
+    params = meta.get('parameters') or {}
+    outcome = meta.get('outcome') or {}
+    return Demonstration(
+        name=str(meta.get('demo_id') or path.name), task=str(meta.get('task') or
+                                                              path.parent.name),
+        robot=robot, t=series.t, features=x, feature_names=tuple(names),
+        phases=series.phases, phase_names=series.phase_names,
+        parameters=dict(params) if isinstance(params, dict) else {},
+        outcome=dict(outcome) if isinstance(outcome, dict) else {}, source=str(path))
+
+
+def task_bags(folder_or_paths: str | Path | Sequence[str | Path]) -> list[Path]:
+    """The bag directories of a task folder, or the given bag paths."""
+    if isinstance(folder_or_paths, (str, Path)):
+        bags = find_bags(folder_or_paths)
+        if not bags:
+            msg = f'{folder_or_paths} holds no bags (no metadata.yaml below it)'
+            raise BagError(msg)
+        return bags
+    return [Path(p) for p in folder_or_paths]
+
+
+def load_task(folder_or_paths: str | Path | Sequence[str | Path], *,
+              rate: float = DEFAULT_RATE, kinematics: Any = AUTO) -> list[Demonstration]:
+    """Every demonstration of one task (a folder of bags or a list of bag paths).
+
+    Raises :class:`DemoError` when the demonstrations mix tasks or robots, or lack features
+    (topics) the others have.
+    """
+    bags = task_bags(folder_or_paths)
+    if not bags:
+        msg = 'no demonstration bags given'
+        raise DemoError(msg)
+    demos = [load_demonstration(b, rate=rate, kinematics=kinematics) for b in bags]
+    tasks = sorted({d.task for d in demos})
+    if len(tasks) > 1:
+        by = {t: [d.name for d in demos if d.task == t] for t in tasks}
+        msg = f'the bags hold demonstrations of different tasks: {by}'
+        raise DemoError(msg)
+    check_consistent(demos)
+    return demos
