@@ -14,6 +14,7 @@ import sys
 import rclpy
 from lfd_msgs.msg import GraphStatus, NodeStatus
 from lfd_msgs.srv import GetHealth, ReportStatus
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -31,6 +32,10 @@ class MonitorNode(Node):
         super().__init__('lfd_monitor')
         self.declare_parameter('expected_nodes', [''])
         self.declare_parameter('period', 1.0)
+        period = float(self.get_parameter('period').value)
+        if not period > 0:
+            msg = f'period must be > 0 s, got {period}'
+            raise ValueError(msg)
         expected = [n for n in self.get_parameter('expected_nodes').value if n]
         self._expected: list[str] = expected
         self._reports: dict[str, NodeStatus] = {}
@@ -39,7 +44,7 @@ class MonitorNode(Node):
         self._status_pub = self.create_publisher(GraphStatus, topics.GRAPH_STATUS, qos)
         self.create_service(GetHealth, topics.HEALTH, self.health_callback)
         self.create_service(ReportStatus, topics.REPORT_STATUS, self.report_callback)
-        self.create_timer(float(self.get_parameter('period').value), self.timer_callback)
+        self.create_timer(period, self.timer_callback)
         self._publish()
 
     def _status(self) -> GraphStatus:
@@ -97,7 +102,12 @@ class MonitorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
-    node = MonitorNode()
+    try:
+        node = MonitorNode()
+    except (InvalidParameterTypeException, ValueError) as err:
+        print(f'lfd_monitor: invalid parameter: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(1)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,47 @@
+"""``lfd launch DESCRIPTION.yaml``: start a part of the graph and supervise it."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from lfd_ros.commands import CommandError
+from lfd_ros.launcher import Graph, load_description
+
+NAME = 'launch'
+HELP = 'start nodes from a launch description (launch_scripts/*.yaml); Ctrl-C stops them'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('description', type=Path, help='launch description (YAML)')
+    parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                        help='override a node parameter (repeatable); VALUE is YAML')
+    parser.add_argument('--log-dir', type=Path, default=None,
+                        help='where node logs go (default: log/<name>-<time>/)')
+    parser.add_argument('--duration', type=float, default=0.0,
+                        help='stop after this many seconds (default: run until Ctrl-C)')
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    overrides: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or not node or not param:
+            msg = f'--set {item!r}: expected NODE.PARAM=VALUE'
+            raise CommandError(msg)
+        overrides.setdefault(node, {})[param] = yaml.safe_load(value)
+    return overrides
+
+
+def run(args: argparse.Namespace) -> int:
+    description = load_description(args.description, overrides=parse_overrides(args.set))
+    log_dir = args.log_dir or Path('log') / f'{description.name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    graph = Graph(description, log_dir)
+    graph.start()
+    end = time.monotonic() + args.duration if args.duration > 0 else None
+    return graph.run(until=(lambda: time.monotonic() > end) if end is not None else None)

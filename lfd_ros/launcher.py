@@ -1,0 +1,223 @@
+"""Start a part of the lfd_ros graph from a description, as processes with their logs.
+
+ROS ``launch`` is not installable from PyPI, so this is the project's own launcher. A description
+(YAML, see ``launch_scripts/``) names the nodes, their parameters and remappings::
+
+    name: graph
+    nodes:
+      - name: lfd_monitor              # ROS node name (and log file name)
+        module: lfd_ros.nodes.monitor  # or `executable: lfd_monitor` (a console script)
+        parameters: {period: 1.0}
+        remappings: {/joint_states: /robot/joint_states}
+        required: true                 # default: its death stops the graph
+
+Each node runs as ``python -m MODULE --ros-args -r __node:=NAME -p k:=v ...`` with its output in
+``LOG_DIR/NAME.log``. SIGINT/SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL after a
+grace period). A required node that exits stops the graph and the launcher exits non-zero, naming
+the node, its exit status and the tail of its log.
+
+No rclpy here: the launcher only manages processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from lfd_ros.errors import LfdError
+
+
+class LaunchError(LfdError):
+    """A launch description is invalid, or a node of the graph failed."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of a launch description."""
+
+    name: str
+    command: tuple[str, ...]
+    parameters: dict[str, Any] = field(default_factory=dict)
+    remappings: dict[str, str] = field(default_factory=dict)
+    required: bool = True
+    env: dict[str, str] = field(default_factory=dict)
+
+    def argv(self) -> list[str]:
+        args = [*self.command, '--ros-args', '-r', f'__node:={self.name}']
+        for key, value in self.parameters.items():
+            args += ['-p', f'{key}:={param_text(value)}']
+        for src, dst in self.remappings.items():
+            args += ['-r', f'{src}:={dst}']
+        return args
+
+
+@dataclass(frozen=True)
+class LaunchDescription:
+    name: str
+    nodes: tuple[NodeSpec, ...]
+
+
+def param_text(value: Any) -> str:
+    """A parameter value as ``--ros-args -p`` parses it (YAML flow syntax)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (int, float, str)):
+        return str(value)
+    return json.dumps(value)
+
+
+NODE_KEYS = {'name', 'module', 'executable', 'parameters', 'remappings', 'required', 'env'}
+
+
+def parse_description(data: Any, *, source: str = 'description',
+                      overrides: dict[str, dict[str, Any]] | None = None) -> LaunchDescription:
+    """Validate a description mapping; ``overrides`` maps node name -> extra parameters."""
+    if not isinstance(data, dict) or not isinstance(data.get('nodes'), list) or not data['nodes']:
+        msg = f'{source}: expected a mapping with a non-empty list "nodes"'
+        raise LaunchError(msg)
+    overrides = overrides or {}
+    nodes = []
+    for i, raw in enumerate(data['nodes']):
+        where = f'{source}: nodes[{i}]'
+        if not isinstance(raw, dict) or not raw.get('name'):
+            msg = f'{where}: each node needs a "name"'
+            raise LaunchError(msg)
+        unknown = set(raw) - NODE_KEYS
+        if unknown:
+            msg = f'{where}: unknown keys {sorted(unknown)}; valid: {sorted(NODE_KEYS)}'
+            raise LaunchError(msg)
+        if ('module' in raw) == ('executable' in raw):
+            msg = f'{where} ({raw["name"]}): give exactly one of "module" or "executable"'
+            raise LaunchError(msg)
+        command = ((sys.executable, '-m', str(raw['module'])) if 'module' in raw
+                   else (str(raw['executable']),))
+        params = dict(raw.get('parameters') or {})
+        params.update(overrides.get(raw['name'], {}))
+        nodes.append(NodeSpec(name=str(raw['name']), command=command, parameters=params,
+                              remappings={str(k): str(v) for k, v in
+                                          (raw.get('remappings') or {}).items()},
+                              required=bool(raw.get('required', True)),
+                              env={str(k): str(v) for k, v in (raw.get('env') or {}).items()}))
+    names = [n.name for n in nodes]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        msg = f'{source}: node names must be unique; repeated: {dupes}'
+        raise LaunchError(msg)
+    unknown = set(overrides) - set(names)
+    if unknown:
+        msg = f'{source}: parameters given for nodes not in the description: {sorted(unknown)}'
+        raise LaunchError(msg)
+    return LaunchDescription(name=str(data.get('name', Path(source).stem)), nodes=tuple(nodes))
+
+
+def load_description(path: str | Path, *,
+                     overrides: dict[str, dict[str, Any]] | None = None) -> LaunchDescription:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        msg = f'cannot read launch description {path}: {err.strerror}'
+        raise LaunchError(msg) from None
+    except yaml.YAMLError as err:
+        msg = f'{path} is not valid YAML: {err}'
+        raise LaunchError(msg) from None
+    return parse_description(data, source=str(path), overrides=overrides)
+
+
+def log_tail(path: Path, lines: int = 8) -> str:
+    try:
+        return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
+    except OSError:
+        return ''
+
+
+class Graph:
+    """The running processes of a launch description."""
+
+    def __init__(self, description: LaunchDescription, log_dir: str | Path, *,
+                 say: Callable[[str], None] = print) -> None:
+        self.description = description
+        self.log_dir = Path(log_dir)
+        self.say = say
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.logs: dict[str, Path] = {}
+
+    def start(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for spec in self.description.nodes:
+            log = self.log_dir / f'{spec.name}.log'
+            env = dict(os.environ, PYTHONUNBUFFERED='1', **spec.env)
+            with log.open('wb') as fh:
+                try:
+                    proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
+                                            env=env, start_new_session=True)
+                except OSError as err:
+                    self.stop()
+                    msg = f'cannot start node {spec.name} ({spec.command[0]}): {err.strerror}'
+                    raise LaunchError(msg) from None
+            self.procs[spec.name] = proc
+            self.logs[spec.name] = log
+            self.say(f'[launch] started {spec.name} (pid {proc.pid}), log {log}')
+
+    def failed(self) -> tuple[str, int] | None:
+        """The first required node that has exited, with its exit status."""
+        for spec in self.description.nodes:
+            code = self.procs[spec.name].poll()
+            if code is not None and spec.required:
+                return spec.name, code
+        return None
+
+    def stop(self, grace: float = 10.0) -> dict[str, int]:
+        """Stop every node: SIGINT, then SIGTERM, then SIGKILL. Returns exit statuses."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    proc.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + (grace if sig != signal.SIGKILL else 5.0)
+            while time.monotonic() < deadline and any(p.poll() is None for p in alive):
+                time.sleep(0.05)
+        return {name: int(p.wait()) for name, p in self.procs.items()}
+
+    def run(self, *, until: Callable[[], bool] | None = None, poll: float = 0.1) -> int:
+        """Supervise until Ctrl-C / SIGTERM, ``until()`` is true, or a required node dies.
+
+        Returns 0 on a requested stop, 1 when a required node died (reported with its log).
+        """
+        stop_requested = False
+
+        def on_signal(signum: int, _frame: object) -> None:
+            nonlocal stop_requested
+            stop_requested = True
+
+        previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            while not stop_requested and not (until is not None and until()):
+                dead = self.failed()
+                if dead is not None:
+                    name, code = dead
+                    self.say(f'[launch] node {name} died with exit status {code}; stopping the '
+                             f'graph. Last lines of {self.logs[name]}:\n{log_tail(self.logs[name])}')
+                    self.stop()
+                    return 1
+                time.sleep(poll)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        codes = self.stop()
+        self.say('[launch] stopped: ' + ', '.join(f'{n}={c}' for n, c in codes.items()))
+        return 0
