@@ -3,7 +3,9 @@ r"""Forward and inverse kinematics of an MJCF robot on Pinocchio.
 The model is read with ``pinocchio.buildModelFromMJCF`` from the same MJCF file the simulation
 loads. A free joint (floating base) is locked at a given base pose, so that every configuration
 vector ``q`` of this module holds the model's 1-DoF joints (hinges and slides) only, in the order
-of :attr:`Kinematics.joint_names` (the MJCF order).
+of :attr:`Kinematics.joint_names` (the MJCF order). Pinocchio's MJCF parser places the root body
+at the origin (it drops the root body's ``pos``/``quat``); pass the base's world pose as
+``base_pose`` so that poses are in the world frame, as in the simulation.
 
 Inverse kinematics is damped least squares (Levenberg-Marquardt) on the end-effector frame's
 pose error, projected onto the joint limits after each step:
@@ -82,13 +84,16 @@ class Kinematics:
     """
 
     def __init__(self, model: pin.Model, ee_frames: dict[str, str], *,
-                 velocity_limit: float | None = None) -> None:
+                 velocity_limit: float | None = None, world: pin.SE3 | None = None) -> None:
         if model.nq != model.nv:
             msg = (f'the model has nq={model.nq} != nv={model.nv}: only 1-DoF joints are '
                    'supported once the base is locked')
             raise KinematicsError(msg)
         self.model = model
         self.data = model.createData()
+        #: world pose of the model's root frame (identity unless a fixed base was placed)
+        self.world = pin.SE3.Identity() if world is None else world
+        self._world_inv = self.world.inverse()
         self.joint_names: list[str] = [model.names[i] for i in range(1, model.njoints)]
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
@@ -120,8 +125,8 @@ class Kinematics:
                   velocity_limit: float | None = None) -> Kinematics:
         """Build from an MJCF file path or an MJCF XML string.
 
-        A free joint is locked so that its body sits at ``base_pose`` ``[x, y, z, qw, qx, qy,
-        qz]`` (default: the world origin). ``velocity_limit`` replaces missing joint
+        ``base_pose`` ``[x, y, z, qw, qx, qy, qz]`` is the base body's world pose (default: the
+        origin): a free joint is locked there; a fixed base is moved there. ``velocity_limit`` replaces missing joint
         speed limits (default :data:`DEFAULT_VELOCITY_LIMIT`).
         """
         text = str(path_or_xml)
@@ -138,8 +143,12 @@ class Kinematics:
                 msg = f'MJCF file {text!r} does not exist'
                 raise KinematicsError(msg)
             model = _load(text)
+        has_free = any(model.joints[j].nq == 7 for j in range(1, model.njoints))
         model = _lock_free_joints(model, base_pose)
-        return cls(model, ee_frames, velocity_limit=velocity_limit)
+        world = None
+        if base_pose is not None and not has_free:
+            world = _se3(base_pose)
+        return cls(model, ee_frames, velocity_limit=velocity_limit, world=world)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -180,15 +189,17 @@ class Kinematics:
         fid = self._frames[self._frame_hand(hand)]
         arr = self._check_q(q)
         pin.forwardKinematics(self.model, self.data, arr)
-        placement = pin.updateFramePlacement(self.model, self.data, fid)
+        placement = self.world * pin.updateFramePlacement(self.model, self.data, fid)
         return np.array(placement.translation), matrix_to_quat_wxyz(placement.rotation)
 
     def jacobian(self, q: Sequence[float] | np.ndarray, hand: str) -> np.ndarray:
         """6 x nq world-aligned Jacobian (linear rows first) of ``hand``'s frame at ``q``."""
         fid = self._frames[self._frame_hand(hand)]
         arr = self._check_q(q)
-        return np.array(pin.computeFrameJacobian(self.model, self.data, arr, fid,
-                                                 pin.LOCAL_WORLD_ALIGNED))
+        jac = np.array(pin.computeFrameJacobian(self.model, self.data, arr, fid,
+                                                pin.LOCAL_WORLD_ALIGNED))
+        rot = self.world.rotation
+        return np.vstack([rot @ jac[:3], rot @ jac[3:]])
 
     def ik(self, hand: str, pos: Sequence[float], quat_wxyz: Sequence[float] | None,
            q0: Sequence[float] | np.ndarray, *, joints: Sequence[str] | None = None,
@@ -209,7 +220,10 @@ class Kinematics:
         if target.shape != (3,) or not np.all(np.isfinite(target)):
             msg = f'target position must be 3 finite values, got {list(np.ravel(pos))}'
             raise KinematicsError(msg)
-        rot_target = None if quat_wxyz is None else quat_wxyz_to_matrix(quat_wxyz)
+        # the target in the model's root frame
+        winv = self._world_inv
+        target = winv.rotation @ target + winv.translation
+        rot_target = None if quat_wxyz is None else winv.rotation @ quat_wxyz_to_matrix(quat_wxyz)
         lo, hi = self.lower[idx], self.upper[idx]
         rows = 3 if rot_target is None else 6
         eye = np.eye(rows) * damping ** 2
@@ -260,6 +274,14 @@ def _load(path: str) -> pin.Model:
         raise KinematicsError(msg) from None
 
 
+def _se3(pose: Sequence[float]) -> pin.SE3:
+    bp = np.asarray(pose, dtype=float)
+    if bp.shape != (7,):
+        msg = f'base_pose must be [x, y, z, qw, qx, qy, qz], got {bp.tolist()}'
+        raise KinematicsError(msg)
+    return pin.SE3(quat_wxyz_to_matrix(bp[3:]), bp[:3])
+
+
 def _lock_free_joints(model: pin.Model, base_pose: Sequence[float] | None) -> pin.Model:
     """Lock every free joint; the first one at ``base_pose`` (world pose of its body)."""
     free = [j for j in range(1, model.njoints) if model.joints[j].nq == 7]
@@ -267,11 +289,7 @@ def _lock_free_joints(model: pin.Model, base_pose: Sequence[float] | None) -> pi
         return model
     q_ref = pin.neutral(model)
     if base_pose is not None:
-        bp = np.asarray(base_pose, dtype=float)
-        if bp.shape != (7,):
-            msg = f'base_pose must be [x, y, z, qw, qx, qy, qz], got {bp.tolist()}'
-            raise KinematicsError(msg)
-        world = pin.SE3(quat_wxyz_to_matrix(bp[3:]), bp[:3])
+        world = _se3(base_pose)
         joint = free[0]
         rel = model.jointPlacements[joint].inverse() * world
         quat = pin.Quaternion(rel.rotation)
