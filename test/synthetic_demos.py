@@ -131,3 +131,49 @@ def write_demo_bag(path: Path, *, task: str = 'stick_grasp', demo_id: str = 'dem
                            'goal_pose': [0.4, 0.1, 0.8, 1.0, 0.0, 0.0, 0.0]},
             'outcome': {'success': True, 'message': 'placed'}, 'notes': 'synthetic'}
     return bags.write_bag(path, demo_messages(demo_id=demo_id, **kwargs), metadata=meta)
+
+
+def time_warp(n: int, rng: np.random.Generator, strength: float = 0.15) -> np.ndarray:
+    """A random monotone map of ``[0, 1]`` onto itself sampled at ``n`` points."""
+    knots = np.linspace(0.0, 1.0, 6)
+    inc = rng.uniform(1.0 - strength * 3, 1.0 + strength * 3, size=5).clip(0.2)
+    vals = np.concatenate([[0.0], np.cumsum(inc)])
+    vals /= vals[-1]
+    return np.interp(np.linspace(0.0, 1.0, n), knots, vals)
+
+
+def template(u: np.ndarray) -> np.ndarray:
+    """A task-like shape on ``u`` in [0, 1]: a plateau, a bump and a step."""
+    return (np.where((u > 0.3) & (u < 0.7), 1.0, 0.0) + 0.5 * np.sin(2 * np.pi * u)
+            + 0.3 * np.exp(-((u - 0.85) / 0.05) ** 2))
+
+
+def known_answer_demos(n_demos: int = 5, *, seed: int = 0, rate: float = 50.0,
+                       duration: tuple[float, float] = (6.0, 9.0)) -> list[Any]:
+    """Demonstrations with features of known relevance.
+
+    ``warped``: the shared template under random time warps (relevant); ``warped_noisy``: the
+    same with a little noise; ``offset``: the template delayed by a random time offset (up to
+    0.6 s, within the DTW band); ``noise``: white noise; ``walk``: independent random walks;
+    ``still``: constant (a joint that does not move).
+    """
+    from lfd_ros.core.demo import Demonstration
+    rng = np.random.default_rng(seed)
+    demos = []
+    for k in range(n_demos):
+        n = int(rng.uniform(*duration) * rate)
+        t = np.arange(n) / rate
+        u = time_warp(n, rng)
+        shift = rng.uniform(0.0, 0.6) / (n / rate)
+        cols = {
+            'warped': template(u),
+            'warped_noisy': template(u) + 0.05 * rng.standard_normal(n),
+            'offset': template(np.clip(np.linspace(0, 1, n) - shift, 0, 1)),
+            'noise': rng.standard_normal(n),
+            'walk': np.cumsum(rng.standard_normal(n)),
+            'still': np.full(n, 0.3),
+        }
+        demos.append(Demonstration(name=f'demo_{k}', task='synthetic', robot='synthetic', t=t,
+                                   features=np.column_stack(list(cols.values())),
+                                   feature_names=tuple(cols)))
+    return demos

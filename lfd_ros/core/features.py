@@ -33,6 +33,7 @@ References
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Self
@@ -355,14 +356,14 @@ class OnlineExtractor:
 
     def reset(self) -> None:
         """Forget every message (a new demonstration)."""
-        self._last: dict[str, tuple[float, np.ndarray]] = {}   # topic -> last (t, row)
-        self._prev: dict[str, tuple[float, np.ndarray]] = {}   # topic -> sample before last
+        self._times: dict[str, list[float]] = {}   # topic -> sample times not yet consumed
+        self._rows: dict[str, list[np.ndarray]] = {}
         self._names: dict[str, tuple[str, ...]] = {}
         self._first: dict[str, float] = {}
         self._first_t: float | None = None
         self._required: tuple[str, ...] | None = None
         self._columns: list[tuple[str, int]] = []
-        self.feature_names_: tuple[str, ...] = ()
+        self.feature_names_: tuple[str, ...] = self.wanted or ()
         self.t0_: float | None = None
         self.k_ = 0
         self.phase_ = -1
@@ -371,8 +372,8 @@ class OnlineExtractor:
     def _freeze(self) -> None:
         if self.wanted is not None:
             where: dict[str, tuple[str, int]] = {}
-            for topic, names in self._names.items():
-                for j, n in enumerate(names):
+            for topic in sorted(self._names):
+                for j, n in enumerate(self._names[topic]):
                     where.setdefault(n, (topic, j))
             if not all(n in where for n in self.wanted):
                 return
@@ -410,24 +411,27 @@ class OnlineExtractor:
         row = np.asarray(values, dtype=float)
         known = self._names.get(topic)
         if known is None:
+            if self._required is not None and topic not in self._required:
+                return self._empty()
             self._names[topic] = tuple(names)
             self._first[topic] = t
+            self._times[topic] = []
+            self._rows[topic] = []
             if self._first_t is None:
                 self._first_t = t
         elif tuple(names) != known:
             pos = {n: i for i, n in enumerate(names)}
             row = row[[pos[n] for n in known]]
+        times, rows = self._times[topic], self._rows[topic]
+        if times and t <= times[-1]:
+            return self._empty()  # out of order or duplicate: dropped
         for a, b, c, d in is_quaternion_group(self._names[topic]):
             cols = [a, b, c, d]
-            ref = self._last[topic][1][cols] if topic in self._last else None
             q = row[cols]
-            if (ref is None and q[0] < 0) or (ref is not None and float(q @ ref) < 0):
+            if (not rows and q[0] < 0) or (rows and float(q @ rows[-1][cols]) < 0):
                 row[cols] = -q
-        if topic in self._last:
-            if t <= self._last[topic][0]:
-                return self._empty()  # out of order or duplicate: dropped
-            self._prev[topic] = self._last[topic]
-        self._last[topic] = (t, row)
+        times.append(t)
+        rows.append(row)
         if self._required is None:
             if self.wanted is None and self.topics is None and (
                     t - (self._first_t or t) < self.warmup):
@@ -441,30 +445,39 @@ class OnlineExtractor:
         return np.zeros(0), np.zeros((0, len(self.feature_names_)))
 
     def _value(self, topic: str, j: int, tk: float) -> float:
-        t1, x1 = self._last[topic]
-        if topic not in self._prev or tk >= t1:
-            return float(x1[j])
-        t0, x0 = self._prev[topic]
-        if tk <= t0:
-            return float(x0[j])
+        times, rows = self._times[topic], self._rows[topic]
+        i = bisect.bisect_right(times, tk) - 1
+        if i < 0:
+            return float(rows[0][j])
+        if i >= len(times) - 1:
+            return float(rows[-1][j])
+        t0, t1 = times[i], times[i + 1]
         w = (tk - t0) / (t1 - t0)
-        return float(x0[j] + w * (x1[j] - x0[j]))
+        return float(rows[i][j] + w * (rows[i + 1][j] - rows[i][j]))
 
     def _emit(self) -> tuple[np.ndarray, np.ndarray]:
         assert self._required is not None and self.t0_ is not None
-        horizon = min(self._last[t][0] for t in self._required)
+        horizon = min(self._times[t][-1] for t in self._required)
         ts: list[float] = []
-        rows: list[list[float]] = []
+        out: list[list[float]] = []
         while True:
             tk = self.t0_ + self.k_ / self.rate
             if tk > horizon + 1e-12:
                 break
-            rows.append([self._value(topic, j, tk) for topic, j in self._columns])
+            out.append([self._value(topic, j, tk) for topic, j in self._columns])
             ts.append(tk - self.t0_)
             self.k_ += 1
-        if not rows:
+        # forget the samples no later instant needs
+        tk = self.t0_ + self.k_ / self.rate
+        for topic in self._required:
+            times = self._times[topic]
+            i = bisect.bisect_right(times, tk) - 1
+            if i > 0:
+                del times[:i]
+                del self._rows[topic][:i]
+        if not out:
             return self._empty()
-        return np.asarray(ts), np.asarray(rows)
+        return np.asarray(ts), np.asarray(out)
 
 
 # --------------------------------------------------------------------------- kinematics

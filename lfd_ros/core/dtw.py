@@ -1,0 +1,334 @@
+r"""Dynamic time warping with a Sakoe–Chiba band: distance and warping path.
+
+For series :math:`x \in \mathbb{R}^n`, :math:`y \in \mathbb{R}^m` the cumulative cost is
+(Eq. (5) of [1]_, with the squared difference as local cost, as in [2]_)
+
+.. math::
+
+    D(i, j) = (x_i - y_j)^2 + \min\{D(i-1, j-1),\ D(i-1, j),\ D(i, j-1)\},
+    \qquad D(0, 0) = (x_0 - y_0)^2,
+
+over the cells of the Sakoe–Chiba band of radius :math:`r` (Eq. (16) of [1]_), widened by the
+length difference so the end cell is always reachable:
+
+.. math::
+
+    -r - \max(0, n - m) \;\le\; j - i \;\le\; r + \max(0, m - n),
+
+and the DTW distance is :math:`\sqrt{D(n-1, m-1)}` (the same cells and value as
+``dtaidistance.dtw.distance(x, y, window=r + 1)``). The warping path is recovered by
+backtracking from :math:`(n-1, m-1)` to :math:`(0, 0)`, taking on ties the diagonal step, then
+:math:`(i-1, j)`, then :math:`(i, j-1)`.
+
+Backends (:data:`BACKENDS`):
+
+- ``numpy``: the recursion swept along anti-diagonals :math:`i + j = k`, whose cells only depend
+  on diagonals :math:`k-1` and :math:`k-2`, vectorized over the cells of a diagonal *and* over a
+  batch of series pairs of equal lengths (the features of one pair of demonstrations), so the
+  Python loop runs :math:`n + m - 1` times per batch.
+- ``dtaidistance``: the C implementation of [2]_, one call per series pair.
+- ``reference``: the plain :math:`O(nm)` double loop (tests only).
+
+References
+----------
+.. [1] H. Sakoe and S. Chiba, "Dynamic programming algorithm optimization for spoken word
+   recognition", IEEE Trans. ASSP 26(1), 1978.
+.. [2] W. Meert et al., DTAIDistance, https://github.com/wannesm/dtaidistance, v2.5.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Self
+
+import numpy as np
+
+from lfd_ros.core.errors import CoreError
+
+
+class DTWError(CoreError):
+    """Bad input to DTW (empty or non-finite series, bad band, unknown backend)."""
+
+
+@dataclass(frozen=True)
+class BatchDTW:
+    """DTW of ``n_pairs`` series pairs of equal lengths ``(n, m)``.
+
+    ``ii[p, :lengths[p]]`` and ``jj[p, :lengths[p]]`` hold the warping path of pair ``p`` from
+    the end cell back to ``(0, 0)`` (backtracking order); :meth:`path` gives it forward.
+    """
+
+    distances: np.ndarray  # (n_pairs,)
+    ii: np.ndarray  # (n_pairs, max_length) int
+    jj: np.ndarray
+    lengths: np.ndarray  # (n_pairs,) int
+
+    def path(self, p: int) -> np.ndarray:
+        """Warping path of pair ``p``, ``(length, 2)`` from ``(0, 0)`` to ``(n-1, m-1)``."""
+        k = int(self.lengths[p])
+        return np.stack([self.ii[p, :k][::-1], self.jj[p, :k][::-1]], axis=1)
+
+
+def band_radius(n: int, m: int, band: float | int | None) -> int | None:
+    """Band radius in samples: None (no band), an int (samples) or a float in (0, 1]
+    (fraction of the longer series)."""
+    if band is None:
+        return None
+    if isinstance(band, (int, np.integer)) and not isinstance(band, bool):
+        if band < 0:
+            msg = f'band radius must be >= 0, got {band}'
+            raise DTWError(msg)
+        return int(band)
+    frac = float(band)
+    if not 0.0 < frac <= 1.0:
+        msg = f'band fraction must be in (0, 1], got {frac}'
+        raise DTWError(msg)
+    return int(math.ceil(frac * max(n, m)))
+
+
+def _offsets(n: int, m: int, r: int | None) -> tuple[int, int]:
+    """Lowest and highest allowed ``j - i``."""
+    if r is None:
+        return -(n - 1), m - 1
+    return -r - max(0, n - m), r + max(0, m - n)
+
+
+def _check_pair(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    if X.ndim == 1:
+        X = X[None, :]
+    if Y.ndim == 1:
+        Y = Y[None, :]
+    if X.ndim != 2 or Y.ndim != 2 or X.shape[0] != Y.shape[0]:
+        msg = (f'expected two batches (n_pairs, n) and (n_pairs, m) of series, got shapes '
+               f'{X.shape} and {Y.shape}')
+        raise DTWError(msg)
+    if X.shape[1] == 0 or Y.shape[1] == 0:
+        msg = f'cannot align an empty series (lengths {X.shape[1]} and {Y.shape[1]})'
+        raise DTWError(msg)
+    if not (np.isfinite(X).all() and np.isfinite(Y).all()):
+        msg = 'DTW input contains NaN or inf'
+        raise DTWError(msg)
+    return X, Y
+
+
+# --------------------------------------------------------------------------- reference
+
+
+def dtw_reference(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None
+                  ) -> tuple[float, np.ndarray]:
+    """Plain :math:`O(nm)` DTW: ``(distance, path (length, 2))``. Slow: for tests."""
+    X, Y = _check_pair(x, y)
+    xs, ys = X[0].tolist(), Y[0].tolist()
+    n, m = len(xs), len(ys)
+    lo, hi = _offsets(n, m, band_radius(n, m, band))
+    inf = math.inf
+    D = [[inf] * m for _ in range(n)]
+    for i in range(n):
+        for j in range(m):
+            if not lo <= j - i <= hi:
+                continue
+            c = (xs[i] - ys[j]) ** 2
+            if i == 0 and j == 0:
+                D[i][j] = c
+                continue
+            best = min(D[i - 1][j - 1] if i and j else inf, D[i - 1][j] if i else inf,
+                       D[i][j - 1] if j else inf)
+            D[i][j] = c + best
+    i, j = n - 1, m - 1
+    path = [(i, j)]
+    while i or j:
+        diag = D[i - 1][j - 1] if i and j else inf
+        up = D[i - 1][j] if i else inf
+        left = D[i][j - 1] if j else inf
+        if diag <= min(up, left):
+            i, j = i - 1, j - 1
+        elif up <= left:
+            i -= 1
+        else:
+            j -= 1
+        path.append((i, j))
+    return math.sqrt(D[n - 1][m - 1]), np.array(path[::-1], dtype=int)
+
+
+# --------------------------------------------------------------------------- numpy
+
+
+def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    d, n = X.shape
+    m = Y.shape[1]
+    lo_off, hi_off = _offsets(n, m, r)
+    # layouts (sample, pair): the cells of one diagonal are one contiguous block
+    Xt = np.ascontiguousarray(X.T)
+    Yrt = np.ascontiguousarray(Y[:, ::-1].T)
+    inf = np.inf
+    # diagonal buffers indexed by i + 1 (position 0 is the i = -1 guard)
+    bufs = [np.full((n + 2, d), inf) for _ in range(3)]
+    n_diag = n + m - 1
+    ks = np.arange(n_diag)
+    # cells (i, k - i) with lo_off <= k - 2 i <= hi_off and inside the grid
+    los = np.maximum.reduce([np.zeros(n_diag, dtype=np.int64), ks - m + 1, -((hi_off - ks) // 2)])
+    his = np.minimum.reduce([np.full(n_diag, n - 1, dtype=np.int64), ks, (ks - lo_off) // 2])
+    width = max(int((his - los).max()) + 1, 1)
+    dirs = np.zeros((n_diag, width, d), dtype=np.uint8)
+    c = np.empty((width, d))
+    m1 = np.empty((width, d))
+    flag = np.empty((width, d), dtype=bool)
+    for k in range(n_diag):
+        lo, hi = int(los[k]), int(his[k])
+        L = hi - lo + 1
+        cur, prev1, prev2 = bufs[k % 3], bufs[(k - 1) % 3], bufs[(k - 2) % 3]
+        if L <= 0:
+            cur.fill(inf)
+            continue
+        cc = c[:L]
+        np.subtract(Xt[lo:hi + 1], Yrt[m - 1 - k + lo:m - k + hi], out=cc)
+        np.multiply(cc, cc, out=cc)
+        out = cur[lo + 1:hi + 2]
+        if k == 0:
+            out[:] = cc
+        else:
+            up = prev1[lo:hi + 1]        # (i - 1, j)
+            left = prev1[lo + 1:hi + 2]  # (i, j - 1)
+            diag = prev2[lo:hi + 1]      # (i - 1, j - 1)
+            mm = m1[:L]
+            fl = flag[:L]
+            dk = dirs[k, :L]
+            np.minimum(up, left, out=mm)
+            # 0: diagonal, 1: up, 2: left (ties: diagonal, then up)
+            np.greater(up, left, out=fl)
+            np.add(fl, 1, out=dk, casting='unsafe')
+            np.greater(diag, mm, out=fl)
+            np.multiply(dk, fl, out=dk)
+            np.minimum(mm, diag, out=mm)
+            np.add(cc, mm, out=out)
+        cur[lo] = inf
+        cur[hi + 2] = inf
+    distances = np.sqrt(bufs[(n_diag - 1) % 3][n])
+    # vectorized backtracking of every pair at once
+    max_len = n + m - 1
+    ii = np.zeros((d, max_len), dtype=np.int64)
+    jj = np.zeros((d, max_len), dtype=np.int64)
+    lengths = np.zeros(d, dtype=np.int64)
+    i = np.full(d, n - 1, dtype=np.int64)
+    j = np.full(d, m - 1, dtype=np.int64)
+    cols = np.arange(d)
+    active = np.ones(d, dtype=bool)
+    step = 0
+    while True:
+        ii[:, step] = i
+        jj[:, step] = j
+        lengths += active
+        active &= (i > 0) | (j > 0)
+        if not active.any():
+            break
+        k = i + j
+        code = dirs[k, i - los[k], cols]
+        i = i - (active & (code != 2))
+        j = j - (active & (code != 1))
+        step += 1
+    return BatchDTW(distances=distances, ii=ii[:, :step + 1], jj=jj[:, :step + 1],
+                    lengths=lengths)
+
+
+# --------------------------------------------------------------------------- dtaidistance
+
+
+def _dtaidistance_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    try:
+        from dtaidistance import dtw as dtai
+    except ImportError:
+        msg = 'the dtaidistance backend needs the dtaidistance package'
+        raise DTWError(msg) from None
+    d, n = X.shape
+    m = Y.shape[1]
+    window = None if r is None else r + 1
+    paths = []
+    dist = np.empty(d)
+    for p in range(d):
+        path, dd = dtai.warping_path_fast(np.ascontiguousarray(X[p]), np.ascontiguousarray(Y[p]),
+                                          include_distance=True, window=window)
+        paths.append(np.asarray(path, dtype=np.int64)[::-1])
+        dist[p] = dd
+    lengths = np.array([len(p) for p in paths], dtype=np.int64)
+    ii = np.zeros((d, int(lengths.max())), dtype=np.int64)
+    jj = np.zeros_like(ii)
+    for p, path in enumerate(paths):
+        ii[p, :len(path)] = path[:, 0]
+        jj[p, :len(path)] = path[:, 1]
+    return BatchDTW(distances=dist, ii=ii, jj=jj, lengths=lengths)
+
+
+def _reference_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    results = [dtw_reference(x, y, band=r) for x, y in zip(X, Y)]
+    lengths = np.array([len(p) for _, p in results], dtype=np.int64)
+    ii = np.zeros((len(results), int(lengths.max())), dtype=np.int64)
+    jj = np.zeros_like(ii)
+    for p, (_, path) in enumerate(results):
+        ii[p, :len(path)] = path[::-1, 0]
+        jj[p, :len(path)] = path[::-1, 1]
+    return BatchDTW(distances=np.array([dd for dd, _ in results]), ii=ii, jj=jj,
+                    lengths=lengths)
+
+
+#: backend name -> ``(X (n_pairs, n), Y (n_pairs, m), radius | None) -> BatchDTW``
+BACKENDS: dict[str, Callable[[np.ndarray, np.ndarray, int | None], BatchDTW]] = {
+    'numpy': _numpy_batch,
+    'dtaidistance': _dtaidistance_batch,
+    'reference': _reference_batch,
+}
+
+
+def _backend(name: str) -> Callable[[np.ndarray, np.ndarray, int | None], BatchDTW]:
+    try:
+        return BACKENDS[name]
+    except KeyError:
+        msg = f'unknown DTW backend {name!r}; valid: {sorted(BACKENDS)}'
+        raise ValueError(msg) from None
+
+
+def dtw_batch(X: np.ndarray, Y: np.ndarray, *, band: float | int | None = None,
+              backend: str = 'numpy') -> BatchDTW:
+    """DTW of each row of ``X (n_pairs, n)`` with the same row of ``Y (n_pairs, m)``."""
+    fn = _backend(backend)
+    X, Y = _check_pair(X, Y)
+    return fn(X, Y, band_radius(X.shape[1], Y.shape[1], band))
+
+
+def dtw(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None,
+        backend: str = 'numpy') -> tuple[float, np.ndarray]:
+    """DTW distance and forward path ``(length, 2)`` of two 1-D series."""
+    res = dtw_batch(np.asarray(x, dtype=float)[None, :], np.asarray(y, dtype=float)[None, :],
+                    band=band, backend=backend)
+    return float(res.distances[0]), res.path(0)
+
+
+def dtw_distance(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None,
+                 backend: str = 'numpy') -> float:
+    return dtw(x, y, band=band, backend=backend)[0]
+
+
+class DTW:
+    """DTW as an estimator: ``DTW(band=0.1).fit(x, y).distance_``, ``.path_``.
+
+    Args:
+        band: Sakoe–Chiba radius: None (no band), int (samples), float (fraction of the
+            longer series).
+        backend: a key of :data:`BACKENDS`.
+    """
+
+    def __init__(self, *, band: float | int | None = 0.1, backend: str = 'numpy') -> None:
+        _backend(backend)
+        self.band = band
+        self.backend = backend
+
+    def fit(self, x: np.ndarray, y: np.ndarray) -> Self:
+        self.distance_, self.path_ = dtw(x, y, band=self.band, backend=self.backend)
+        return self
+
+    def warp(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``x`` and ``y`` resampled along the fitted path (equal lengths)."""
+        return np.asarray(x)[self.path_[:, 0]], np.asarray(y)[self.path_[:, 1]]

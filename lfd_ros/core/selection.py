@@ -1,0 +1,189 @@
+r"""Feature selection from :class:`~lfd_ros.core.scoring.FeatureScores`.
+
+Two rules (:data:`SELECTIONS`):
+
+``threshold`` — the paper's rule (sec. III-B of [1]_): the best feature :math:`F` and every
+feature whose score reaches :math:`T` times the best,
+
+.. math:: \mathcal{S} = \{F\} \cup \{f : S_f \ge T\, S_F\}, \qquad T = 0.9.
+
+``permutation`` — beyond the paper (its future work asks for a selection without a hand-set
+threshold): a surrogate test of each feature's across-trial similarity. The statistic is the mean
+aligned correlation :math:`C_f` over the ring of pairs :math:`(a, a+1 \bmod N)`, at a reduced rate
+(``test_rate``, block means). Surrogates circularly shift feature :math:`f` of the second
+demonstration of each pair by a random lag in :math:`[0.1\,n, 0.9\,n]` — which keeps its
+amplitude distribution and autocorrelation but breaks its timing — and go through *the same*
+DTW alignment, so the null includes what alignment alone adds to a correlation [2]_. From
+:math:`B` surrogate statistics with mean :math:`\mu_f` and standard deviation :math:`\sigma_f`,
+the one-sided p-value is taken from the normal tail,
+:math:`p_f = 1 - \Phi((C_f - \mu_f)/\sigma_f)` (a mean of :math:`N` correlations is close to
+normal; the empirical :math:`(1 + \#\{C^{(b)}_f \ge C_f\})/(B + 1)` is reported too), and the
+features kept are those the Benjamini–Hochberg procedure [3]_ rejects at false discovery rate
+:math:`q`: with sorted p-values :math:`p_{(1)} \le \dots \le p_{(m)}`, every :math:`f` with
+:math:`p_f \le p_{(k^*)}`, :math:`k^* = \max\{k : p_{(k)} \le k q / m\}`.
+
+References
+----------
+.. [1] "Task learning through teleoperation" (this project's paper, ../shared/paper), sec. III-B.
+.. [2] T. Schreiber and A. Schmitz, "Surrogate time series", Physica D 142, 2000.
+.. [3] Y. Benjamini and Y. Hochberg, "Controlling the false discovery rate", J. R. Stat. Soc. B
+   57(1), 1995.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from lfd_ros.core.demo import Demonstration
+from lfd_ros.core.dtw import dtw_batch
+from lfd_ros.core.errors import ScoringError
+from lfd_ros.core.scoring import FeatureScores, aligned_correlation
+
+SELECTIONS = ('threshold', 'permutation')
+DEFAULT_T = 0.9
+DEFAULT_Q = 0.05
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Selected features, best first, and how they were chosen."""
+
+    method: str
+    threshold: float  # T for "threshold", q for "permutation"
+    features: tuple[str, ...]
+    score: str = 'weighted'
+    p_values: np.ndarray | None = None       # permutation: per feature (scores order)
+    p_empirical: np.ndarray | None = None
+    statistic: np.ndarray | None = None      # permutation: observed ring correlation
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.features
+
+
+def threshold_selection(scores: FeatureScores, *, threshold: float = DEFAULT_T,
+                        score: str = 'weighted') -> Selection:
+    """The paper's rule: best feature plus those scoring at least ``threshold`` x the best."""
+    if not 0.0 < threshold <= 1.0:
+        msg = f'threshold T must be in (0, 1], got {threshold}'
+        raise ScoringError(msg)
+    values = scores.values(score)
+    order = scores.ranking(score)
+    best = float(values[order[0]])
+    chosen = [int(order[0])]
+    if best > 0:
+        chosen += [int(k) for k in order[1:] if values[k] >= threshold * best]
+    return Selection(method='threshold', threshold=float(threshold),
+                     features=tuple(scores.feature_names[k] for k in chosen), score=score)
+
+
+def benjamini_hochberg(p: np.ndarray, q: float) -> np.ndarray:
+    """Boolean mask of the hypotheses rejected at false discovery rate ``q``."""
+    p = np.asarray(p, dtype=float)
+    m = len(p)
+    if m == 0:
+        return np.zeros(0, dtype=bool)
+    order = np.argsort(p, kind='stable')
+    below = p[order] <= q * np.arange(1, m + 1) / m
+    reject = np.zeros(m, dtype=bool)
+    if below.any():
+        kmax = int(np.flatnonzero(below).max())
+        reject[order[:kmax + 1]] = True
+    return reject
+
+
+def _decimate(x: np.ndarray, factor: int) -> np.ndarray:
+    """Block means of ``factor`` samples along the first axis (``(n, d)``)."""
+    if factor <= 1:
+        return x
+    n = (len(x) // factor) * factor
+    if n == 0:
+        return x[:1]
+    return x[:n].reshape(n // factor, factor, -1).mean(axis=1)
+
+
+def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration], *,
+                          q: float = DEFAULT_Q, n_surrogates: int = 20,
+                          test_rate: float = 10.0, band: float | int | None = 0.1,
+                          seed: int | np.random.Generator | None = 0,
+                          backend: str = 'numpy', score: str = 'weighted') -> Selection:
+    """Surrogate test with Benjamini–Hochberg FDR control (module docstring).
+
+    ``demos`` are the (normalized) demonstrations that were scored, in the same order.
+    """
+    if not 0.0 < q < 1.0:
+        msg = f'FDR level q must be in (0, 1), got {q}'
+        raise ScoringError(msg)
+    if n_surrogates < 2:
+        msg = f'n_surrogates must be >= 2, got {n_surrogates}'
+        raise ScoringError(msg)
+    if len(demos) < 2:
+        msg = f'{len(demos)} demonstration(s): the permutation test needs at least 2'
+        raise ScoringError(msg)
+    rng = np.random.default_rng(seed)
+    names = scores.feature_names
+    d = len(names)
+    series = []
+    for demo in demos:
+        x = demo.features if demo.feature_names == names else demo.select(names).features
+        factor = max(1, int(round(demo.rate / test_rate))) if demo.rate > 0 else 1
+        series.append(np.ascontiguousarray(_decimate(x, factor).T))  # (d, n)
+    short = [demo.name for demo, s in zip(demos, series) if s.shape[1] < 10]
+    if short:
+        msg = (f'demonstration(s) {short} have fewer than 10 samples at {test_rate:g} Hz: '
+               'too short for the permutation test')
+        raise ScoringError(msg)
+    n = len(series)
+    pairs = [(0, 1)] if n == 2 else [(a, (a + 1) % n) for a in range(n)]
+    B = int(n_surrogates)
+    observed = np.zeros(d)
+    null = np.zeros((d, B))
+    for a, b in pairs:
+        xa, xb = series[a], series[b]
+        res = dtw_batch(xa, xb, band=band, backend=backend)
+        r, _ = aligned_correlation(xa, xb, res)
+        observed += r / len(pairs)
+        m = xb.shape[1]
+        shifts = rng.integers(max(1, int(0.1 * m)), max(2, int(0.9 * m) + 1), size=(d, B))
+        cols = (np.arange(m)[None, None, :] - shifts[:, :, None]) % m  # roll by shift
+        surr = np.take_along_axis(np.repeat(xb[:, None, :], B, axis=1), cols, axis=2)
+        big_a = np.repeat(xa[:, None, :], B, axis=1).reshape(d * B, -1)
+        big_b = surr.reshape(d * B, m)
+        res_s = dtw_batch(big_a, big_b, band=band, backend=backend)
+        rs, _ = aligned_correlation(big_a, big_b, res_s)
+        null += rs.reshape(d, B) / len(pairs)
+    mu = null.mean(axis=1)
+    sd = null.std(axis=1, ddof=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        z = (observed - mu) / sd
+    p = np.where(sd > 1e-12, stats.norm.sf(z), np.where(observed > mu + 1e-12, 0.0, 1.0))
+    p = np.where(scores.constant, 1.0, p)
+    p_emp = (1.0 + (null >= observed[:, None]).sum(axis=1)) / (B + 1.0)
+    reject = benjamini_hochberg(p, q) & ~scores.constant
+    values = scores.values(score)
+    chosen = sorted(np.flatnonzero(reject), key=lambda k: (-values[k], names[k]))
+    return Selection(method='permutation', threshold=float(q),
+                     features=tuple(names[k] for k in chosen), score=score, p_values=p,
+                     p_empirical=p_emp, statistic=observed)
+
+
+def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None = None, *,
+                    method: str = 'threshold', threshold: float | None = None,
+                    seed: int | np.random.Generator | None = 0,
+                    score: str = 'weighted', **kwargs: object) -> Selection:
+    """Select by ``method`` (a key of :data:`SELECTIONS`); ``threshold`` is T or q (None:
+    0.9 or 0.05)."""
+    if method == 'threshold':
+        return threshold_selection(scores, threshold=DEFAULT_T if not threshold else threshold,
+                                   score=score)
+    if method == 'permutation':
+        if demos is None:
+            msg = 'the permutation selection needs the demonstrations'
+            raise ScoringError(msg)
+        return permutation_selection(scores, demos, q=DEFAULT_Q if not threshold else threshold,
+                                     seed=seed, score=score, **kwargs)  # type: ignore[arg-type]
+    msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
+    raise ValueError(msg)
