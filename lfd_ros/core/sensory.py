@@ -1,0 +1,153 @@
+"""Filtering changepoints with discrete sensory events (Sec. III-C of the paper).
+
+Events come from the gripper state (:func:`gripper_events`: the gripper closes or opens) and
+from the contact force (:func:`contact_events`: its norm rises above an onset threshold or
+falls below a release threshold, with hysteresis). :class:`SensoryFilter` then
+
+1. **moves** every changepoint within ``snap`` samples of an event onto that event (nearest);
+2. **adds** the events no changepoint explains (``add_unmatched``: a grasp or a release is a
+   phase change even when the signal model missed it);
+3. **confirms**: with ``require_confirmation``, drops changepoints that no event supports;
+4. **merges** changepoints closer than ``min_segment`` samples (an event-anchored one wins,
+   else the earlier), and drops those closer than ``min_segment`` to either end.
+
+All indices are sample indices; a changepoint is the first sample of a new segment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from lfd_ros.core.errors import SegmentationError
+
+EVENT_KINDS = ('gripper_close', 'gripper_open', 'contact_onset', 'contact_release')
+
+
+class SensoryEvent(NamedTuple):
+    """A discrete sensory event at sample ``index``; ``kind`` in :data:`EVENT_KINDS`."""
+
+    index: int
+    kind: str
+
+
+def _series(x: np.ndarray, what: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 1:
+        msg = f'{what} must be a 1-D series, got shape {a.shape}'
+        raise SegmentationError(msg)
+    return a
+
+
+def gripper_events(closure: np.ndarray, *, threshold: float = 0.5,
+                   closed_above: bool = True) -> list[SensoryEvent]:
+    """Gripper close/open events from a closure (or opening) series.
+
+    ``closure`` is thresholded at ``threshold``: closed where above it (``closed_above``) or
+    below it (an opening series: ``closed_above=False``). NaN samples keep the last state.
+    """
+    a = _series(closure, 'gripper series')
+    state: bool | None = None
+    out = []
+    for i, v in enumerate(a):
+        if not np.isfinite(v):
+            continue
+        closed = bool(v > threshold) if closed_above else bool(v < threshold)
+        if state is not None and closed != state:
+            out.append(SensoryEvent(i, 'gripper_close' if closed else 'gripper_open'))
+        state = closed
+    return out
+
+
+def contact_events(force: np.ndarray, *, onset: float = 2.0,
+                   release: float | None = None) -> list[SensoryEvent]:
+    """Contact onset/release from a force series (a norm, or ``(n, 3)`` vectors).
+
+    Onset when the norm rises above ``onset``; release when it falls below ``release``
+    (default ``onset / 2``: hysteresis, so noise at the threshold gives no chatter).
+    """
+    f = np.asarray(force, dtype=float)
+    if f.ndim == 2:
+        f = np.linalg.norm(f, axis=1)
+    f = _series(f, 'force series')
+    rel = onset / 2.0 if release is None else release
+    if rel > onset:
+        msg = f'contact release threshold {rel} is above the onset threshold {onset}'
+        raise SegmentationError(msg)
+    touching = False
+    out = []
+    for i, v in enumerate(f):
+        if not np.isfinite(v):
+            continue
+        if not touching and v > onset:
+            touching = True
+            if i:
+                out.append(SensoryEvent(i, 'contact_onset'))
+        elif touching and v < rel:
+            touching = False
+            out.append(SensoryEvent(i, 'contact_release'))
+    return out
+
+
+class SensoryFilter:
+    """Confirm, move and merge changepoints with sensory events (see the module docstring).
+
+    Args:
+        snap: a changepoint within this many samples of an event moves onto it.
+        min_segment: minimum segment length in samples (merging and end trimming).
+        add_unmatched: add events that no changepoint explains.
+        require_confirmation: keep only changepoints supported by an event.
+        kinds: event kinds to use (default: all).
+    """
+
+    def __init__(self, *, snap: int = 25, min_segment: int = 20, add_unmatched: bool = True,
+                 require_confirmation: bool = False,
+                 kinds: Sequence[str] = EVENT_KINDS) -> None:
+        bad = [k for k in kinds if k not in EVENT_KINDS]
+        if bad:
+            msg = f'unknown sensory event kinds {bad}; valid: {list(EVENT_KINDS)}'
+            raise ValueError(msg)
+        if snap < 0 or min_segment < 1:
+            msg = f'snap must be >= 0 and min_segment >= 1, got {snap}, {min_segment}'
+            raise SegmentationError(msg)
+        self.snap = snap
+        self.min_segment = min_segment
+        self.add_unmatched = add_unmatched
+        self.require_confirmation = require_confirmation
+        self.kinds = tuple(kinds)
+
+    def filter(self, changepoints: Iterable[int], events: Iterable[SensoryEvent],
+               n_samples: int) -> list[int]:
+        """The filtered, sorted changepoints."""
+        ev = sorted({int(e.index) for e in events if e.kind in self.kinds
+                     and 0 < e.index < n_samples})
+        cps = sorted({int(c) for c in changepoints if 0 < c < n_samples})
+        anchored: set[int] = set()
+        moved: list[int] = []
+        used: set[int] = set()
+        for c in cps:                                   # 1. move
+            near = [e for e in ev if abs(e - c) <= self.snap]
+            if near:
+                e = min(near, key=lambda v: (abs(v - c), v))
+                moved.append(e)
+                anchored.add(e)
+                used.add(e)
+            elif not self.require_confirmation:        # 3. confirm
+                moved.append(c)
+        if self.add_unmatched:                          # 2. add
+            for e in ev:
+                if e not in used:
+                    moved.append(e)
+                    anchored.add(e)
+        out: list[int] = []
+        for c in sorted(set(moved)):                    # 4. merge
+            if c < self.min_segment or n_samples - c < self.min_segment:
+                continue
+            if out and c - out[-1] < self.min_segment:
+                if c in anchored and out[-1] not in anchored:
+                    out[-1] = c
+                continue
+            out.append(c)
+        return out
