@@ -3,7 +3,7 @@
 The robot file is read as it is (JVRC1 is never copied or edited on disk); the base is welded to
 the world (its free joint removed, the base body placed at the config's pose) or left floating,
 extra sites from the robot config are added, and the scene is attached: a floor, a static table,
-a box-section stick on a free joint with friction tuned for a physical two-finger grasp, and a
+an upright box-section stick on a free joint with friction tuned for a physical two-finger grasp, and a
 mocap place target (visual only) that a reset can move without recompiling.
 """
 
@@ -46,7 +46,7 @@ class SceneConfig:
     table_height: float = 1.0
     table_center: tuple[float, float] = (0.45, -0.05)
     table_half_size: tuple[float, float] = (0.3, 0.45)
-    stick_half_size: tuple[float, float, float] = (0.12, 0.015, 0.015)
+    stick_half_size: tuple[float, float, float] = (0.02, 0.02, 0.10)
     stick_mass: float = 0.15
     stick_friction: tuple[float, float, float] = (1.2, 0.02, 0.001)
     object_pose: tuple[float, ...] | None = None
@@ -64,18 +64,18 @@ class SceneConfig:
 
     @property
     def rest_z(self) -> float:
-        """Height of the stick's centre when it lies on the table."""
+        """Height of the stick's centre when it stands on the table."""
         return self.table_height + self.stick_half_size[2]
 
     def rest_pose(self, x: float, y: float, yaw: float) -> tuple[float, ...]:
-        """Pose of the stick lying on the table at ``(x, y)`` with ``yaw``."""
+        """Pose of the stick standing on the table at ``(x, y)`` with ``yaw``."""
         return (float(x), float(y), self.rest_z, *yaw_quat(yaw))
 
     def object(self) -> tuple[float, ...]:
-        return self.object_pose or self.rest_pose(0.32, -0.22, 0.0)
+        return self.object_pose or self.rest_pose(0.35, -0.24, 0.0)
 
     def goal(self) -> tuple[float, ...]:
-        return self.goal_pose or self.rest_pose(0.32, -0.06, 0.0)
+        return self.goal_pose or self.rest_pose(0.35, -0.10, 0.0)
 
     def check_pose(self, pose: Sequence[float], what: str) -> tuple[float, ...]:
         """Validate a pose on the table; returns it with a unit quaternion."""
@@ -184,7 +184,7 @@ def build_spec(robot: RobotConfig, scene: SceneConfig) -> mujoco.MjSpec:
     target = world.add_body(name=GOAL_BODY, pos=list(goal[:3]), quat=list(goal[3:]), mocap=True)
     hs = scene.stick_half_size
     target.add_geom(name='goal_marker', type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=[hs[0], hs[1] + 0.01, 0.001], pos=[0, 0, -hs[2] + 0.001],
+                    size=[hs[0] + 0.01, hs[1] + 0.01, 0.001], pos=[0, 0, -hs[2] + 0.001],
                     rgba=[0.1, 0.8, 0.2, 0.4], contype=0, conaffinity=0)
     target.add_site(name='goal', size=[0.005, 0.005, 0.005])
     return spec

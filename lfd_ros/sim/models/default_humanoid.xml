@@ -56,15 +56,15 @@
                     <joint name="R_WRIST_Y" axis="0 0 1" range="-2.61799 2.61799" armature="0.124"/>
                     <site name="rh_force" size="0.01"/>
                     <geom name="R_palm" type="box" pos="0 0 -0.045" size="0.03 0.055 0.025" mass="0.4" rgba="0.6 0.6 0.65 1"/>
-                    <site name="rh_grasp" pos="0 0 -0.125" size="0.008" rgba="1 0 0 0.5" group="3"/>
+                    <site name="rh_grasp" pos="0 0 -0.11" size="0.008" rgba="1 0 0 0.5" group="3"/>
                     <!-- two fingers closing along the hand's y axis; the second follows the first (equality) -->
                     <body name="R_FINGER_A_S" pos="0 0.05 0">
                       <joint name="R_GRIPPER" type="slide" axis="0 -1 0" range="0 0.044" armature="0.05" damping="2"/>
-                      <geom name="R_finger_a" class="finger" pos="0 0 -0.105" size="0.012 0.006 0.035" mass="0.05"/>
+                      <geom name="R_finger_a" class="finger" pos="0 0 -0.105" size="0.02 0.006 0.035" mass="0.05"/>
                     </body>
                     <body name="R_FINGER_B_S" pos="0 -0.05 0">
                       <joint name="R_GRIPPER_MIMIC" type="slide" axis="0 1 0" range="0 0.044" armature="0.05" damping="2"/>
-                      <geom name="R_finger_b" class="finger" pos="0 0 -0.105" size="0.012 0.006 0.035" mass="0.05"/>
+                      <geom name="R_finger_b" class="finger" pos="0 0 -0.105" size="0.02 0.006 0.035" mass="0.05"/>
                     </body>
                   </body>
                 </body>
@@ -98,15 +98,15 @@
                     <joint name="L_WRIST_Y" axis="0 0 1" range="-2.61799 2.61799" armature="0.124"/>
                     <site name="lh_force" size="0.01"/>
                     <geom name="L_palm" type="box" pos="0 0 -0.045" size="0.03 0.055 0.025" mass="0.4" rgba="0.6 0.6 0.65 1"/>
-                    <site name="lh_grasp" pos="0 0 -0.125" size="0.008" rgba="1 0 0 0.5" group="3"/>
+                    <site name="lh_grasp" pos="0 0 -0.11" size="0.008" rgba="1 0 0 0.5" group="3"/>
                     <!-- two fingers closing along the hand's y axis; the second follows the first (equality) -->
                     <body name="L_FINGER_A_S" pos="0 0.05 0">
                       <joint name="L_GRIPPER" type="slide" axis="0 -1 0" range="0 0.044" armature="0.05" damping="2"/>
-                      <geom name="L_finger_a" class="finger" pos="0 0 -0.105" size="0.012 0.006 0.035" mass="0.05"/>
+                      <geom name="L_finger_a" class="finger" pos="0 0 -0.105" size="0.02 0.006 0.035" mass="0.05"/>
                     </body>
                     <body name="L_FINGER_B_S" pos="0 -0.05 0">
                       <joint name="L_GRIPPER_MIMIC" type="slide" axis="0 1 0" range="0 0.044" armature="0.05" damping="2"/>
-                      <geom name="L_finger_b" class="finger" pos="0 0 -0.105" size="0.012 0.006 0.035" mass="0.05"/>
+                      <geom name="L_finger_b" class="finger" pos="0 0 -0.105" size="0.02 0.006 0.035" mass="0.05"/>
                     </body>
                   </body>
                 </body>

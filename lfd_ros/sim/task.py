@@ -1,0 +1,167 @@
+"""The stick-grasp task: its phases, its configurations (3 x 3 grid or seeded random) and its
+success criterion.
+
+Success (issue 3): the stick was lifted at least 5 cm during transport, then set down within 3 cm
+of the goal and released there, not dropped on the way. "Set down" means standing on the table
+again (its centre within 2 cm of the resting height); "released" means no finger touches it at the
+end; "dropped" means the fingers lost it, or it fell back near the table, between lift and place.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lfd_ros.sim.errors import DemonstrationError
+from lfd_ros.sim.scene import SceneConfig, quat_yaw
+
+TASK = 'stick_grasp'
+PHASES = ('approach', 'pre_grasp', 'grasp', 'lift', 'transport', 'place', 'release', 'retreat')
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """One demonstration's configuration: stick and goal poses, and its variation seed."""
+
+    demo_id: str
+    object_pose: tuple[float, ...]
+    goal_pose: tuple[float, ...]
+    seed: int
+
+    def parameters(self) -> dict[str, list[float]]:
+        return {'object_pose': list(self.object_pose), 'goal_pose': list(self.goal_pose)}
+
+
+@dataclass(frozen=True)
+class ConfigRanges:
+    """Where configurations are drawn: stick x, y (m) and yaw (rad); goal offset from the stick."""
+
+    x: tuple[float, float] = (0.31, 0.39)
+    y: tuple[float, float] = (-0.32, -0.18)
+    yaw: tuple[float, float] = (-0.5, 0.5)
+    goal_dx: tuple[float, float] = (-0.04, 0.04)
+    goal_dy: tuple[float, float] = (0.12, 0.17)
+    goal_yaw: tuple[float, float] = (-0.4, 0.4)
+
+
+def default_configs(scene: SceneConfig, count: int = 9, *, ranges: ConfigRanges | None = None,
+                    seed: int = 0) -> list[TaskConfig]:
+    """``count`` configurations; the first 9 on a 3 x 3 grid of stick positions (varied yaw),
+    each with a place goal; beyond 9, seeded random ones (:func:`random_configs`)."""
+    if count < 1:
+        msg = f'count must be >= 1, got {count}'
+        raise DemonstrationError(msg)
+    r = ranges or ConfigRanges()
+    xs = np.linspace(*r.x, 3)
+    ys = np.linspace(*r.y, 3)
+    yaws = np.linspace(*r.yaw, 3)
+    dxs = np.linspace(*r.goal_dx, 3)
+    goal_yaws = np.linspace(*r.goal_yaw, 3)
+    out: list[TaskConfig] = []
+    for i in range(min(count, 9)):
+        a, b = divmod(i, 3)
+        yaw = yaws[(a + b) % 3]
+        gx = xs[a] + dxs[(a + 2 * b) % 3]
+        gy = ys[b] + (r.goal_dy[0] + r.goal_dy[1]) / 2
+        out.append(TaskConfig(
+            demo_id=f'demo_{i:03d}',
+            object_pose=scene.rest_pose(xs[a], ys[b], yaw),
+            goal_pose=scene.rest_pose(gx, gy, goal_yaws[(2 * a + b) % 3]),
+            seed=seed * 1000 + i))
+    if count > 9:
+        out += random_configs(scene, count - 9, ranges=r, seed=seed + 1, start=9)
+    return out
+
+
+def random_configs(scene: SceneConfig, count: int, *, ranges: ConfigRanges | None = None,
+                   seed: int = 0, start: int = 0) -> list[TaskConfig]:
+    """``count`` seeded random configurations inside ``ranges``."""
+    r = ranges or ConfigRanges()
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(start, start + count):
+        x, y = rng.uniform(*r.x), rng.uniform(*r.y)
+        yaw = rng.uniform(*r.yaw)
+        gx, gy = x + rng.uniform(*r.goal_dx), y + rng.uniform(*r.goal_dy)
+        out.append(TaskConfig(f'demo_{i:03d}', scene.rest_pose(x, y, yaw),
+                              scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
+                              int(rng.integers(0, 2 ** 31 - 1))))
+    return out
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Outcome of one demonstration (fields of lfd_msgs/DemoOutcome)."""
+
+    success: bool
+    message: str
+    max_lift: float
+    place_error: float
+    dropped: bool = False
+    final_pose: tuple[float, ...] = ()
+
+    def as_dict(self) -> dict[str, object]:
+        return {'success': self.success, 'message': self.message, 'max_lift': self.max_lift,
+                'place_error': self.place_error, 'dropped': self.dropped,
+                'final_pose': list(self.final_pose)}
+
+
+@dataclass
+class OutcomeMonitor:
+    """Watches a demonstration and judges it (module docstring for the criterion)."""
+
+    object_start: Sequence[float]
+    goal: Sequence[float]
+    rest_z: float
+    lift_threshold: float = 0.05
+    place_tolerance: float = 0.03
+    max_lift_: float = 0.0
+    lifted_: bool = False
+    dropped_: bool = False
+    drop_reason_: str = ''
+    _phase_seen: set[str] = field(default_factory=set)
+
+    def update(self, phase: str, object_pose: Sequence[float], fingers_touching: int) -> None:
+        """Feed one observation: the current phase, the stick pose and how many fingers touch."""
+        self._phase_seen.add(phase)
+        lift = float(object_pose[2]) - float(self.object_start[2])
+        if phase in ('lift', 'transport'):
+            self.max_lift_ = max(self.max_lift_, lift)
+        if phase == 'transport':
+            if lift >= self.lift_threshold:
+                self.lifted_ = True
+            if not self.dropped_ and (fingers_touching == 0 or
+                                      (self.max_lift_ > 0.02 and lift < 0.01)):
+                self.dropped_ = True
+                self.drop_reason_ = ('the fingers lost the stick during transport'
+                                     if fingers_touching == 0 else
+                                     'the stick fell back during transport')
+
+    def result(self, object_pose: Sequence[float], fingers_touching: int) -> Outcome:
+        """Judge the demonstration from the final stick pose and finger contacts."""
+        pose = tuple(float(v) for v in object_pose)
+        err = math.dist(pose[:2], tuple(self.goal[:2]))
+        standing = abs(pose[2] - self.rest_z) < 0.02
+        if 'transport' not in self._phase_seen:
+            ok, msg = False, 'the demonstration stopped before transport'
+        elif self.dropped_:
+            ok, msg = False, self.drop_reason_
+        elif not self.lifted_:
+            ok, msg = False, (f'the stick was lifted only {self.max_lift_ * 100:.1f} cm during '
+                              f'transport (needs {self.lift_threshold * 100:.0f} cm)')
+        elif not standing:
+            ok, msg = False, (f'the stick is not standing on the table at the end (centre at '
+                              f'{pose[2]:.3f} m, resting height {self.rest_z:.3f} m)')
+        elif err > self.place_tolerance:
+            ok, msg = False, (f'the stick was set down {err * 100:.1f} cm from the goal '
+                              f'(tolerance {self.place_tolerance * 100:.0f} cm)')
+        elif fingers_touching > 0:
+            ok, msg = False, 'the stick was not released'
+        else:
+            ok, msg = True, (f'lifted {self.max_lift_ * 100:.1f} cm, placed '
+                             f'{err * 100:.1f} cm from the goal (yaw '
+                             f'{math.degrees(quat_yaw(pose[3:])):.0f} deg)')
+        return Outcome(ok, msg, self.max_lift_, err, self.dropped_, pose)

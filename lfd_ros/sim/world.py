@@ -1,0 +1,338 @@
+r"""The simulated world: a robot in the stick-grasp scene under joint PD + gravity compensation.
+
+Every physics step (1 kHz) each actuated joint gets the torque
+
+.. math::
+
+    \tau = K_p (q^* - q) + K_d (\dot q^* - \dot q) + b(q, \dot q)
+
+where :math:`b` is MuJoCo's bias force ``qfrc_bias`` (gravity, Coriolis and centrifugal terms,
+Eq. (1) of [1]_), so that a robot at rest holds any pose with zero tracking error. Commands
+:math:`q^*, \dot q^*` come, in increasing priority, from the gripper commands (ramped), the
+Cartesian teleoperation (:mod:`lfd_ros.sim.teleop`), and the running joint trajectory
+(:mod:`lfd_ros.sim.trajectory`); joints nobody commands hold their position.
+
+References
+----------
+.. [1] E. Todorov, T. Erez and Y. Tassa, "MuJoCo: A physics engine for model-based control",
+   IROS 2012.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from lfd_ros.core.kinematics import IKResult, Kinematics
+from lfd_ros.sim import scene as scene_mod
+from lfd_ros.sim.errors import SimError
+from lfd_ros.sim.physics import Physics
+from lfd_ros.sim.robots import RobotConfig, load_robot
+from lfd_ros.sim.scene import SceneConfig
+from lfd_ros.sim.teleop import CartesianTeleop
+from lfd_ros.sim.trajectory import JointTrajectory, TrajectoryController
+
+
+@dataclass(frozen=True)
+class GripperReading:
+    hand: str
+    opening: float
+    command: float
+    in_contact: bool
+    grip_force: float
+    contact_fingers: int
+
+
+class SimWorld:
+    """Robot + scene + controllers, stepped at the model's timestep (1 ms).
+
+    ``robot`` is a :class:`RobotConfig` or a robot name; ``scene`` a :class:`SceneConfig`
+    (default: the robot config's scene). Reads: :meth:`joint_state`, :meth:`wrench`,
+    :meth:`imu`, :meth:`hand_pose`, :meth:`hand_twist`, :meth:`gripper`, :meth:`object_pose`,
+    :meth:`goal_pose`. Commands: :meth:`set_hand_target`, :meth:`set_gripper`,
+    :meth:`set_trajectory`, :meth:`set_joint_targets`.
+    """
+
+    def __init__(self, robot: RobotConfig | str = 'default', scene: SceneConfig | None = None,
+                 *, gripper_rate: float = 2.0, jvrc1_dir: str | None = None) -> None:
+        cfg = load_robot(robot, jvrc1_dir=jvrc1_dir) if isinstance(robot, str) else robot
+        self.scene = scene if scene is not None else scene_mod.scene_config(cfg)
+        model = scene_mod.build_model(cfg, self.scene)
+        self.physics = Physics(model)
+        self.kin = Kinematics.from_mjcf(scene_mod.robot_xml(cfg), ee_frames=cfg.ee_site,
+                                        base_pose=cfg.base_pose)
+        self.joint_names = list(self.kin.joint_names)
+        self.robot = cfg.with_gains_from_model(self.joint_names)
+        m = model
+        jid = [self.physics.joint_id(n) for n in self.joint_names]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jid], dtype=int)
+        self._dadr = np.array([m.jnt_dofadr[j] for j in jid], dtype=int)
+        index = {n: i for i, n in enumerate(self.joint_names)}
+        act_joint, gear, lo, hi = [], [], [], []
+        for a in range(m.nu):
+            if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+                continue
+            name = m.joint(int(m.actuator_trnid[a, 0])).name
+            if name not in index:
+                continue
+            act_joint.append(index[name])
+            gear.append(m.actuator_gear[a, 0])
+            limited = bool(m.actuator_ctrllimited[a])
+            lo.append(m.actuator_ctrlrange[a, 0] if limited else -np.inf)
+            hi.append(m.actuator_ctrlrange[a, 1] if limited else np.inf)
+        self._act_ids = np.array([a for a in range(m.nu)
+                                  if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+                                  and m.joint(int(m.actuator_trnid[a, 0])).name in index])
+        self._act = np.array(act_joint, dtype=int)
+        self._gear = np.array(gear)
+        self._ctrl_lo, self._ctrl_hi = np.array(lo), np.array(hi)
+        self.actuated = [self.joint_names[i] for i in self._act]
+        gains = np.array([self.robot.gain(n) for n in self.actuated])
+        self._kp, self._kd = gains[:, 0], gains[:, 1]
+        self._act_qadr, self._act_dadr = self._qadr[self._act], self._dadr[self._act]
+        self.trajectory = TrajectoryController(self.actuated)
+        self.teleop = CartesianTeleop(self.kin, self.robot.arms)
+        self.gripper_rate = float(gripper_rate)
+        self._grip_idx = {h: index[g.joint] for h, g in self.robot.grippers.items()}
+        self._grip_cmd = {h: 0.0 for h in self.robot.grippers}
+        self._grip_goal = {h: 0.0 for h in self.robot.grippers}
+        self._finger_geoms = {h: self._geoms_of(g.fingers) for h, g in self.robot.grippers.items()}
+        robot_bodies = {int(m.jnt_bodyid[j]) for j in jid} | {self.physics.body_id(cfg.base_body)}
+        self._robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in
+                             _subtree(m, robot_bodies)}
+        self._stick_geom = self.physics.geom_id(scene_mod.STICK_GEOM)
+        self._stick_qadr = int(m.jnt_qposadr[self.physics.joint_id(scene_mod.STICK_JOINT)])
+        self._stick_dadr = int(m.jnt_dofadr[self.physics.joint_id(scene_mod.STICK_JOINT)])
+        self._goal_mocap = int(m.body_mocapid[self.physics.body_id(scene_mod.GOAL_BODY)])
+        self._root_qadr = None
+        if cfg.floating:
+            self._root_qadr = int(m.jnt_qposadr[self.physics.joint_id('root')])
+        self.q_cmd = np.zeros(len(self.joint_names))
+        self.qd_cmd = np.zeros(len(self.joint_names))
+        self.paused = False
+        self.reset()
+
+    # -------------------------------------------------------------- set-up
+    def _geoms_of(self, bodies: Sequence[str]) -> frozenset[int]:
+        m = self.physics.model
+        ids = {self.physics.body_id(b) for b in bodies}
+        return frozenset(g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in ids)
+
+    def home(self) -> np.ndarray:
+        """Home configuration (config ``home``, 0 elsewhere, clipped to the limits)."""
+        q = np.zeros(len(self.joint_names))
+        for name, value in self.robot.home.items():
+            if name in self.joint_names:
+                q[self.joint_names.index(name)] = value
+        for hand, g in self.robot.grippers.items():
+            q[self._grip_idx[hand]] = g.open
+        return np.clip(q, np.where(np.isfinite(self.kin.lower), self.kin.lower, -1e9),
+                       np.where(np.isfinite(self.kin.upper), self.kin.upper, 1e9))
+
+    def reset(self, *, object_pose: Sequence[float] | None = None,
+              goal_pose: Sequence[float] | None = None,
+              q: Sequence[float] | None = None) -> None:
+        """Robot at home (or ``q``), stick and goal at the given poses (default: the scene's)."""
+        obj = self.scene.check_pose(object_pose if object_pose is not None
+                                    else self.scene.object(), 'object pose')
+        goal = self.scene.check_pose(goal_pose if goal_pose is not None
+                                     else self.scene.goal(), 'goal pose')
+        q0 = self.home() if q is None else np.asarray(q, dtype=float)
+        if q0.shape != (len(self.joint_names),):
+            msg = f'q has {q0.shape[0]} values, the robot has {len(self.joint_names)} joints'
+            raise SimError(msg)
+        with self.physics.reset_context() as ph:
+            d = ph.data
+            if self._root_qadr is not None:
+                d.qpos[self._root_qadr:self._root_qadr + 7] = self.robot.base_pose
+            d.qpos[self._qadr] = q0
+            d.qpos[self._stick_qadr:self._stick_qadr + 7] = obj
+            d.mocap_pos[self._goal_mocap] = goal[:3]
+            d.mocap_quat[self._goal_mocap] = goal[3:]
+        self.object_start = obj
+        self.goal = goal
+        self.q_cmd = q0.copy()
+        self.qd_cmd = np.zeros_like(q0)
+        self.trajectory.cancel()
+        self.teleop.reset()
+        for hand, g in self.robot.grippers.items():
+            c = 0.0 if abs(g.closed - g.open) < 1e-12 else \
+                float(np.clip((q0[self._grip_idx[hand]] - g.open) / (g.closed - g.open), 0, 1))
+            self._grip_cmd[hand] = self._grip_goal[hand] = c
+
+    # ------------------------------------------------------------ commands
+    @property
+    def time(self) -> float:
+        return self.physics.time
+
+    def set_gripper(self, hand: str, command: float) -> None:
+        """Gripper command 0 (open) .. 1 (closed); the finger target ramps at ``gripper_rate``."""
+        if hand not in self._grip_goal:
+            msg = f'unknown hand {hand!r}; valid: {sorted(self._grip_goal)}'
+            raise SimError(msg)
+        if not np.isfinite(command):
+            msg = f'gripper command must be finite, got {command}'
+            raise SimError(msg)
+        self._grip_goal[hand] = float(np.clip(command, 0.0, 1.0))
+
+    def set_hand_target(self, hand: str, pos: Sequence[float],
+                        quat_wxyz: Sequence[float] | None = None) -> IKResult:
+        """Cartesian target of ``hand``'s end-effector site (world frame), solved by IK."""
+        if hand not in self.robot.arms:
+            msg = f'unknown hand {hand!r}; valid: {sorted(self.robot.arms)}'
+            raise SimError(msg)
+        return self.teleop.set_target(hand, pos, quat_wxyz, self.time, self.q_cmd)
+
+    def set_trajectory(self, traj: JointTrajectory) -> str:
+        """Run ``traj`` (JointTrajectoryController semantics); TrajectoryError if invalid."""
+        kind = self.trajectory.set(traj, self.time, self.q_cmd[self._act], self.qd_cmd[self._act])
+        self.teleop.release(traj.joint_names)
+        for hand, g in self.robot.grippers.items():
+            if g.joint in traj.joint_names:
+                self._grip_goal[hand] = self._grip_cmd[hand] = float('nan')
+        return kind
+
+    def set_joint_targets(self, targets: dict[str, float]) -> None:
+        """Hold the named joints at fixed targets (a step command)."""
+        for name, value in targets.items():
+            if name not in self.joint_names:
+                msg = f'unknown joint {name!r}'
+                raise SimError(msg)
+            self.q_cmd[self.joint_names.index(name)] = float(value)
+            self.qd_cmd[self.joint_names.index(name)] = 0.0
+        self.teleop.release(list(targets))
+
+    # -------------------------------------------------------------- stepping
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` control+physics steps (PhysicsError on divergence)."""
+        ph = self.physics
+        d = ph.data
+        dt = ph.timestep
+        for _ in range(n):
+            now = d.time
+            for hand, g in self.robot.grippers.items():
+                goal = self._grip_goal[hand]
+                if goal != goal:        # NaN: the gripper joint follows a trajectory
+                    continue
+                cur = self._grip_cmd[hand]
+                step = self.gripper_rate * dt
+                cur = min(goal, cur + step) if goal > cur else max(goal, cur - step)
+                self._grip_cmd[hand] = cur
+                self.q_cmd[self._grip_idx[hand]] = g.target(cur)
+                self.qd_cmd[self._grip_idx[hand]] = 0.0
+            self.teleop.sample(now, self.q_cmd, self.qd_cmd)
+            sample = self.trajectory.sample(now)
+            if sample is not None:
+                idx, p, v, _ = sample
+                self.q_cmd[self._act[idx]] = p
+                self.qd_cmd[self._act[idx]] = v
+            q = d.qpos[self._act_qadr]
+            qd = d.qvel[self._act_dadr]
+            tau = (self._kp * (self.q_cmd[self._act] - q) + self._kd * (self.qd_cmd[self._act] - qd)
+                   + d.qfrc_bias[self._act_dadr])
+            d.ctrl[self._act_ids] = np.clip(tau / self._gear, self._ctrl_lo, self._ctrl_hi)
+            mujoco.mj_step(ph.model, d)
+        ph.check()
+
+    # ----------------------------------------------------------------- reads
+    def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Names, positions, velocities and efforts (actuator torques) of every robot joint."""
+        d = self.physics.data
+        return (self.joint_names, d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy(),
+                d.qfrc_actuator[self._dadr].copy())
+
+    def wrench(self, sensor: str) -> tuple[np.ndarray, np.ndarray]:
+        """Force and torque of a config wrench sensor, in its site frame."""
+        s = self.robot.wrench_sensors[sensor]
+        return self.physics.sensor(s.force), self.physics.sensor(s.torque)
+
+    def imu(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """IMU orientation ``[w, x, y, z]``, angular velocity and linear acceleration."""
+        imu = self.robot.imu
+        if imu is None:
+            msg = f'robot {self.robot.name!r} has no IMU'
+            raise SimError(msg)
+        _, quat = self.physics.site_pose(imu.site)
+        return quat, self.physics.sensor(imu.gyro), self.physics.sensor(imu.accelerometer)
+
+    def hand_pose(self, hand: str) -> tuple[np.ndarray, np.ndarray]:
+        return self.physics.site_pose(self.robot.ee_site[hand])
+
+    def hand_twist(self, hand: str) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame linear and angular velocity of the hand's site."""
+        return self.physics.site_velocity(self.robot.ee_site[hand])
+
+    def gripper(self, hand: str) -> GripperReading:
+        """Opening (m), command, contact with a scene object and grip force (N) of a gripper."""
+        g = self.robot.grippers[hand]
+        ph = self.physics
+        a = ph.data.xpos[ph.body_id(g.opening_bodies[0])]
+        b = ph.data.xpos[ph.body_id(g.opening_bodies[1])]
+        opening = float(np.linalg.norm(a - b)) - g.opening_offset
+        force, fingers = self._finger_contacts(hand)
+        cmd = self._grip_goal[hand]
+        return GripperReading(hand, opening, float(cmd) if cmd == cmd else float('nan'),
+                              fingers > 0, force, fingers)
+
+    def _finger_contacts(self, hand: str) -> tuple[float, int]:
+        """Total normal force of finger contacts on non-robot geoms, and how many fingers touch."""
+        m, d = self.physics.model, self.physics.data
+        geoms = self._finger_geoms[hand]
+        total = 0.0
+        touching: set[int] = set()
+        wrench = np.empty(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in geoms and g2 not in self._robot_geoms:
+                finger = g1
+            elif g2 in geoms and g1 not in self._robot_geoms:
+                finger = g2
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            total += abs(float(wrench[0]))
+            touching.add(int(m.geom_bodyid[finger]))
+        return total, len(touching)
+
+    def object_pose(self) -> np.ndarray:
+        """The stick's pose ``[x, y, z, qw, qx, qy, qz]``."""
+        return self.physics.data.qpos[self._stick_qadr:self._stick_qadr + 7].copy()
+
+    def object_velocity(self) -> np.ndarray:
+        return self.physics.data.qvel[self._stick_dadr:self._stick_dadr + 6].copy()
+
+    def goal_pose(self) -> np.ndarray:
+        d = self.physics.data
+        return np.concatenate([d.mocap_pos[self._goal_mocap], d.mocap_quat[self._goal_mocap]])
+
+    def stick_touches_table(self) -> bool:
+        m, d = self.physics.model, self.physics.data
+        table = self.physics.geom_id(scene_mod.TABLE_GEOM)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if {int(c.geom1), int(c.geom2)} == {table, self._stick_geom}:
+                return True
+        del m
+        return False
+
+    def describe(self) -> dict[str, Any]:
+        return {'robot': self.robot.name, 'joints': len(self.joint_names),
+                'actuated': len(self.actuated), 'timestep': self.physics.timestep}
+
+
+def _subtree(m: mujoco.MjModel, roots: set[int]) -> set[int]:
+    """Bodies in the subtrees of ``roots``."""
+    out = set(roots)
+    changed = True
+    while changed:
+        changed = False
+        for b in range(m.nbody):
+            if b not in out and int(m.body_parentid[b]) in out and b != 0:
+                out.add(b)
+                changed = True
+    return out
