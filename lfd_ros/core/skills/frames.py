@@ -1,0 +1,77 @@
+"""Poses ``[x, y, z, qw, qx, qy, qz]`` and task frames (world, object, goal)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lfd_ros.core.dmp import quaternion as quat
+from lfd_ros.core.skills.errors import SkillError
+
+FloatArray = NDArray[np.float64]
+FRAMES = ('world', 'object', 'goal')
+IDENTITY = np.array([0.0, 0, 0, 1, 0, 0, 0])
+
+
+def rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
+    v = np.asarray(v, dtype=float)
+    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
+    return quat.multiply(quat.multiply(q, qv), quat.conjugate(q))[..., 1:]
+
+
+def compose(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """Pose ``a * b`` (b expressed in a's frame -> world)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.concatenate([a[..., :3] + rotate(a[..., 3:], b[..., :3]),
+                           quat.normalize(quat.multiply(a[..., 3:], b[..., 3:]))], axis=-1)
+
+
+def inverse(a: ArrayLike) -> FloatArray:
+    a = np.asarray(a, dtype=float)
+    qi = quat.conjugate(a[..., 3:])
+    return np.concatenate([-rotate(qi, a[..., :3]), qi], axis=-1)
+
+
+def relative(frame: ArrayLike, pose: ArrayLike) -> FloatArray:
+    """``pose`` expressed in ``frame``."""
+    return compose(inverse(frame), pose)
+
+
+def yaw(q: ArrayLike) -> float:
+    w, x, y, z = np.asarray(q, dtype=float)
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def yaw_quat(angle: float) -> FloatArray:
+    return np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
+
+
+def check_pose(name: str, pose: Any) -> FloatArray:
+    p = np.asarray(pose, dtype=float).reshape(-1)
+    if p.shape[0] != 7 or not np.all(np.isfinite(p)) or np.linalg.norm(p[3:]) < 1e-9:
+        msg = f'{name} must be 7 finite values x y z qw qx qy qz with a non-zero quaternion, ' \
+              f'got {np.asarray(pose).tolist()}'
+        raise SkillError(msg)
+    return np.concatenate([p[:3], p[3:] / np.linalg.norm(p[3:])])
+
+
+def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatArray:
+    """World pose of task frame ``frame`` for task ``parameters`` (object_pose, goal_pose)."""
+    if frame == 'world':
+        return IDENTITY.copy()
+    key = f'{frame}_pose'
+    if key not in parameters:
+        msg = f'task parameters lack {key!r} (needed by a skill in the {frame!r} frame)'
+        raise SkillError(msg)
+    return check_pose(key, parameters[key])
+
+
+def parameter_vector(parameters: Mapping[str, Sequence[float]]) -> FloatArray:
+    """Task parameters as a vector for regression: object x, y, yaw, goal x, y."""
+    obj = frame_pose('object', parameters)
+    goal = frame_pose('goal', parameters)
+    return np.array([obj[0], obj[1], yaw(obj[3:]), goal[0], goal[1]])

@@ -1,0 +1,133 @@
+r"""From segmented demonstrations to a :class:`~lfd_ros.core.skills.task.Task`.
+
+Each agreed segment gives one Cartesian skill of the grasping hand (position + orientation
+quaternion features) fitted over every demonstration (Eqs. (6)-(7) of [1]_ over all samples),
+plus one fit per demonstration for the regression of weights on task parameters. The skill's
+task frame is the one (world, object, goal) in which the segment's end pose varies least across
+demonstrations: the grasp follows the object, the place follows the goal. The gripper is a skill
+channel: its command (0 open .. 1 closed) at the start and the end of each segment.
+
+References
+----------
+.. [1] Task learning through teleoperation (the project's paper), Secs. II-B, III-D.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from lfd_ros.core.demo import Demonstration
+from lfd_ros.core.dmp import CartesianDMP
+from lfd_ros.core.dmp.cartesian import mean_quaternion
+from lfd_ros.core.dmp import quaternion as quat
+from lfd_ros.core.skills.errors import SkillError
+from lfd_ros.core.skills.frames import FRAMES, frame_pose, parameter_vector, relative
+from lfd_ros.core.skills.segments import match_segments
+from lfd_ros.core.skills.task import POSE_DIMENSIONS, Skill, Task
+
+POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
+                 'orientation_y', 'orientation_z')
+
+
+def hand_poses(demo: Demonstration, hand: str) -> np.ndarray:
+    names = [f'{hand}_hand/{f}' for f in POSE_FEATURES]
+    missing = [n for n in names if not demo.has(n)]
+    if missing:
+        msg = f'demonstration {demo.name!r} lacks hand pose features {missing}'
+        raise SkillError(msg)
+    return np.column_stack([demo.column(n) for n in names])
+
+
+def gripper_command(demos: Sequence[Demonstration], hand: str) -> list[np.ndarray]:
+    """Gripper command 0 (open) .. 1 (closed) per sample, from the opening feature."""
+    name = f'{hand}_hand/gripper_opening'
+    if not all(d.has(name) for d in demos):
+        return [np.zeros(d.n_samples) for d in demos]
+    cols = [d.column(name) for d in demos]
+    lo = min(float(c.min()) for c in cols)
+    hi = max(float(c.max()) for c in cols)
+    span = hi - lo if hi - lo > 1e-9 else 1.0
+    return [np.clip((hi - c) / span, 0.0, 1.0) for c in cols]
+
+
+def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
+               changepoints: Sequence[Sequence[int]] | None = None,
+               features: Sequence[str] = (), hand: str = 'right', n_basis: int = 30,
+               n_segments: int | None = None, phase_names: Sequence[str] | None = None,
+               min_samples: int = 10) -> Task:
+    """Learn a task from demonstrations and their changepoints.
+
+    Without ``changepoints`` the ground-truth phases of the demonstrations are used. Segments
+    are matched with :func:`~lfd_ros.core.skills.segments.match_segments` (DTW over
+    ``features``, default the hand pose).
+    """
+    if not demos:
+        msg = 'no demonstrations given'
+        raise SkillError(msg)
+    name = task or demos[0].task
+    poses = [hand_poses(d, hand) for d in demos]
+    for d in demos:
+        for key in ('object_pose', 'goal_pose'):
+            if key not in d.parameters:
+                msg = f'demonstration {d.name!r} has no {key!r} in its parameters'
+                raise SkillError(msg)
+    if changepoints is None:
+        if any(d.phases is None for d in demos):
+            msg = 'no changepoints given and the demonstrations have no ground-truth phases'
+            raise SkillError(msg)
+        changepoints = [d.phase_boundaries() for d in demos]
+        if phase_names is None:
+            phase_names = list(demos[0].phase_names)
+    feats = list(features) or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
+    bounds = match_segments(arrays, changepoints, n_segments=n_segments)
+    n_seg = len(bounds[0]) + 1
+    grips = gripper_command(demos, hand)
+    params = np.array([parameter_vector(d.parameters) for d in demos])
+    skills = []
+    for s in range(n_seg):
+        ts, ys, grip0, grip1 = [], [], [], []
+        for j, d in enumerate(demos):
+            edges = [0, *bounds[j], d.n_samples]
+            a, b = edges[s], edges[s + 1]
+            if b - a < min_samples:
+                msg = f'segment {s} of demonstration {d.name!r} has {b - a} samples, ' \
+                      f'need {min_samples}'
+                raise SkillError(msg)
+            ts.append(d.t[a:b] - d.t[a])
+            ys.append(poses[j][a:b])
+            grip0.append(grips[j][a])
+            grip1.append(grips[j][b - 1])
+        dmp = CartesianDMP(n_basis).fit(ts, ys)
+        demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_ for t, y in zip(ts, ys)])
+        frame, goal_rel = choose_frame([y[-1] for y in ys], [d.parameters for d in demos])
+        label = (phase_names[s] if phase_names is not None and len(phase_names) == n_seg
+                 else f'segment_{s}')
+        skills.append(Skill(
+            name=f'{name}/{s:02d}_{label}', task=name, index=s, space='cartesian',
+            dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
+            gripper_start=float(np.mean(grip0)), gripper_end=float(np.mean(grip1)),
+            weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
+            demo_weights=demo_w, demo_parameters=params, hand=hand))
+    return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(features),
+                n_demonstrations=len(demos), learned_at=time.time(),
+                templates=[np.column_stack([d.column(f) for f in feats]) for d in demos])
+
+
+def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[dict]
+                 ) -> tuple[str, np.ndarray]:
+    """Task frame in which the end poses vary least, and the mean end pose in it."""
+    best: tuple[float, str, np.ndarray] | None = None
+    for frame in FRAMES:
+        rel = np.array([relative(frame_pose(frame, p), e) for p, e in zip(parameters, ends)])
+        spread = float(np.mean(np.var(rel[:, :3], axis=0)))
+        if frame == 'world':
+            spread *= 1.0 + 1e-6  # ties go to a task frame
+        mean = np.concatenate([rel[:, :3].mean(axis=0), mean_quaternion(rel[:, 3:])])
+        if best is None or spread < best[0]:
+            best = (spread, frame, mean)
+    assert best is not None
+    return best[1], np.concatenate([best[2][:3], quat.normalize(best[2][3:])])

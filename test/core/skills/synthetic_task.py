@@ -1,0 +1,77 @@
+"""Synthetic stick-grasp-like demonstrations with known task frames (for the skills tests).
+
+The right hand starts at HOME, approaches the grasp pose GRASP_REL in the object frame, lifts
+by LIFT, transports to PLACE_REL in the goal frame, and retreats by RETREAT; the gripper closes
+during lift/transport. Each phase is a minimum-jerk motion with a demonstration-specific
+duration, so the phases and their boundaries are known exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lfd_ros.core.demo import Demonstration
+from lfd_ros.core.skills.frames import compose, yaw_quat
+
+PHASES = ('approach', 'lift', 'transport', 'retreat')
+HOME = np.array([0.2, -0.3, 0.9, 1.0, 0.0, 0.0, 0.0])
+GRASP_REL = np.array([0.0, 0.0, 0.05, 0.0, 1.0, 0.0, 0.0])   # above the stick, pointing down
+LIFT = np.array([0.0, 0.0, 0.15])
+PLACE_REL = np.array([0.0, 0.0, 0.06, 0.0, 1.0, 0.0, 0.0])
+RETREAT = np.array([-0.1, 0.0, 0.15])
+NAMES = tuple(f'right_hand/{n}' for n in ('position_x', 'position_y', 'position_z',
+                                           'orientation_w', 'orientation_x', 'orientation_y',
+                                           'orientation_z', 'gripper_opening'))
+
+
+def min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    from lfd_ros.core.dmp import quaternion as quat
+    s = np.linspace(0, 1, n)
+    mj = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    pos = a[:3] + (b[:3] - a[:3]) * mj[:, None]
+    qa, qb = a[3:], b[3:] if np.dot(a[3:], b[3:]) >= 0 else -b[3:]
+    r = quat.error(qb, qa)
+    q = quat.multiply(quat.exp(0.5 * r[None, :] * mj[:, None]), qa)
+    return np.hstack([pos, q])
+
+
+def demo(obj_xy: tuple[float, float], obj_yaw: float, goal_xy: tuple[float, float], *,
+         seed: int, name: str = 'd', rate: float = 100.0, task: str = 'stick_grasp'
+         ) -> Demonstration:
+    rng = np.random.default_rng(seed)
+    obj = np.concatenate([[obj_xy[0], obj_xy[1], 0.75], yaw_quat(obj_yaw)])
+    goal = np.concatenate([[goal_xy[0], goal_xy[1], 0.75], yaw_quat(0.0)])
+    grasp = compose(obj, GRASP_REL)
+    lifted = grasp.copy()
+    lifted[:3] += LIFT
+    place = compose(goal, PLACE_REL)
+    retreat = place.copy()
+    retreat[:3] += RETREAT
+    keys = [HOME, grasp, lifted, place, retreat]
+    durations = rng.uniform(0.8, 1.2, 4) * np.array([1.5, 0.8, 1.5, 0.8])
+    parts, phases, grip = [], [], []
+    for i in range(4):
+        n = int(round(durations[i] * rate))
+        seg = min_jerk(keys[i], keys[i + 1], n + 1)[:-1] if i < 3 else \
+            min_jerk(keys[i], keys[i + 1], n)
+        parts.append(seg)
+        phases.append(np.full(len(seg), i))
+        closed = i in (1, 2)
+        grip.append(np.full(len(seg), 0.0 if closed else 0.08))
+    poses = np.vstack(parts)
+    features = np.column_stack([poses, np.concatenate(grip)])
+    t = np.arange(len(poses)) / rate
+    return Demonstration(name=name, task=task, robot='default', t=t, features=features,
+                         feature_names=NAMES, phases=np.concatenate(phases),
+                         phase_names=PHASES,
+                         parameters={'object_pose': obj.tolist(), 'goal_pose': goal.tolist()})
+
+
+def grid_demos(n: int = 9, task: str = 'stick_grasp') -> list[Demonstration]:
+    out = []
+    for k in range(n):
+        i, j = divmod(k, 3)
+        out.append(demo((0.45 + 0.05 * i, -0.2 + 0.05 * j), 0.2 * (j - 1),
+                        (0.45 + 0.05 * j, 0.15 + 0.05 * i), seed=k, name=f'demo_{k}',
+                        task=task))
+    return out
