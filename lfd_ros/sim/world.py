@@ -150,12 +150,13 @@ class SimWorld:
             if self._root_qadr is not None:
                 d.qpos[self._root_qadr:self._root_qadr + 7] = self.robot.base_pose
             d.qpos[self._qadr] = q0
+            _apply_joint_equalities(ph.model, d)
             d.qpos[self._stick_qadr:self._stick_qadr + 7] = obj
             d.mocap_pos[self._goal_mocap] = goal[:3]
             d.mocap_quat[self._goal_mocap] = goal[3:]
         self.object_start = obj
         self.goal = goal
-        self.q_cmd = q0.copy()
+        self.q_cmd = self.physics.data.qpos[self._qadr].copy()
         self.qd_cmd = np.zeros_like(q0)
         self.trajectory.cancel()
         self.teleop.reset()
@@ -323,6 +324,21 @@ class SimWorld:
     def describe(self) -> dict[str, Any]:
         return {'robot': self.robot.name, 'joints': len(self.joint_names),
                 'actuated': len(self.actuated), 'timestep': self.physics.timestep}
+
+
+def _apply_joint_equalities(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """Set joints coupled by joint equalities (mimic fingers) to their polynomial value."""
+    for e in range(m.neq):
+        if m.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT or not m.eq_active0[e]:
+            continue
+        j1, j2 = int(m.eq_obj1id[e]), int(m.eq_obj2id[e])
+        c = m.eq_data[e, :5]
+        if j2 < 0:
+            d.qpos[m.jnt_qposadr[j1]] = c[0]
+            continue
+        x = d.qpos[m.jnt_qposadr[j2]] - m.qpos0[m.jnt_qposadr[j2]]
+        value = c[0] + c[1] * x + c[2] * x ** 2 + c[3] * x ** 3 + c[4] * x ** 4
+        d.qpos[m.jnt_qposadr[j1]] = m.qpos0[m.jnt_qposadr[j1]] + value
 
 
 def _subtree(m: mujoco.MjModel, roots: set[int]) -> set[int]:

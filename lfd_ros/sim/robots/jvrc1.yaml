@@ -4,7 +4,7 @@ mjcf: xml/jvrc1.xml                    # relative to the JVRC1 directory
 external: true
 base:
   body: PELVIS_S
-  pose: [0.0, 0.0, 0.85, 1.0, 0.0, 0.0, 0.0]
+  pose: [0.0, 0.0, 0.87, 1.0, 0.0, 0.0, 0.0]   # feet just above the floor
   floating: false
 arms:
   right: [R_SHOULDER_P, R_SHOULDER_R, R_SHOULDER_Y, R_ELBOW_P, R_ELBOW_Y, R_WRIST_R, R_WRIST_Y]
@@ -26,8 +26,8 @@ grippers:
     opening_offset: 0.0
 ee_site: {right: rh_grasp, left: lh_grasp}
 extra_sites:             # added to the model in code (the JVRC1 files are never modified)
-  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.0, -0.16]}
-  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, 0.0, -0.16]}
+  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.0, -0.135]}
+  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, 0.0, -0.135]}
 grasp_hand: right
 wrench_sensors:
   right_hand: {force: RightHandForceSensor_fsensor, torque: RightHandForceSensor_tsensor, site: rh_force}
