@@ -187,3 +187,44 @@ def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None
                                      seed=seed, score=score, **kwargs)  # type: ignore[arg-type]
     msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
     raise ValueError(msg)
+
+
+@dataclass(frozen=True)
+class TaskScoring:
+    """Scores of a task's features, the selection by the chosen method and by the other one."""
+
+    scores: FeatureScores
+    selection: Selection
+    other: Selection | None
+    warnings: tuple[str, ...]
+
+
+def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold',
+                     threshold: float | None = None, band: float | int | None = 0.1,
+                     n_jobs: int = 1, both: bool = True, n_surrogates: int = 20,
+                     seed: int | np.random.Generator | None = 0,
+                     backend: str = 'numpy') -> TaskScoring:
+    """Score ``demos`` (:class:`~lfd_ros.core.scoring.FeatureScorer`) and select features.
+
+    ``method`` chooses :attr:`TaskScoring.selection`; with ``both`` the other method is run too
+    (``threshold`` then means T or q only for ``method``; the other uses its default).
+    """
+    from lfd_ros.core.scoring import FeatureScorer
+    if method not in SELECTIONS:
+        msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
+        raise ValueError(msg)
+    scorer = FeatureScorer(band=band, n_jobs=n_jobs, backend=backend).fit(demos)
+    scores = scorer.scores_
+
+    def run(name: str, value: float | None) -> Selection:
+        if name == 'threshold':
+            return threshold_selection(scores, threshold=value or DEFAULT_T)
+        return permutation_selection(scores, scorer.demos_, q=value or DEFAULT_Q, band=band,
+                                     n_surrogates=n_surrogates, seed=seed, backend=backend)
+
+    selection = run(method, threshold)
+    other = None
+    if both:
+        other = run([m for m in SELECTIONS if m != method][0], None)
+    return TaskScoring(scores=scores, selection=selection, other=other,
+                       warnings=scores.warnings)

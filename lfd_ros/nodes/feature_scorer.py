@@ -1,0 +1,195 @@
+"""``feature_scorer``: scores the features of a task's demonstration bags, publishes the selection.
+
+Service ``/lfd/score_features`` (lfd_msgs/ScoreFeatures): bag paths or a task folder, each
+relative to (or inside) one of the ``bag_roots`` parameter's folders — a path that leaves them
+(``..``, absolute elsewhere, a symlink out) is refused. The reply ranks every feature
+(lfd_msgs/FeatureScore, best first) and holds the selection; the selection is also published on
+``/lfd/feature_selection`` with transient-local durability, so a segmenter started later gets it.
+
+Parameters: ``bag_roots`` (['bags']), ``method`` ('threshold' or 'permutation'), ``threshold``
+(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (1), ``n_surrogates``
+(20), ``seed`` (0), ``task_folder`` ('': score this folder at start-up).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from lfd_msgs.msg import FeatureScore, FeatureSelection
+from lfd_msgs.srv import ScoreFeatures
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from lfd_ros import topics
+from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
+from lfd_ros.errors import LfdError
+from lfd_ros.io.demos import load_task
+
+
+class PathError(LfdError):
+    """A requested path is outside the configured bag roots."""
+
+
+def resolve_in_roots(path: str, roots: list[Path]) -> Path:
+    """``path`` resolved inside one of ``roots``; :class:`PathError` if it would leave them."""
+    if not path:
+        raise PathError('empty path')
+    if '..' in Path(path).parts:
+        raise PathError(f'path {path!r} contains ".." (paths must stay inside the bag roots)')
+    cand = Path(path)
+    for root in roots:
+        full = (cand if cand.is_absolute() else root / cand).resolve()
+        if full.is_relative_to(root) and full.exists():
+            return full
+    for root in roots:
+        full = (cand if cand.is_absolute() else root / cand).resolve()
+        if full.is_relative_to(root):
+            raise PathError(f'{path!r} does not exist in bag root {str(root)!r}')
+    raise PathError(f'{path!r} is outside the bag roots {[str(r) for r in roots]}')
+
+
+def selection_msg(result: TaskScoring, task: str, stamp: Any) -> FeatureSelection:
+    scores, sel = result.scores, result.selection
+    msg = FeatureSelection()
+    msg.header.stamp = stamp
+    msg.task = task
+    msg.method = sel.method
+    msg.threshold = float(sel.threshold)
+    msg.features = list(sel.features)
+    msg.scores = score_msgs(result)
+    return msg
+
+
+def score_msgs(result: TaskScoring) -> list[FeatureScore]:
+    s, chosen = result.scores, set(result.selection.features)
+    out = []
+    for k in s.ranking():
+        name = s.feature_names[k]
+        out.append(FeatureScore(name=name, correlation=float(s.correlation[k]),
+                                dtw_distance=float(s.distance_normalized[k]),
+                                weighted_score=float(s.weighted[k]),
+                                p_value=float(s.p_value[k]), constant=bool(s.constant[k]),
+                                selected=name in chosen))
+    return out
+
+
+class FeatureScorerNode(Node):
+    """Scores demonstrations on request; keeps the latest selection published."""
+
+    def __init__(self) -> None:
+        super().__init__('feature_scorer')
+        self.declare_parameter('bag_roots', ['bags'])
+        self.declare_parameter('method', 'threshold')
+        self.declare_parameter('threshold', 0.0)
+        self.declare_parameter('band', 0.1)
+        self.declare_parameter('rate', 100.0)
+        self.declare_parameter('n_jobs', 1)
+        self.declare_parameter('n_surrogates', 20)
+        self.declare_parameter('seed', 0)
+        self.declare_parameter('task_folder', '')
+        self.roots = [Path(r).resolve() for r in self.get_parameter('bag_roots').value if r]
+        if not self.roots:
+            raise ValueError('bag_roots is empty')
+        self.method = str(self.get_parameter('method').value)
+        if self.method not in SELECTIONS:
+            raise ValueError(f'method {self.method!r} unknown; valid: {list(SELECTIONS)}')
+        self.threshold = float(self.get_parameter('threshold').value)
+        self.band = float(self.get_parameter('band').value)
+        if not 0.0 < self.band <= 1.0:
+            raise ValueError(f'band must be in (0, 1], got {self.band}')
+        self.rate = float(self.get_parameter('rate').value)
+        if not self.rate > 0:
+            raise ValueError(f'rate must be > 0 Hz, got {self.rate}')
+        self.n_jobs = max(1, int(self.get_parameter('n_jobs').value))
+        self.n_surrogates = int(self.get_parameter('n_surrogates').value)
+        self.seed = int(self.get_parameter('seed').value)
+        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
+        self.selection_pub = self.create_publisher(FeatureSelection, topics.FEATURE_SELECTION,
+                                                   qos)
+        self.create_service(ScoreFeatures, topics.SCORE_FEATURES, self.score_callback)
+        folder = str(self.get_parameter('task_folder').value)
+        if folder:
+            try:
+                self.score([], folder, self.method, self.threshold)
+            except (LfdError, ValueError) as err:
+                self.get_logger().error(f'scoring {folder!r} at start-up failed: {err}')
+        self.get_logger().info(f'feature_scorer ready; bag roots {[str(r) for r in self.roots]}')
+
+    def score(self, bag_paths: list[str], task_folder: str, method: str,
+              threshold: float) -> tuple[TaskScoring, str]:
+        if bag_paths and task_folder:
+            raise PathError('give bag_paths or task_folder, not both')
+        if not bag_paths and not task_folder:
+            raise PathError('give bag_paths or a task_folder')
+        if bag_paths:
+            source: Any = [resolve_in_roots(p, self.roots) for p in bag_paths]
+        else:
+            source = resolve_in_roots(task_folder, self.roots)
+        demos = load_task(source, rate=self.rate)
+        result = score_and_select(demos, method=method or self.method,
+                                  threshold=threshold or self.threshold or None,
+                                  band=self.band, n_jobs=self.n_jobs,
+                                  n_surrogates=self.n_surrogates, seed=self.seed)
+        task = demos[0].task
+        self.selection_pub.publish(selection_msg(result, task,
+                                                 self.get_clock().now().to_msg()))
+        return result, task
+
+    def score_callback(self, request: ScoreFeatures.Request,
+                       response: ScoreFeatures.Response) -> ScoreFeatures.Response:
+        method = request.method or self.method
+        try:
+            if method not in SELECTIONS:
+                raise PathError(f'method {method!r} unknown; valid: {list(SELECTIONS)}')
+            result, task = self.score(list(request.bag_paths), request.task_folder, method,
+                                      float(request.threshold))
+        except (LfdError, ValueError) as err:
+            response.success = False
+            response.message = str(err)
+            self.get_logger().warning(f'score request refused: {err}')
+            return response
+        except Exception as err:  # never crash the node on one request
+            response.success = False
+            response.message = f'internal error: {type(err).__name__}: {err}'
+            self.get_logger().error(response.message)
+            return response
+        response.success = True
+        sel = result.selection
+        response.message = (f'{task}: {len(result.scores.feature_names)} features scored over '
+                            f'{len(result.scores.demo_names)} demonstrations; {len(sel.features)}'
+                            f' selected ({sel.method})')
+        response.scores = score_msgs(result)
+        response.selection = selection_msg(result, task, self.get_clock().now().to_msg())
+        warnings = list(result.warnings)
+        if result.other is not None:
+            warnings.append(f'{result.other.method} selection: '
+                            + ', '.join(result.other.features))
+        response.warnings = warnings
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    try:
+        node = FeatureScorerNode()
+    except (InvalidParameterTypeException, ValueError) as err:
+        print(f'feature_scorer: invalid parameter: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(1)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main(sys.argv)

@@ -1,0 +1,1 @@
+"""Plots of lfd_ros results (matplotlib, Agg back end, written to files)."""
