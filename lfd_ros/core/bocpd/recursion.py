@@ -55,6 +55,8 @@ from lfd_ros.core.bocpd.errors import HyperparameterError
 from lfd_ros.core.bocpd.hazards import ConstantHazard
 from lfd_ros.core.bocpd.models.base import ObservationModel
 
+_sum = np.add.reduce
+
 
 class Detection(NamedTuple):
     """A causal (online) changepoint detection.
@@ -166,7 +168,7 @@ class RunLengthRecursion:
                 vtop, vj, vi = lv[1, iv], j, iv
         # normalize the posterior (Eq. (1) of [1]_: divide by the evidence p(x_t | x_{1:t-1}))
         if k == 1:
-            tot = float(np.exp(self.logp[0][:self.n[0] + 1] - top).sum())
+            tot = float(_sum(np.exp(self.logp[0][:self.n[0] + 1] - top)))
         else:
             tot = sum(float(np.exp(self.logp[j][:self.n[j] + 1] - top).sum()) for j in range(k))
         ev = top + math.log(tot)

@@ -37,6 +37,8 @@ from scipy.special import gammaln
 from lfd_ros.core.bocpd.errors import HyperparameterError, InputShapeError
 from lfd_ros.core.bocpd.models.base import ObservationModel
 
+_sum = np.add.reduce
+
 
 def _positive(name: str, value: float) -> float:
     if not (value > 0 and math.isfinite(value)):
@@ -74,20 +76,22 @@ class IndependentNormalGamma(ObservationModel):
             msg = f'{self.name}: beta0 must be positive and mean0 finite, got {beta0}, {mean0}'
             raise HyperparameterError(msg)
         self._build_tables(1024, n_features)
-        return {'mu': mean0, 'beta': beta0, 'count': np.zeros((), dtype=np.intp)}
+        return {'mu': mean0, 'beta': beta0, 'lbeta': np.asarray(np.log(beta0).sum()),
+                'count': np.zeros((), dtype=np.intp)}
 
     def _build_tables(self, length: int, n_features: int) -> None:
         n = np.arange(length, dtype=float)
         kappa = self.kappa0 + n
         alpha = self.alpha0 + 0.5 * n
         fq = 2.0 * (kappa + 1.0) / kappa            # nu * sigma^2 = beta * fq
-        tab = np.empty((length, 5))
+        tab = np.empty((length, 6))
         tab[:, 0] = n_features * (gammaln(alpha + 0.5) - gammaln(alpha)
                                   - 0.5 * math.log(math.pi) - 0.5 * np.log(fq))
         tab[:, 1] = alpha + 0.5
         tab[:, 2] = 1.0 / fq
         tab[:, 3] = 1.0 / (kappa + 1.0)             # mean gain
-        tab[:, 4] = kappa / (2.0 * (kappa + 1.0))   # beta gain
+        tab[:, 4] = kappa / (2.0 * (kappa + 1.0))   # beta gain (= 1 / fq)
+        tab[:, 5] = alpha                           # alpha + 1/2 - 1/2
         self._tab = tab
         self._table_len = length
 
@@ -99,28 +103,33 @@ class IndependentNormalGamma(ObservationModel):
         self.beta0 = self.alpha0 * np.maximum(var, 1e-6)
 
     def log_predictive(self, x: np.ndarray, n: int) -> np.ndarray:
+        r"""Sum over dimensions of the Student-t log densities.
+
+        Since :math:`1/(\nu\sigma^2) \cdot \beta = \kappa/(2(\kappa+1))` is also the gain of
+        :math:`\beta`, :math:`\log(1 + \delta^2/(\nu\sigma^2)) = \log\beta' - \log\beta` with
+        :math:`\beta'` the updated rate: one logarithm serves the density and the update.
+        """
         r = self._rows
         cnt = r['count'][:n]
         if cnt[0] >= self._table_len - 1:
             self._build_tables(2 * self._table_len, self.n_features_)
         tab = self._tab[cnt]
         diff = x - r['mu'][:n]
-        d2 = diff * diff
-        beta = r['beta'][:n]
-        z = d2 / beta
-        z *= tab[:, 2:3]
-        np.log1p(z, out=z)
-        lp = tab[:, 0] - 0.5 * np.log(beta).sum(axis=1) - tab[:, 1] * z.sum(axis=1)
-        self._cache = (tab, diff, d2)
+        w = diff * diff
+        w *= tab[:, 4:5]
+        w += r['beta'][:n]                          # the updated beta
+        lnew = _sum(np.log(w), axis=1)
+        lp = tab[:, 0] + tab[:, 5] * r['lbeta'][:n] - tab[:, 1] * lnew
+        self._cache = (tab, diff, w, lnew)
         return lp
 
     def update(self, x: np.ndarray, n: int) -> None:
-        tab, diff, d2 = self._cache
+        tab, diff, w, lnew = self._cache
         r = self._rows
         diff *= tab[:, 3:4]
         r['mu'][:n] += diff
-        d2 *= tab[:, 4:5]
-        r['beta'][:n] += d2
+        r['beta'][:n] = w
+        r['lbeta'][:n] = lnew
         r['count'][:n] += 1
 
 
