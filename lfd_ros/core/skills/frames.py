@@ -60,14 +60,20 @@ def check_pose(name: str, pose: Any) -> FloatArray:
 
 
 def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatArray:
-    """World pose of task frame ``frame`` for task ``parameters`` (object_pose, goal_pose)."""
+    """World pose of task frame ``frame`` for task ``parameters`` (object_pose, goal_pose).
+
+    Task frames are planar (the table task): the frame of a pose is at its ``x, y`` on the
+    ``z = 0`` plane, rotated by its yaw; heights stay in the skill's relative goal, so a
+    parameter given as ``x, y, yaw`` (``z = 0``) and a full pose give the same frame.
+    """
     if frame == 'world':
         return IDENTITY.copy()
     key = f'{frame}_pose'
     if key not in parameters:
         msg = f'task parameters lack {key!r} (needed by a skill in the {frame!r} frame)'
         raise SkillError(msg)
-    return check_pose(key, parameters[key])
+    pose = check_pose(key, parameters[key])
+    return np.concatenate([[pose[0], pose[1], 0.0], yaw_quat(yaw(pose[3:]))])
 
 
 def parameter_vector(parameters: Mapping[str, Sequence[float]]) -> FloatArray:

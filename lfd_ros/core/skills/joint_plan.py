@@ -32,13 +32,14 @@ class JointPlan:
 
 def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
                        q0: FloatArray, *, joints: list[str] | None = None,
-                       pos_tolerance: float = 2e-3, margin: float = 0.95) -> JointPlan:
+                       pos_tolerance: float = 5e-3, margin: float = 0.95,
+                       max_iterations: int = 200, min_factor: float = 1.0) -> JointPlan:
     names = list(joints) if joints is not None else kin.chain(hand)
     idx = kin.joint_indices(names)
     q = np.asarray(q0, dtype=float).copy()
     out = np.empty((poses.shape[0], len(names)))
     for k, pose in enumerate(poses):
-        res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=60)
+        res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=max_iterations)
         if not res.success and res.pos_error > pos_tolerance:
             msg = (f'pose {k} of {poses.shape[0]} ({np.round(pose[:3], 3).tolist()}) is not '
                    f'reachable by the {hand} hand: {res.pos_error * 1000:.1f} mm off')
@@ -52,10 +53,10 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
         msg = f'joint {names[j]} leaves its limits [{lower[j]:.3f}, {upper[j]:.3f}] at sample ' \
               f'{k}: {out[k, j]:.3f}'
         raise UnreachableError(msg)
-    qd = np.gradient(out, t, axis=0) if len(t) > 1 else np.zeros_like(out)
+    qd = np.gradient(out, t, axis=0) if len(t) > 2 else np.zeros_like(out)
     vmax = kin.velocity_limit[idx] * margin
     ratio = float(np.max(np.abs(qd) / vmax)) if qd.size else 0.0
-    factor = max(1.0, ratio)
+    factor = max(1.0, min_factor, ratio)
     t2 = np.asarray(t, dtype=float) * factor
     return JointPlan(t=t2, q=out, qd=qd / factor, joint_names=tuple(names),
                      retime_factor=factor)

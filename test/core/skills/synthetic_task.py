@@ -36,18 +36,19 @@ def min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 
 
 def demo(obj_xy: tuple[float, float], obj_yaw: float, goal_xy: tuple[float, float], *,
-         seed: int, name: str = 'd', rate: float = 100.0, task: str = 'stick_grasp'
-         ) -> Demonstration:
+         seed: int, name: str = 'd', rate: float = 100.0, task: str = 'stick_grasp',
+         home: np.ndarray = HOME, grasp_rel: np.ndarray = GRASP_REL,
+         place_rel: np.ndarray = PLACE_REL, height: float = 0.75) -> Demonstration:
     rng = np.random.default_rng(seed)
-    obj = np.concatenate([[obj_xy[0], obj_xy[1], 0.75], yaw_quat(obj_yaw)])
-    goal = np.concatenate([[goal_xy[0], goal_xy[1], 0.75], yaw_quat(0.0)])
-    grasp = compose(obj, GRASP_REL)
+    obj = np.concatenate([[obj_xy[0], obj_xy[1], height], yaw_quat(obj_yaw)])
+    goal = np.concatenate([[goal_xy[0], goal_xy[1], height], yaw_quat(0.0)])
+    grasp = compose(obj, grasp_rel)
     lifted = grasp.copy()
     lifted[:3] += LIFT
-    place = compose(goal, PLACE_REL)
+    place = compose(goal, place_rel)
     retreat = place.copy()
     retreat[:3] += RETREAT
-    keys = [HOME, grasp, lifted, place, retreat]
+    keys = [home, grasp, lifted, place, retreat]
     durations = rng.uniform(0.8, 1.2, 4) * np.array([1.5, 0.8, 1.5, 0.8])
     parts, phases, grip = [], [], []
     for i in range(4):
@@ -67,11 +68,13 @@ def demo(obj_xy: tuple[float, float], obj_yaw: float, goal_xy: tuple[float, floa
                          parameters={'object_pose': obj.tolist(), 'goal_pose': goal.tolist()})
 
 
-def grid_demos(n: int = 9, task: str = 'stick_grasp') -> list[Demonstration]:
+def grid_demos(n: int = 9, task: str = 'stick_grasp', *, obj_base: tuple[float, float] = (
+        0.45, -0.2), goal_base: tuple[float, float] = (0.45, 0.15), step: float = 0.05,
+        yaw_step: float = 0.2, **kwargs: object) -> list[Demonstration]:
     out = []
     for k in range(n):
         i, j = divmod(k, 3)
-        out.append(demo((0.45 + 0.05 * i, -0.2 + 0.05 * j), 0.2 * (j - 1),
-                        (0.45 + 0.05 * j, 0.15 + 0.05 * i), seed=k, name=f'demo_{k}',
-                        task=task))
+        out.append(demo((obj_base[0] + step * i, obj_base[1] + step * j), yaw_step * (j - 1),
+                        (goal_base[0] + step * j, goal_base[1] + step * i), seed=k,
+                        name=f'demo_{k}', task=task, **kwargs))  # type: ignore[arg-type]
     return out

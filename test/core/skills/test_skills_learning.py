@@ -42,7 +42,9 @@ def test_learned_task_frames_and_gripper_channel() -> None:
                                              'stick_grasp/03_retreat']
     frames = [s.frame for s in task.skills]
     assert frames[0] == 'object' and frames[2] == 'goal'
-    np.testing.assert_allclose(task.skills[0].goal_relative[:3], GRASP_REL[:3], atol=1e-3)
+    d0 = grid_demos(1)[0]
+    truth = compose(np.array(d0.parameters['object_pose']), GRASP_REL)
+    np.testing.assert_allclose(skill_goal(task.skills[0], d0.parameters), truth, atol=1e-4)
     assert task.skills[0].gripper_end < 0.5 < task.skills[1].gripper_start
     assert task.skills[2].gripper_end > 0.5 > task.skills[3].gripper_end
 

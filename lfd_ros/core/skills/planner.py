@@ -1,0 +1,156 @@
+"""Planning a task's skills as joint trajectories for a robot, with goal switching.
+
+A :class:`TaskPlanner` chains the skills of a task: each Cartesian skill starts at the hand pose
+of the previous skill's last configuration (or the robot's current one), gets its goal from its
+task frame and its weights from the locally weighted regression
+(:mod:`lfd_ros.core.skills.generalize`), is rolled out by its DMP and converted to joint space
+by IK within limits (:mod:`lfd_ros.core.skills.joint_plan`). :meth:`TaskPlanner.switch_goal`
+re-plans the rest of a running skill when the task parameters change, with the goal moving by
+Eq. (10) of the paper (no velocity jump at the switch).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
+from lfd_ros.core.skills.errors import SkillError
+from lfd_ros.core.skills.frames import check_pose
+from lfd_ros.core.skills.generalize import generalized_dmp, skill_goal
+from lfd_ros.core.skills.joint_plan import JointPlan, cartesian_to_joint
+from lfd_ros.core.skills.task import Skill, Task
+
+FloatArray = NDArray[np.float64]
+Parameters = Mapping[str, Sequence[float]]
+
+
+@dataclass(frozen=True)
+class SkillPlan:
+    """One planned skill: Cartesian path (poses (n, 7)) and its joint trajectory."""
+
+    skill: Skill
+    t: FloatArray
+    poses: FloatArray
+    joints: JointPlan
+    q_end: FloatArray              # full configuration (Kinematics.joint_names order)
+    gripper: FloatArray            # (n,) command 0 open .. 1 closed
+    duration: float                # tau used
+    goal: FloatArray
+    parameters: Parameters | None = None   # the task parameters it was planned for
+
+    def phase(self, t: float) -> float:
+        """DMP phase at time ``t`` (s) of the skill, Eq. (3): exp(-alpha_x t / tau)."""
+        return float(np.exp(-self.skill.alpha_x * max(t, 0.0) / self.duration))
+
+
+class TaskPlanner:
+    """Plans skills for the ``hand`` of a robot (``kin``: lfd_ros.core.kinematics.Kinematics)."""
+
+    def __init__(self, kin: Any, *, hand: str, joints: Sequence[str], dt: float = 0.01,
+                 settle: float = 0.2, goal_switching: GoalSwitching | None = None) -> None:
+        self.kin = kin
+        self.hand = hand
+        self.joints = list(joints)
+        self.dt = dt
+        self.settle = settle
+        self.goal_switching = goal_switching or GoalSwitching(alpha_g=8.0, tau_g=1.0)
+
+    def check_q(self, q: Any) -> FloatArray:
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape[0] != len(self.kin.joint_names):
+            msg = f'start state has {q.shape[0]} joints, the robot has ' \
+                  f'{len(self.kin.joint_names)}'
+            raise SkillError(msg)
+        if not np.all(np.isfinite(q)):
+            msg = 'start state has non-finite joint positions'
+            raise SkillError(msg)
+        return q
+
+    def plan_skill(self, skill: Skill, q_start: Any, *, parameters: Parameters | None = None,
+                   goal: Any = None, duration: float | None = None,
+                   dt: float | None = None, max_samples: int = 0) -> SkillPlan:
+        if skill.space != 'cartesian':
+            msg = f'skill {skill.name!r}: only Cartesian skills are planned, got {skill.space}'
+            raise SkillError(msg)
+        if skill.hand != self.hand:
+            msg = f'skill {skill.name!r} is for the {skill.hand} hand, the planner drives ' \
+                  f'the {self.hand} hand'
+            raise SkillError(msg)
+        q0 = self.check_q(q_start)
+        step = self.dt if dt is None or dt <= 0 else float(dt)
+        tau = skill.duration if duration is None or duration <= 0 else float(duration)
+        if not np.isfinite(tau):
+            msg = f'duration must be finite, got {duration}'
+            raise SkillError(msg)
+        g = check_pose('goal', goal) if goal is not None else (
+            skill_goal(skill, parameters) if parameters is not None else skill.goal)
+        pos, quat = self.kin.fk(q0, self.hand)
+        start = np.concatenate([pos, quat])
+        dmp = generalized_dmp(skill, parameters)
+        assert isinstance(dmp, CartesianDMP)
+        tr = dmp.rollout(start, g, duration=tau, dt=step, t_end=tau + self.settle)
+        return self._finish(skill, tr.t, tr.poses, q0, tau, g, max_samples, parameters)
+
+    def _finish(self, skill: Skill, t: FloatArray, poses: FloatArray, q0: FloatArray,
+                tau: float, goal: FloatArray, max_samples: int = 0,
+                parameters: Parameters | None = None, min_factor: float = 1.0) -> SkillPlan:
+        if max_samples and len(t) > max_samples:
+            t, poses = t[:max_samples], poses[:max_samples]
+        jp = cartesian_to_joint(self.kin, self.hand, t, poses, q0, joints=self.joints,
+                                min_factor=min_factor)
+        q_end = q0.copy()
+        q_end[self.kin.joint_indices(self.joints)] = jp.q[-1]
+        s = np.clip(t / max(tau, 1e-9), 0.0, 1.0)
+        grip = skill.gripper_start + (skill.gripper_end - skill.gripper_start) * s
+        return SkillPlan(skill=skill, t=jp.t, poses=poses, joints=jp, q_end=q_end,
+                         gripper=grip, duration=tau * jp.retime_factor, goal=goal,
+                         parameters=parameters)
+
+    def plan_task(self, task: Task, q_start: Any, *, parameters: Parameters | None = None,
+                  duration_scale: float = 1.0) -> list[SkillPlan]:
+        if not task.skills:
+            msg = f'task {task.name!r} has no skills'
+            raise SkillError(msg)
+        if not (np.isfinite(duration_scale) and duration_scale >= 0):
+            msg = f'duration_scale must be >= 0, got {duration_scale}'
+            raise SkillError(msg)
+        scale = duration_scale if duration_scale > 0 else 1.0
+        q = self.check_q(q_start)
+        plans = []
+        for skill in task.skills:
+            plan = self.plan_skill(skill, q, parameters=parameters,
+                                   duration=skill.duration * scale)
+            plans.append(plan)
+            q = plan.q_end
+        return plans
+
+    def switch_goal(self, plan: SkillPlan, q_start: Any, t_switch: float,
+                    parameters: Parameters) -> SkillPlan:
+        """Re-plan ``plan`` (started from ``q_start``) with a goal change at ``t_switch`` (s).
+
+        The returned plan holds only the samples from ``t_switch`` on (times from the switch).
+        The weights stay those of the running plan; only the goal moves (Eq. (10)).
+        """
+        skill = plan.skill
+        new_goal = skill_goal(skill, parameters)
+        dmp = generalized_dmp(skill, plan.parameters)
+        assert isinstance(dmp, CartesianDMP)
+        q0 = self.check_q(q_start)
+        factor = plan.joints.retime_factor
+        tau = plan.duration / factor
+        ts = t_switch / factor
+        tr = dmp.rollout(plan.poses[0], plan.goal, duration=tau, dt=self.dt,
+                         t_end=max(tau, ts) + self.settle,
+                         goal_changes=[(ts, new_goal)], goal_switching=self.goal_switching)
+        k = int(np.searchsorted(tr.t, ts - 1e-9))
+        q_seed = q0.copy()
+        idx = self.kin.joint_indices(self.joints)
+        k_old = min(int(np.searchsorted(plan.t, t_switch - 1e-9)), len(plan.t) - 1)
+        q_seed[idx] = plan.joints.q[k_old]
+        return self._finish(skill, tr.t[k:] - tr.t[k], tr.poses[k:], q_seed, tau, new_goal,
+                            parameters=plan.parameters, min_factor=factor)

@@ -1,0 +1,84 @@
+"""Planning learned tasks as joint trajectories on the default robot (lfd_ros.core.skills.planner)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lfd_ros.core.dmp import quaternion as quat
+from lfd_ros.core.skills import SkillError, UnreachableError
+from lfd_ros.core.skills.frames import compose
+from lfd_ros.core.skills.learning import learn_task
+from lfd_ros.core.skills.planner import TaskPlanner
+
+from synthetic_task import demo, grid_demos
+
+
+@pytest.fixture(scope='module')
+def setup():  # type: ignore[no-untyped-def]
+    from lfd_ros.core.kinematics import Kinematics
+    from lfd_ros.sim.robots import load_robot
+    robot = load_robot()
+    kin = Kinematics.from_mjcf(str(robot.mjcf_path), ee_frames=dict(robot.ee_site),
+                               base_pose=robot.base_pose)
+    q = np.zeros(kin.nq)
+    for n, v in robot.home.items():
+        if n in kin.joint_names:
+            q[kin.joint_names.index(n)] = v
+    p, o = kin.fk(q, 'right')
+    home = np.concatenate([p, o])
+    # a small task around the hand's home pose, same orientation throughout
+    kw = dict(home=home, grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
+              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04), goal_base=(p[0] + 0.1,
+                       p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
+    task = learn_task(demos, n_basis=20)
+    planner = TaskPlanner(kin, hand='right', joints=robot.arms['right'], dt=0.01)
+    return kin, q, task, planner, kw, p
+
+
+def test_plans_the_whole_task_to_new_parameters(setup) -> None:  # type: ignore
+    kin, q, task, planner, kw, p = setup
+    new = demo((p[0] + 0.09, p[1] + 0.07), 0.0, (p[0] + 0.13, p[1] + 0.17), seed=50, **kw)
+    plans = planner.plan_task(task, q, parameters=new.parameters)
+    assert [pl.skill.index for pl in plans] == [0, 1, 2, 3]
+    grasp = compose(np.array(new.parameters['object_pose']), kw['grasp_rel'])
+    qa = plans[0].q_end
+    pos, o = kin.fk(qa, 'right')
+    np.testing.assert_allclose(pos, grasp[:3], atol=5e-3)
+    assert quat.angle_between(o, grasp[3:]) < 0.02
+    idx = kin.joint_indices(planner.joints)
+    for pl in plans:
+        assert np.all(np.abs(pl.joints.qd) <= kin.velocity_limit[idx] + 1e-9)
+        assert np.all(np.diff(pl.joints.t) > 0)
+    # consecutive skills are continuous in joint space
+    for a, b in zip(plans, plans[1:]):
+        assert np.max(np.abs(a.joints.q[-1] - b.joints.q[0])) < 0.05
+
+
+def test_goal_switch_replans_rest_of_skill_smoothly(setup) -> None:  # type: ignore
+    kin, q, task, planner, kw, p = setup
+    old = demo((p[0] + 0.08, p[1] + 0.06), 0.0, (p[0] + 0.12, p[1] + 0.16), seed=51, **kw)
+    new = demo((p[0] + 0.10, p[1] + 0.04), 0.0, (p[0] + 0.12, p[1] + 0.16), seed=51, **kw)
+    plan = planner.plan_skill(task.skills[0], q, parameters=old.parameters)
+    t_switch = 0.5 * plan.duration
+    rest = planner.switch_goal(plan, q, t_switch, new.parameters)
+    k = int(np.searchsorted(plan.t, t_switch))
+    # continuous at the switch: same position, same velocity
+    np.testing.assert_allclose(rest.poses[0, :3], plan.poses[k, :3], atol=2e-3)
+    v_old = (plan.poses[k + 1, :3] - plan.poses[k, :3]) / (plan.t[k + 1] - plan.t[k])
+    v_new = (rest.poses[1, :3] - rest.poses[0, :3]) / (rest.t[1] - rest.t[0])
+    assert np.linalg.norm(v_new - v_old) < 0.2 * np.linalg.norm(v_old) + 0.01
+    pos, _ = kin.fk(rest.q_end, 'right')
+    np.testing.assert_allclose(pos, rest.goal[:3], atol=5e-3)
+
+
+def test_unreachable_and_bad_requests_are_refused(setup) -> None:  # type: ignore
+    kin, q, task, planner, kw, p = setup
+    far = np.concatenate([p + [1.5, 0, 0], [1, 0, 0, 0]])
+    with pytest.raises(UnreachableError, match='not reachable'):
+        planner.plan_skill(task.skills[0], q, goal=far)
+    with pytest.raises(SkillError, match='start state has 3 joints'):
+        planner.plan_skill(task.skills[0], q[:3])
+    with pytest.raises(SkillError, match='7 finite values'):
+        planner.plan_skill(task.skills[0], q, goal=[0, 0, np.nan, 1, 0, 0, 0])
