@@ -1,0 +1,143 @@
+"""``lfd demos``: record scripted demonstrations of the stick-grasp task in simulation.
+
+Starts ``sim_bridge`` and ``teleop_demonstrator`` (and ``recorder``, when
+``lfd_ros.nodes.recorder`` exists) as processes on one DDS domain, waits for the demonstrator to
+perform ``--count`` demonstrations, prints each outcome, and stops the nodes. With a recorder,
+``--out bags/<task>/`` receives one bag per demonstration (the recorder's layout
+``<root>/<task>/<task>_<demo_id>_<time>/``, with ``root`` = the parent of ``--out`` and ``task`` =
+its name); without one, only the outcomes are reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from lfd_ros.commands import CommandError
+from lfd_ros.sim.errors import RobotConfigError
+from lfd_ros.sim.robots import available_robots, load_robot
+
+NAME = 'demos'
+HELP = 'perform scripted stick-grasp demonstrations in simulation (one bag each with a recorder)'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--robot', default='default', help='robot config '
+                        f'({", ".join(available_robots())}; default: default)')
+    parser.add_argument('--count', type=int, default=9, help='demonstrations (default 9)')
+    parser.add_argument('--out', type=Path, default=Path('bags/stick_grasp'),
+                        help='bag folder bags/<task>/ (default bags/stick_grasp)')
+    parser.add_argument('--seed', type=int, default=0, help='variation seed (default 0)')
+    parser.add_argument('--random', action='store_true',
+                        help='seeded random configurations instead of the 3x3 grid')
+    parser.add_argument('--rtf', type=float, default=1.0,
+                        help='real-time factor of the simulation (default 1; 0 = unpaced)')
+    parser.add_argument('--jvrc1-dir', default='', help='JVRC1 model directory')
+    parser.add_argument('--no-recorder', action='store_true', help='do not start a recorder')
+    parser.add_argument('--timeout', type=float, default=0.0,
+                        help='give up after this many seconds (default: 60 s per demo)')
+    parser.add_argument('--log-dir', type=Path, default=None,
+                        help='node logs (default: <out>/../.logs/demos-<time>/)')
+
+
+def _node(module: str, params: dict[str, object], log: Path) -> subprocess.Popen[bytes]:
+    args = [sys.executable, '-m', module, '--ros-args']
+    for key, value in params.items():
+        if isinstance(value, bool):
+            value = 'true' if value else 'false'
+        args += ['-p', f'{key}:={value}']
+    env = dict(os.environ)
+    env.setdefault('MUJOCO_GL', 'egl')
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    with log.open('wb') as out:
+        return subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, env=env)
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.count < 1:
+        msg = f'--count must be >= 1, got {args.count}'
+        raise CommandError(msg)
+    if args.rtf < 0:
+        msg = f'--rtf must be >= 0, got {args.rtf}'
+        raise CommandError(msg)
+    try:
+        load_robot(args.robot, jvrc1_dir=args.jvrc1_dir or None)
+    except RobotConfigError as err:
+        raise CommandError(str(err)) from None
+    out = args.out.resolve()
+    task = out.name
+    if not task.replace('_', '').replace('-', '').isalnum():
+        msg = f'--out must end with a task name of [A-Za-z0-9_-], got {out.name!r}'
+        raise CommandError(msg)
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir = args.log_dir or out.parent / '.logs' / f'demos-{time.strftime("%Y%m%d-%H%M%S")}'
+    log_dir.mkdir(parents=True, exist_ok=True)
+    common = {'robot': args.robot, 'jvrc1_dir': args.jvrc1_dir or ''}
+    procs: list[subprocess.Popen[bytes]] = []
+    have_recorder = (not args.no_recorder
+                     and importlib.util.find_spec('lfd_ros.nodes.recorder') is not None)
+    try:
+        procs.append(_node('lfd_ros.nodes.sim_bridge',
+                           {**common, 'real_time_factor': args.rtf, 'ready': True},
+                           log_dir / 'sim_bridge.log'))
+        if have_recorder:
+            procs.append(_node('lfd_ros.nodes.recorder', {'root': str(out.parent),
+                                                          'use_sim_time': True},
+                               log_dir / 'recorder.log'))
+        demo_log = log_dir / 'teleop_demonstrator.log'
+        demo = _node('lfd_ros.nodes.teleop_demonstrator',
+                     {**common, 'count': args.count, 'seed': args.seed, 'random': args.random,
+                      'task': task, 'recorder': 'auto' if have_recorder else 'off'}, demo_log)
+        procs.append(demo)
+        timeout = args.timeout or 60.0 * args.count + 30.0
+        deadline = time.monotonic() + timeout
+        seen = 0
+        outcomes: list[dict[str, object]] = []
+        while True:
+            text = demo_log.read_text(errors='replace') if demo_log.exists() else ''
+            lines = [ln for ln in text.splitlines() if ln.startswith('lfd-outcome: ')]
+            for line in lines[seen:]:
+                rec = json.loads(line[len('lfd-outcome: '):])
+                outcomes.append(rec)
+                mark = 'ok  ' if rec.get('success') else 'FAIL'
+                bag = f'  {rec["bag_path"]}' if rec.get('bag_path') else ''
+                print(f'{mark} {rec["demo_id"]}: {rec["message"]}{bag}', flush=True)
+            seen = len(lines)
+            if demo.poll() is not None:
+                break
+            for p in procs[:-1]:
+                if p.poll() is not None:
+                    msg = f'{p.args[2]} exited early (code {p.returncode}); see {log_dir}'
+                    raise CommandError(msg)
+            if time.monotonic() > deadline:
+                msg = f'timed out after {timeout:.0f} s with {seen} of {args.count} ' \
+                      f'demonstrations; see {log_dir}'
+                raise CommandError(msg)
+            time.sleep(0.2)
+        if demo.returncode not in (0, 1):
+            msg = f'teleop_demonstrator exited with code {demo.returncode}; see {demo_log}'
+            raise CommandError(msg)
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+    ok = sum(bool(o.get('success')) for o in outcomes)
+    where = f'bags in {out}' if have_recorder else 'no recorder: outcomes only'
+    print(f'{ok}/{len(outcomes)} demonstrations succeeded ({where}; logs in {log_dir})')
+    return 0 if ok == len(outcomes) == args.count else 1

@@ -1,0 +1,316 @@
+"""``teleop_demonstrator``: the scripted teleoperator, performing the stick-grasp task over DDS.
+
+Thin: the FSM is :class:`lfd_ros.sim.demonstrator.StickGraspDemonstrator` and the judgement
+:class:`lfd_ros.sim.task.OutcomeMonitor`. For each configuration (the 3 x 3 grid, or seeded random
+ones) the node resets the simulation (``/lfd/sim/reset``), starts the recorder when one serves
+``/lfd/recorder/start``, drives the hand through the Cartesian teleoperation topics only, publishes
+the ground-truth phase on ``/lfd/demo_phase`` at each change and the outcome on
+``/lfd/demo_outcome``, then stops the recorder with the outcome. It runs on simulation time.
+Each outcome is also printed on stdout as one ``lfd-outcome: {json}`` line.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Pose, PoseStamped
+from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
+from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_msgs.msg import Float64
+
+from lfd_ros import LfdError, topics
+from lfd_ros.nodes import conversions as conv
+from lfd_ros.sim.demonstrator import Command, Observation, StickGraspDemonstrator, Variation
+from lfd_ros.sim.robots import load_robot
+from lfd_ros.sim.scene import scene_config
+from lfd_ros.sim.task import TASK, OutcomeMonitor, TaskConfig, default_configs, random_configs
+
+
+def _params_msg(config: TaskConfig) -> TaskParameters:
+    msg = TaskParameters()
+    msg.object_pose = conv.array_to_pose(config.object_pose, Pose)
+    msg.goal_pose = conv.array_to_pose(config.goal_pose, Pose)
+    return msg
+
+
+class TeleopDemonstratorNode(Node):
+    """Runs ``count`` demonstrations one after the other, then reports ``finished``."""
+
+    def __init__(self) -> None:
+        super().__init__('teleop_demonstrator', parameter_overrides=[
+            Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.declare_parameter('robot', 'default')
+        self.declare_parameter('jvrc1_dir', '')
+        self.declare_parameter('count', 9)
+        self.declare_parameter('seed', 0)
+        self.declare_parameter('random', False)
+        self.declare_parameter('task', TASK)
+        self.declare_parameter('rate', 100.0)
+        self.declare_parameter('recorder', 'auto')     # auto | on | off
+        self.declare_parameter('recorder_wait', 3.0)   # s (wall) to discover the recorder
+        self.declare_parameter('settle', 0.3)
+        self.declare_parameter('after', 0.5)
+        self.declare_parameter('notes', '')
+        self.declare_parameter('variation', True)
+        gp = self.get_parameter
+        robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None)
+        self.robot = robot
+        self.hand = robot.grasp_hand
+        self.scene = scene_config(robot)
+        count = int(gp('count').value)
+        if count < 1:
+            msg = f'count must be >= 1, got {count}'
+            raise ValueError(msg)
+        seed = int(gp('seed').value)
+        self.configs = (random_configs(self.scene, count, seed=seed) if bool(gp('random').value)
+                        else default_configs(self.scene, count, seed=seed))
+        self.task = str(gp('task').value)
+        rate = float(gp('rate').value)
+        if not rate > 0:
+            msg = f'rate must be > 0 Hz, got {rate}'
+            raise ValueError(msg)
+        self.recorder_mode = str(gp('recorder').value)
+        if self.recorder_mode not in ('auto', 'on', 'off'):
+            msg = f'recorder must be auto, on or off, got {self.recorder_mode!r}'
+            raise ValueError(msg)
+        self.recorder_wait = float(gp('recorder_wait').value)
+        self.settle = float(gp('settle').value)
+        self.after = float(gp('after').value)
+        self.notes = str(gp('notes').value)
+        self.variation = Variation() if bool(gp('variation').value) else Variation.none()
+
+        self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
+        self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)
+        self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
+        self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, 10)
+        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
+        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback, 10)
+        self.create_subscription(GripperState, topics.gripper_state(self.hand),
+                                 self.gripper_callback, 10)
+        self.reset_client = self.create_client(ResetSim, topics.SIM_RESET)
+        self.start_client = self.create_client(StartRecording, topics.RECORDER_START)
+        self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
+        self.create_timer(1.0 / rate, self.timer_callback)
+
+        self._object: np.ndarray | None = None
+        self._object_t = -1.0
+        self._hand: np.ndarray | None = None
+        self._grip: GripperState | None = None
+        self.state = 'wait'
+        self.index = 0
+        self._future: Future | None = None
+        self._deadline = 0.0
+        self._reset_t = 0.0
+        self._wall0 = time.monotonic()
+        self._use_recorder = False
+        self.demo: StickGraspDemonstrator | None = None
+        self.monitor: OutcomeMonitor | None = None
+        self.outcomes: list[dict[str, Any]] = []
+        self.finished = False
+        self.get_logger().info(f'{len(self.configs)} demonstrations of {self.task!r} on '
+                               f'{robot.name!r} ({self.hand} hand)')
+
+    # ------------------------------------------------------------ observations
+    def object_callback(self, msg: PoseStamped) -> None:
+        self._object = conv.pose_to_array(msg.pose)
+        self._object_t = conv.stamp_to_sec(msg.header.stamp)
+
+    def hand_callback(self, msg: PoseStamped) -> None:
+        self._hand = conv.pose_to_array(msg.pose)
+
+    def gripper_callback(self, msg: GripperState) -> None:
+        self._grip = msg
+
+    def _observation(self) -> Observation:
+        assert self._object is not None
+        g = self._grip
+        fingers = 0 if g is None or not g.in_contact else (2 if g.grip_force > 0.5 else 1)
+        return Observation(tuple(self._object), fingers, 0.0 if g is None else g.opening)
+
+    # ---------------------------------------------------------------- helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds / 1e9
+
+    def _send(self, cmd: Command, now: float) -> None:
+        msg = PoseStamped()
+        msg.header.stamp = conv.sec_to_stamp(now, type(msg.header.stamp))
+        msg.header.frame_id = 'world'
+        msg.pose = conv.array_to_pose([*cmd.position, *cmd.quat_wxyz], Pose)
+        self.target_pub.publish(msg)
+        self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
+        if cmd.phase_changed:
+            ph = DemoPhase()
+            ph.header.stamp = msg.header.stamp
+            ph.demo_id = self.configs[self.index].demo_id
+            ph.index = int(cmd.phase_index)
+            ph.phase = cmd.phase
+            self.phase_pub.publish(ph)
+            self.get_logger().info(f'{ph.demo_id}: {cmd.phase}')
+
+    # -------------------------------------------------------------- the FSM
+    def timer_callback(self) -> None:
+        try:
+            self._tick()
+        except LfdError as err:
+            self.get_logger().error(f'demonstration failed: {err}')
+            self._finish_demo({'success': False, 'message': str(err), 'max_lift': 0.0,
+                               'place_error': float('nan')})
+
+    def _tick(self) -> None:
+        now = self._now()
+        config = self.configs[self.index] if self.index < len(self.configs) else None
+        if self.state == 'wait':
+            if now <= 0 or not self.reset_client.service_is_ready():
+                return
+            if self.recorder_mode == 'off':
+                self._use_recorder = False
+            elif self.start_client.service_is_ready() and self.stop_client.service_is_ready():
+                self._use_recorder = True
+            elif time.monotonic() - self._wall0 < self.recorder_wait and self.index == 0:
+                return
+            elif self.recorder_mode == 'on':
+                msg = f'no recorder serves {topics.RECORDER_START}'
+                raise LfdError(msg)
+            assert config is not None
+            req = ResetSim.Request()
+            req.parameters = _params_msg(config)
+            req.ready = True
+            self._future = self.reset_client.call_async(req)
+            self.state = 'resetting'
+        elif self.state == 'resetting':
+            if not self._future or not self._future.done():
+                return
+            res = self._future.result()
+            if res is None or not res.success:
+                msg = f'reset failed: {getattr(res, "message", "no response")}'
+                raise LfdError(msg)
+            self._reset_t = now
+            self.state = 'settling'
+        elif self.state == 'settling':
+            if now < self._reset_t + self.settle or self._object_t < self._reset_t + 0.05:
+                return
+            assert config is not None
+            if self._use_recorder:
+                req = StartRecording.Request()
+                req.task = self.task
+                req.demo_id = config.demo_id
+                req.notes = self.notes
+                req.parameters = _params_msg(config)
+                req.robot = self.robot.name
+                self._future = self.start_client.call_async(req)
+                self.state = 'starting'
+            else:
+                self.state = 'begin'
+        elif self.state == 'starting':
+            if not self._future or not self._future.done():
+                return
+            res = self._future.result()
+            if res is None or not res.success:
+                self.get_logger().warning(
+                    f'recorder did not start: {getattr(res, "message", "no response")}')
+                self._use_recorder = False
+            self.state = 'begin'
+        elif self.state == 'begin':
+            assert config is not None and self._hand is not None
+            self.demo = StickGraspDemonstrator(config, rest_z=self.scene.rest_z, hand=self.hand,
+                                               variation=self.variation,
+                                               rng=np.random.default_rng(config.seed))
+            self.monitor = OutcomeMonitor(config.object_pose, config.goal_pose,
+                                          self.scene.rest_z)
+            cmd = self.demo.start(now, self._hand[:3], self._hand[3:], self._observation())
+            self._send(cmd, now)
+            self._phase = cmd.phase
+            self.state = 'running'
+        elif self.state == 'running':
+            assert self.demo is not None and self.monitor is not None
+            obs = self._observation()
+            self.monitor.update(self._phase, obs.object_pose, obs.fingers_touching)
+            cmd = self.demo.update(now, obs)
+            self._phase = cmd.phase
+            self._send(cmd, now)
+            if cmd.done:
+                self._deadline = now + self.after
+                self.state = 'after'
+        elif self.state == 'after':
+            if now < self._deadline:
+                return
+            assert self.monitor is not None
+            obs = self._observation()
+            outcome = self.monitor.result(obs.object_pose, obs.fingers_touching)
+            self._finish_demo(outcome.as_dict())
+        elif self.state == 'stopping':
+            if not self._future or not self._future.done():
+                return
+            res = self._future.result()
+            if res is None or not res.success:
+                self.get_logger().warning(
+                    f'recorder did not stop cleanly: {getattr(res, "message", "no response")}')
+            elif res.bag_path:
+                self.outcomes[-1]['bag_path'] = res.bag_path
+            self._next()
+
+    def _finish_demo(self, outcome: dict[str, Any]) -> None:
+        config = self.configs[min(self.index, len(self.configs) - 1)]
+        msg = DemoOutcome()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.demo_id = config.demo_id
+        msg.success = bool(outcome['success'])
+        msg.message = str(outcome['message'])
+        msg.parameters = _params_msg(config)
+        msg.max_lift = float(outcome['max_lift'])
+        msg.place_error = float(outcome['place_error'])
+        self.outcome_pub.publish(msg)
+        record = {'demo_id': config.demo_id, **outcome, **config.parameters()}
+        self.outcomes.append(record)
+        self.get_logger().info(f'{config.demo_id}: {"success" if msg.success else "FAILED"} - '
+                               f'{msg.message}')
+        if self._use_recorder and self.state in ('after', 'running', 'begin'):
+            req = StopRecording.Request()
+            req.outcome = msg
+            self._future = self.stop_client.call_async(req)
+            self.state = 'stopping'
+            return
+        self._next()
+
+    def _next(self) -> None:
+        print('lfd-outcome: ' + json.dumps(self.outcomes[-1], default=float), flush=True)
+        self.index += 1
+        if self.index >= len(self.configs):
+            self.state = 'finished'
+            self.finished = True
+        else:
+            self.state = 'wait'
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    try:
+        node = TeleopDemonstratorNode()
+    except (LfdError, ValueError) as err:
+        print(f'teleop_demonstrator: error: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
+    code = 0
+    try:
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        code = 0 if all(o.get('success') for o in node.outcomes) else 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == '__main__':
+    main(sys.argv)

@@ -1,0 +1,92 @@
+"""SimWorld physics: gravity compensation holds a pose, PD tracks a step, divergence is caught."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lfd_ros.sim.errors import PhysicsError, SceneError
+from lfd_ros.sim.world import SimWorld
+
+
+@pytest.fixture(scope='module')
+def world() -> SimWorld:
+    return SimWorld('default')
+
+
+def test_gravity_compensation_holds_a_pose(world: SimWorld) -> None:
+    arm = world.robot.arms['right']
+    q = world.home()
+    idx = [world.joint_names.index(j) for j in arm]
+    q[idx] = [-0.6, -0.3, 0.2, -1.2, 0.3, 0.4, -0.2]      # arm out in front, against gravity
+    world.reset(q=q)
+    world.step(2000)
+    _, pos, vel, eff = world.joint_state()
+    assert np.max(np.abs(pos[idx] - q[idx])) < 1e-3
+    assert np.max(np.abs(vel[idx])) < 1e-2
+    assert np.max(np.abs(eff[idx])) > 1.0      # the motors do carry the arm's weight
+
+
+def test_without_gravity_compensation_the_arm_sags() -> None:
+    """The reference the previous test is measured against: PD alone leaves a steady error."""
+    w = SimWorld('default')
+    arm = w.robot.arms['right']
+    idx = [w.joint_names.index(j) for j in arm]
+    q = w.home()
+    q[idx] = [-0.6, -0.3, 0.2, -1.2, 0.3, 0.4, -0.2]
+    w.reset(q=q)
+    w.physics.model.opt.gravity[:] = 0.0   # bias forces = gravity-free ...
+    bias_free = w.physics.data.qfrc_bias.copy()
+    w.physics.model.opt.gravity[:] = (0.0, 0.0, -9.81)
+    w._kp = w._kp * 0.05                   # weak PD to make the sag visible
+    import mujoco
+    d = w.physics.data
+    for _ in range(1500):                   # PD without gravity compensation
+        qq, qd = d.qpos[w._act_qadr], d.qvel[w._act_dadr]
+        d.ctrl[w._act_ids] = w._kp * (w.q_cmd[w._act] - qq) - w._kd * qd
+        mujoco.mj_step(w.physics.model, d)
+    assert np.max(np.abs(d.qpos[w._qadr][idx] - q[idx])) > 5e-3
+    assert bias_free.shape == d.qfrc_bias.shape
+
+
+def test_pd_tracks_a_step(world: SimWorld) -> None:
+    world.reset()
+    joint = 'R_ELBOW_P'
+    i = world.joint_names.index(joint)
+    start = world.joint_state()[1][i]
+    world.set_joint_targets({joint: start - 0.5})
+    errors = []
+    for _ in range(100):
+        world.step(10)
+        errors.append(abs(world.joint_state()[1][i] - (start - 0.5)))
+    assert errors[0] > 0.1                   # it takes time ...
+    assert errors[-1] < 2e-3                 # ... and gets there (within 1 s)
+    assert max(errors[50:]) < 0.02           # without sustained oscillation
+
+
+def test_gripper_opens_and_closes(world: SimWorld) -> None:
+    world.reset()
+    world.set_gripper('right', 1.0)
+    world.step(1500)
+    closed = world.gripper('right').opening
+    world.set_gripper('right', 0.0)
+    world.step(1500)
+    opened = world.gripper('right').opening
+    assert closed < 0.005 < 0.08 < opened
+
+
+def test_divergence_is_a_physics_error(world: SimWorld) -> None:
+    world.reset()
+    world.physics.data.qvel[world._dadr[2]] = 1e6
+    with pytest.raises(PhysicsError, match='diverged'):
+        world.step(1)
+    world.physics.reset()
+    world.reset()
+    world.step(10)   # usable again
+
+
+def test_bad_reset_pose_is_rejected(world: SimWorld) -> None:
+    with pytest.raises(SceneError, match='off the table'):
+        world.reset(object_pose=[3.0, 0.0, 1.1, 1, 0, 0, 0])
+    with pytest.raises(SceneError, match='7 finite values'):
+        world.reset(object_pose=[0.3, 0.0])
