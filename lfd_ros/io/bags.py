@@ -174,6 +174,26 @@ class BagWriter:
             message, msgtype)
         self._writer.write(self._connections[topic], int(timestamp), bytes(data))
 
+    def flush(self) -> None:
+        """Write what is buffered to the file now (MCAP: close the pending chunk).
+
+        rosbags' MCAP writer keeps a chunk in memory until it reaches 1 MiB; a recorder calls this
+        periodically so that a killed process loses at most one flush period of data (the bag is
+        then made readable again by ``lfd bag repair``). Added for the recorder (issue 4).
+        """
+        storage = getattr(self._writer, 'storage', None)
+        if not self._open or storage is None:
+            return
+        chunk = getattr(storage, 'chunk', None)
+        if chunk is not None and chunk.bio.tell():
+            storage.close_chunk()
+        bio = getattr(storage, 'bio', None)
+        if bio is not None:
+            bio.flush()
+        db = getattr(storage, 'conn', None) or getattr(storage, 'db', None)
+        if db is not None and hasattr(db, 'commit'):
+            db.commit()
+
     def close(self) -> None:
         if not self._open:
             return

@@ -13,3 +13,7 @@ class BagError(LfdIOError):
 
 class StoreError(LfdIOError):
     """The skill store cannot be read or written."""
+
+
+class RecordingError(LfdIOError):
+    """A recording cannot be started, written or stopped (bad name, busy, disk, ...)."""

@@ -1,0 +1,210 @@
+"""The recorder node over real DDS: start/stop, a lossless 1 kHz burst, signals, bad requests."""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from lfd_ros import topics
+from lfd_ros.io.bags import bag_info, custom_data, read_bag
+from lfd_ros.io.errors import BagError
+from lfd_ros.io.repair import repair_bag
+
+from conftest import wait_for
+
+rclpy = pytest.importorskip('rclpy')
+
+N_BURST = 1000
+
+
+class Client:
+    """Publisher of a JointState stream plus service clients of the recorder, in the test."""
+
+    def __init__(self, node: Any) -> None:
+        from lfd_msgs.msg import RecorderStatus
+        from lfd_msgs.srv import StartRecording, StopRecording
+        from rclpy.qos import QoSProfile
+        from sensor_msgs.msg import JointState
+
+        self.node = node
+        self.pub = node.create_publisher(JointState, topics.JOINT_STATES, QoSProfile(depth=2000))
+        self.start_cli = node.create_client(StartRecording, topics.RECORDER_START)
+        self.stop_cli = node.create_client(StopRecording, topics.RECORDER_STOP)
+        self.status: list[Any] = []
+        node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.status.append, 10)
+        self.StartRecording, self.StopRecording = StartRecording, StopRecording
+        self.msg = JointState()
+        self.msg.name = [f'J{i}' for i in range(44)]
+        self.msg.position = [0.0] * 44
+        self.msg.velocity = [0.0] * 44
+        self.msg.effort = [0.0] * 44
+
+    def spin(self) -> None:
+        rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def ready(self, timeout: float = 20.0) -> None:
+        wait_for(lambda: self.start_cli.service_is_ready() and self.stop_cli.service_is_ready()
+                 and self.pub.get_subscription_count() > 0, timeout, step=self.spin,
+                 what='the recorder services and its /joint_states subscription')
+
+    def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
+        future = client.call_async(request)
+        wait_for(future.done, timeout, step=self.spin, what='the service response')
+        return future.result()
+
+    def start(self, task: str = 'stick', demo_id: str = '', **fields: Any) -> Any:
+        req = self.StartRecording.Request(task=task, demo_id=demo_id, **fields)
+        return self.call(self.start_cli, req)
+
+    def stop(self, **fields: Any) -> Any:
+        return self.call(self.stop_cli, self.StopRecording.Request(**fields))
+
+    def burst(self, n: int = N_BURST, rate: float = 1000.0) -> None:
+        """Publish ``n`` JointState messages at ``rate`` Hz (paced by a monotonic clock)."""
+        t0 = time.monotonic()
+        for k in range(n):
+            while time.monotonic() < t0 + k / rate:
+                pass
+            self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(k * 1_000_000,
+                                                                              10**9)
+            self.msg.position[0] = float(k)
+            self.pub.publish(self.msg)
+
+    def wait_recorded(self, n: int, timeout: float = 20.0) -> Any:
+        def done() -> Any:
+            return next((s for s in reversed(self.status) if s.recording and s.messages >= n),
+                        None)
+        return wait_for(done, timeout, step=self.spin, what=f'{n} messages in the status')
+
+
+def start_recorder(start_node: Callable[..., Any], root: Path, *extra: str) -> Any:
+    return start_node('lfd_ros.nodes.recorder', '--ros-args', '-p', f'bag_root:={root}',
+                      '-p', 'status_period:=0.1', *extra)
+
+
+@pytest.fixture
+def client(ros_node: Any) -> Client:
+    return Client(ros_node)
+
+
+def joint_positions(bag: Path) -> list[float]:
+    return [m.data.position[0] for m in read_bag(bag, topics=[topics.JOINT_STATES])]
+
+
+def test_start_stop_burst_is_lossless(start_node: Callable[..., Any], client: Client,
+                                      tmp_path: Path) -> None:
+    from geometry_msgs.msg import Pose
+    from lfd_msgs.msg import DemoOutcome, TaskParameters
+
+    rec = start_recorder(start_node, tmp_path)
+    client.ready()
+    params = TaskParameters(object_pose=Pose(), goal_pose=Pose())
+    params.object_pose.position.x = 0.4
+    params.goal_pose.orientation.w = 1.0
+    res = client.start('stick', notes='burst', parameters=params, robot='jvrc1')
+    assert res.success, res.message
+    bag = Path(res.bag_path)
+    assert bag.parent == tmp_path / 'stick' and bag.name.startswith('stick_000_')
+    client.burst()
+    client.wait_recorded(N_BURST)
+    res = client.stop(outcome=DemoOutcome(success=True, message='placed', place_error=0.01))
+    assert res.success, res.message
+    counts = dict(zip(res.topics, res.message_counts))
+    assert counts[topics.JOINT_STATES] == N_BURST
+    assert res.dropped == 0
+    assert 0.5 < res.duration < 5.0
+    assert joint_positions(bag) == [float(k) for k in range(N_BURST)]
+    info = bag_info(bag)
+    assert info.topics[topics.JOINT_STATES] == ('sensor_msgs/msg/JointState', N_BURST)
+    meta = custom_data(bag)
+    assert meta['task'] == 'stick' and meta['demo_id'] == '000' and meta['robot'] == 'jvrc1'
+    assert meta['parameters']['object_pose'][0] == pytest.approx(0.4)
+    assert meta['parameters']['goal_pose'][3] == pytest.approx(1.0)
+    assert meta['outcome']['success'] is True and meta['outcome']['message'] == 'placed'
+    assert meta['notes'] == 'burst'
+    assert not (bag / 'recording.json').exists()
+    # the next demonstration takes the next index
+    res = client.start('stick')
+    assert res.success and Path(res.bag_path).name.startswith('stick_001_')
+    assert client.stop().success
+    assert rec.alive()
+
+
+def test_bad_requests(start_node: Callable[..., Any], client: Client, tmp_path: Path) -> None:
+    rec = start_recorder(start_node, tmp_path)
+    client.ready()
+    res = client.stop()
+    assert not res.success and 'not recording' in res.message
+    for bad in ('', 'two words', '../escape', 'a/b'):
+        res = client.start(bad)
+        assert not res.success and 'task name' in res.message, (bad, res.message)
+    res = client.start('stick', demo_id='bad id')
+    assert not res.success and 'demo_id' in res.message
+    res = client.start('stick', demo_id='7')
+    assert res.success, res.message
+    again = client.start('stick')
+    assert not again.success and 'already recording' in again.message
+    assert client.stop().success
+    assert not list(tmp_path.glob('*/*/*.tmp'))
+    assert rec.alive()
+
+
+def test_unwritable_bag_root_is_reported(start_node: Callable[..., Any], client: Client,
+                                         tmp_path: Path) -> None:
+    blocker = tmp_path / 'not_a_dir'
+    blocker.write_text('a file where the bag root should be')
+    rec = start_recorder(start_node, blocker / 'bags')
+    client.ready()
+    res = client.start('stick')
+    assert not res.success and 'not_a_dir' in res.message
+    wait_for(lambda: any(s.error for s in client.status), 10.0, step=client.spin,
+             what='the error in the status')
+    assert rec.alive()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_closes_the_bag(start_node: Callable[..., Any], client: Client,
+                               tmp_path: Path, sig: int) -> None:
+    rec = start_recorder(start_node, tmp_path)
+    client.ready()
+    res = client.start('stick')
+    assert res.success, res.message
+    client.burst(500)
+    client.wait_recorded(500)
+    assert rec.stop(sig) == 0, rec.output()
+    bag = Path(res.bag_path)
+    assert joint_positions(bag) == [float(k) for k in range(500)]
+    meta = custom_data(bag)
+    assert meta['task'] == 'stick'
+    assert meta['outcome']['interrupted'] == signal.Signals(sig).name
+
+
+def test_sigkill_loses_at_most_a_second_and_repairs(start_node: Callable[..., Any],
+                                                    client: Client, tmp_path: Path) -> None:
+    rec = start_recorder(start_node, tmp_path, '-p', 'flush_period:=0.5')
+    client.ready()
+    res = client.start('stick', demo_id='k1', notes='to be killed')
+    assert res.success, res.message
+    bag = Path(res.bag_path)
+    client.burst(N_BURST)
+    client.wait_recorded(N_BURST)
+    t_received = time.monotonic()
+    # the recorder promises every received message on disk within 1 s (its flush period <= 1 s)
+    wait_for(lambda: time.monotonic() > t_received + 1.0, 2.0, what='one flush period')
+    rec.stop(signal.SIGKILL)
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError):
+        bag_info(bag)
+    report = repair_bag(bag)
+    assert report.repaired
+    assert report.topics[topics.JOINT_STATES] == N_BURST
+    assert joint_positions(bag) == [float(k) for k in range(N_BURST)]
+    meta = custom_data(bag)
+    assert meta['demo_id'] == 'k1' and meta['notes'] == 'to be killed'
+    assert meta['recording']['repaired'] is True
+    assert not repair_bag(bag).repaired  # now readable: nothing to do
