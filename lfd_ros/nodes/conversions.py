@@ -62,3 +62,46 @@ def joint_state_to_arrays(msg: Any) -> tuple[list[str], np.ndarray, np.ndarray, 
         return arr if arr.shape == (n,) else np.full(n, np.nan)
 
     return names, column(msg.position), column(msg.velocity), column(msg.effort)
+
+
+def joint_trajectory_points(msg: Any) -> tuple[list[str], list[float], list[list[float]],
+                                               list[list[float]], list[list[float]]]:
+    """``trajectory_msgs/JointTrajectory`` -> names, point times (s), positions, velocities,
+    accelerations (per point; empty lists where a point gives none). No validation here."""
+    times = [stamp_to_sec(p.time_from_start) for p in msg.points]
+    pos = [[float(v) for v in p.positions] for p in msg.points]
+    vel = [[float(v) for v in p.velocities] for p in msg.points]
+    acc = [[float(v) for v in p.accelerations] for p in msg.points]
+    return list(msg.joint_names), times, pos, vel, acc
+
+
+def arrays_to_joint_trajectory(names: Any, t: Any, q: Any, qd: Any, cls: Any, point_cls: Any,
+                               duration_cls: Any) -> Any:
+    """Names, times (s from start, (n,)), positions and velocities ((n, k)) ->
+    ``trajectory_msgs/JointTrajectory`` (``header.stamp`` 0: start now)."""
+    msg = cls()
+    msg.joint_names = [str(n) for n in names]
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    for k, tk in enumerate(np.asarray(t, dtype=float)):
+        point = point_cls()
+        point.positions = [float(v) for v in q[k]]
+        point.velocities = [float(v) for v in qd[k]]
+        point.time_from_start = sec_to_stamp(float(tk), duration_cls)
+        msg.points.append(point)
+    return msg
+
+
+def poses_to_path(poses: Any, t: Any, start_ns: int, frame_id: str, cls: Any,
+                  pose_stamped_cls: Any, pose_cls: Any, time_cls: Any) -> Any:
+    """Poses ``(n, 7)`` at times ``t`` (s after ``start_ns``) -> ``nav_msgs/Path``."""
+    msg = cls()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = ns_to_stamp(start_ns, time_cls)
+    for pose, tk in zip(np.asarray(poses, dtype=float), np.asarray(t, dtype=float)):
+        ps = pose_stamped_cls()
+        ps.header.frame_id = frame_id
+        ps.header.stamp = ns_to_stamp(start_ns + round(float(tk) * NS), time_cls)
+        ps.pose = array_to_pose(pose, pose_cls)
+        msg.poses.append(ps)
+    return msg
