@@ -50,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _node(module: str, params: dict[str, object], log: Path) -> subprocess.Popen[bytes]:
     args = [sys.executable, '-m', module, '--ros-args']
     for key, value in params.items():
+        if value == '':
+            continue            # rcl cannot parse an empty override; the default is empty
         if isinstance(value, bool):
             value = 'true' if value else 'false'
         args += ['-p', f'{key}:={value}']
@@ -98,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
                            {**common, 'real_time_factor': args.rtf, 'ready': True},
                            log_dir / 'sim_bridge.log'))
         if have_recorder:
-            procs.append(_node('lfd_ros.nodes.recorder', {'root': str(out.parent),
+            procs.append(_node('lfd_ros.nodes.recorder', {'bag_root': str(out.parent),
+                                                          'robot': args.robot,
                                                           'use_sim_time': True},
                                log_dir / 'recorder.log'))
         demo_log = log_dir / 'teleop_demonstrator.log'
@@ -131,8 +134,9 @@ def run(args: argparse.Namespace) -> int:
                       f'demonstrations; see {log_dir}'
                 raise CommandError(msg)
             time.sleep(0.2)
-        if demo.returncode not in (0, 1):
-            msg = f'teleop_demonstrator exited with code {demo.returncode}; see {demo_log}'
+        if demo.returncode not in (0, 1) or seen < args.count:
+            msg = (f'teleop_demonstrator exited with code {demo.returncode} after {seen} of '
+                   f'{args.count} demonstrations; see {demo_log}')
             raise CommandError(msg)
     finally:
         for p in reversed(procs):
