@@ -89,6 +89,7 @@ def _compressed(path: Path) -> bool:
 
 def _salvage(src: Path, out: BagWriter) -> tuple[int, dict[str, int], tuple[str, ...], str]:
     """Copy every readable message of ``src`` (an MCAP file) into ``out``."""
+    from mcap.exceptions import EndOfFile
     from mcap.records import Channel, Footer, Message, Schema
     from mcap.stream_reader import StreamReader
 
@@ -119,6 +120,8 @@ def _salvage(src: Path, out: BagWriter) -> tuple[int, dict[str, int], tuple[str,
                     counts[topic] = counts.get(topic, 0) + 1
                 elif isinstance(record, Footer):
                     reason = ''
+        except EndOfFile:
+            reason = 'the file ends without a footer (an interrupted recording)'
         except Exception as err:  # noqa: BLE001 - a torn record: keep what came before it
             reason = f'stopped at a damaged or cut-off record ({type(err).__name__}: {err})'
     return sum(counts.values()), counts, tuple(sorted(skipped)), reason

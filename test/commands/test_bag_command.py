@@ -1,0 +1,63 @@
+"""``lfd bag info`` and ``lfd bag repair`` as a user runs them (the console entry point)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lfd_ros.io import bags
+from lfd_ros.io.recording import RecordingWriter
+
+JS = 'sensor_msgs/msg/JointState'
+
+
+def lfd(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, '-m', 'lfd_ros.cli', *args], capture_output=True,
+                          text=True, timeout=60)
+
+
+def make_bag(root: Path) -> Path:
+    js = bags.message_class(JS)
+    writer = RecordingWriter(flush_period=0.05)
+    path = writer.start(root / 'stick' / 'stick_000_x', metadata={'task': 'stick'})
+    for i in range(50):
+        msg = js(header=bags.message_class('std_msgs/msg/Header')(
+            stamp=bags.message_class('builtin_interfaces/msg/Time')(sec=1, nanosec=i),
+            frame_id=''), name=['a'], position=np.array([float(i)]), velocity=np.zeros(1),
+                 effort=np.zeros(1))
+        writer.put('/joint_states', JS, 10**9 + i * 10**6, bags.serialize(msg, JS), seq=i + 1)
+    writer.stop()
+    return path
+
+
+def test_info_and_repair(tmp_path: Path) -> None:
+    bag = make_bag(tmp_path)
+    out = lfd('bag', 'info', str(bag))
+    assert out.returncode == 0, out.stderr
+    assert '/joint_states' in out.stdout and ' 50 ' in out.stdout and '"stick"' in out.stdout
+    broken = tmp_path / 'broken' / bag.name
+    shutil.copytree(bag, broken)
+    (broken / 'metadata.yaml').unlink()
+    out = lfd('bag', 'info', str(broken))
+    assert out.returncode == 2 and 'lfd bag repair' in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    out = lfd('bag', 'repair', str(broken))
+    assert out.returncode == 0 and 'repaired, 50 messages' in out.stdout, out.stderr
+    out = lfd('bag', 'repair', str(broken))
+    assert out.returncode == 0 and 'nothing to repair' in out.stdout
+    out = lfd('bag', 'info', '--json', str(broken))
+    assert out.returncode == 0 and '"count": 50' in out.stdout
+
+
+def test_bad_paths(tmp_path: Path) -> None:
+    for action in ('info', 'repair'):
+        out = lfd('bag', action, str(tmp_path / 'nope'))
+        assert out.returncode == 2 and 'does not exist' in out.stderr
+    out = lfd('bag', 'repair', str(tmp_path))
+    assert out.returncode == 2 and 'no .mcap file' in out.stderr
+    out = lfd('bag')
+    assert out.returncode == 2 and 'expected an action' in out.stderr

@@ -1,0 +1,202 @@
+"""lfd_ros.io.recording and lfd_ros.io.repair without ROS: names, drop counting, writer, repair."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lfd_ros.io import bags
+from lfd_ros.io.errors import BagError, RecordingError
+from lfd_ros.io.recording import (SIDECAR, RecordingWriter, SequenceTracker, bag_path_for,
+                                  check_name)
+from lfd_ros.io.repair import repair_bag
+
+from conftest import wait_for
+
+JS = 'sensor_msgs/msg/JointState'
+
+
+def cdr(i: int) -> bytes:
+    js = bags.message_class(JS)
+    header = bags.message_class('std_msgs/msg/Header')
+    stamp = bags.message_class('builtin_interfaces/msg/Time')
+    msg = js(header=header(stamp=stamp(sec=i // 1000, nanosec=(i % 1000) * 1_000_000),
+                           frame_id=''),
+             name=[f'J{k}' for k in range(44)], position=np.full(44, float(i)),
+             velocity=np.zeros(44), effort=np.zeros(44))
+    return bags.serialize(msg, JS)
+
+
+def positions(bag: Path) -> list[float]:
+    return [float(m.data.position[0]) for m in bags.read_bag(bag)]
+
+
+# -- names -------------------------------------------------------------------------------
+@pytest.mark.parametrize('bad', ['', 'a b', '../x', 'a/b', 'é', 'x.y'])
+def test_bad_names_are_refused(bad: str) -> None:
+    with pytest.raises(RecordingError, match='task name'):
+        check_name(bad, 'task name')
+
+
+def test_bag_paths_take_the_next_index(tmp_path: Path) -> None:
+    path, demo = bag_path_for(tmp_path, 'stick')
+    assert demo == '000' and path.parent == tmp_path / 'stick'
+    path.mkdir(parents=True)
+    (tmp_path / 'stick' / 'stick_007_20250101-000000').mkdir()
+    (tmp_path / 'stick' / 'other_050_20250101-000000').mkdir()
+    assert bag_path_for(tmp_path, 'stick')[1] == '008'
+    path, demo = bag_path_for(tmp_path, 'stick', 'left-3')
+    assert demo == 'left-3' and path.name.startswith('stick_left-3_')
+
+
+# -- drop counting -------------------------------------------------------------------------
+def test_sequence_tracker_counts_gaps() -> None:
+    tracker = SequenceTracker()
+    for seq in [5, 6, 7, 10, 11, 15]:
+        tracker.update(seq)
+    assert tracker.dropped_ == 2 + 3  # 8, 9 and 12, 13, 14; nothing before 5 is counted
+
+
+def test_sequence_tracker_separates_publishers() -> None:
+    tracker = SequenceTracker()
+    a = [1000 + k for k in range(50) if k not in (10, 11, 30)]  # publisher started long ago
+    b = [1 + k for k in range(50) if k != 20]
+    for x, y in zip(a, b):  # interleaved
+        tracker.update(x)
+        tracker.update(y)
+    for rest in a[len(b):] + b[len(a):]:
+        tracker.update(rest)
+    assert tracker.dropped_ == 4
+
+
+def test_sequence_tracker_unknown_numbers() -> None:
+    tracker = SequenceTracker()
+    for _ in range(3):
+        tracker.update(0)
+    assert tracker.dropped_ == 0 and tracker.unknown_ == 3
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.booleans(), min_size=2, max_size=300), st.integers(1, 10**6))
+def test_sequence_tracker_matches_the_missing_count(kept: list[bool], first: int) -> None:
+    seqs = [first + k for k, keep in enumerate(kept) if keep]
+    tracker = SequenceTracker()
+    for s in seqs:
+        tracker.update(s)
+    expected = (seqs[-1] - seqs[0] + 1 - len(seqs)) if seqs else 0  # interior gaps only
+    assert tracker.dropped_ == expected
+
+
+# -- writer ------------------------------------------------------------------------------
+def test_writer_round_trip(tmp_path: Path) -> None:
+    writer = RecordingWriter(flush_period=0.2)
+    assert not writer.put('/joint_states', JS, 1, cdr(0))  # idle: not recorded
+    path = writer.start(tmp_path / 'task' / 'demo', metadata={'task': 'task', 'demo_id': '0'})
+    assert (path / SIDECAR).exists()
+    for i in range(500):
+        assert writer.put('/joint_states', JS, 10**9 + i * 10**6, cdr(i), seq=i + 1)
+    writer.set_metadata(outcome={'success': True})
+    summary = writer.stop()
+    assert summary.counts == {'/joint_states': 500} and summary.dropped == 0
+    assert summary.duration == pytest.approx(0.499)
+    assert positions(path) == [float(i) for i in range(500)]
+    meta = bags.custom_data(path)
+    assert meta['task'] == 'task' and meta['outcome'] == {'success': True}
+    assert meta['recording']['counts'] == {'/joint_states': 500}
+    assert not (path / SIDECAR).exists()
+    with pytest.raises(RecordingError, match='not recording'):
+        writer.stop()
+
+
+def test_writer_counts_publisher_gaps(tmp_path: Path) -> None:
+    writer = RecordingWriter()
+    writer.start(tmp_path / 'd', metadata={})
+    for seq in [1, 2, 3, 7, 8]:
+        writer.put('/a', JS, seq, cdr(seq), seq=seq)
+    assert writer.stop().dropped == 3
+
+
+def test_writer_backlog_limit_counts_what_it_drops(tmp_path: Path) -> None:
+    writer = RecordingWriter(max_backlog_bytes=20_000)
+    writer.start(tmp_path / 'd', metadata={})
+    data = cdr(1)
+    n = 3000
+    for i in range(n):
+        writer.put('/a', JS, i, data, seq=i + 1)
+    summary = writer.stop()
+    assert summary.counts.get('/a', 0) + summary.dropped == n
+    assert summary.dropped > 0  # 3000 x 1.3 kB cannot all sit in a 20 kB backlog at once
+
+
+def test_start_refuses_unwritable_or_full(tmp_path: Path) -> None:
+    blocker = tmp_path / 'file'
+    blocker.write_text('x')
+    with pytest.raises(RecordingError, match='cannot create'):
+        RecordingWriter().start(blocker / 'task' / 'demo', metadata={})
+    with pytest.raises(RecordingError, match='not enough free disk space'):
+        RecordingWriter(min_free_bytes=2**62).start(tmp_path / 't' / 'd', metadata={})
+    writer = RecordingWriter()
+    writer.start(tmp_path / 't' / 'd', metadata={})
+    with pytest.raises(RecordingError, match='already recording'):
+        writer.start(tmp_path / 't' / 'e', metadata={})
+    writer.stop()
+
+
+def test_flush_puts_data_on_disk_within_the_period(tmp_path: Path) -> None:
+    """A snapshot of the bag taken while recording (as a SIGKILL leaves it) is repairable."""
+    writer = RecordingWriter(flush_period=0.3)
+    path = writer.start(tmp_path / 't' / 'demo', metadata={'task': 't', 'demo_id': 'x'})
+    for i in range(200):
+        writer.put('/joint_states', JS, 10**9 + i * 10**6, cdr(i), seq=i + 1)
+    mcap = path / f'{path.name}.mcap'
+    t0 = time.monotonic()
+    wait_for(lambda: mcap.stat().st_size > 200 * 1000, 1.0, what='the flushed chunk')
+    assert time.monotonic() - t0 < 1.0
+    snapshot = tmp_path / 'snap' / path.name
+    shutil.copytree(path, snapshot)
+    writer.stop()
+    assert not (snapshot / 'metadata.yaml').exists()
+    report = repair_bag(snapshot)
+    assert report.repaired and report.messages == 200 and 'interrupted' in report.truncated
+    assert positions(snapshot) == positions(path)
+    assert bags.custom_data(snapshot)['demo_id'] == 'x'
+
+
+@pytest.mark.parametrize('compress', [False, True])
+def test_repair_of_a_cut_file_keeps_a_prefix(tmp_path: Path, compress: bool) -> None:
+    rng = np.random.default_rng(4)
+    writer = RecordingWriter(flush_period=0.05, compress=compress)
+    path = writer.start(tmp_path / 't' / 'demo', metadata={'task': 't'})
+    for i in range(600):
+        writer.put('/joint_states', JS, 10**9 + i * 10**6, cdr(i), seq=i + 1)
+        if i % 100 == 99:  # a few chunks
+            time.sleep(0.1)
+    writer.stop()
+    mcap = path / f'{path.name}.mcap'
+    data = mcap.read_bytes()
+    for cut in sorted(rng.integers(100, len(data) - 1, size=4)):
+        bag = tmp_path / f'cut{cut}' / path.name
+        bag.mkdir(parents=True)
+        (bag / f'{path.name}.mcap').write_bytes(data[:cut])
+        report = repair_bag(bag, keep_original=True)
+        got = positions(bag) if report.messages else []
+        assert got == [float(i) for i in range(len(got))]  # a prefix, in order
+        assert (bag / f'{path.name}.mcap.damaged').exists()
+    # the whole file with only metadata.yaml missing is recovered completely
+    whole = tmp_path / 'whole' / path.name
+    whole.mkdir(parents=True)
+    (whole / f'{path.name}.mcap').write_bytes(data)
+    assert repair_bag(whole).messages == 600
+
+
+def test_repair_refuses_what_is_not_a_bag(tmp_path: Path) -> None:
+    with pytest.raises(BagError, match='not a bag directory'):
+        repair_bag(tmp_path / 'missing')
+    with pytest.raises(BagError, match='no .mcap file'):
+        repair_bag(tmp_path)
