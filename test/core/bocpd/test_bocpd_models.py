@@ -57,22 +57,25 @@ def test_niw_matches_closed_form() -> None:
     assert sequential_log_ml(m, x) == pytest.approx(ref, rel=1e-10)
 
 
-def test_bvar_matches_batch_regression() -> None:
+@pytest.mark.parametrize('cross', [True, False])
+def test_bvar_matches_batch_regression(cross: bool) -> None:
     """BVAR-NIG marginal likelihood against the batch NIG formula on the same regressors."""
     rng = np.random.default_rng(2)
     x = rng.normal(0, 1, (50, 2))
     p, lam0, a0, b0 = 2, 0.5, 1.5, 0.2
-    m = make_model('bvar', lags=p, prior_precision=lam0, a0=a0, b0=b0)
+    m = make_model('bvar', lags=p, prior_precision=lam0, a0=a0, b0=b0, cross_lags=cross)
     got = sequential_log_ml(m, x)
     # regressors: 1 and the p previous samples (zeros before the start)
     pad = np.vstack([np.zeros((p, 2)), x])
-    z = np.hstack([np.ones((len(x), 1))] + [pad[p - i - 1:len(pad) - i - 1] for i in range(p)])
-    k = z.shape[1]
-    v0 = np.eye(k) / lam0
-    vn = np.linalg.inv(np.linalg.inv(v0) + z.T @ z)
+    lagged = [pad[p - i - 1:len(pad) - i - 1] for i in range(p)]
     n = len(x)
     ref = 0.0
     for j in range(2):
+        own = [lag[:, j:j + 1] for lag in lagged]
+        z = np.hstack([np.ones((n, 1))] + (lagged if cross else own))
+        k = z.shape[1]
+        v0 = np.eye(k) / lam0
+        vn = np.linalg.inv(np.linalg.inv(v0) + z.T @ z)
         y = x[:, j]
         mn = vn @ (z.T @ y)
         an = a0 + n / 2

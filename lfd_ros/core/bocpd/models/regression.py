@@ -22,7 +22,11 @@ and the posterior update is recursive least squares (Eqs. (3.7)-(3.10) of [2]_):
     V \leftarrow V - g (V z)^\top,\quad a \leftarrow a + \tfrac12,\quad
     b_j \leftarrow b_j + \frac{e_j^2}{2(1 + s)}.
 
-``lags=0`` is a piecewise-constant mean with unknown variance.
+``lags=0`` is a piecewise-constant mean with unknown variance. With ``cross_lags=False`` (the
+default) each output regresses on its own lags only,
+:math:`z_{t,j} = (1, y_{t-1,j}, \dots, y_{t-p,j})`, with its own :math:`V_j` (independent AR(p)
+processes: :math:`d(1+p)` coefficients per segment instead of :math:`d(1+pd)`, so a new segment
+is learned from few samples); ``cross_lags=True`` is the full VAR(p).
 
 References
 ----------
@@ -42,6 +46,8 @@ from lfd_ros.core.bocpd.errors import HyperparameterError
 from lfd_ros.core.bocpd.models.base import ObservationModel
 from lfd_ros.core.bocpd.models.normal import _positive
 
+_sum = np.add.reduce
+
 
 class BayesianVAR(ObservationModel):
     r"""AR(p)/VAR(p) regression per output, NIG prior (BVAR-NIG of [1]_).
@@ -53,12 +59,14 @@ class BayesianVAR(ObservationModel):
         b0: prior scale of each noise variance (scalar or one per feature); the prior expects
             a noise variance near :math:`b_0/a_0`.
         intercept: include the constant regressor.
+        cross_lags: regress every output on the lags of all outputs (VAR) instead of its own.
     """
 
     name = 'bvar'
 
     def __init__(self, *, lags: int = 1, prior_precision: float = 1.0, a0: float = 1.0,
-                 b0: float | np.ndarray = 0.1, intercept: bool = True) -> None:
+                 b0: float | np.ndarray = 0.1, intercept: bool = True,
+                 cross_lags: bool = False) -> None:
         super().__init__()
         if lags < 0 or int(lags) != lags:
             msg = f'lags must be an integer >= 0, got {lags}'
@@ -68,22 +76,31 @@ class BayesianVAR(ObservationModel):
         self.a0 = _positive('a0', a0)
         self.b0 = b0
         self.intercept = bool(intercept)
+        self.cross_lags = bool(cross_lags)
         if not self.intercept and self.lags == 0:
             msg = 'a regression without intercept needs lags >= 1'
             raise HyperparameterError(msg)
 
     def _prior_rows(self, n_features: int) -> dict[str, np.ndarray]:
         d = n_features
-        k = int(self.intercept) + self.lags * d
+        off = int(self.intercept)
         b0 = np.broadcast_to(np.asarray(self.b0, dtype=float), (d,)).copy()
         if not (np.all(b0 > 0) and np.all(np.isfinite(b0))):
             msg = f'{self.name}: b0 must be positive, got {b0}'
             raise HyperparameterError(msg)
-        self._z = np.zeros(k)
+        if self.cross_lags:
+            k = off + self.lags * d
+            self._z = np.zeros(k)
+            v0 = np.eye(k) / self.prior_precision
+            m0 = np.zeros((k, d))
+        else:
+            k = off + self.lags
+            self._z = np.zeros((d, k))                  # row j: regressors of output j
+            v0 = np.broadcast_to(np.eye(k) / self.prior_precision, (d, k, k)).copy()
+            m0 = np.zeros((d, k))
         if self.intercept:
-            self._z[0] = 1.0
-        return {'v': np.eye(k) / self.prior_precision, 'm': np.zeros((k, d)),
-                'a': np.asarray(self.a0), 'b': b0}
+            self._z[..., 0] = 1.0
+        return {'v': v0, 'm': m0, 'a': np.asarray(self.a0), 'b': b0}
 
     @property
     def name_with_order(self) -> str:
@@ -102,33 +119,48 @@ class BayesianVAR(ObservationModel):
         r = self._rows
         z = self._z
         v = r['v'][:n]
-        vz = v @ z                                               # (n, k)
-        s = vz @ z                                               # (n,)
-        e = x - np.einsum('rkd,k->rd', r['m'][:n], z)            # (n, d)
+        if self.cross_lags:
+            vz = v @ z                                           # (n, k)
+            s = vz @ z                                           # (n,)
+            e = x - np.einsum('rkd,k->rd', r['m'][:n], z)        # (n, d)
+            one_s = (1.0 + s)[:, None]
+        else:
+            vz = np.einsum('rdij,dj->rdi', v, z)                 # (n, d, k)
+            s = np.einsum('rdi,di->rd', vz, z)                   # (n, d)
+            e = x - np.einsum('rdi,di->rd', r['m'][:n], z)       # (n, d)
+            one_s = 1.0 + s
         a = r['a'][:n]
-        b = r['b'][:n]
-        one_s = 1.0 + s
-        q = 2.0 * b * one_s[:, None]
+        q = 2.0 * r['b'][:n] * one_s
         lp = (self.n_features_ * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
-              - 0.5 * np.log(q).sum(axis=1)
-              - (a + 0.5) * np.log1p(e * e / q).sum(axis=1))
+              - 0.5 * _sum(np.log(q), axis=1)
+              - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
         self._cache = (vz, one_s, e)
         return lp
 
     def update(self, x: np.ndarray, n: int) -> None:
         vz, one_s, e = self._cache
         r = self._rows
-        g = vz / one_s[:, None]
-        r['m'][:n] += g[:, :, None] * e[:, None, :]
-        r['v'][:n] -= g[:, :, None] * vz[:, None, :]
+        if self.cross_lags:
+            g = vz / one_s
+            r['m'][:n] += g[:, :, None] * e[:, None, :]
+            r['v'][:n] -= g[:, :, None] * vz[:, None, :]
+        else:
+            g = vz / one_s[:, :, None]                           # (n, d, k)
+            r['m'][:n] += g * e[:, :, None]
+            r['v'][:n] -= g[:, :, :, None] * vz[:, :, None, :]
         r['a'][:n] += 0.5
-        r['b'][:n] += e * e / (2.0 * one_s[:, None])
+        r['b'][:n] += e * e / (2.0 * one_s)
 
     def observe(self, x: np.ndarray) -> None:
         """Shift ``x`` into the lag part of the regressors."""
-        if self.lags:
+        if not self.lags:
+            return
+        off = int(self.intercept)
+        z = self._z
+        if self.cross_lags:
             d = self.n_features_
-            off = int(self.intercept)
-            z = self._z
             z[off + d:] = z[off:-d].copy()
             z[off:off + d] = x
+        else:
+            z[:, off + 1:] = z[:, off:-1].copy()
+            z[:, off] = x

@@ -1,0 +1,246 @@
+"""Segmenting a demonstration: preprocessing, a detector, sensory filtering, and scoring.
+
+One configuration (:class:`SegmenterConfig`) drives the offline path
+(:func:`segment_signal`, :func:`segment_demonstration`: the MAP segmentation) and the online
+one (:class:`OnlineSegmenter`: causal detections, sample by sample), so a live stream and a bag
+are segmented by the same code. Ground truth, when the demonstration has phases, is scored with
+the TCPDBench metrics of :mod:`lfd_ros.core.metrics` (F1 with a margin in seconds, covering).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from lfd_ros.core.bocpd.bocpdms import BOCPDMS
+from lfd_ros.core.bocpd.detector import BOCPD, SegmentSpan, _RunLengthDetector
+from lfd_ros.core.bocpd.errors import HyperparameterError, InputShapeError
+from lfd_ros.core.bocpd.models import BayesianVAR, make_model
+from lfd_ros.core.bocpd.recursion import Detection
+from lfd_ros.core.demo import Demonstration
+from lfd_ros.core.metrics import covering, f_measure
+from lfd_ros.core.preprocess import Preprocessor
+from lfd_ros.core.sensory import SensoryEvent, SensoryFilter, contact_events, gripper_events
+
+DETECTORS = ('bocpd', 'bocpdms')
+
+
+@dataclass(frozen=True)
+class SegmenterConfig:
+    """Everything that defines a segmentation run (documented defaults).
+
+    Attributes:
+        detector: ``'bocpdms'`` (model universe ``ar_orders``) or ``'bocpd'`` (``model``).
+        model: observation model of ``'bocpd'`` (a name of the model registry).
+        model_params: its hyperparameters.
+        ar_orders: the BOCPDMS universe: one BVAR-NIG model per order (0: mean only).
+        b0: prior noise scale of the BOCPDMS models: a number, or ``'robust'`` (offline: per
+            feature, from the median absolute first difference of the whole signal,
+            :math:`b_0 = a_0 (1.4826\,\mathrm{MAD}(\Delta x)/\sqrt 2)^2`; online: 1e-3).
+        lam_s: expected segment duration in seconds (hazard ``1 / (lam_s * rate)``).
+        preprocess: ``'zscore'`` (offline; ``'running'`` online), ``'running'`` or ``'raw'``.
+        diff: difference the features first.
+        threshold, max_hypotheses, min_delay: pruning and online detection (see ``BOCPD``).
+        empirical_bayes: priors from the first ``n_init`` samples.
+        sensory: filter with gripper and contact events when the features allow it.
+        sensory_only: features ending so feed the sensory events only, not the detector
+            (when ``sensory`` is on and other features remain).
+        snap_s: move changepoints within this many seconds onto a sensory event.
+        min_segment_s: minimum segment duration in seconds.
+    """
+
+    detector: str = 'bocpdms'
+    model: str = 'independent'
+    model_params: dict[str, Any] = field(default_factory=dict)
+    ar_orders: tuple[int, ...] = (1, 2, 3)
+    b0: float | str = 'robust'
+    lam_s: float = 1.5
+    preprocess: str = 'zscore'
+    diff: bool = False
+    threshold: float | None = 1e-4
+    max_hypotheses: int | None = 200
+    min_delay: int = 5
+    empirical_bayes: bool = False
+    n_init: int = 20
+    sensory: bool = True
+    sensory_only: tuple[str, ...] = ('/gripper_opening', '/grip_force')
+    snap_s: float = 0.3
+    min_segment_s: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.detector not in DETECTORS:
+            msg = f'unknown detector {self.detector!r}; valid: {list(DETECTORS)}'
+            raise HyperparameterError(msg)
+        if self.detector == 'bocpd':
+            make_model(self.model, **self.model_params)
+        Preprocessor(mode=self.preprocess)
+
+    def with_(self, **changes: Any) -> SegmenterConfig:
+        return replace(self, **changes)
+
+    def make_detector(self, rate: float, *, noise: np.ndarray | None = None
+                      ) -> _RunLengthDetector:
+        lam = max(self.lam_s * rate, 2.0)
+        common = dict(lam=lam, threshold=self.threshold, max_hypotheses=self.max_hypotheses,
+                      min_delay=self.min_delay, empirical_bayes=self.empirical_bayes,
+                      n_init=self.n_init)
+        if self.detector == 'bocpd':
+            return BOCPD(model=self.model, model_params=self.model_params, **common)
+        if isinstance(self.b0, str):
+            b0: float | np.ndarray = 1e-3 if noise is None else noise
+        else:
+            b0 = self.b0
+        models = [BayesianVAR(lags=p, b0=b0) for p in self.ar_orders]
+        return BOCPDMS(models=models, **common)
+
+
+@dataclass(frozen=True)
+class SegmentationResult:
+    """The outcome of :func:`segment_demonstration` (indices are samples of the demo)."""
+
+    changepoints: list[int]
+    segments: list[SegmentSpan]
+    detector_changepoints: list[int]
+    events: list[SensoryEvent]
+    features: tuple[str, ...]
+    n_samples: int
+    n_skipped: int
+    ground_truth: list[int] | None = None
+    f1: float | None = None
+    covering: float | None = None
+
+
+def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0) -> list[SensoryEvent]:
+    """Gripper and contact events from the demonstration's gripper and force features."""
+    events: list[SensoryEvent] = []
+    for name in demo.feature_names:
+        if name.endswith('/gripper_opening'):
+            events += gripper_events(demo.column(name))
+        elif name.endswith('/grip_force'):
+            events += contact_events(demo.column(name), onset=contact_onset)
+    return sorted(set(events))
+
+
+def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
+    """Per-feature one-step noise variance from the median absolute first difference."""
+    d = np.diff(x, axis=0)
+    d = np.where(np.isfinite(d), d, np.nan)
+    if d.shape[0] == 0:
+        return np.full(x.shape[1], 1e-3)
+    with np.errstate(all='ignore'):
+        mad = np.nanmedian(np.abs(d - np.nanmedian(d, axis=0)), axis=0)
+    var = (1.4826 * np.nan_to_num(mad)) ** 2 / 2.0
+    return np.maximum(var, floor)
+
+
+def segment_signal(x: np.ndarray, *, rate: float = 100.0,
+                   config: SegmenterConfig | None = None) -> tuple[list[int], list[SegmentSpan],
+                                                                 _RunLengthDetector]:
+    """MAP changepoints and segments of a plain ``(n_samples, n_features)`` signal."""
+    cfg = config or SegmenterConfig()
+    sig = np.asarray(x, dtype=float)
+    if sig.ndim == 1:
+        sig = sig[:, None]
+    if sig.ndim != 2 or sig.shape[0] == 0 or sig.shape[1] == 0:
+        msg = f'signal must be a non-empty (n_samples, n_features) array, got {sig.shape}'
+        raise InputShapeError(msg)
+    pre = Preprocessor(mode=cfg.preprocess, diff=cfg.diff).transform(sig)
+    det = cfg.make_detector(rate, noise=robust_noise(pre)).fit(pre)
+    return det.predict(), det.segments(), det
+
+
+def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
+                    n: int) -> list[SegmentSpan]:
+    """Segments of the filtered changepoints, each with the model covering most of it."""
+    bounds = [0, *cps, n]
+    out = []
+    for s, e in zip(bounds[:-1], bounds[1:]):
+        best, model = -1, ''
+        for sp in spans:
+            ov = min(e, sp.end) - max(s, sp.start)
+            if ov > best:
+                best, model = ov, sp.model
+        out.append(SegmentSpan(s, e, model))
+    return out
+
+
+def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None = None,
+                          config: SegmenterConfig | None = None,
+                          margin_s: float = 0.25) -> SegmentationResult:
+    """Segment ``demo`` on ``features`` (default: all) and score it against its phases."""
+    cfg = config or SegmenterConfig()
+    if demo.n_samples == 0:
+        msg = f'demonstration {demo.name!r} has no samples'
+        raise InputShapeError(msg)
+    names = tuple(features) if features else demo.feature_names
+    missing = [f for f in names if not demo.has(f)]
+    if missing:
+        msg = f'demonstration {demo.name!r} has no feature(s) {missing[:5]}'
+        raise InputShapeError(msg)
+    rate = demo.rate or 100.0
+    det_names = names
+    if cfg.sensory:
+        cont = tuple(f for f in names if not f.endswith(cfg.sensory_only))
+        det_names = cont or names
+    sub = demo.select(det_names)
+    cps, spans, det = segment_signal(sub.features, rate=rate, config=cfg)
+    events: list[SensoryEvent] = []
+    final = list(cps)
+    if cfg.sensory:
+        events = sensory_events(demo.select(names))
+        filt = SensoryFilter(snap=int(round(cfg.snap_s * rate)),
+                             min_segment=max(1, int(round(cfg.min_segment_s * rate))))
+        final = filt.filter(cps, events, demo.n_samples)
+    segs = _label_segments(final, spans, demo.n_samples)
+    truth = demo.phase_boundaries() if demo.phases is not None else None
+    f1 = cov = None
+    if truth is not None:
+        margin = int(round(margin_s * rate))
+        f1 = f_measure({'truth': truth}, final, margin=margin)
+        cov = covering({'truth': truth}, final, demo.n_samples)
+    return SegmentationResult(changepoints=final, segments=segs, detector_changepoints=cps,
+                              events=events, features=names, n_samples=demo.n_samples,
+                              n_skipped=det.n_skipped_, ground_truth=truth, f1=f1,
+                              covering=cov)
+
+
+class OnlineSegmenter:
+    """Causal segmentation of a live stream: preprocessing and detector sample by sample.
+
+    :meth:`update` returns the detections of that sample and, for each, the segment it
+    closes ``(start, end)``.
+    """
+
+    def __init__(self, config: SegmenterConfig | None = None, *, rate: float = 100.0,
+                 n_features: int | None = None) -> None:
+        self.config = config or SegmenterConfig()
+        self.rate = rate
+        self.n_features = n_features
+        self.reset()
+
+    def reset(self) -> None:
+        mode = 'running' if self.config.preprocess == 'zscore' else self.config.preprocess
+        self.pre_ = Preprocessor(mode=mode, diff=self.config.diff)
+        self.detector_ = self.config.make_detector(self.rate)
+        self.segment_start_ = 0
+        self.n_samples_ = 0
+
+    def update(self, x: np.ndarray) -> list[tuple[Detection, tuple[int, int]]]:
+        v = np.asarray(x, dtype=float).reshape(-1)
+        if self.n_features is not None and v.shape[0] != self.n_features:
+            msg = f'sample has {v.shape[0]} features, the segmenter expects {self.n_features}'
+            raise InputShapeError(msg)
+        self.n_samples_ += 1
+        dets = self.detector_.update(self.pre_.update(v))
+        out = []
+        for d in dets:
+            out.append((d, (self.segment_start_, d.index)))
+            self.segment_start_ = d.index
+        return out
+
+    @property
+    def n_skipped_(self) -> int:
+        return self.detector_.n_skipped_
