@@ -64,7 +64,9 @@ def match_segments(features: Sequence[NDArray[np.float64]],
     """Agreed boundaries (``n_segments - 1`` indices) for each demonstration.
 
     ``features[j]`` is (n_j, d) for demonstration ``j``, ``changepoints[j]`` its detected
-    changepoints. ``n_segments`` defaults to 1 + the median number of changepoints. A carried
+    changepoints. ``n_segments`` defaults to 1 + the median number of changepoints. A
+    demonstration with exactly the agreed number keeps its own changepoints; the others get
+    the agreed boundaries carried through DTW. A carried
     boundary within ``snap`` (fraction of the demonstration's length) of one of the
     demonstration's own changepoints is moved onto it.
     """
@@ -106,8 +108,12 @@ def match_segments(features: Sequence[NDArray[np.float64]],
     ref_bounds = np.sort(np.round(centres).astype(int))
     out = []
     for j in range(len(features)):
+        own = np.asarray(sorted(changepoints[j]), dtype=int)
+        if own.size == k and np.all(np.diff(own) > 0) and own[0] > 0 \
+                and own[-1] < lengths[j]:
+            out.append([int(v) for v in own])    # its own changepoints already agree
+            continue
         b = [_map(paths[j], int(r), 1) for r in ref_bounds]
-        own = np.asarray(changepoints[j], dtype=int)
         if own.size:   # snap to the demonstration's own changepoint when one is close
             radius = snap * lengths[j]
             for i, v in enumerate(b):

@@ -1,0 +1,522 @@
+"""``skill_server``: learns DMP skills from demonstration bags, keeps the library, recognizes,
+plans and executes tasks.
+
+Services (lfd_msgs): ``/lfd/learn_task`` (LearnTask: bags or a folder inside ``bag_roots`` ->
+learned task), ``/lfd/list_skills`` (ListSkills), ``/lfd/plan_skill`` (PlanSkill: a skill or a
+task -> JointTrajectory + nav_msgs/Path), ``/lfd/recognize_task`` (RecognizeTask: a bag or a
+live window). Action ``/lfd/execute_task`` (ExecuteTask): plans every skill of the task for the
+given (or the current) object and goal poses, sends each JointTrajectory on
+``trajectory_topic`` (default ``/lfd/joint_trajectory``), reports the current skill, DMP phase
+and progress, is cancellable (the arm then holds its position), and re-plans the running skill
+with goal switching when the object pose topic moves by more than ``switch_threshold``.
+
+Parameters: ``library`` (SQLite path, ``~/.lfd_ros/skills.db``), ``robot`` ('default'),
+``hand`` ('' = the robot's grasping hand), ``trajectory_topic``, ``bag_roots`` (['bags']),
+``n_basis`` (30), ``rate`` (100.0 Hz feature rate for learning), ``dt`` (0.02 s plan period),
+``recognition_threshold`` (0.5), ``switch_threshold`` (0.01 m), ``include_gripper`` (True:
+the gripper joint is a channel of the trajectory).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Pose, PoseStamped
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import SkillDescription, TaskDescription
+from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
+from nav_msgs.msg import Path as PathMsg
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from lfd_ros import topics
+from lfd_ros.core.skills.learning import learn_task
+from lfd_ros.core.skills.planner import SkillPlan, TaskPlanner
+from lfd_ros.core.skills.recognition import TaskRecognizer
+from lfd_ros.core.skills.task import Task
+from lfd_ros.errors import LfdError
+from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
+from lfd_ros.nodes import conversions as conv
+
+
+class RequestError(LfdError):
+    """A request the skill server refuses (the message says why)."""
+
+
+def resolve_in_roots(path: str, roots: list[Path]) -> Path:
+    """``path`` inside one of ``roots`` (relative to it or absolute below it)."""
+    if not path:
+        raise RequestError('empty path')
+    if '..' in Path(path).parts:
+        raise RequestError(f'path {path!r} contains ".."; paths must stay inside the bag roots')
+    cand = Path(path)
+    for root in roots:
+        full = (cand if cand.is_absolute() else root / cand).resolve()
+        if full.is_relative_to(root) and full.exists():
+            return full
+    raise RequestError(f'{path!r} is not an existing path inside the bag roots '
+                       f'{[str(r) for r in roots]}')
+
+
+def pose_is_set(pose: Pose) -> bool:
+    """False for the default Pose (origin, identity or zero quaternion): "not given"."""
+    q = pose.orientation
+    at_origin = pose.position.x == pose.position.y == pose.position.z == 0.0
+    return not (at_origin and q.x == q.y == q.z == 0.0 and q.w in (0.0, 1.0))
+
+
+def task_description(task: Task | Any, stamp: Time) -> TaskDescription:
+    msg = TaskDescription(name=task.name, robot=task.robot, features=list(task.features),
+                          n_demonstrations=int(task.n_demonstrations))
+    sec = float(task.learned_at)
+    msg.learned_at = Time(sec=int(sec), nanosec=int((sec % 1) * 1e9))
+    for s in task.skills:
+        meta = s if isinstance(s, dict) else s.meta()
+        msg.skills.append(SkillDescription(
+            name=meta['name'], task=meta['task'], index=int(meta['index']), space=meta['space'],
+            dimensions=list(meta['dimensions']), frame=meta['frame'],
+            n_basis=int(meta['n_basis']), duration=float(meta['duration']),
+            gripper_start=float(meta['gripper_start']), gripper_end=float(meta['gripper_end']),
+            n_demonstrations=int(task.n_demonstrations)))
+    return msg
+
+
+class SkillServerNode(Node):
+    """Thin ROS wrapper of lfd_ros.core.skills and lfd_ros.io.skill_store."""
+
+    def __init__(self) -> None:
+        super().__init__('skill_server')
+        self.declare_parameter('library', str(DEFAULT_PATH))
+        self.declare_parameter('robot', 'default')
+        self.declare_parameter('hand', '')
+        self.declare_parameter('trajectory_topic', topics.JOINT_TRAJECTORY)
+        self.declare_parameter('bag_roots', ['bags'])
+        self.declare_parameter('n_basis', 30)
+        self.declare_parameter('rate', 100.0)
+        self.declare_parameter('dt', 0.02)
+        self.declare_parameter('recognition_threshold', 0.5)
+        self.declare_parameter('switch_threshold', 0.01)
+        self.declare_parameter('include_gripper', True)
+        p = {n: self.get_parameter(n).value for n in (
+            'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
+            'recognition_threshold', 'switch_threshold', 'include_gripper')}
+        if int(p['n_basis']) < 2 or not float(p['dt']) > 0 or not float(p['rate']) > 0:
+            raise ValueError('n_basis must be >= 2, dt and rate > 0')
+        self.n_basis = int(p['n_basis'])
+        self.rate = float(p['rate'])
+        self.threshold = float(p['recognition_threshold'])
+        self.switch_threshold = float(p['switch_threshold'])
+        self.include_gripper = bool(p['include_gripper'])
+        self.roots = [Path(r).resolve() for r in p['bag_roots'] if r]
+        self.store = SkillStore(p['library'])
+        from lfd_ros.core.kinematics import Kinematics
+        from lfd_ros.sim.robots import load_robot
+        self.robot = load_robot(p['robot'])
+        self.hand = p['hand'] or self.robot.grasp_hand
+        if self.hand not in self.robot.arms:
+            raise ValueError(f'hand {self.hand!r} not in the robot {sorted(self.robot.arms)}')
+        self.kin = Kinematics.from_mjcf(str(self.robot.mjcf_path),
+                                        ee_frames=dict(self.robot.ee_site),
+                                        base_pose=self.robot.base_pose)
+        self.planner = TaskPlanner(self.kin, hand=self.hand, joints=self.robot.arms[self.hand],
+                                   dt=float(p['dt']))
+        self._lock = threading.Lock()
+        self._joint_state: dict[str, float] = {}
+        self._object_pose: np.ndarray | None = None
+        self._goal_pose: np.ndarray | None = None
+        group = ReentrantCallbackGroup()
+        self.traj_pub = self.create_publisher(JointTrajectory, p['trajectory_topic'], 10)
+        self.create_subscription(JointState, topics.JOINT_STATES, self.joint_state_callback, 10,
+                                 callback_group=group)
+        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_pose_callback, 10,
+                                 callback_group=group)
+        self.create_subscription(PoseStamped, topics.GOAL_POSE, self.goal_pose_callback, 10,
+                                 callback_group=group)
+        self.create_service(LearnTask, topics.LEARN_TASK, self.learn_callback,
+                            callback_group=group)
+        self.create_service(ListSkills, topics.LIST_SKILLS, self.list_callback,
+                            callback_group=group)
+        self.create_service(PlanSkill, topics.PLAN_SKILL, self.plan_callback,
+                            callback_group=group)
+        self.create_service(RecognizeTask, topics.RECOGNIZE_TASK, self.recognize_callback,
+                            callback_group=group)
+        self._action = ActionServer(self, ExecuteTask, topics.EXECUTE_TASK,
+                                    execute_callback=self.execute_callback,
+                                    goal_callback=self.goal_callback,
+                                    cancel_callback=self.cancel_callback, callback_group=group)
+        problems = self.store.problems()
+        for line in problems:
+            self.get_logger().warning(f'skill library: {line}')
+        self.get_logger().info(f'skill library {self.store.path}: '
+                               f'{len(self.store.task_names())} task(s); robot '
+                               f'{self.robot.name}, {self.hand} hand')
+
+    # ------------------------------------------------------------------ topics
+    def joint_state_callback(self, msg: JointState) -> None:
+        names, pos, _, _ = conv.joint_state_to_arrays(msg)
+        with self._lock:
+            self._joint_state.update({n: float(v) for n, v in zip(names, pos)
+                                      if np.isfinite(v)})
+
+    def object_pose_callback(self, msg: PoseStamped) -> None:
+        with self._lock:
+            self._object_pose = conv.pose_to_array(msg.pose)
+
+    def goal_pose_callback(self, msg: PoseStamped) -> None:
+        with self._lock:
+            self._goal_pose = conv.pose_to_array(msg.pose)
+
+    # ------------------------------------------------------------------ helpers
+    def current_q(self) -> np.ndarray:
+        """Measured configuration; the robot's home for joints not (yet) measured."""
+        q = np.zeros(len(self.kin.joint_names))
+        with self._lock:
+            state = dict(self._joint_state)
+        for i, n in enumerate(self.kin.joint_names):
+            q[i] = state.get(n, self.robot.home.get(n, 0.0))
+        return q
+
+    def start_q(self, start: JointState) -> np.ndarray:
+        if not start.name and not start.position:
+            return self.current_q()
+        if len(start.name) != len(start.position):
+            raise RequestError(f'start_state has {len(start.name)} names but '
+                               f'{len(start.position)} positions')
+        unknown = [n for n in start.name if n not in self.kin.joint_names]
+        if unknown:
+            raise RequestError(f'start_state names joints the robot lacks: {unknown[:5]}')
+        q = self.current_q()
+        for n, v in zip(start.name, start.position):
+            if not np.isfinite(v):
+                raise RequestError(f'start_state position of {n} is not finite')
+            q[self.kin.joint_names.index(n)] = float(v)
+        return q
+
+    def parameters(self, msg: Any, *, use_current: bool = False) -> dict[str, list[float]]:
+        params: dict[str, list[float]] = {}
+        for key, pose in (('object_pose', msg.object_pose), ('goal_pose', msg.goal_pose)):
+            if pose_is_set(pose):
+                arr = conv.pose_to_array(pose)
+                if not np.all(np.isfinite(arr)):
+                    raise RequestError(f'{key} has non-finite values')
+                if np.linalg.norm(arr[3:]) < 1e-9:
+                    arr[3:] = [1.0, 0.0, 0.0, 0.0]   # planar x, y given without orientation
+                params[key] = arr.tolist()
+        with self._lock:
+            current = {'object_pose': self._object_pose, 'goal_pose': self._goal_pose}
+        for key, value in current.items():
+            if key not in params and value is not None and (use_current or not params):
+                params[key] = value.tolist()
+        return params
+
+    def trajectory_msg(self, plan: SkillPlan) -> JointTrajectory:
+        names = list(plan.joints.joint_names)
+        q, qd = plan.joints.q, plan.joints.qd
+        if self.include_gripper and self.hand in self.robot.grippers:
+            g = self.robot.grippers[self.hand]
+            val = g.open + (g.closed - g.open) * plan.gripper
+            names.append(g.joint)
+            q = np.column_stack([q, val])
+            qd = np.column_stack([qd, np.gradient(val, plan.joints.t) if len(val) > 2
+                                  else np.zeros(len(val))])
+        return conv.arrays_to_joint_trajectory(names, plan.joints.t, q, qd, JointTrajectory,
+                                               JointTrajectoryPoint, Duration)
+
+    def path_msg(self, plans: list[SkillPlan]) -> PathMsg:
+        poses, times, offset = [], [], 0.0
+        for pl in plans:
+            poses.append(pl.poses)
+            times.append(pl.joints.t + offset)
+            offset += float(pl.joints.t[-1])
+        now = self.get_clock().now().nanoseconds
+        return conv.poses_to_path(np.vstack(poses), np.concatenate(times), now, 'world',
+                                  PathMsg, PoseStamped, Pose, Time)
+
+    def load_task(self, name: str) -> Task:
+        if not name:
+            raise RequestError('no task named: give a task')
+        return self.store.load_task(name)
+
+    # ------------------------------------------------------------------ services
+    def learn_callback(self, request: LearnTask.Request,
+                       response: LearnTask.Response) -> LearnTask.Response:
+        try:
+            from lfd_ros.io.demos import load_task
+            if request.bag_paths:
+                paths: Any = [resolve_in_roots(p, self.roots) for p in request.bag_paths]
+            elif request.folder:
+                paths = resolve_in_roots(request.folder, self.roots)
+            else:
+                raise RequestError('give bag_paths or a folder of demonstration bags')
+            n_basis = int(request.n_basis) or self.n_basis
+            if n_basis < 2:
+                raise RequestError(f'n_basis must be >= 2, got {n_basis}')
+            demos = load_task(paths, rate=self.rate)
+            task = learn_task(demos, task=request.task or None, n_basis=n_basis, hand=self.hand)
+            self.store.save_task(task)
+            response.task_description = task_description(task, self.get_clock().now().to_msg())
+            response.success = True
+            response.message = f'learned task {task.name!r}: {len(task.skills)} skills from ' \
+                               f'{task.n_demonstrations} demonstrations'
+        except (LfdError, ValueError) as err:
+            response.success = False
+            response.message = str(err)
+        return response
+
+    def list_callback(self, request: ListSkills.Request,
+                      response: ListSkills.Response) -> ListSkills.Response:
+        try:
+            stamp = self.get_clock().now().to_msg()
+            tasks = self.store.list_tasks(request.task)
+            if request.task and not tasks:
+                raise RequestError(f'unknown task {request.task!r}; the library has '
+                                   f'{self.store.task_names() or "no tasks"}')
+            response.tasks = [task_description(t, stamp) for t in tasks]
+            problems = self.store.problems()
+            response.success = True
+            response.message = f'{len(tasks)} task(s)' + (
+                f'; {len(problems)} corrupted row(s): {"; ".join(problems)}' if problems else '')
+        except LfdError as err:
+            response.success = False
+            response.message = str(err)
+        return response
+
+    def plan_callback(self, request: PlanSkill.Request,
+                      response: PlanSkill.Response) -> PlanSkill.Response:
+        try:
+            if bool(request.skill) == bool(request.task):
+                raise RequestError('give exactly one of skill or task')
+            for name, v in (('duration', request.duration), ('dt', request.dt)):
+                if not np.isfinite(v) or v < 0:
+                    raise RequestError(f'{name} must be a finite number >= 0, got {v}')
+            q0 = self.start_q(request.start_state)
+            goal = list(request.goal) or None
+            params = self.parameters(request.parameters) if request.use_parameters else None
+            if request.use_parameters and not params:
+                raise RequestError('use_parameters is set but no object or goal pose is '
+                                   'given or known from the topics')
+            if request.task:
+                task = self.load_task(request.task)
+                if goal is not None:
+                    raise RequestError('an explicit goal applies to one skill, not a task')
+                plans = self.planner.plan_task(task, q0, parameters=params)
+            else:
+                skill = self.store.find_skill(request.skill)
+                if goal is not None and len(goal) != len(skill.dimensions):
+                    raise RequestError(f'goal has {len(goal)} values, skill '
+                                       f'{skill.name!r} has {len(skill.dimensions)} '
+                                       f'({" ".join(skill.dimensions)})')
+                plans = [self.planner.plan_skill(
+                    skill, q0, parameters=params, goal=goal, duration=request.duration,
+                    dt=request.dt, max_samples=int(request.seg_length))]
+            merged = self.merge(plans)
+            response.trajectory = self.trajectory_msg(merged)
+            response.cartesian_path = self.path_msg(plans)
+            response.skills = [pl.skill.name for pl in plans]
+            response.success = True
+            response.message = f'planned {len(plans)} skill(s), ' \
+                               f'{len(response.trajectory.points)} points, ' \
+                               f'{merged.joints.t[-1]:.2f} s'
+        except (LfdError, ValueError) as err:
+            response.success = False
+            response.message = str(err)
+        return response
+
+    @staticmethod
+    def merge(plans: list[SkillPlan]) -> SkillPlan:
+        """One plan of several chained ones (times offset; the first skill stands for all)."""
+        if len(plans) == 1:
+            return plans[0]
+        from dataclasses import replace
+        ts, qs, qds, grips, poses, offset = [], [], [], [], [], 0.0
+        for i, pl in enumerate(plans):
+            k = 0 if i == 0 else 1      # drop the duplicated joint sample
+            ts.append(pl.joints.t[k:] + offset)
+            qs.append(pl.joints.q[k:])
+            qds.append(pl.joints.qd[k:])
+            grips.append(pl.gripper[k:])
+            poses.append(pl.poses[k:])
+            offset += float(pl.joints.t[-1])
+        joints = replace(plans[0].joints, t=np.concatenate(ts), q=np.vstack(qs),
+                         qd=np.vstack(qds))
+        return replace(plans[0], t=joints.t, poses=np.vstack(poses), joints=joints,
+                       gripper=np.concatenate(grips), q_end=plans[-1].q_end)
+
+    def recognize_callback(self, request: RecognizeTask.Request,
+                           response: RecognizeTask.Response) -> RecognizeTask.Response:
+        try:
+            threshold = request.threshold or self.threshold
+            tasks = {n: self.store.load_task(n) for n in self.store.task_names()
+                     if not any(p.startswith(f'{n}:') for p in self.store.problems())}
+            if not tasks:
+                raise RequestError('the skill library has no tasks to recognize')
+            if request.bag_path:
+                from lfd_ros.io.demos import load_demonstration
+                demo = load_demonstration(resolve_in_roots(request.bag_path, self.roots),
+                                          rate=self.rate)
+                hand = self.hand
+                names = [f'{hand}_hand/position_{c}' for c in 'xyz']
+                window = np.column_stack([demo.column(n) for n in names])
+            else:
+                n_f = len(request.feature_names)
+                if n_f == 0 or len(request.window) == 0 or len(request.window) % n_f:
+                    raise RequestError(f'window has {len(request.window)} values, not a '
+                                       f'multiple of its {n_f} feature names')
+                window = np.asarray(request.window, dtype=float).reshape(-1, n_f)
+                expected = [f'{self.hand}_hand/position_{c}' for c in 'xyz']
+                if list(request.feature_names) != expected:
+                    raise RequestError(f'the window must hold the features {expected}, got '
+                                       f'{list(request.feature_names)}')
+            rec = TaskRecognizer(threshold=threshold).fit(
+                {n: t.templates for n, t in tasks.items()})
+            best, conf, scores = rec.predict(window)
+            response.known = best is not None
+            response.task = best or ''
+            response.confidence = conf
+            order = sorted(scores, key=scores.__getitem__)
+            response.candidates = order
+            response.scores = [float(scores[n]) for n in order]
+            response.success = True
+            response.message = (f'recognized {best!r} (confidence {conf:.2f})' if best else
+                                f'unknown task: best {order[0]!r} with confidence {conf:.2f} '
+                                f'< {threshold}')
+        except (LfdError, ValueError) as err:
+            response.success = False
+            response.message = str(err)
+        return response
+
+    # ------------------------------------------------------------------ action
+    def goal_callback(self, goal: ExecuteTask.Goal) -> GoalResponse:
+        return GoalResponse.ACCEPT   # validated in execute_callback, with a message
+
+    def cancel_callback(self, goal_handle: Any) -> CancelResponse:
+        return CancelResponse.ACCEPT
+
+    def hold(self) -> None:
+        """Stop the arm where it is (a one-point trajectory at the measured position)."""
+        q = self.current_q()
+        idx = self.kin.joint_indices(self.planner.joints)
+        msg = conv.arrays_to_joint_trajectory(self.planner.joints, [0.1], q[idx][None, :],
+                                              np.zeros((1, len(idx))), JointTrajectory,
+                                              JointTrajectoryPoint, Duration)
+        self.traj_pub.publish(msg)
+
+    def execute_callback(self, goal_handle: Any) -> ExecuteTask.Result:
+        req = goal_handle.request
+        result = ExecuteTask.Result()
+        try:
+            task = self.load_task(req.task)
+            if not np.isfinite(req.duration_scale) or req.duration_scale < 0:
+                raise RequestError(f'duration_scale must be >= 0, got {req.duration_scale}')
+            params = self.parameters(req.parameters, use_current=req.use_current_object_pose)
+            frames = {s.frame for s in task.skills} - {'world'}
+            missing = [f'{f}_pose' for f in sorted(frames) if f'{f}_pose' not in params]
+            if missing:
+                raise RequestError(f'no {" and ".join(missing)}: give it or publish it on its '
+                                   'topic')
+            q = self.current_q()
+            plans = self.planner.plan_task(task, q, parameters=params,
+                                           duration_scale=req.duration_scale)   # validates all
+        except (LfdError, ValueError) as err:
+            goal_handle.abort()
+            result.success = False
+            result.message = str(err)
+            return result
+        total = sum(float(p.joints.t[-1]) for p in plans)
+        done = 0.0
+        obj0 = np.asarray(params['object_pose']) if 'object_pose' in params else None
+        for i, plan in enumerate(plans):
+            if i > 0:   # re-plan from the measured state (closed loop between skills)
+                try:
+                    plan = self.planner.plan_skill(plan.skill, self.current_q(),
+                                                   parameters=params,
+                                                   duration=plan.duration
+                                                   / plan.joints.retime_factor)
+                except LfdError:
+                    pass
+            q_start = self.current_q()
+            self.traj_pub.publish(self.trajectory_msg(plan))
+            t0 = self.get_clock().now().nanoseconds
+            offset = 0.0      # time of the running plan's start within the skill
+            end = float(plan.joints.t[-1])
+            while rclpy.ok():
+                elapsed = (self.get_clock().now().nanoseconds - t0) / 1e9
+                if goal_handle.is_cancel_requested:
+                    self.hold()
+                    goal_handle.canceled()
+                    result.success = False
+                    result.message = f'cancelled during skill {plan.skill.name!r}'
+                    result.skills_executed = i
+                    return result
+                with self._lock:
+                    obj = None if self._object_pose is None else self._object_pose.copy()
+                if (plan.skill.frame == 'object' and obj is not None and obj0 is not None
+                        and req.use_current_object_pose
+                        and np.linalg.norm(obj[:2] - obj0[:2]) > self.switch_threshold
+                        and elapsed - offset < end - 0.05):
+                    params = dict(params, object_pose=obj.tolist())
+                    obj0 = obj
+                    try:
+                        plan = self.planner.switch_goal(plan, q_start, elapsed - offset, params)
+                        self.traj_pub.publish(self.trajectory_msg(plan))
+                        offset = elapsed
+                        end = float(plan.joints.t[-1])
+                        q_start = self.current_q()
+                        self.get_logger().info(f'object moved: goal switched in '
+                                               f'{plan.skill.name}')
+                    except LfdError as err:
+                        self.get_logger().warning(f'goal switch refused: {err}')
+                local = elapsed - offset
+                fb = ExecuteTask.Feedback(current_skill=plan.skill.name, skill_index=i,
+                                          skill_count=len(plans),
+                                          phase=plan.phase(local + offset),
+                                          progress=min(1.0, (done + min(elapsed, end + offset))
+                                                       / max(total, 1e-9)))
+                goal_handle.publish_feedback(fb)
+                if local >= end:
+                    break
+                time.sleep(0.05)
+            done += end
+        goal_handle.succeed()
+        result.success = True
+        result.skills_executed = len(plans)
+        result.message = f'executed {len(plans)} skills of {task.name!r}'
+        result.outcome.success = True
+        result.outcome.message = result.message
+        return result
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    try:
+        node = SkillServerNode()
+    except (InvalidParameterTypeException, ValueError, LfdError) as err:
+        print(f'skill_server: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(1)
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main(sys.argv)

@@ -1,0 +1,222 @@
+"""The skill_server node in its own process over real DDS: learn, list, plan, recognize, execute
+and their error paths."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import Pose
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
+from rclpy.action import ActionClient
+from trajectory_msgs.msg import JointTrajectory
+
+from conftest import wait_for
+from lfd_ros import topics
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'core' / 'skills'))
+from synthetic_task import demo, grid_demos  # noqa: E402
+
+TRAJ_TOPIC = '/test_skills/joint_trajectory'
+
+
+def call(node, client, request, timeout: float = 60.0):  # type: ignore[no-untyped-def]
+    future = client.call_async(request)
+    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
+             what=f'a reply from {client.srv_name}')
+    return future.result()
+
+
+def planar_pose(x: float, y: float, yaw: float = 0.0, z: float = 0.0) -> Pose:
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = x, y, z
+    pose.orientation.w, pose.orientation.z = math.cos(yaw / 2), math.sin(yaw / 2)
+    return pose
+
+
+def robot_task() -> tuple[object, dict, np.ndarray]:
+    """A synthetic task around the default robot's home hand pose (reachable by IK)."""
+    from lfd_ros.core.kinematics import Kinematics
+    from lfd_ros.core.skills.learning import learn_task
+    from lfd_ros.sim.robots import load_robot
+    robot = load_robot()
+    kin = Kinematics.from_mjcf(str(robot.mjcf_path), ee_frames=dict(robot.ee_site),
+                               base_pose=robot.base_pose)
+    q = np.zeros(kin.nq)
+    for n, v in robot.home.items():
+        if n in kin.joint_names:
+            q[kin.joint_names.index(n)] = v
+    p, o = kin.fk(q, 'right')
+    kw = dict(home=np.concatenate([p, o]), grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
+              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04),
+                       goal_base=(p[0] + 0.1, p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
+    return learn_task(demos, n_basis=20), kw, p
+
+
+@pytest.fixture
+def server(tmp_path: Path, start_node, ros_node):  # type: ignore[no-untyped-def]
+    from lfd_ros.io.skill_store import SkillStore
+    task, kw, p = robot_task()
+    library = tmp_path / 'lib.db'
+    SkillStore(library).save_task(task)
+    bags = tmp_path / 'bags'
+    from synthetic_demos import write_demo_bag
+    for i in range(3):
+        write_demo_bag(bags / 'synthetic' / f'demo_{i}', demo_id=f'demo_{i}', task='synth',
+                       duration=4.0, rate=100.0, amp=0.3 + 0.05 * i, freq=0.25 + 0.03 * i)
+    proc = start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p',
+                      f'library:={library}', '-p', f'bag_roots:=["{bags}"]', '-p',
+                      f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02')
+    node = ros_node
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    clients = {
+        'list': node.create_client(ListSkills, topics.LIST_SKILLS),
+        'plan': node.create_client(PlanSkill, topics.PLAN_SKILL),
+        'learn': node.create_client(LearnTask, topics.LEARN_TASK),
+        'recognize': node.create_client(RecognizeTask, topics.RECOGNIZE_TASK),
+    }
+    for name, c in clients.items():
+        wait_for(lambda c=c: c.service_is_ready() or not proc.alive(), 60, step=spin,
+                 what=f'the {name} service')
+        assert proc.alive(), proc.output()
+    return node, clients, proc, task, kw, p
+
+
+def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-def]
+    node, clients, proc, task, kw, p = server
+    reply = call(node, clients['list'], ListSkills.Request())
+    assert reply.success, reply.message
+    assert [t.name for t in reply.tasks] == ['stick_grasp']
+    assert [s.frame for s in reply.tasks[0].skills][:3] == ['object', 'object', 'goal']
+    reply = call(node, clients['list'], ListSkills.Request(task='nope'))
+    assert not reply.success and "unknown task 'nope'" in reply.message
+
+    ok = PlanSkill.Request(task='stick_grasp', use_parameters=True)
+    ok.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
+    ok.parameters.goal_pose = planar_pose(p[0] + 0.13, p[1] + 0.17)
+    reply = call(node, clients['plan'], ok)
+    assert reply.success, reply.message
+    assert reply.skills == [s.name for s in task.skills]
+    assert 'R_ELBOW_P' in reply.trajectory.joint_names
+    assert len(reply.trajectory.points) > 100 and len(reply.cartesian_path.poses) > 100
+    times = [pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9
+             for pt in reply.trajectory.points]
+    assert all(b > a for a, b in zip(times, times[1:]))
+
+    cases = [
+        (PlanSkill.Request(skill='stick_grasp/09_none'), 'unknown skill'),
+        (PlanSkill.Request(), 'exactly one of skill or task'),
+        (PlanSkill.Request(skill=task.skills[0].name, goal=[0.1, 0.2, 0.3]),
+         'goal has 3 values'),
+        (PlanSkill.Request(skill=task.skills[0].name,
+                           goal=[0.3, float('nan'), 0.8, 1.0, 0.0, 0.0, 0.0]), 'finite'),
+        (PlanSkill.Request(skill=task.skills[0].name,
+                           goal=[p[0] + 1.5, p[1], p[2], 1.0, 0.0, 0.0, 0.0]), 'not reachable'),
+        (PlanSkill.Request(task='nope'), "unknown task 'nope'"),
+        (PlanSkill.Request(skill=task.skills[0].name, duration=float('inf')), 'duration'),
+    ]
+    bad_state = PlanSkill.Request(skill=task.skills[0].name)
+    bad_state.start_state.name = ['R_ELBOW_P', 'R_SHOULDER_P']
+    bad_state.start_state.position = [0.1]
+    cases.append((bad_state, '2 names but 1 positions'))
+    unknown_joint = PlanSkill.Request(skill=task.skills[0].name)
+    unknown_joint.start_state.name = ['NO_SUCH_JOINT']
+    unknown_joint.start_state.position = [0.1]
+    cases.append((unknown_joint, 'NO_SUCH_JOINT'))
+    for request, text in cases:
+        reply = call(node, clients['plan'], request)
+        assert not reply.success and text in reply.message, (text, reply.message)
+    assert proc.alive()
+
+
+def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[no-untyped-def]
+    node, clients, proc, task, kw, p = server
+    reply = call(node, clients['learn'], LearnTask.Request(folder='synthetic'), timeout=120)
+    assert reply.success, reply.message
+    assert reply.task_description.name == 'synth'
+    assert len(reply.task_description.skills) == 8     # the 8 ground-truth phases
+    for request, text in [
+            (LearnTask.Request(folder='../etc'), '..'),
+            (LearnTask.Request(folder='absent'), 'not an existing path'),
+            (LearnTask.Request(), 'bag_paths or a folder')]:
+        reply = call(node, clients['learn'], request)
+        assert not reply.success and text in reply.message, (text, reply.message)
+    listing = call(node, clients['list'], ListSkills.Request())
+    assert sorted(t.name for t in listing.tasks) == ['stick_grasp', 'synth']
+
+    new = demo((p[0] + 0.09, p[1] + 0.05), 0.0, (p[0] + 0.12, p[1] + 0.16), seed=7, **kw)
+    window = new.features[:, :3]
+    req = RecognizeTask.Request()
+    req.feature_names = ['right_hand/position_x', 'right_hand/position_y',
+                         'right_hand/position_z']
+    req.window = window.reshape(-1).tolist()
+    reply = call(node, clients['recognize'], req)
+    assert reply.success, reply.message
+    assert reply.known and reply.task == 'stick_grasp' and reply.candidates[0] == 'stick_grasp'
+    req.window = (np.random.default_rng(0).normal(size=window.shape) * 2).reshape(-1).tolist()
+    reply = call(node, clients['recognize'], req)
+    assert reply.success and not reply.known and 'unknown task' in reply.message
+    req.window = req.window[:-1]
+    reply = call(node, clients['recognize'], req)
+    assert not reply.success and 'not a multiple' in reply.message
+    assert proc.alive()
+
+
+def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # type: ignore
+    node, clients, proc, task, kw, p = server
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    received: list[JointTrajectory] = []
+    node.create_subscription(JointTrajectory, TRAJ_TOPIC, received.append, 10)
+    client = ActionClient(node, ExecuteTask, topics.EXECUTE_TASK)
+    wait_for(client.server_is_ready, 30, step=spin, what='the execute action')
+
+    def run(goal: ExecuteTask.Goal, feedback: list, *, cancel_after: int = 0):  # type: ignore
+        future = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+            m.feedback))
+        wait_for(future.done, 30, step=spin, what='goal acceptance')
+        handle = future.result()
+        assert handle.accepted
+        if cancel_after:
+            wait_for(lambda: len(feedback) >= cancel_after, 30, step=spin, what='feedback')
+            cf = handle.cancel_goal_async()
+            wait_for(cf.done, 30, step=spin, what='cancel reply')
+        res = handle.get_result_async()
+        wait_for(res.done, 90, step=spin, what='the result')
+        return res.result()
+
+    bad = ExecuteTask.Goal(task='nope')
+    out = run(bad, [])
+    assert not out.result.success and "unknown task 'nope'" in out.result.message
+    missing = ExecuteTask.Goal(task='stick_grasp')
+    missing.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
+    out = run(missing, [])
+    assert not out.result.success and 'goal_pose' in out.result.message
+    assert received == []                                # nothing sent for refused goals
+
+    goal = ExecuteTask.Goal(task='stick_grasp', duration_scale=0.5)
+    goal.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
+    goal.parameters.goal_pose = planar_pose(p[0] + 0.13, p[1] + 0.17)
+    feedback: list = []
+    out = run(goal, feedback)
+    assert out.result.success, out.result.message
+    assert out.result.skills_executed == 4
+    wait_for(lambda: len(received) >= 4, 10, step=spin, what='4 trajectories')
+    assert [f.skill_index for f in feedback] == sorted(f.skill_index for f in feedback)
+    assert {f.current_skill for f in feedback} == {s.name for s in task.skills}
+    assert feedback[-1].progress > 0.9 and all(0 < f.phase <= 1 for f in feedback)
+    gripper = [tr.points[-1].positions[-1] for tr in received[:4]]
+    assert received[0].joint_names[-1] == 'R_GRIPPER' and gripper[1] > gripper[0]
+
+    received.clear()
+    feedback = []
+    out = run(goal, feedback, cancel_after=3)
+    assert not out.result.success and 'cancelled' in out.result.message
+    wait_for(lambda: len(received) >= 2, 10, step=spin, what='the hold trajectory')
+    assert len(received[-1].points) == 1                 # the arm holds where it is
+    assert proc.alive()
