@@ -42,7 +42,8 @@ class SegmenterConfig:
             :math:`b_0 = a_0 (1.4826\,\mathrm{MAD}(\Delta x)/\sqrt 2)^2`; online: 1e-3).
         lam_s: expected segment duration in seconds (hazard ``1 / (lam_s * rate)``).
         preprocess: ``'zscore'`` (offline; ``'running'`` online), ``'running'`` or ``'raw'``.
-        diff: difference the features first.
+        diff: difference the features first (positions become velocities: the AR models then
+            see each movement's profile instead of a smooth ramp).
         threshold, max_hypotheses, min_delay: pruning and online detection (see ``BOCPD``).
         empirical_bayes: priors from the first ``n_init`` samples.
         sensory: filter with gripper and contact events when the features allow it.
@@ -59,7 +60,7 @@ class SegmenterConfig:
     b0: float | str = 'robust'
     lam_s: float = 1.5
     preprocess: str = 'zscore'
-    diff: bool = False
+    diff: bool = True
     threshold: float | None = 1e-4
     max_hypotheses: int | None = 200
     min_delay: int = 5
