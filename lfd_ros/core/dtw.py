@@ -26,6 +26,12 @@ Backends (:data:`BACKENDS`):
   on diagonals :math:`k-1` and :math:`k-2`, vectorized over the cells of a diagonal *and* over a
   batch of series pairs of equal lengths (the features of one pair of demonstrations), so the
   Python loop runs :math:`n + m - 1` times per batch.
+- ``c``: the same recursion in C, row by row over the band with the innermost loop over blocks
+  of 64 pairs (vectorizable, the two band rows stay in cache). The source is in this module; it
+  is compiled with the system C compiler (``cc``) at first use into ``~/.cache/lfd_ros``
+  (``$LFD_CACHE_DIR``) and loaded with ctypes, which releases the GIL, so threads run it in
+  parallel. Unavailable without a compiler.
+- ``auto`` (default): ``c`` when available, else ``numpy``.
 - ``dtaidistance``: the C implementation of [2]_, one call per series pair.
 - ``reference``: the plain :math:`O(nm)` double loop (tests only).
 
@@ -274,12 +280,185 @@ def _reference_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
                     lengths=lengths)
 
 
+# --------------------------------------------------------------------------- compiled C
+
+_C_SOURCE = r"""
+#include <stdlib.h>
+#include <math.h>
+#include <stdint.h>
+/* Banded DTW of d series pairs at once: Xt (n x d) and Yt (m x d), pair p in column p. Row by
+   row over the band, the innermost loop runs over the pairs (contiguous, vectorizable). Keeps D
+   of the current and previous rows and the step into each band cell (0 diagonal, 1 up, 2 left;
+   ties in this order); then backtracks each pair from (n-1, m-1) to (0, 0).
+   Returns 0, or -1 if out of memory. */
+int dtw_batch(const double *Xt, const double *Yt, int64_t d, int64_t n, int64_t m,
+              int64_t lo_off, int64_t hi_off, double *dist, int64_t *ii, int64_t *jj,
+              int64_t *lengths) {
+    const int64_t B = 64;
+    int64_t W = hi_off - lo_off + 1, cap = n + m - 1;
+    double *prev = malloc(sizeof(double) * W * B), *cur = malloc(sizeof(double) * W * B);
+    double *infs = malloc(sizeof(double) * d);
+    uint8_t *dirs = malloc((size_t)n * (size_t)W * (size_t)d);
+    if (!prev || !cur || !infs || !dirs) {
+        free(prev); free(cur); free(infs); free(dirs); return -1;
+    }
+    for (int64_t p = 0; p < d; ++p) infs[p] = INFINITY;
+    /* blocks of B pairs keep the two band rows in cache */
+    for (int64_t p0 = 0; p0 < d; p0 += B) {
+    int64_t db = d - p0 < B ? d - p0 : B;
+    for (int64_t q = 0; q < W * db; ++q) prev[q] = INFINITY;
+    for (int64_t i = 0; i < n; ++i) {
+        int64_t base = i + lo_off;               /* j of band slot 0 in row i */
+        int64_t jlo = base < 0 ? 0 : base;
+        int64_t jhi = i + hi_off > m - 1 ? m - 1 : i + hi_off;
+        const double *x = Xt + i * d + p0;
+        for (int64_t q = 0; q < (jlo - base) * db; ++q) cur[q] = INFINITY;
+        for (int64_t q = (jhi - base + 1) * db; q < W * db; ++q) cur[q] = INFINITY;
+        for (int64_t j = jlo; j <= jhi; ++j) {
+            int64_t k = j - base;
+            const double *y = Yt + j * d + p0;
+            /* previous row: column j is slot k + 1, column j - 1 is slot k */
+            const double *restrict up = (i > 0 && k + 1 < W) ? prev + (k + 1) * db : infs;
+            const double *restrict dg = (i > 0 && j > 0) ? prev + k * db : infs;
+            const double *restrict lf = (j > jlo) ? cur + (k - 1) * db : infs;
+            double *restrict out = cur + k * db;
+            uint8_t *restrict code = dirs + ((size_t)i * (size_t)W + (size_t)k) * (size_t)d + p0;
+            if (i == 0 && j == 0) {
+                for (int64_t p = 0; p < db; ++p) {
+                    double c = x[p] - y[p];
+                    out[p] = c * c;
+                    code[p] = 0;
+                }
+                continue;
+            }
+            for (int64_t p = 0; p < db; ++p) {
+                double c = x[p] - y[p];
+                double u = up[p], l = lf[p], g = dg[p];
+                double mm = u <= l ? u : l;
+                uint8_t cd = u <= l ? 1 : 2;
+                cd = g <= mm ? 0 : cd;
+                mm = g <= mm ? g : mm;
+                out[p] = c * c + mm;
+                code[p] = cd;
+            }
+        }
+        double *t = prev; prev = cur; cur = t;
+    }
+    const double *last = prev + ((m - 1) - (n - 1 + lo_off)) * db;
+    for (int64_t p = 0; p < db; ++p) dist[p0 + p] = sqrt(last[p]);
+    }
+    for (int64_t p = 0; p < d; ++p) {
+        int64_t i = n - 1, j = m - 1, L = 0;
+        int64_t *pi = ii + p * cap, *pj = jj + p * cap;
+        for (;;) {
+            pi[L] = i; pj[L] = j; ++L;
+            if (i == 0 && j == 0) break;
+            uint8_t cd = dirs[((size_t)i * (size_t)W + (size_t)(j - (i + lo_off))) * (size_t)d
+                              + (size_t)p];
+            if (cd != 2) --i;
+            if (cd != 1) --j;
+        }
+        lengths[p] = L;
+    }
+    free(prev); free(cur); free(infs); free(dirs);
+    return 0;
+}
+"""
+
+_C_LIB: object = None
+
+
+def _compiled() -> object | None:
+    """The C kernel, compiled once per source version into the user's cache (None: no compiler)."""
+    global _C_LIB
+    if _C_LIB is not None:
+        return _C_LIB or None
+    import ctypes
+    import hashlib
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+    _C_LIB = False
+    import platform
+    cc = os.environ.get('CC') or shutil.which('cc') or shutil.which('gcc')
+    cache = Path(os.environ.get('LFD_CACHE_DIR', Path.home() / '.cache' / 'lfd_ros'))
+    # -march=native: the cached library is for this machine (its name says which)
+    tag = hashlib.sha1((_C_SOURCE + platform.node() + platform.machine()).encode()
+                       ).hexdigest()[:12]
+    lib_path = cache / f'dtw_{tag}.so'
+    try:
+        if not lib_path.exists():
+            if cc is None:
+                return None
+            cache.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=cache) as tmp:
+                src = Path(tmp) / 'dtw.c'
+                src.write_text(_C_SOURCE)
+                out = Path(tmp) / 'dtw.so'
+                base = [cc, '-O3', '-std=c99', '-shared', '-fPIC', '-o', str(out), str(src), '-lm']
+                try:
+                    subprocess.run(base[:2] + ['-march=native'] + base[2:], check=True,
+                                   capture_output=True, timeout=60)
+                except subprocess.CalledProcessError:
+                    subprocess.run(base, check=True, capture_output=True, timeout=60)
+                os.replace(out, lib_path)
+        lib = ctypes.CDLL(str(lib_path))
+    except (OSError, subprocess.SubprocessError):
+        return None
+    f = lib.dtw_batch
+    dp = np.ctypeslib.ndpointer(dtype=np.float64, flags='C_CONTIGUOUS')
+    ip = np.ctypeslib.ndpointer(dtype=np.int64, flags='C_CONTIGUOUS')
+    i64 = ctypes.c_int64
+    f.argtypes = [dp, dp, i64, i64, i64, i64, i64, dp, ip, ip, ip]
+    f.restype = ctypes.c_int
+    _C_LIB = lib
+    return lib
+
+
+def c_available() -> bool:
+    """Whether the compiled C backend can be used (a C compiler was found, or it was cached)."""
+    return _compiled() is not None
+
+
+def _c_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    lib = _compiled()
+    if lib is None:
+        msg = 'the c DTW backend needs a C compiler (cc) at first use; use backend="numpy"'
+        raise DTWError(msg)
+    d, n = X.shape
+    m = Y.shape[1]
+    lo_off, hi_off = _offsets(n, m, r)
+    cap = n + m - 1
+    dist = np.empty(d)
+    ii = np.zeros((d, cap), dtype=np.int64)
+    jj = np.zeros((d, cap), dtype=np.int64)
+    lengths = np.empty(d, dtype=np.int64)
+    status = lib.dtw_batch(  # type: ignore[attr-defined]
+        np.ascontiguousarray(X.T), np.ascontiguousarray(Y.T), d, n, m, lo_off, hi_off, dist,
+        ii, jj, lengths)
+    if status != 0:
+        msg = f'out of memory aligning series of lengths {n} and {m}'
+        raise DTWError(msg)
+    k = int(lengths.max())
+    return BatchDTW(distances=dist, ii=ii[:, :k], jj=jj[:, :k], lengths=lengths)
+
+
 #: backend name -> ``(X (n_pairs, n), Y (n_pairs, m), radius | None) -> BatchDTW``
 BACKENDS: dict[str, Callable[[np.ndarray, np.ndarray, int | None], BatchDTW]] = {
     'numpy': _numpy_batch,
+    'c': _c_batch,
     'dtaidistance': _dtaidistance_batch,
     'reference': _reference_batch,
 }
+
+
+def _auto_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    return (_c_batch if c_available() else _numpy_batch)(X, Y, r)
+
+
+BACKENDS['auto'] = _auto_batch
 
 
 def _backend(name: str) -> Callable[[np.ndarray, np.ndarray, int | None], BatchDTW]:
@@ -291,7 +470,7 @@ def _backend(name: str) -> Callable[[np.ndarray, np.ndarray, int | None], BatchD
 
 
 def dtw_batch(X: np.ndarray, Y: np.ndarray, *, band: float | int | None = None,
-              backend: str = 'numpy') -> BatchDTW:
+              backend: str = 'auto') -> BatchDTW:
     """DTW of each row of ``X (n_pairs, n)`` with the same row of ``Y (n_pairs, m)``."""
     fn = _backend(backend)
     X, Y = _check_pair(X, Y)
@@ -299,7 +478,7 @@ def dtw_batch(X: np.ndarray, Y: np.ndarray, *, band: float | int | None = None,
 
 
 def dtw(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None,
-        backend: str = 'numpy') -> tuple[float, np.ndarray]:
+        backend: str = 'auto') -> tuple[float, np.ndarray]:
     """DTW distance and forward path ``(length, 2)`` of two 1-D series."""
     res = dtw_batch(np.asarray(x, dtype=float)[None, :], np.asarray(y, dtype=float)[None, :],
                     band=band, backend=backend)
@@ -307,7 +486,7 @@ def dtw(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None,
 
 
 def dtw_distance(x: np.ndarray, y: np.ndarray, *, band: float | int | None = None,
-                 backend: str = 'numpy') -> float:
+                 backend: str = 'auto') -> float:
     return dtw(x, y, band=band, backend=backend)[0]
 
 
@@ -320,7 +499,7 @@ class DTW:
         backend: a key of :data:`BACKENDS`.
     """
 
-    def __init__(self, *, band: float | int | None = 0.1, backend: str = 'numpy') -> None:
+    def __init__(self, *, band: float | int | None = 0.1, backend: str = 'auto') -> None:
         _backend(backend)
         self.band = band
         self.backend = backend

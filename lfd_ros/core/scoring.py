@@ -164,7 +164,7 @@ class FeatureScorer:
         min_duration: demonstrations shorter than this (s) get a warning.
     """
 
-    def __init__(self, *, band: float | int | None = 0.1, backend: str = 'numpy',
+    def __init__(self, *, band: float | int | None = 0.1, backend: str = 'auto',
                  normalize: bool = True, n_jobs: int = 1, alpha: float = 0.05,
                  min_duration: float = 3.0) -> None:
         if backend not in BACKENDS:
@@ -249,6 +249,6 @@ class FeatureScorer:
 
 
 def score_features(demos: Sequence[Demonstration], *, band: float | int | None = 0.1,
-                   backend: str = 'numpy', n_jobs: int = 1) -> FeatureScores:
+                   backend: str = 'auto', n_jobs: int = 1) -> FeatureScores:
     """Score every feature of ``demos`` (see :class:`FeatureScorer`)."""
     return FeatureScorer(band=band, backend=backend, n_jobs=n_jobs).fit(demos).scores_

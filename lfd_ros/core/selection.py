@@ -109,7 +109,7 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
                           q: float = DEFAULT_Q, n_surrogates: int = 20,
                           test_rate: float = 10.0, band: float | int | None = 0.1,
                           seed: int | np.random.Generator | None = 0,
-                          backend: str = 'numpy', score: str = 'weighted') -> Selection:
+                          backend: str = 'auto', score: str = 'weighted') -> Selection:
     """Surrogate test with Benjamini–Hochberg FDR control (module docstring).
 
     ``demos`` are the (normalized) demonstrations that were scored, in the same order.
@@ -203,7 +203,7 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
                      threshold: float | None = None, band: float | int | None = 0.1,
                      n_jobs: int = 1, both: bool = True, n_surrogates: int = 20,
                      seed: int | np.random.Generator | None = 0,
-                     backend: str = 'numpy') -> TaskScoring:
+                     backend: str = 'auto') -> TaskScoring:
     """Score ``demos`` (:class:`~lfd_ros.core.scoring.FeatureScorer`) and select features.
 
     ``method`` chooses :attr:`TaskScoring.selection`; with ``both`` the other method is run too

@@ -7,14 +7,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lfd_ros.core.dtw import (BACKENDS, DTW, DTWError, band_radius, dtw, dtw_batch,
-                              dtw_reference)
+from lfd_ros.core.dtw import (BACKENDS, DTW, DTWError, band_radius, c_available, dtw,
+                              dtw_batch, dtw_reference)
 
 BANDS = [None, 0, 1, 3, 0.25]
+FAST = ['numpy', pytest.param('c', marks=pytest.mark.skipif(not c_available(),
+                                                           reason='no C compiler'))]
 
 
+@pytest.mark.parametrize('backend', FAST)
 @pytest.mark.parametrize('band', BANDS)
-def test_numpy_matches_reference_random(band: float | int | None) -> None:
+def test_fast_matches_reference_random(band: float | int | None, backend: str) -> None:
     rng = np.random.default_rng(42)
     for _ in range(40):
         n, m = int(rng.integers(1, 30)), int(rng.integers(1, 30))
@@ -22,7 +25,7 @@ def test_numpy_matches_reference_random(band: float | int | None) -> None:
         if rng.random() < 0.3:  # many exact ties
             x, y = np.round(x), np.round(y)
         d0, p0 = dtw_reference(x, y, band=band)
-        d1, p1 = dtw(x, y, band=band)
+        d1, p1 = dtw(x, y, band=band, backend=backend)
         assert d1 == pytest.approx(d0, rel=1e-12, abs=1e-12)
         np.testing.assert_array_equal(p1, p0)
 
@@ -31,12 +34,13 @@ def test_numpy_matches_reference_random(band: float | int | None) -> None:
 @given(st.lists(st.floats(-5, 5), min_size=1, max_size=20),
        st.lists(st.floats(-5, 5), min_size=1, max_size=20),
        st.sampled_from(BANDS))
-def test_numpy_matches_reference_property(xs: list[float], ys: list[float],
-                                          band: float | int | None) -> None:
+def test_fast_matches_reference_property(xs: list[float], ys: list[float],
+                                         band: float | int | None) -> None:
     d0, p0 = dtw_reference(np.array(xs), np.array(ys), band=band)
-    d1, p1 = dtw(np.array(xs), np.array(ys), band=band)
-    assert d1 == pytest.approx(d0, rel=1e-9, abs=1e-9)
-    np.testing.assert_array_equal(p1, p0)
+    for backend in ['numpy'] + (['c'] if c_available() else []):
+        d1, p1 = dtw(np.array(xs), np.array(ys), band=band, backend=backend)
+        assert d1 == pytest.approx(d0, rel=1e-9, abs=1e-9)
+        np.testing.assert_array_equal(p1, p0)
 
 
 def test_path_is_a_valid_warping_path_inside_the_band() -> None:
@@ -51,11 +55,13 @@ def test_path_is_a_valid_warping_path_inside_the_band() -> None:
     assert d == pytest.approx(np.sqrt(((x[path[:, 0]] - y[path[:, 1]]) ** 2).sum()))
 
 
-def test_batch_rows_are_independent() -> None:
+@pytest.mark.parametrize('backend', FAST)
+def test_batch_rows_are_independent(backend: str) -> None:
     rng = np.random.default_rng(5)
-    X, Y = rng.standard_normal((7, 50)), rng.standard_normal((7, 45))
-    res = dtw_batch(X, Y, band=0.2)
-    for p in range(7):
+    X, Y = rng.standard_normal((70, 50)), rng.standard_normal((70, 45))  # > one C block
+    X[::3] = np.round(X[::3])
+    res = dtw_batch(X, Y, band=0.2, backend=backend)
+    for p in range(70):
         d0, p0 = dtw_reference(X[p], Y[p], band=0.2)
         assert res.distances[p] == pytest.approx(d0)
         np.testing.assert_array_equal(res.path(p), p0)
@@ -94,4 +100,4 @@ def test_estimator_and_errors() -> None:
     with pytest.raises(DTWError, match='band fraction'):
         band_radius(10, 10, 1.5)
     assert band_radius(100, 80, 0.1) == 10
-    assert set(BACKENDS) >= {'numpy', 'dtaidistance', 'reference'}
+    assert set(BACKENDS) >= {'numpy', 'c', 'auto', 'dtaidistance', 'reference'}

@@ -84,6 +84,9 @@ def test_backends_agree(scored: FeatureScorer) -> None:
     b = score_features(demos, backend='dtaidistance', n_jobs=2)
     np.testing.assert_allclose(a.distance, b.distance, rtol=1e-9)
     np.testing.assert_allclose(a.correlation, b.correlation, atol=0.02)  # ties may differ
+    c = score_features(demos, backend='auto', n_jobs=2)  # c (if compiled) or numpy: same paths
+    np.testing.assert_allclose(a.distance, c.distance, rtol=1e-12)
+    np.testing.assert_allclose(a.correlation, c.correlation, rtol=1e-12)
 
 
 def test_short_demos_warn() -> None:
