@@ -10,15 +10,22 @@ The node steps it at 1 kHz (paced by ``real_time_factor``; 0 = as fast as possib
   ``/lfd/teleop/<hand>_hand/target`` (PoseStamped, by IK), ``/lfd/teleop/<hand>_hand/gripper``;
 - srv: ``/lfd/sim/reset`` (lfd_msgs/ResetSim), ``/lfd/sim/pause`` (std_srvs/SetBool).
 
-Simulation time stays monotonic across resets (the world restarts at 0; the node adds an offset).
+The ROS executor spins in a background thread; its callbacks only queue commands that the
+simulation loop applies between steps (services wait for that), so the world is touched by one
+thread only. Simulation time stays monotonic across resets (the world restarts at 0; the node
+adds an offset).
 On divergence the node logs the error, resets the world and goes on; it never publishes the bad
 state.
 """
 
 from __future__ import annotations
 
+import array
 import sys
+import threading
 import time
+from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 import rclpy
@@ -81,6 +88,7 @@ class SimBridgeNode(Node):
         self._default_obj = obj if len(obj) == 7 else None
         self._default_goal = goal if len(goal) == 7 else None
         self._offset = 0.0
+        self._inbox: deque[Callable[[], None]] = deque()
         self._reset_args: dict[str, object] = {}
         self._reset(self._default_obj, self._default_goal, bool(gp('ready').value))
         dt = self.world.physics.timestep
@@ -122,9 +130,6 @@ class SimBridgeNode(Node):
     def sim_time(self) -> float:
         return self._offset + self.world.time
 
-    def _stamp(self) -> Time:
-        return conv.sec_to_stamp(self.sim_time, Time)
-
     def _reset(self, obj: list[float] | None, goal: list[float] | None, ready: bool) -> None:
         self._offset += self.world.time
         q = None
@@ -136,7 +141,29 @@ class SimBridgeNode(Node):
         self._reset_args = {'obj': obj, 'goal': goal, 'ready': ready}
 
     # ------------------------------------------------------------- callbacks
+    def _call(self, fn: Callable[[], object], timeout: float = 10.0) -> object:
+        """Run ``fn`` on the simulation thread and wait for its result (for services)."""
+        done = threading.Event()
+        box: list[object] = []
+
+        def job() -> None:
+            try:
+                box.append(fn())
+            except Exception as err:  # handed back to the service thread
+                box.append(err)
+            done.set()
+        self._inbox.append(job)
+        if not done.wait(timeout):
+            msg = 'the simulation loop did not answer in time'
+            raise SimError(msg)
+        if isinstance(box[0], Exception):
+            raise box[0]
+        return box[0]
+
     def trajectory_callback(self, msg: JointTrajectoryMsg) -> None:
+        self._inbox.append(lambda: self._apply_trajectory(msg))
+
+    def _apply_trajectory(self, msg: JointTrajectoryMsg) -> None:
         stamp = conv.stamp_to_sec(msg.header.stamp)
         start = 0.0 if stamp == 0 else max(stamp - self._offset, 1e-9)
         names, times, pos, vel, acc = conv.joint_trajectory_points(msg)
@@ -151,6 +178,9 @@ class SimBridgeNode(Node):
                                f'{len(traj.times)} points, {kind} interpolation')
 
     def target_callback(self, hand: str, msg: PoseStamped) -> None:
+        self._inbox.append(lambda: self._apply_target(hand, msg))
+
+    def _apply_target(self, hand: str, msg: PoseStamped) -> None:
         pose = conv.pose_to_array(msg.pose)
         quat = pose[3:] if np.linalg.norm(pose[3:]) > 1e-6 else None
         try:
@@ -166,8 +196,11 @@ class SimBridgeNode(Node):
                 f'{result.pos_error * 100:.1f} cm / {np.degrees(result.rot_error):.1f} deg away')
 
     def gripper_callback(self, hand: str, msg: Float64) -> None:
+        self._inbox.append(lambda: self._apply_gripper(hand, float(msg.data)))
+
+    def _apply_gripper(self, hand: str, value: float) -> None:
         try:
-            self.world.set_gripper(hand, float(msg.data))
+            self.world.set_gripper(hand, value)
         except LfdError as err:
             self.get_logger().error(f'{hand} gripper command rejected: {err}')
 
@@ -179,12 +212,12 @@ class SimBridgeNode(Node):
         obj = pose(request.parameters.object_pose, self._default_obj)
         goal = pose(request.parameters.goal_pose, self._default_goal)
         try:
-            self._reset(obj, goal, bool(request.ready))
+            self._call(lambda: self._reset(obj, goal, bool(request.ready)))
         except LfdError as err:
             response.success, response.message = False, str(err)
             return response
         response.success = True
-        response.message = f'reset at t={self.sim_time:.3f} s'
+        response.message = f'reset at t={self._offset:.3f} s'
         return response
 
     def pause_callback(self, request: SetBool.Request,
@@ -195,81 +228,128 @@ class SimBridgeNode(Node):
         return response
 
     # -------------------------------------------------------------- publishing
+    def _make_messages(self) -> None:
+        """Message objects reused at every publication (building messages is costly in rclpy)."""
+        self._time = Time()
+        self._clock_msg = Clock()
+        self._js = JointState()
+        self._js.name = list(self.world.joint_names)
+        self._wrench_msgs = {}
+        for name in self.robot.wrench_sensors:
+            msg = WrenchStamped()
+            msg.header.frame_id = self.robot.wrench_sensors[name].site
+            self._wrench_msgs[name] = msg
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = self.robot.imu.site if self.robot.imu else ''
+        self._pose_msgs = {h: self._new_pose() for h in self.robot.arms}
+        self._twist_msgs = {}
+        for h in self.robot.arms:
+            tw = TwistStamped()
+            tw.header.frame_id = FRAME
+            self._twist_msgs[h] = tw
+        self._grip_msgs = {}
+        for h in self.robot.grippers:
+            gm = GripperState()
+            gm.hand = h
+            self._grip_msgs[h] = gm
+        self._object_msg = self._new_pose()
+        self._goal_msg = self._new_pose()
+
+    @staticmethod
+    def _new_pose() -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.frame_id = FRAME
+        return msg
+
+    def _tick_stamp(self) -> Time:
+        sec, nanosec = divmod(round(self.sim_time * 1e9), 1_000_000_000)
+        self._time.sec, self._time.nanosec = int(sec), int(nanosec)
+        return self._time
+
     def publish_clock(self) -> None:
-        msg = Clock()
-        msg.clock = self._stamp()
-        self.clock_pub.publish(msg)
+        self._clock_msg.clock = self._tick_stamp()
+        self.clock_pub.publish(self._clock_msg)
 
     def publish_state(self) -> None:
+        """Publish every state topic, stamped with the current simulation time."""
         w = self.world
-        stamp = self._stamp()
-        names, q, qd, eff = w.joint_state()
-        js = JointState()
+        stamp = self._time
+        _, q, qd, eff = w.joint_state()
+        js = self._js
         js.header.stamp = stamp
-        js.name = names
-        js.position, js.velocity, js.effort = q.tolist(), qd.tolist(), eff.tolist()
+        js.position = array.array('d', q.tobytes())
+        js.velocity = array.array('d', qd.tobytes())
+        js.effort = array.array('d', eff.tobytes())
         self.joint_pub.publish(js)
         for name, pub in self.wrench_pubs.items():
             force, torque = w.wrench(name)
-            msg = WrenchStamped()
+            msg = self._wrench_msgs[name]
             msg.header.stamp = stamp
-            msg.header.frame_id = self.robot.wrench_sensors[name].site
             f, t = msg.wrench.force, msg.wrench.torque
-            f.x, f.y, f.z = (float(v) for v in force)
-            t.x, t.y, t.z = (float(v) for v in torque)
+            f.x, f.y, f.z = float(force[0]), float(force[1]), float(force[2])
+            t.x, t.y, t.z = float(torque[0]), float(torque[1]), float(torque[2])
             pub.publish(msg)
         if self.imu_pub is not None:
             quat, gyro, acc = w.imu()
-            imu = Imu()
+            imu = self._imu_msg
             imu.header.stamp = stamp
-            imu.header.frame_id = self.robot.imu.site if self.robot.imu else ''
             o = imu.orientation
-            o.w, o.x, o.y, o.z = (float(v) for v in quat)
-            a, g = imu.linear_acceleration, imu.angular_velocity
-            g.x, g.y, g.z = (float(v) for v in gyro)
-            a.x, a.y, a.z = (float(v) for v in acc)
+            o.w, o.x, o.y, o.z = float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])
+            g, a = imu.angular_velocity, imu.linear_acceleration
+            g.x, g.y, g.z = float(gyro[0]), float(gyro[1]), float(gyro[2])
+            a.x, a.y, a.z = float(acc[0]), float(acc[1]), float(acc[2])
             self.imu_pub.publish(imu)
         for hand, pub in self.pose_pubs.items():
             pos, quat = w.hand_pose(hand)
-            pub.publish(self._pose_msg(stamp, [*pos, *quat]))
+            pub.publish(self._fill_pose(self._pose_msgs[hand], stamp, pos, quat))
             lin, ang = w.hand_twist(hand)
-            tw = TwistStamped()
+            tw = self._twist_msgs[hand]
             tw.header.stamp = stamp
-            tw.header.frame_id = FRAME
-            tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z = (float(v) for v in lin)
-            tw.twist.angular.x, tw.twist.angular.y, tw.twist.angular.z = (float(v) for v in ang)
+            v, r = tw.twist.linear, tw.twist.angular
+            v.x, v.y, v.z = float(lin[0]), float(lin[1]), float(lin[2])
+            r.x, r.y, r.z = float(ang[0]), float(ang[1]), float(ang[2])
             self.twist_pubs[hand].publish(tw)
         for hand, pub in self.grip_pubs.items():
             g = w.gripper(hand)
-            gm = GripperState()
+            gm = self._grip_msgs[hand]
             gm.header.stamp = stamp
-            gm.hand = hand
             gm.opening = g.opening
             gm.command = g.command if g.command == g.command else -1.0
             gm.in_contact = g.in_contact
             gm.grip_force = g.grip_force
             pub.publish(gm)
-        self.object_pub.publish(self._pose_msg(stamp, w.object_pose()))
-        self.goal_pub.publish(self._pose_msg(stamp, w.goal_pose()))
+        obj = w.object_pose()
+        self.object_pub.publish(self._fill_pose(self._object_msg, stamp, obj[:3], obj[3:]))
+        goal = w.goal_pose()
+        self.goal_pub.publish(self._fill_pose(self._goal_msg, stamp, goal[:3], goal[3:]))
 
-    def _pose_msg(self, stamp: Time, values: object) -> PoseStamped:
-        msg = PoseStamped()
+    @staticmethod
+    def _fill_pose(msg: PoseStamped, stamp: Time, pos: np.ndarray,
+                   quat: np.ndarray) -> PoseStamped:
         msg.header.stamp = stamp
-        msg.header.frame_id = FRAME
-        msg.pose = conv.array_to_pose(values, Pose)
+        p, o = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = float(pos[0]), float(pos[1]), float(pos[2])
+        o.w, o.x, o.y, o.z = float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])
         return msg
 
     # -------------------------------------------------------------------- loop
+    def _drain(self) -> None:
+        while self._inbox:
+            self._inbox.popleft()()
+
     def run(self, executor: SingleThreadedExecutor) -> None:
-        """Step, publish, serve callbacks and pace until shutdown (or ``duration``)."""
-        dt = self.world.physics.timestep
+        """Step, publish and pace until shutdown (or ``duration``); the executor spins in a
+        background thread meanwhile."""
+        self._make_messages()
+        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
+        spinner.start()
         wall0, sim0 = time.monotonic(), self.sim_time
         self.publish_clock()
         self.publish_state()
         while rclpy.ok(context=self.context):
-            executor.spin_once(timeout_sec=0.0)
+            self._drain()
             if self.paused:
-                executor.spin_once(timeout_sec=0.01)
+                time.sleep(0.005)
                 wall0, sim0 = time.monotonic(), self.sim_time
                 continue
             try:
@@ -288,13 +368,18 @@ class SimBridgeNode(Node):
             if self.rtf > 0:
                 ahead = (self.sim_time - sim0) / self.rtf - (time.monotonic() - wall0)
                 if ahead > 0:
-                    executor.spin_once(timeout_sec=ahead)
-                    late = (self.sim_time - sim0) / self.rtf - (time.monotonic() - wall0)
-                    if late > 0:
-                        time.sleep(late)
+                    time.sleep(ahead)
                 elif ahead < -0.5:   # far behind wall clock: do not try to catch up
                     wall0, sim0 = time.monotonic(), self.sim_time
-        del dt
+
+
+def _spin(executor: SingleThreadedExecutor) -> None:
+    try:
+        executor.spin()
+    except (ExternalShutdownException, KeyboardInterrupt):
+        pass
+    except Exception:  # the context went away while a callback ran: the loop ends too
+        pass
 
 
 def main(args: list[str] | None = None) -> None:
