@@ -35,7 +35,8 @@ def robot_kinematics(robot: str) -> tuple[Any, list[str]] | None:
         return None
     try:
         config = load_robot(robot or 'default')
-        kin = Kinematics.from_mjcf(str(config.mjcf_path), ee_frames=dict(config.ee_site))
+        kin = Kinematics.from_mjcf(str(config.mjcf_path), ee_frames=dict(config.ee_site),
+                                   base_pose=list(config.base_pose))
     except Exception as err:  # a missing model must not stop loading the measured features
         log.warning('no kinematics for robot %r: %s', robot, err)
         return None

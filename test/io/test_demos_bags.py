@@ -103,3 +103,29 @@ def test_missing_bag_and_empty_folder(tmp_path: Path) -> None:
     (tmp_path / 'empty').mkdir()
     with pytest.raises(BagError, match='no bags'):
         load_task(tmp_path / 'empty')
+
+
+def test_forward_kinematics_of_the_robot_when_cartesian_topics_are_missing(
+        tmp_path: Path) -> None:
+    robots = pytest.importorskip('lfd_ros.sim.robots')
+    pytest.importorskip('lfd_ros.core.kinematics')
+    from lfd_ros.io.demos import robot_kinematics
+    try:
+        robots.load_robot('default')
+    except Exception as err:  # the sim engineer's model may not be there yet
+        pytest.skip(f'default robot not loadable: {err}')
+    found = robot_kinematics('default')
+    assert found is not None
+    kin, hands = found
+    path = write_demo_bag(tmp_path / 'fk', duration=1.0, with_cartesian=False, robot='default')
+    demo = load_demonstration(path)  # kinematics='auto': the robot named in the metadata
+    for hand in hands:
+        assert demo.has(f'{hand}_hand/position_x') and demo.has(f'{hand}_hand/orientation_w')
+    q = np.zeros(len(kin.joint_names))
+    i = demo.n_samples // 2
+    for k, j in enumerate(kin.joint_names):
+        if demo.has(f'joint/{j}/position'):
+            q[k] = demo.column(f'joint/{j}/position')[i]
+    pos, _ = kin.fk(q, 'right')
+    np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
+                               atol=1e-9)
