@@ -59,6 +59,15 @@ def _msgtype(msgtype: str) -> str:
     return f'{parts[0]}/msg/{parts[1]}' if len(parts) == 2 else msgtype
 
 
+def msgtype_of(msg: Any) -> str:
+    """``pkg/msg/Type`` of a rosbags message (``__msgtype__``) or an rclpy one (its module)."""
+    name = getattr(msg, '__msgtype__', None)
+    if name:
+        return str(name)
+    module = type(msg).__module__.split('.')
+    return f'{module[0]}/msg/{type(msg).__name__}' if len(module) > 1 else type(msg).__name__
+
+
 def stamp_ns(msg: Any, receive_ns: int) -> int:
     """Header stamp of ``msg`` in ns, or ``receive_ns`` when it has none (or it is zero)."""
     header = getattr(msg, 'header', None)
@@ -148,9 +157,13 @@ EXTRACTORS: dict[str, Callable[[str, Any], tuple[list[str], list[float]]]] = {
 
 
 def message_features(topic: str, msgtype: str, msg: Any) -> tuple[list[str], list[float]]:
-    """Feature names and values carried by one message (empty for non-feature topics)."""
+    """Feature names and values carried by one message (empty for non-feature topics).
+
+    ``msgtype`` may be ``''``: it is then read from the message (:func:`msgtype_of`).
+    """
     if topic in IGNORED_TOPICS:
         return [], []
+    msgtype = msgtype or msgtype_of(msg)
     fn = EXTRACTORS.get(_msgtype(msgtype))
     if fn is None:
         return [], []
@@ -227,6 +240,7 @@ class StreamCollector:
     def add(self, topic: str, msgtype: str, receive_ns: int, msg: Any) -> list[str]:
         """Add one message; returns the feature names it carried (empty if none)."""
         t = stamp_ns(msg, receive_ns) / NS
+        msgtype = msgtype or msgtype_of(msg)
         if _msgtype(msgtype) == PHASE_TYPE:
             self.phase_events.append((t, int(msg.index), str(msg.phase)))
             return []
@@ -400,8 +414,13 @@ class OnlineExtractor:
 
     def update(self, topic: str, msgtype: str, receive_ns: int,
                msg: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Add one message; return ``(t, rows)`` newly available (``t`` in s from the start)."""
+        """Add one message; return ``(t, rows)`` newly available (``t`` in s from the start).
+
+        ``msgtype`` may be ``''`` (read from the message); ``receive_ns`` is used when the
+        message has no header stamp.
+        """
         t = stamp_ns(msg, receive_ns) / NS
+        msgtype = msgtype or msgtype_of(msg)
         if _msgtype(msgtype) == PHASE_TYPE:
             self.phase_, self.phase_name_ = int(msg.index), str(msg.phase)
             return self._empty()

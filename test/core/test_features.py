@@ -129,3 +129,38 @@ def test_cartesian_features_by_forward_kinematics(tmp_path: Path) -> None:
     np.testing.assert_allclose(wy[3:-3], qd[3:-3], atol=1e-3)
     with pytest.raises(FeatureError, match='no joint position'):
         cartesian_features(demo.t, ['x'], np.zeros((demo.n_samples, 1)), kin, ['right'])
+
+
+def test_rclpy_messages_give_the_same_rows_as_rosbags_messages() -> None:
+    """The live segmenter feeds rclpy messages: same features, message type read from them."""
+    pytest.importorskip('sensor_msgs.msg')
+    from builtin_interfaces.msg import Time
+    from lfd_msgs.msg import DemoPhase, GripperState
+    from sensor_msgs.msg import JointState
+
+    from lfd_ros.core.features import msgtype_of
+    ros_msgs = []
+    for m in demo_messages(duration=0.5, rate=100.0):
+        topic, msgtype, stamp, msg = m
+        stamp_msg = Time(sec=int(msg.header.stamp.sec), nanosec=int(msg.header.stamp.nanosec))
+        if msgtype.endswith('JointState'):
+            out = JointState(name=list(msg.name), position=msg.position.tolist(),
+                             velocity=msg.velocity.tolist(), effort=msg.effort.tolist())
+        elif msgtype.endswith('GripperState'):
+            out = GripperState(hand=msg.hand, opening=msg.opening, grip_force=msg.grip_force)
+        elif msgtype.endswith('DemoPhase'):
+            out = DemoPhase(index=msg.index, phase=msg.phase)
+        else:
+            continue
+        out.header.stamp = stamp_msg
+        ros_msgs.append((topic, '', stamp, out))
+    assert msgtype_of(ros_msgs[1][3]) == 'sensor_msgs/msg/JointState'
+    wanted = ['joint/R_ELBOW_P/position', 'right_hand/gripper_opening']
+    a = OnlineExtractor(rate=100.0, feature_names=wanted)
+    b = OnlineExtractor(rate=100.0, feature_names=wanted)
+    rows_a = [a.update(*m)[1] for m in ros_msgs]
+    rows_b = [b.update(*m)[1] for m in demo_messages(duration=0.5, rate=100.0)]
+    ra, rb = np.concatenate(rows_a), np.concatenate(rows_b)
+    assert len(ra) >= 49
+    np.testing.assert_allclose(ra, rb[:len(ra)], atol=1e-12)
+    assert a.phase_name_ == b.phase_name_ != ''
