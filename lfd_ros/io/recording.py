@@ -19,17 +19,22 @@ subscription queue). Messages published before the first one we received, or aft
 are not counted (they are outside the recording). Several publishers on one topic are told apart
 heuristically: a message continues the stream whose last number is the largest one below its own;
 a number not above any stream's last number starts a new stream. Messages the writer itself could
-not keep (the backlog exceeded ``max_backlog_bytes``) are counted as dropped too.
+not keep (the backlog exceeded ``max_backlog`` messages) are counted as dropped too.
+
+Threads: ``put`` appends to a ``collections.deque`` (atomic in CPython, no lock, no wake-up); the
+writer thread wakes every ``batch_period`` seconds and writes everything queued. Waking the
+writer per message (a ``queue.Queue``) cost a thread switch and a GIL hand-over per message,
+which at 8 000 messages/s starved the executor thread.
 """
 
 from __future__ import annotations
 
 import json
-import queue
 import re
 import shutil
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -155,12 +160,8 @@ class _State:
     error: str = ''
 
 
-_STOP = object()
-_FLUSH = object()
-
-
 class RecordingWriter:
-    """One recording at a time: a queue in front of a writer thread and a bag.
+    """One recording at a time: a deque in front of a writer thread and a bag.
 
     ``put`` may be called from any thread (the ROS executor's) and never blocks. Errors of the
     disk (full, unwritable) stop the writing, close the bag with what it has, and show in
@@ -168,16 +169,18 @@ class RecordingWriter:
     """
 
     def __init__(self, *, compress: bool = False, flush_period: float = 0.5,
-                 max_backlog_bytes: int = 512 * 2**20, min_free_bytes: int = 50 * 2**20) -> None:
+                 batch_period: float = 0.05, max_backlog: int = 250_000,
+                 min_free_bytes: int = 50 * 2**20) -> None:
         if flush_period <= 0 or flush_period > 1.0:
             msg = f'flush_period must be in (0, 1] s, got {flush_period}'
             raise ValueError(msg)
         self.compress = compress
         self.flush_period = flush_period
-        self.max_backlog_bytes = max_backlog_bytes
         self.min_free_bytes = min_free_bytes
-        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._lock = threading.Lock()
+        self.batch_period = min(batch_period, flush_period)
+        self.max_backlog = max_backlog
+        self._pending: deque[tuple[str, str, int, bytes]] = deque()
+        self._stop_event = threading.Event()
         self._thread: threading.Thread | None = None
         self._bag: BagWriter | None = None
         self._path: Path | None = None
@@ -185,7 +188,6 @@ class RecordingWriter:
         self._trackers: dict[str, SequenceTracker] = {}
         self._metadata: dict[str, Any] = {}
         self._state = _State()
-        self._backlog = 0
         self._accepting = False
 
     # -- state ---------------------------------------------------------------------------
@@ -241,7 +243,8 @@ class RecordingWriter:
         self._types = {}
         self._trackers = {}
         self._state = _State()
-        self._backlog = 0
+        self._pending.clear()
+        self._stop_event.clear()
         try:
             self._write_sidecar()
         except OSError as err:
@@ -266,11 +269,10 @@ class RecordingWriter:
         if tracker is None:
             tracker = self._trackers[topic] = SequenceTracker()
         tracker.update(seq)
-        if self._backlog > self.max_backlog_bytes:
+        if len(self._pending) >= self.max_backlog:
             self._state.dropped_backlog += 1
             return False
-        self._backlog += len(data)
-        self._queue.put((topic, msgtype, timestamp_ns, data))
+        self._pending.append((topic, msgtype, timestamp_ns, data))
         return True
 
     def stop(self, *, timeout: float = 30.0) -> RecordingSummary:
@@ -279,7 +281,7 @@ class RecordingWriter:
             msg = 'not recording'
             raise RecordingError(msg)
         self._accepting = False
-        self._queue.put(_STOP)
+        self._stop_event.set()
         self._thread.join(timeout)
         if self._thread.is_alive():
             self._state.error = self._state.error or f'bag writer did not finish in {timeout} s'
@@ -306,21 +308,16 @@ class RecordingWriter:
     def _run(self) -> None:
         bag = self._bag
         assert bag is not None and self._path is not None
-        state = self._state
+        state, pending = self._state, self._pending
         next_flush = time.monotonic() + self.flush_period
         next_space_check = time.monotonic()
         failed = False
         while True:
-            timeout = max(0.0, next_flush - time.monotonic())
-            try:
-                item = self._queue.get(timeout=timeout)
-            except queue.Empty:
-                item = _FLUSH
-            if item is _STOP:
-                break
-            if item is not _FLUSH and not failed:
-                topic, msgtype, stamp, data = item
-                self._backlog -= len(data)
+            stopping = self._stop_event.wait(self.batch_period)
+            while pending:
+                topic, msgtype, stamp, data = pending.popleft()
+                if failed:
+                    continue
                 try:
                     bag.write(topic, msgtype, stamp, data)
                 except (OSError, BagError) as err:
@@ -332,8 +329,8 @@ class RecordingWriter:
                     state.first_ns = stamp
                 if state.last_ns is None or stamp > state.last_ns:
                     state.last_ns = stamp
-            elif item is not _FLUSH:
-                self._backlog -= len(item[3])
+            if stopping:
+                break
             now = time.monotonic()
             if now >= next_flush and not failed:
                 next_flush = now + self.flush_period

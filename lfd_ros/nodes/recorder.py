@@ -68,7 +68,9 @@ class RecorderNode(Node):
         self.declare_parameter('discovery_period', 1.0)
         self.declare_parameter('min_free_mb', 50)
         self.declare_parameter('robot', '')
+        self.declare_parameter('drain', 200)  # messages taken per callback (0: executor only)
         p = self.get_parameter
+        self.drain = int(p('drain').value)
         listed = [t for t in p('topics').value if t]
         regex = p('topic_regex').value or ('' if listed else DEFAULT_REGEX)
         self.topic_list = set(listed)
@@ -124,10 +126,15 @@ class RecorderNode(Node):
             self.subscribed[topic] = msgtype  # do not retry
             return
 
+        holder: list[Any] = []
+
         def callback(data: bytes, info: dict[str, int]) -> None:
             self.message_callback(topic, msgtype, data, info)
+            if self.drain and holder:
+                self.drain_subscription(holder[0], topic, msgtype)
 
-        self.create_subscription(cls, topic, callback, self.qos_for(topic), raw=True)
+        holder.append(self.create_subscription(cls, topic, callback, self.qos_for(topic),
+                                               raw=True))
         self.subscribed[topic] = msgtype
         self.get_logger().info(f'recording {topic} [{msgtype}]')
 
@@ -147,6 +154,21 @@ class RecorderNode(Node):
         self.writer.put(topic, msgtype, stamp, data, info['publication_sequence_number'])
         if topic == topics.DEMO_OUTCOME:
             self.last_outcome = deserialize_message(data, DemoOutcome)
+
+    def drain_subscription(self, sub: Any, topic: str, msgtype: str) -> None:
+        """Take the messages already waiting on ``sub`` without a round through the executor.
+
+        The executor costs ~80 us per message (wait set, task); at 8 000 messages/s that is
+        more than this process gets on a shared machine. Taking every queued message of a topic
+        when one arrives divides that cost by the batch size. Bounded so that services and
+        timers still run. Uses ``Subscription.handle.take_message``, what the executor calls.
+        """
+        for _ in range(self.drain):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self.message_callback(topic, msgtype, taken[0], taken[1])
 
     # -- services ------------------------------------------------------------------------
     def start_callback(self, request: StartRecording.Request,

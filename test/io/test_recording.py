@@ -123,7 +123,7 @@ def test_writer_counts_publisher_gaps(tmp_path: Path) -> None:
 
 
 def test_writer_backlog_limit_counts_what_it_drops(tmp_path: Path) -> None:
-    writer = RecordingWriter(max_backlog_bytes=20_000)
+    writer = RecordingWriter(max_backlog=100, batch_period=0.5)
     writer.start(tmp_path / 'd', metadata={})
     data = cdr(1)
     n = 3000
@@ -131,7 +131,7 @@ def test_writer_backlog_limit_counts_what_it_drops(tmp_path: Path) -> None:
         writer.put('/a', JS, i, data, seq=i + 1)
     summary = writer.stop()
     assert summary.counts.get('/a', 0) + summary.dropped == n
-    assert summary.dropped > 0  # 3000 x 1.3 kB cannot all sit in a 20 kB backlog at once
+    assert summary.dropped > 0  # 3000 messages in well under 0.5 s overflow a backlog of 100
 
 
 def test_start_refuses_unwritable_or_full(tmp_path: Path) -> None:
