@@ -43,7 +43,10 @@ def feature_names() -> list[str]:
 
 def synthetic_task(n_demos: int = 9, *, rate: float = 100.0, seed: int = 0,
                    duration: tuple[float, float] = (10.0, 20.0)) -> list[Demonstration]:
-    """Demonstrations whose features are shared shapes under time warps, still, or noise."""
+    """Demonstrations whose features are shared shapes under time warps, still, or noise.
+
+    The kind of each feature is in ``demo.outcome['kinds']`` (the known answer).
+    """
     rng = np.random.default_rng(seed)
     names = feature_names()
     kinds = rng.choice(['template', 'still', 'walk', 'noise'], size=len(names),
@@ -67,7 +70,8 @@ def synthetic_task(n_demos: int = 9, *, rate: float = 100.0, seed: int = 0,
             else:
                 x[:, f] = rng.standard_normal(n)
         demos.append(Demonstration(name=f'demo_{k}', task='bench', robot='jvrc1',
-                                   t=np.arange(n) / rate, features=x, feature_names=names))
+                                   t=np.arange(n) / rate, features=x, feature_names=names,
+                                   outcome={'kinds': dict(zip(names, kinds.tolist()))}))
     return demos
 
 
@@ -100,10 +104,17 @@ def main() -> None:
     t0 = time.perf_counter()
     perm = permutation_selection(s, scorer.demos_, n_surrogates=20, seed=0)
     t_perm = time.perf_counter() - t0
-    kinds_top = sum(1 for n in sel.features if n in s.feature_names)
-    print(f'  threshold selection: {t_thr * 1e3:.1f} ms, {kinds_top} features')
-    print(f'  permutation selection (20 surrogates, 10 Hz): {t_perm:.2f} s, '
-          f'{len(perm.features)} features')
+    kinds = demos[0].outcome['kinds']
+    relevant = {n for n, k in kinds.items() if k == 'template'}
+
+    def quality(features: tuple[str, ...]) -> str:
+        hit = len(relevant & set(features))
+        return (f'{len(features)} features, precision {hit / max(1, len(features)):.2f}, '
+                f'recall {hit / len(relevant):.2f} (known answer: {len(relevant)} templates)')
+
+    print(f'  threshold selection (T = 0.9): {t_thr * 1e3:.1f} ms, {quality(sel.features)}')
+    print(f'  permutation selection (20 surrogates, 10 Hz, q = 0.05): {t_perm:.2f} s, '
+          f'{quality(perm.features)}')
 
 
 if __name__ == '__main__':

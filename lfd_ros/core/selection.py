@@ -15,9 +15,13 @@ demonstration of each pair by a random lag in :math:`[0.1\,n, 0.9\,n]` — which
 amplitude distribution and autocorrelation but breaks its timing — and go through *the same*
 DTW alignment, so the null includes what alignment alone adds to a correlation [2]_. From
 :math:`B` surrogate statistics with mean :math:`\mu_f` and standard deviation :math:`\sigma_f`,
-the one-sided p-value is taken from the normal tail,
-:math:`p_f = 1 - \Phi((C_f - \mu_f)/\sigma_f)` (a mean of :math:`N` correlations is close to
-normal; the empirical :math:`(1 + \#\{C^{(b)}_f \ge C_f\})/(B + 1)` is reported too), and the
+the one-sided p-value is the tail of the normal predictive distribution (Student's t with
+:math:`B-1` degrees of freedom, a mean of :math:`N` correlations being close to normal),
+
+.. math:: p_f = 1 - F_{t, B-1}\!\left(\frac{C_f - \mu_f}{\sigma_f\sqrt{1 + 1/B}}\right),
+
+which resolves p-values far below :math:`1/(B+1)` with few surrogates (the empirical
+:math:`(1 + \#\{C^{(b)}_f \ge C_f\})/(B + 1)` is reported too), and the
 features kept are those the Benjamini–Hochberg procedure [3]_ rejects at false discovery rate
 :math:`q`: with sorted p-values :math:`p_{(1)} \le \dots \le p_{(m)}`, every :math:`f` with
 :math:`p_f \le p_{(k^*)}`, :math:`k^* = \max\{k : p_{(k)} \le k q / m\}`.
@@ -158,8 +162,8 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
     mu = null.mean(axis=1)
     sd = null.std(axis=1, ddof=1)
     with np.errstate(divide='ignore', invalid='ignore'):
-        z = (observed - mu) / sd
-    p = np.where(sd > 1e-12, stats.norm.sf(z), np.where(observed > mu + 1e-12, 0.0, 1.0))
+        z = (observed - mu) / (sd * np.sqrt(1.0 + 1.0 / B))
+    p = np.where(sd > 1e-12, stats.t.sf(z, B - 1), np.where(observed > mu + 1e-12, 0.0, 1.0))
     p = np.where(scores.constant, 1.0, p)
     p_emp = (1.0 + (null >= observed[:, None]).sum(axis=1)) / (B + 1.0)
     reject = benjamini_hochberg(p, q) & ~scores.constant
