@@ -171,7 +171,7 @@ def message_features(topic: str, msgtype: str, msg: Any) -> tuple[list[str], lis
 
 
 def is_quaternion_group(names: Sequence[str]) -> list[tuple[int, int, int, int]]:
-    """Column indices ``(w, x, y, z)`` of every ``<prefix>/orientation_w..z`` group in ``names``."""
+    """Column indices ``(w, x, y, z)`` of each ``<prefix>/orientation_w..z`` group of ``names``."""
     index = {n: i for i, n in enumerate(names)}
     groups = []
     for n in names:

@@ -1,4 +1,4 @@
-r"""Feature scoring: which features have the same shape in every demonstration (sec. III-B of [1]_).
+r"""Feature scoring: the features with the same shape in every demonstration (sec. III-B of [1]_).
 
 For :math:`N` demonstrations of a task, features normalized to [0, 1] across them
 (:class:`lfd_ros.core.features.Normalizer`), and every feature :math:`f` and pair of demonstrations
@@ -27,8 +27,8 @@ For :math:`N` demonstrations of a task, features normalized to [0, 1] across the
    with min and max over the non-constant features (:math:`\tilde d_f` clipped to [0, 1]).
 
 The reported p-value of a feature is its worst pairwise one, :math:`\max_{a<b} p^f_{ab}`. A
-correlation with a p-value above 0.05 means little: the paper notes that demonstrations shorter than
-a few seconds give such p-values, and a warning says so. (Aligned samples are autocorrelated, so
+correlation with a p-value above 0.05 means little: the paper notes that demonstrations shorter
+than a few seconds give such p-values, and a warning says so. (Aligned samples are autocorrelated, so
 these p-values are optimistic; :mod:`lfd_ros.core.selection` offers a surrogate test that is not.)
 
 A pair where a feature does not vary in one of the demonstrations has :math:`r = 0`, :math:`p = 1`;
