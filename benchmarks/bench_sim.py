@@ -53,7 +53,8 @@ def rtf_bridge(robot: str, seconds: float) -> tuple[float, float]:
     node.run(ex)
     elapsed, cpu = time.perf_counter() - t, time.process_time() - c
     sim = node.world.time
-    ex.shutdown()
+    ex.shutdown(timeout_sec=2.0)
+    node.spinner.join(timeout=5.0)
     node.destroy_node()
     rclpy.try_shutdown()
     return sim / elapsed, sim / cpu

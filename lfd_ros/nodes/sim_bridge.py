@@ -207,8 +207,8 @@ class SimBridgeNode(Node):
     def reset_callback(self, request: ResetSim.Request,
                        response: ResetSim.Response) -> ResetSim.Response:
         def pose(p: Pose, default: list[float] | None) -> list[float] | None:
-            arr = conv.pose_to_array(p)
-            return default if np.linalg.norm(arr[3:]) < 1e-9 else arr.tolist()
+            arr = conv.pose_to_array(p)   # position (0, 0, 0): the default pose
+            return default if not np.any(arr[:3]) else arr.tolist()
         obj = pose(request.parameters.object_pose, self._default_obj)
         goal = pose(request.parameters.goal_pose, self._default_goal)
         try:
@@ -343,6 +343,7 @@ class SimBridgeNode(Node):
         self._make_messages()
         spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
         spinner.start()
+        self.spinner = spinner
         wall0, sim0 = time.monotonic(), self.sim_time
         self.publish_clock()
         self.publish_state()
@@ -397,7 +398,10 @@ def main(args: list[str] | None = None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
+        executor.shutdown(timeout_sec=2.0)
+        spinner = getattr(node, 'spinner', None)
+        if spinner is not None:
+            spinner.join(timeout=5.0)
         node.destroy_node()
         rclpy.try_shutdown()
 
