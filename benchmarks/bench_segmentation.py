@@ -8,7 +8,7 @@ T x best rule) run on the same demonstrations.
 
 Metrics (TCPDBench definitions, :mod:`lfd_ros.core.metrics`): F1 with a 0.25 s margin and
 covering, one annotator (the phase boundaries), averaged over demonstrations. In the same run:
-raw versus preprocessed (first differences, z-scored) features, all versus selected features, BOCPD (one model)
+raw versus preprocessed (position features differenced, all z-scored) features, all versus selected features, BOCPD (one model)
 versus BOCPDMS, with and without the sensory filter, and the offline baselines ruptures PELT and
 BinSeg (l2 cost; penalty ``pen = 2 d log(n) s^2`` with ``s^2`` the median per-feature noise
 variance; BinSeg also with the true number of changes, an oracle) on the same preprocessed
@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 import ruptures as rpt
 
-from lfd_ros.core.bocpd.segmentation import (SegmenterConfig, robust_noise, segment_demonstration,
-                                             sensory_events)
+from lfd_ros.core.bocpd.segmentation import (SegmenterConfig, diff_mask, robust_noise,
+                                             segment_demonstration, sensory_events)
 from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
-from lfd_ros.core.preprocess import zscore
+from lfd_ros.core.preprocess import difference, zscore
 from lfd_ros.core.sensory import SensoryFilter
 
 MARGIN_S = 0.25
@@ -116,7 +116,7 @@ def main() -> None:
         ('BOCPDMS AR(1..3), all, preprocessed, sensory', ours(None, default)),
         ('BOCPDMS AR(1..3), all, raw, sensory', ours(None, default.with_(preprocess='raw'))),
         ('BOCPDMS AR(1..3), selected, z-score without differencing, sensory',
-         ours(sel, default.with_(diff=False))),
+         ours(sel, default.with_(diff_positions=False))),
         ('BOCPDMS AR(1..3), selected, preprocessed, no sensory filter',
          ours(sel, default.with_(sensory=False))),
         ('BOCPD independent NG, selected, preprocessed, sensory',
@@ -125,7 +125,8 @@ def main() -> None:
 
     def baseline(method: str, oracle: bool, sensory: bool) -> Callable[[Demonstration], list[int]]:
         def run(d: Demonstration) -> list[int]:
-            x = zscore(np.diff(d.select(sel).features, axis=0, prepend=0.0))[0]
+            x = zscore(difference(d.select(sel).features,
+                                  diff_mask(sel, default)))[0]
             n_true = len(d.phase_boundaries()) if oracle else None
             cps = ruptures_cps(x, method, n_true, d.rate)
             if sensory:

@@ -56,11 +56,15 @@ def zscore(x: np.ndarray, *, min_std: float = 1e-9) -> tuple[np.ndarray, np.ndar
     return (a - mean) / std, mean, std
 
 
-def difference(x: np.ndarray) -> np.ndarray:
-    """First differences :math:`x_t - x_{t-1}`, 0 for the first sample (same shape)."""
+def difference(x: np.ndarray, mask: np.ndarray | bool = True) -> np.ndarray:
+    """First differences :math:`x_t - x_{t-1}` (0 for the first sample) of the features in
+    ``mask`` (a bool, or one per feature); the others are returned as they are."""
     a = _as_2d(x)
-    out = np.zeros_like(a)
-    out[1:] = a[1:] - a[:-1]
+    m = np.broadcast_to(np.asarray(mask, dtype=bool), (a.shape[1],))
+    out = a.copy()
+    d = np.zeros_like(a)
+    d[1:] = a[1:] - a[:-1]
+    out[:, m] = d[:, m]
     return out
 
 
@@ -115,16 +119,18 @@ class Preprocessor:
     Args:
         mode: ``'raw'`` (no scaling), ``'zscore'`` (offline standardization; online it falls
             back to ``'running'``) or ``'running'`` (causal running normalization).
-        diff: apply first differences before scaling.
+        diff: apply first differences before scaling (a bool, or one per feature).
         warmup: warm-up of the running normalization.
     """
 
-    def __init__(self, *, mode: str = 'zscore', diff: bool = False, warmup: int = 10) -> None:
+    def __init__(self, *, mode: str = 'zscore', diff: bool | np.ndarray = False,
+                 warmup: int = 10) -> None:
         if mode not in MODES:
             msg = f'unknown preprocessing mode {mode!r}; valid: {list(MODES)}'
             raise ValueError(msg)
         self.mode = mode
         self.diff = diff
+        self._any_diff = bool(np.any(diff))
         self.warmup = warmup
         self.reset()
 
@@ -136,8 +142,8 @@ class Preprocessor:
     def transform(self, x: np.ndarray) -> np.ndarray:
         """The whole signal preprocessed (offline)."""
         a = _as_2d(x)
-        if self.diff:
-            a = difference(a)
+        if self._any_diff:
+            a = difference(a, self.diff)
         if self.mode == 'zscore':
             return zscore(a)[0]
         if self.mode == 'running':
@@ -148,11 +154,12 @@ class Preprocessor:
     def update(self, x: np.ndarray) -> np.ndarray:
         """One sample preprocessed causally (``'zscore'`` uses the running statistics)."""
         v = np.asarray(x, dtype=float)
-        if self.diff:
+        if self._any_diff:
             prev = self._prev
             if np.isfinite(v).all():
                 self._prev = v
-            v = np.zeros_like(v) if prev is None else v - prev
+            d = np.zeros_like(v) if prev is None else v - prev
+            v = np.where(np.broadcast_to(np.asarray(self.diff, dtype=bool), v.shape), d, v)
         if self.mode == 'raw':
             return v
         return self._running.update(v)

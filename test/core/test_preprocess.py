@@ -26,6 +26,8 @@ def test_running_normalizer_matches_batch_statistics() -> None:
 
 
 def test_difference_and_preprocessor_modes() -> None:
+    both = np.c_[np.arange(5.0), np.arange(5.0)]
+    assert np.array_equal(difference(both, np.array([True, False]))[:, 1], both[:, 1])
     x = np.arange(10.0)[:, None] ** 2
     d = difference(x)
     assert d[0, 0] == 0 and d[3, 0] == 9 - 4

@@ -1,4 +1,4 @@
-"""Segmenting a demonstration: preprocessing, a detector, sensory filtering, and scoring.
+r"""Segmenting a demonstration: preprocessing, a detector, sensory filtering, and scoring.
 
 One configuration (:class:`SegmenterConfig`) drives the offline path
 (:func:`segment_signal`, :func:`segment_demonstration`: the MAP segmentation) and the online
@@ -22,7 +22,7 @@ from lfd_ros.core.bocpd.models import BayesianVAR, make_model
 from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
-from lfd_ros.core.preprocess import Preprocessor
+from lfd_ros.core.preprocess import Preprocessor, RunningNormalizer, zscore
 from lfd_ros.core.sensory import SensoryEvent, SensoryFilter, contact_events, gripper_events
 
 DETECTORS = ('bocpd', 'bocpdms')
@@ -30,7 +30,7 @@ DETECTORS = ('bocpd', 'bocpdms')
 
 @dataclass(frozen=True)
 class SegmenterConfig:
-    """Everything that defines a segmentation run (documented defaults).
+    r"""Everything that defines a segmentation run (documented defaults).
 
     Attributes:
         detector: ``'bocpdms'`` (model universe ``ar_orders``) or ``'bocpd'`` (``model``).
@@ -42,8 +42,10 @@ class SegmenterConfig:
             :math:`b_0 = a_0 (1.4826\,\mathrm{MAD}(\Delta x)/\sqrt 2)^2`; online: 1e-3).
         lam_s: expected segment duration in seconds (hazard ``1 / (lam_s * rate)``).
         preprocess: ``'zscore'`` (offline; ``'running'`` online), ``'running'`` or ``'raw'``.
-        diff: difference the features first (positions become velocities: the AR models then
-            see each movement's profile instead of a smooth ramp).
+        diff: difference every feature first.
+        diff_positions: difference the position features (names with ``position``) of a
+            demonstration: they become velocities, so the AR models see each movement's
+            profile instead of a smooth ramp.
         threshold, max_hypotheses, min_delay: pruning and online detection (see ``BOCPD``).
         empirical_bayes: priors from the first ``n_init`` samples.
         sensory: filter with gripper and contact events when the features allow it.
@@ -60,7 +62,8 @@ class SegmenterConfig:
     b0: float | str = 'robust'
     lam_s: float = 1.5
     preprocess: str = 'zscore'
-    diff: bool = True
+    diff: bool = False
+    diff_positions: bool = True
     threshold: float | None = 1e-4
     max_hypotheses: int | None = 200
     min_delay: int = 5
@@ -137,10 +140,23 @@ def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
     return np.maximum(var, floor)
 
 
+def diff_mask(names: Sequence[str], config: SegmenterConfig) -> np.ndarray | bool:
+    """Which features to difference: all (``diff``), the positions, or none."""
+    if config.diff:
+        return True
+    if config.diff_positions and config.preprocess != 'raw':
+        return np.array(['position' in n for n in names])
+    return False
+
+
 def segment_signal(x: np.ndarray, *, rate: float = 100.0,
-                   config: SegmenterConfig | None = None) -> tuple[list[int], list[SegmentSpan],
-                                                                 _RunLengthDetector]:
-    """MAP changepoints and segments of a plain ``(n_samples, n_features)`` signal."""
+                   config: SegmenterConfig | None = None,
+                   diff: np.ndarray | bool | None = None) -> tuple[list[int], list[SegmentSpan],
+                                                                   _RunLengthDetector]:
+    """MAP changepoints and segments of a plain ``(n_samples, n_features)`` signal.
+
+    ``diff`` (a bool or one per feature) overrides ``config.diff``.
+    """
     cfg = config or SegmenterConfig()
     sig = np.asarray(x, dtype=float)
     if sig.ndim == 1:
@@ -148,7 +164,8 @@ def segment_signal(x: np.ndarray, *, rate: float = 100.0,
     if sig.ndim != 2 or sig.shape[0] == 0 or sig.shape[1] == 0:
         msg = f'signal must be a non-empty (n_samples, n_features) array, got {sig.shape}'
         raise InputShapeError(msg)
-    pre = Preprocessor(mode=cfg.preprocess, diff=cfg.diff).transform(sig)
+    mask = cfg.diff if diff is None else diff
+    pre = Preprocessor(mode=cfg.preprocess, diff=mask).transform(sig)
     det = cfg.make_detector(rate, noise=robust_noise(pre)).fit(pre)
     return det.predict(), det.segments(), det
 
@@ -187,7 +204,8 @@ def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None
         cont = tuple(f for f in names if not f.endswith(cfg.sensory_only))
         det_names = cont or names
     sub = demo.select(det_names)
-    cps, spans, det = segment_signal(sub.features, rate=rate, config=cfg)
+    cps, spans, det = segment_signal(sub.features, rate=rate, config=cfg,
+                                     diff=diff_mask(det_names, cfg))
     events: list[SensoryEvent] = []
     final = list(cps)
     if cfg.sensory:
@@ -212,20 +230,32 @@ class OnlineSegmenter:
     """Causal segmentation of a live stream: preprocessing and detector sample by sample.
 
     :meth:`update` returns the detections of that sample and, for each, the segment it
-    closes ``(start, end)``.
+    closes ``(start, end)``. Unless ``preprocess='raw'``, the first ``warmup`` finite samples
+    are held back: their mean and standard deviation scale the stream (``'zscore'``: fixed
+    from then on; ``'running'``: updated with every sample, Welford), and their robust noise
+    level sets the BOCPDMS prior (``b0='robust'``). The detector then sees them, and the
+    stream, in order: indices are unchanged, only the first detections wait for the warm-up.
     """
 
     def __init__(self, config: SegmenterConfig | None = None, *, rate: float = 100.0,
-                 n_features: int | None = None) -> None:
+                 n_features: int | None = None, feature_names: Sequence[str] | None = None,
+                 warmup: int = 20) -> None:
         self.config = config or SegmenterConfig()
         self.rate = rate
         self.n_features = n_features
+        self.feature_names = tuple(feature_names) if feature_names else None
+        self.warmup = warmup
         self.reset()
 
     def reset(self) -> None:
-        mode = 'running' if self.config.preprocess == 'zscore' else self.config.preprocess
-        self.pre_ = Preprocessor(mode=mode, diff=self.config.diff)
-        self.detector_ = self.config.make_detector(self.rate)
+        cfg = self.config
+        mask = diff_mask(self.feature_names, cfg) if self.feature_names else cfg.diff
+        self.pre_ = Preprocessor(mode='raw', diff=mask)
+        self.run_ = RunningNormalizer(warmup=0)
+        self.buffer_: list[np.ndarray] | None = []
+        self.mean_: np.ndarray | None = None
+        self.std_: np.ndarray | None = None
+        self.detector_: _RunLengthDetector | None = None
         self.segment_start_ = 0
         self.n_samples_ = 0
 
@@ -235,13 +265,38 @@ class OnlineSegmenter:
             msg = f'sample has {v.shape[0]} features, the segmenter expects {self.n_features}'
             raise InputShapeError(msg)
         self.n_samples_ += 1
-        dets = self.detector_.update(self.pre_.update(v))
+        v = self.pre_.update(v)
+        if self.buffer_ is not None:
+            self.buffer_.append(v)
+            finite = [b for b in self.buffer_ if np.isfinite(b).all()]
+            if len(finite) < self.warmup:
+                return []
+            fin = np.array(finite)
+            if self.config.preprocess == 'raw':
+                self.mean_, self.std_ = np.zeros(fin.shape[1]), np.ones(fin.shape[1])
+            else:
+                _, self.mean_, self.std_ = zscore(fin)
+            for b in finite:
+                self.run_.update(b)
+            rows = [(b - self.mean_) / self.std_ for b in self.buffer_]
+            self.detector_ = self.config.make_detector(
+                self.rate, noise=robust_noise((fin - self.mean_) / self.std_))
+            self.buffer_ = None
+            return self._feed(rows)
+        assert self.mean_ is not None and self.std_ is not None
+        if self.config.preprocess == 'running':
+            return self._feed([self.run_.update(v)])
+        return self._feed([(v - self.mean_) / self.std_])
+
+    def _feed(self, rows: list[np.ndarray]) -> list[tuple[Detection, tuple[int, int]]]:
+        assert self.detector_ is not None
         out = []
-        for d in dets:
-            out.append((d, (self.segment_start_, d.index)))
-            self.segment_start_ = d.index
+        for row in rows:
+            for d in self.detector_.update(row):
+                out.append((d, (self.segment_start_, d.index)))
+                self.segment_start_ = d.index
         return out
 
     @property
     def n_skipped_(self) -> int:
-        return self.detector_.n_skipped_
+        return 0 if self.detector_ is None else self.detector_.n_skipped_

@@ -1,0 +1,93 @@
+"""The segmenter node in its own process over real DDS: live detection, segment_bag, reset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from lfd_msgs.msg import ChangepointEvent, Segment
+from lfd_msgs.srv import SegmentBag
+from segment_bags import write_stick_grasp_bag
+from std_srvs.srv import Trigger
+
+from conftest import wait_for
+from lfd_ros import topics
+
+FEATURES = '["right_hand/position_x", "right_hand/position_y", "right_hand/position_z"]'
+
+
+def call(node, client, request, timeout: float = 60.0):
+    future = client.call_async(request)
+    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
+             what=f'a reply from {client.srv_name}')
+    return future.result()
+
+
+def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node) -> None:
+    root = tmp_path / 'bags'
+    write_stick_grasp_bag(root / 'stick' / 'demo_0', seed=0)
+    proc = start_node('lfd_ros.nodes.segmenter', '--ros-args', '-p', f'features:={FEATURES}',
+                      '-p', 'detector:=bocpd', '-p',
+                      f'bag_roots:=["{root}"]')
+    node = ros_node
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
+    events: list[ChangepointEvent] = []
+    segments: list[Segment] = []
+    node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, events.append, 50)
+    node.create_subscription(Segment, topics.SEGMENTS, segments.append, 50)
+    pub = node.create_publisher(PoseStamped, topics.hand_pose('right'), 50)
+    reset = node.create_client(Trigger, topics.SEGMENTER_RESET)
+    wait_for(reset.service_is_ready, 30, step=spin, what='the reset service')
+    wait_for(lambda: pub.get_subscription_count() > 0, 30, step=spin,
+             what='the segmenter subscribing to the hand pose')
+
+    # a live stream: 100 Hz stamps, the hand jumps by 10 cm at sample 200 of 400
+    rng = np.random.default_rng(0)
+    change = 200
+    for i in range(400):
+        msg = PoseStamped()
+        t_ns = 10 * 10**9 + i * 10**7
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 10**9)
+        base = np.array([0.3, -0.2, 0.9]) + (0.1 if i >= change else 0.0)
+        p = base + rng.normal(0, 0.002, 3)
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, p)
+        msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+        spin()
+    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 20, step=spin,
+             what='a changepoint event near sample 200')
+    ev = next(e for e in events if abs(e.sample_index - change) <= 5)
+    assert ev.delay_samples >= 5 and ev.map_run_length >= ev.delay_samples
+    assert list(ev.features) == ['right_hand/position_x', 'right_hand/position_y',
+                                 'right_hand/position_z']
+    assert ev.header.stamp.sec == 10 + ev.sample_index // 100
+    assert ev.detection_latency.sec > 0 or ev.detection_latency.nanosec > 0
+    assert len([e for e in events if e.sample_index < 190]) == 0   # no false alarm before
+    wait_for(lambda: segments, 10, step=spin, what='a closed segment')
+    assert segments[0].start_index == 0 and segments[0].end_index == ev.sample_index
+
+    reply = call(node, reset, Trigger.Request())
+    assert reply.success and '400 samples' in reply.message
+
+    seg = node.create_client(SegmentBag, topics.SEGMENT_BAG)
+    wait_for(seg.service_is_ready, 10, step=spin, what='the segment_bag service')
+    req = SegmentBag.Request(bag_path='stick/demo_0', preprocess=True,
+                             features=['right_hand/linear_velocity_x',
+                                       'right_hand/linear_velocity_y',
+                                       'right_hand/linear_velocity_z',
+                                       'right_hand/gripper_opening', 'right_hand/grip_force'])
+    reply = call(node, seg, req)
+    assert reply.success, reply.message
+    assert reply.has_ground_truth and reply.f1 > 0.5 and reply.covering > 0.5
+    idx = [c.sample_index for c in reply.changepoints]
+    assert idx == sorted(idx) and len(idx) >= 4
+    assert [s.start_index for s in reply.segments][1:] == idx
+
+    for bad, what in (('../outside', '..'), ('stick/nope', 'does not exist')):
+        reply = call(node, seg, SegmentBag.Request(bag_path=bad))
+        assert not reply.success and what in reply.message
+    reply = call(node, seg, SegmentBag.Request(bag_path='stick/demo_0', features=['joint/X']))
+    assert not reply.success and 'joint/X' in reply.message
+    assert proc.alive(), proc.output()
