@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         demo_log = log_dir / 'teleop_demonstrator.log'
         demo = _node('lfd_ros.nodes.teleop_demonstrator',
                      {**common, 'count': args.count, 'seed': args.seed, 'random': args.random,
-                      'task': task, 'recorder': 'auto' if have_recorder else 'off'}, demo_log)
+                      'task': task, 'recorder': 'auto' if have_recorder else 'never'}, demo_log)
         procs.append(demo)
         timeout = args.timeout or 60.0 * args.count + 30.0
         deadline = time.monotonic() + timeout

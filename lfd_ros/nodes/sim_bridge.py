@@ -33,6 +33,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, TwistStamped, WrenchStamped
 from lfd_msgs.msg import GripperState
 from lfd_msgs.srv import ResetSim
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -387,7 +388,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     try:
         node = SimBridgeNode()
-    except (LfdError, ValueError) as err:
+    except (LfdError, ValueError, InvalidParameterTypeException) as err:
         print(f'sim_bridge: error: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(2)

@@ -21,6 +21,7 @@ import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
 from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
 from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -55,7 +56,7 @@ class TeleopDemonstratorNode(Node):
         self.declare_parameter('random', False)
         self.declare_parameter('task', TASK)
         self.declare_parameter('rate', 100.0)
-        self.declare_parameter('recorder', 'auto')     # auto | on | off
+        self.declare_parameter('recorder', 'auto')     # auto | always | never
         self.declare_parameter('recorder_wait', 3.0)   # s (wall) to discover the recorder
         self.declare_parameter('settle', 0.3)
         self.declare_parameter('after', 0.5)
@@ -79,8 +80,8 @@ class TeleopDemonstratorNode(Node):
             msg = f'rate must be > 0 Hz, got {rate}'
             raise ValueError(msg)
         self.recorder_mode = str(gp('recorder').value)
-        if self.recorder_mode not in ('auto', 'on', 'off'):
-            msg = f'recorder must be auto, on or off, got {self.recorder_mode!r}'
+        if self.recorder_mode not in ('auto', 'always', 'never'):
+            msg = f'recorder must be auto, always or never, got {self.recorder_mode!r}'
             raise ValueError(msg)
         self.recorder_wait = float(gp('recorder_wait').value)
         self.settle = float(gp('settle').value)
@@ -171,13 +172,13 @@ class TeleopDemonstratorNode(Node):
         if self.state == 'wait':
             if now <= 0 or not self.reset_client.service_is_ready():
                 return
-            if self.recorder_mode == 'off':
+            if self.recorder_mode == 'never':
                 self._use_recorder = False
             elif self.start_client.service_is_ready() and self.stop_client.service_is_ready():
                 self._use_recorder = True
             elif time.monotonic() - self._wall0 < self.recorder_wait and self.index == 0:
                 return
-            elif self.recorder_mode == 'on':
+            elif self.recorder_mode == 'always':
                 msg = f'no recorder serves {topics.RECORDER_START}'
                 raise LfdError(msg)
             assert config is not None
@@ -295,7 +296,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     try:
         node = TeleopDemonstratorNode()
-    except (LfdError, ValueError) as err:
+    except (LfdError, ValueError, InvalidParameterTypeException) as err:
         print(f'teleop_demonstrator: error: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(2)
