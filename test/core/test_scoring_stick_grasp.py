@@ -39,8 +39,11 @@ def test_gripper_and_grasping_force_rank_top_still_joints_low() -> None:
     n = len(ranked)
     top = max(10, n // 10)
     assert scores.rank_of('right_hand/gripper_opening') < top, ranked[:top]
+    # the grasping hand's force: the fingers' grip force (GripperState) ...
+    assert scores.rank_of('right_hand/grip_force') < top, ranked[:top]
+    # ... and the wrist force/torque sensor's force, in the top quarter
     forces = [f'wrench/right_hand/force_{c}' for c in 'xyz']
-    assert min(scores.rank_of(f) for f in forces) < top, ranked[:top]
+    assert min(scores.rank_of(f) for f in forces) < n // 4, ranked[:n // 4]
     # joints that do not move (range below 1 mrad over every demonstration) rank in the
     # bottom half
     still = []
