@@ -124,7 +124,7 @@ class SegmenterNode(Node):
         for topic, cls, msgtype in sensor_topics(list(p('hands').value),
                                                  list(p('wrench_sensors').value)):
             self.create_subscription(
-                cls, topic, lambda m, t=topic, mt=msgtype: self.sensor_callback(m, t, mt), 50)
+                cls, topic, lambda m, t=topic, mt=msgtype: self.sensor_callback(m, t, mt), 200)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +56,10 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, p)
         msg.pose.orientation.w = 1.0
         pub.publish(msg)
-        spin()
-    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 20, step=spin,
+        pace = time.monotonic() + 0.004               # ~250 Hz: a live stream, not a burst
+        while time.monotonic() < pace:
+            rclpy.spin_once(node, timeout_sec=0.001)
+    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 30, step=spin,
              what='a changepoint event near sample 200')
     ev = next(e for e in events if abs(e.sample_index - change) <= 5)
     assert ev.delay_samples >= 5 and ev.map_run_length >= ev.delay_samples

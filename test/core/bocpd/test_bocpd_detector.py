@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import close, piecewise_ar, piecewise_mean, piecewise_variance
+from bocpd_signals import close, piecewise_ar, piecewise_mean, piecewise_variance
 
 from lfd_ros.core.bocpd import BOCPD, make_model
 from lfd_ros.core.bocpd.errors import HyperparameterError, InputShapeError

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import close, piecewise_ar, piecewise_mean
+from bocpd_signals import close, piecewise_ar, piecewise_mean
 
 from lfd_ros.core.bocpd import BOCPD, BOCPDMS
 from lfd_ros.core.bocpd.errors import HyperparameterError
