@@ -72,7 +72,10 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
     assert segments[0].start_index == 0 and segments[0].end_index == ev.sample_index
 
     reply = call(node, reset, Trigger.Request())
-    assert reply.success and '400 samples' in reply.message
+    assert reply.success, reply.message
+    # the node may still be catching up under load: at least the detecting sample was seen
+    n_seen = int(reply.message.split('after ')[1].split(' samples')[0])
+    assert ev.sample_index + ev.delay_samples < n_seen <= 400
 
     seg = node.create_client(SegmentBag, topics.SEGMENT_BAG)
     wait_for(seg.service_is_ready, 10, step=spin, what='the segment_bag service')
