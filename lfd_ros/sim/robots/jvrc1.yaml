@@ -12,14 +12,14 @@ arms:
 grippers:
   right:
     joint: R_UTHUMB
-    open: 0.35
+    open: 0.6
     closed: -0.6
     fingers: [R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S]
     opening_bodies: [R_LTHUMB_S, R_LINDEX_S]
     opening_offset: 0.0
   left:
     joint: L_UTHUMB
-    open: -0.35
+    open: -0.6
     closed: 0.6
     fingers: [L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
     opening_bodies: [L_LTHUMB_S, L_LINDEX_S]
