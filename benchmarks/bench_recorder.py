@@ -29,6 +29,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf('SC_CLK_TCK')
 SENSORS = ('right_hand', 'left_hand', 'right_foot', 'left_foot')
+PUB_DEPTH = [10]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -56,7 +58,7 @@ def load_topics() -> list[tuple[str, str, int]]:
 
 
 # -- the publisher process -----------------------------------------------------------------
-def publish(duration: float) -> None:
+def publish(duration: float, depth: int) -> None:
     import rclpy
 
     from lfd_ros.nodes.recorder import import_message
@@ -71,7 +73,7 @@ def publish(duration: float) -> None:
             msg.position = [0.1] * 44
             msg.velocity = [0.2] * 44
             msg.effort = [0.3] * 44
-        pubs.append((topic, node.create_publisher(cls, topic, 10), msg, every))
+        pubs.append((topic, node.create_publisher(cls, topic, depth), msg, every))
     deadline = time.monotonic() + 20.0
     while any(p.get_subscription_count() == 0 for _, p, _, _ in pubs):
         if time.monotonic() > deadline:
@@ -142,8 +144,10 @@ def bare(duration: float) -> None:
                                  QoSProfile(depth=2000), raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    done = threading.Event()
+    threading.Thread(target=lambda: (sys.stdin.readline(), done.set()), daemon=True).start()
     end = time.monotonic() + duration
-    while time.monotonic() < end:
+    while time.monotonic() < end and not done.is_set():
         executor.spin_once(timeout_sec=0.1)
     print(json.dumps({'counts': counts}), flush=True)
 
@@ -154,6 +158,7 @@ class Driver:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
+        from lfd_msgs.msg import RecorderStatus
         from lfd_msgs.srv import StartRecording, StopRecording
         from lfd_ros import topics
         self.rclpy = rclpy
@@ -164,6 +169,21 @@ class Driver:
         self.start_cli = self.node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_cli = self.node.create_client(StopRecording, topics.RECORDER_STOP)
         self.StartRecording, self.StopRecording = StartRecording, StopRecording
+        self.status: list[Any] = []
+        self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
+                                      self.status.append, 10)
+
+    def settle(self, timeout: float = 15.0) -> None:
+        """Spin until the recorder's message count stops growing for 1.5 s."""
+        deadline = time.monotonic() + timeout
+        last, since = -1, time.monotonic()
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+            n = self.status[-1].messages if self.status else -1
+            if n != last:
+                last, since = n, time.monotonic()
+            elif time.monotonic() - since > 1.5:
+                return
 
     def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
         deadline = time.monotonic() + timeout
@@ -214,7 +234,8 @@ def run_recorder(driver: Driver, duration: float, compress: bool, work: Path) ->
     try:
         # the recorder subscribes to what it finds on the graph: start the load first, let it
         # be discovered, then start recording, then let the load publish
-        pub = child([__file__, '--publish', str(duration)], work / 'publisher.log')
+        pub = child([__file__, '--publish', str(duration), '--pub-depth', str(PUB_DEPTH[0])],
+                    work / 'publisher.log')
         deadline = time.monotonic() + 30
         wanted = [f'recording {t} [' for t, _, _ in load_topics()]
         while not all(w in log.read_text() for w in wanted):
@@ -227,7 +248,7 @@ def run_recorder(driver: Driver, duration: float, compress: bool, work: Path) ->
             raise RuntimeError(res.message)
         cpu0, t0 = cpu_seconds(rec.pid), time.monotonic()
         published = finish(pub, duration)
-        time.sleep(1.0)  # the last messages in flight
+        driver.settle()  # the last messages in flight
         cpu1, t1 = cpu_seconds(rec.pid), time.monotonic()
         res = driver.call(driver.stop_cli, driver.StopRecording.Request())
         if not res.success:
@@ -239,27 +260,31 @@ def run_recorder(driver: Driver, duration: float, compress: bool, work: Path) ->
     size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
     recorded = dict(zip(res.topics, res.message_counts))
     return {'published': published, 'recorded': recorded, 'dropped': int(res.dropped),
+            'load': os.getloadavg()[0],
             'cpu': (cpu1 - cpu0) / (t1 - t0), 'size_per_min': size / published['elapsed'] * 60,
             'bag': bag, 'duration': res.duration}
 
 
 def run_bare(duration: float, work: Path) -> dict[str, Any]:
-    sub = child([__file__, '--bare', str(duration + 12)], work / 'bare.log')
+    sub = child([__file__, '--bare', str(duration + 120)], work / 'bare.log')
     time.sleep(2.0)
-    pub = child([__file__, '--publish', str(duration)], work / 'publisher.log')
+    pub = child([__file__, '--publish', str(duration), '--pub-depth', str(PUB_DEPTH[0])],
+                work / 'publisher.log')
     go(pub, duration)
     cpu0, t0 = cpu_seconds(sub.pid), time.monotonic()
     published = finish(pub, duration)
+    time.sleep(3.0)  # the last messages in flight
     cpu1, t1 = cpu_seconds(sub.pid), time.monotonic()
-    got, _ = sub.communicate(timeout=duration + 60)
-    return {'published': published, 'recorded': json.loads(got.strip().splitlines()[-1])['counts'],
+    got, _ = sub.communicate('stop\n', timeout=duration + 60)
+    return {'published': published, 'load': os.getloadavg()[0],
+            'recorded': json.loads(got.strip().splitlines()[-1])['counts'],
             'cpu': (cpu1 - cpu0) / (t1 - t0)}
 
 
 def report(name: str, r: dict[str, Any]) -> None:
     pub, rec = r['published']['counts'], r['recorded']
     total_p, total_r = sum(pub.values()), sum(rec.get(t, 0) for t in pub)
-    print(f'-- {name}')
+    print(f'-- {name} (load average {r["load"]:.1f})')
     print(f'   published {total_p} messages in {r["published"]["elapsed"]:.1f} s '
           f'({total_p / r["published"]["elapsed"]:.0f} msg/s, '
           f'{r["published"]["late_ticks"]} ticks > 5 ms late)')
@@ -277,21 +302,25 @@ def report(name: str, r: dict[str, Any]) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--duration', type=float, default=60.0, help='seconds per run')
+    parser.add_argument('--pub-depth', type=int, default=10,
+                        help='history depth of the load publishers (10: as the sim bridge)')
     parser.add_argument('--publish', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--bare', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--keep', action='store_true', help='keep the bags')
     args = parser.parse_args()
     if args.publish is not None:
-        publish(args.publish)
+        publish(args.publish, args.pub_depth)
         return 0
     if args.bare is not None:
         bare(args.bare)
         return 0
+    PUB_DEPTH[0] = args.pub_depth
     os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     work = Path(tempfile.mkdtemp(prefix='bench_recorder_'))
     print(f'bench_recorder: {args.duration:.0f} s per run, 8000 msg/s on 11 topics, '
-          f'{os.cpu_count()} cores (shared), ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+          f'publisher depth {args.pub_depth}, {os.cpu_count()} cores (shared), '
+          f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
     driver = Driver()
     try:
         results = {}

@@ -82,6 +82,7 @@ class RecorderNode(Node):
             compress=bool(p('compress').value), flush_period=float(p('flush_period').value),
             min_free_bytes=int(p('min_free_mb').value) * 2**20)
         self.subscribed: dict[str, str] = {}
+        self.raw_subs: list[tuple[Any, str, str]] = []
         self.task = ''
         self.demo_id = ''
         self.last_outcome: DemoOutcome | None = None
@@ -126,15 +127,13 @@ class RecorderNode(Node):
             self.subscribed[topic] = msgtype  # do not retry
             return
 
-        holder: list[Any] = []
-
         def callback(data: bytes, info: dict[str, int]) -> None:
             self.message_callback(topic, msgtype, data, info)
-            if self.drain and holder:
-                self.drain_subscription(holder[0], topic, msgtype)
+            if self.drain:
+                self.drain_callback()
 
-        holder.append(self.create_subscription(cls, topic, callback, self.qos_for(topic),
-                                               raw=True))
+        sub = self.create_subscription(cls, topic, callback, self.qos_for(topic), raw=True)
+        self.raw_subs.append((sub, topic, msgtype))
         self.subscribed[topic] = msgtype
         self.get_logger().info(f'recording {topic} [{msgtype}]')
 
@@ -155,20 +154,22 @@ class RecorderNode(Node):
         if topic == topics.DEMO_OUTCOME:
             self.last_outcome = deserialize_message(data, DemoOutcome)
 
-    def drain_subscription(self, sub: Any, topic: str, msgtype: str) -> None:
-        """Take the messages already waiting on ``sub`` without a round through the executor.
+    def drain_callback(self) -> None:
+        """Take the messages already waiting on every subscription, bypassing the executor.
 
-        The executor costs ~80 us per message (wait set, task); at 8 000 messages/s that is
-        more than this process gets on a shared machine. Taking every queued message of a topic
-        when one arrives divides that cost by the batch size. Bounded so that services and
-        timers still run. Uses ``Subscription.handle.take_message``, what the executor calls.
+        The executor costs ~80 us per message (wait set, task); at 8 000 messages/s that is more
+        than this process gets on a shared machine. Sweeping every subscription's queue when one
+        message arrives divides that cost by the batch size. At most ``drain`` messages per
+        topic per sweep, so services and timers still run. Uses
+        ``Subscription.handle.take_message``, which is what the executor itself calls.
         """
-        for _ in range(self.drain):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is None:
-                return
-            self.message_callback(topic, msgtype, taken[0], taken[1])
+        for sub, topic, msgtype in self.raw_subs:
+            for _ in range(self.drain):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self.message_callback(topic, msgtype, taken[0], taken[1])
 
     # -- services ------------------------------------------------------------------------
     def start_callback(self, request: StartRecording.Request,

@@ -200,3 +200,45 @@ def test_repair_refuses_what_is_not_a_bag(tmp_path: Path) -> None:
         repair_bag(tmp_path / 'missing')
     with pytest.raises(BagError, match='no .mcap file'):
         repair_bag(tmp_path)
+
+
+FULL_DISK = r'''
+import resource, signal, sys
+sys.path[:0] = [sys.argv[2], sys.argv[3]]
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+from test_recording import cdr, JS
+from lfd_ros.io.recording import RecordingWriter
+writer = RecordingWriter(flush_period=0.05, min_free_bytes=0)
+path = writer.start(sys.argv[1], metadata={'task': 't'})
+resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))  # files may not grow past 300 kB
+import time
+for i in range(2000):
+    writer.put('/joint_states', JS, i, cdr(i), seq=i + 1)
+    if i % 200 == 0:
+        time.sleep(0.06)
+print('error during:', writer.error)
+print('recording after error:', writer.recording)
+summary = writer.stop()
+print('summary error:', summary.error)
+print('written:', sum(summary.counts.values()))
+'''
+
+
+def test_a_full_disk_is_reported_not_raised(tmp_path: Path) -> None:
+    """Writes that fail (here: a file size limit, EFBIG) stop the recording with an error."""
+    import subprocess
+    import sys
+    bag = tmp_path / 't' / 'demo'
+    here = Path(__file__).parent
+    out = subprocess.run([sys.executable, '-c', FULL_DISK, str(bag), str(here), str(here.parent)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = dict(line.split(': ', 1) for line in out.stdout.strip().splitlines())
+    assert 'File too large' in lines['error during']
+    assert lines['recording after error'] == 'False'
+    assert 'File too large' in lines['summary error']
+    written = int(lines['written'])
+    assert 0 < written < 2000
+    report = repair_bag(bag)  # what reached the disk is recoverable
+    assert 0 < report.messages <= written
+    assert positions(bag) == [float(i) for i in range(report.messages)]
