@@ -3,6 +3,7 @@ and their error paths."""
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from pathlib import Path
@@ -39,6 +40,7 @@ def planar_pose(x: float, y: float, yaw: float = 0.0, z: float = 0.0) -> Pose:
     return pose
 
 
+@functools.cache
 def robot_task() -> tuple[object, dict, np.ndarray]:
     """A synthetic task around the default robot's home hand pose (reachable by IK)."""
     from lfd_ros.core.kinematics import Kinematics

@@ -1,9 +1,9 @@
 r"""Cartesian skill paths to joint trajectories (Pinocchio IK) within joint limits.
 
 Every pose of the path is solved by :meth:`lfd_ros.core.kinematics.Kinematics.ik`, warm-started
-at the previous solution. A pose that IK cannot reach, or a joint outside its position limits,
-refuses the plan (:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample and
-joint). Joint velocities above the limits are removed by retiming: the time axis is stretched
+at the previous solution. A pose that IK cannot reach (within ``pos_tolerance`` on the way,
+``goal_tolerance`` at the end), or a joint outside its position limits, refuses the plan
+(:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample and joint). Joint velocities above the limits are removed by retiming: the time axis is stretched
 uniformly by the largest ratio :math:`\max_{k,j} |\dot q_{kj}| / \dot q^{max}_j` (times a margin),
 so the path is unchanged and every velocity is within its limit.
 """
@@ -32,7 +32,8 @@ class JointPlan:
 
 def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
                        q0: FloatArray, *, joints: list[str] | None = None,
-                       pos_tolerance: float = 5e-3, margin: float = 0.95,
+                       pos_tolerance: float = 1e-2, goal_tolerance: float = 3e-3,
+                       margin: float = 0.95,
                        max_iterations: int = 200, min_factor: float = 1.0) -> JointPlan:
     names = list(joints) if joints is not None else kin.chain(hand)
     idx = kin.joint_indices(names)
@@ -40,7 +41,8 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
     out = np.empty((poses.shape[0], len(names)))
     for k, pose in enumerate(poses):
         res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=max_iterations)
-        if not res.success and res.pos_error > pos_tolerance:
+        tol = goal_tolerance if k == poses.shape[0] - 1 else pos_tolerance
+        if not res.success and res.pos_error > tol:
             msg = (f'pose {k} of {poses.shape[0]} ({np.round(pose[:3], 3).tolist()}) is not '
                    f'reachable by the {hand} hand: {res.pos_error * 1000:.1f} mm off')
             raise UnreachableError(msg)

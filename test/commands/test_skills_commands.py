@@ -1,0 +1,84 @@
+"""``lfd learn``, ``lfd skills``, ``lfd plan`` (offline) and ``lfd execute`` (over DDS).
+
+The commands run in this process through ``lfd_ros.cli.main`` (the console entry point is
+exercised by test_dmp_command.py); the skill server runs in its own process.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'test' / 'nodes'))
+
+
+def lfd_here(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
+    """The ``lfd`` command run in this process (cheaper than a subprocess)."""
+    from lfd_ros.cli import main
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_learn_skills_plan(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from synthetic_demos import write_demo_bag
+    for i in range(3):
+        write_demo_bag(tmp_path / 'bags' / 'synth' / f'demo_{i}', demo_id=f'demo_{i}',
+                       task='synth', duration=4.0, rate=100.0, amp=0.3 + 0.05 * i)
+    lib = str(tmp_path / 'lib.db')
+    code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'bags' / 'synth'), '--library',
+                              lib, '--basis', '15')
+    assert code == 0, err
+    assert "learned task 'synth' from 3 demonstrations" in out
+    assert out.count('synth/') == 8
+    code, out, err = lfd_here(capsys, 'skills', '--library', lib)
+    assert code == 0, err
+    assert 'synth (synthetic, 3 demonstrations' in out and 'synth/07_retreat' in out
+    code, out, err = lfd_here(capsys, 'skills', 'nope', '--library', lib)
+    assert code == 2 and "unknown task 'nope'" in err
+    code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'absent'), '--library', lib)
+    assert code == 2 and 'no such file' in err
+
+    # plan needs a task the default robot can reach: the synthetic one around its hand
+    from lfd_ros.io.skill_store import SkillStore
+    from test_skill_server import robot_task
+    task, kw, p = robot_task()
+    SkillStore(lib).save_task(task)
+    out = tmp_path / 'traj.csv'
+    code, out_text, err = lfd_here(capsys, 'plan', 'stick_grasp', '--object',
+                                   f'{p[0] + 0.09}', f'{p[1] + 0.07}', '0', '--goal',
+                                   f'{p[0] + 0.13}', f'{p[1] + 0.17}', '--library', lib,
+                                   '--out', str(out))
+    assert code == 0, err
+    assert 'planned 4 skill(s)' in out_text
+    data = np.loadtxt(out, delimiter=',', skiprows=1)
+    assert data.shape[1] == 8 and np.all(np.diff(data[:, 0]) >= 0)
+    code, _, err = lfd_here(capsys, 'plan', 'stick_grasp', '--object', '3.0', '0', '0',
+                            '--goal', '0.3', '0.1', '--library', lib)
+    assert code == 2 and 'not reachable' in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_execute_through_the_skill_server(tmp_path: Path, start_node, capsys) -> None:  # type: ignore
+    from lfd_ros.io.skill_store import SkillStore
+    from test_skill_server import robot_task
+    task, kw, p = robot_task()
+    lib = tmp_path / 'lib.db'
+    SkillStore(lib).save_task(task)
+    # the command runs in this process; the skill server in its own, over DDS
+    code, _, err = lfd_here(capsys, 'execute', 'stick_grasp', '--object', '0.3', '0', '0',
+                            '--wait', '1')
+    assert code == 2 and 'skill server is not running' in err
+    start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p', f'library:={lib}')
+    code, out, err = lfd_here(capsys, 'execute', 'stick_grasp', '--object', f'{p[0] + 0.09}',
+                              f'{p[1] + 0.07}', '0', '--goal', f'{p[0] + 0.13}',
+                              f'{p[1] + 0.17}', '--duration-scale', '0.5', '--wait', '60')
+    assert code == 0, out + err
+    assert '[4/4] stick_grasp/03_retreat' in out and 'executed 4 skills' in out
+    code, _, err = lfd_here(capsys, 'execute', 'nope', '--object', '0.3', '0', '0', '--goal',
+                            '0.3', '0.1')
+    assert code == 2 and "unknown task 'nope'" in err
