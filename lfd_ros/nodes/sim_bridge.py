@@ -49,6 +49,7 @@ from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
+from lfd_ros.sim.snapshots import Snapshotter
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
@@ -70,6 +71,8 @@ class SimBridgeNode(Node):
         self.declare_parameter('goal_pose', [0.0])
         self.declare_parameter('ready', False)
         self.declare_parameter('duration', 0.0)     # stop after this much sim time (0: never)
+        self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
+        self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -92,6 +95,11 @@ class SimBridgeNode(Node):
         self._inbox: deque[Callable[[], None]] = deque()
         self._reset_args: dict[str, object] = {}
         self._reset(self._default_obj, self._default_goal, bool(gp('ready').value))
+        self.snapshots: Snapshotter | None = None
+        self.snapshot_period = float(gp('snapshot_period').value)
+        self._next_snapshot = 0.0
+        if str(gp('snapshot_dir').value):
+            self.snapshots = Snapshotter(self.world.physics, str(gp('snapshot_dir').value))
         dt = self.world.physics.timestep
         self.steps_per_publish = max(1, int(round(1.0 / (self.rate * dt))))
         self.paused = False
@@ -365,6 +373,9 @@ class SimBridgeNode(Node):
                 continue
             self.publish_clock()
             self.publish_state()
+            if self.snapshots is not None and self.sim_time >= self._next_snapshot:
+                self.snapshots.save()
+                self._next_snapshot = self.sim_time + self.snapshot_period
             if self.duration > 0 and self.sim_time >= self.duration:
                 break
             if self.rtf > 0:

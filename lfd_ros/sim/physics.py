@@ -28,6 +28,7 @@ class Physics:
     """
 
     def __init__(self, model: mujoco.MjModel, *, max_qvel: float = 200.0) -> None:
+        self._ids: dict[tuple[int, str], int] = {}
         self.model = model
         self.data = mujoco.MjData(model)
         self.max_qvel = float(max_qvel)
@@ -105,11 +106,16 @@ class Physics:
 
     # ------------------------------------------------------------ named reads
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
+        key = (int(kind), name)
+        cached = self._ids.get(key)
+        if cached is not None:
+            return cached
         idx = mujoco.mj_name2id(self.model, kind, name)
         if idx < 0:
             label = str(kind).split('mjOBJ_')[-1].lower()
             msg = f'the model has no {label} named {name!r}'
             raise PhysicsError(msg)
+        self._ids[key] = int(idx)
         return int(idx)
 
     def joint_id(self, name: str) -> int:

@@ -235,7 +235,8 @@ class SimWorld:
             qd = d.qvel[self._act_dadr]
             tau = (self._kp * (self.q_cmd[self._act] - q) + self._kd * (self.qd_cmd[self._act] - qd)
                    + d.qfrc_bias[self._act_dadr])
-            d.ctrl[self._act_ids] = np.clip(tau / self._gear, self._ctrl_lo, self._ctrl_hi)
+            d.ctrl[self._act_ids] = np.minimum(np.maximum(tau / self._gear, self._ctrl_lo),
+                                               self._ctrl_hi)
             mujoco.mj_step(ph.model, d)
         ph.check()
 
