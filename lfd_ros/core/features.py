@@ -36,6 +36,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Self
 
 import numpy as np
@@ -90,17 +91,22 @@ def _vec(v: Any) -> list[float]:
     return [float(v.x), float(v.y), float(v.z)]
 
 
+@lru_cache(maxsize=64)
+def _joint_names(joints: tuple[str, ...], field_name: str) -> tuple[str, ...]:
+    return tuple(f'joint/{j}/{field_name}' for j in joints)
+
+
 def _joint_state(topic: str, msg: Any) -> tuple[list[str], list[float]]:
     names: list[str] = []
     values: list[float] = []
-    joints = list(msg.name)
+    joints = tuple(msg.name)
     n = len(joints)
     for field_name in ('position', 'velocity', 'effort'):
-        arr = np.asarray(getattr(msg, field_name), dtype=float)
-        if arr.shape != (n,):
+        arr = getattr(msg, field_name)
+        if len(arr) != n:
             continue  # absent (empty) fields are not features
-        names.extend(f'joint/{j}/{field_name}' for j in joints)
-        values.extend(arr.tolist())
+        names.extend(_joint_names(joints, field_name))
+        values.extend(np.asarray(arr, dtype=float).tolist())
     return names, values
 
 
@@ -154,6 +160,12 @@ EXTRACTORS: dict[str, Callable[[str, Any], tuple[list[str], list[float]]]] = {
     'geometry_msgs/msg/TwistStamped': _twist,
     'lfd_msgs/msg/GripperState': _gripper,
 }
+
+
+def is_feature_topic(topic: str, msgtype: str) -> bool:
+    """Whether messages of ``topic`` carry features or ground-truth phases."""
+    name = _msgtype(msgtype)
+    return topic not in IGNORED_TOPICS and (name in EXTRACTORS or name == PHASE_TYPE)
 
 
 def message_features(topic: str, msgtype: str, msg: Any) -> tuple[list[str], list[float]]:

@@ -9,8 +9,8 @@ feature whose score reaches :math:`T` times the best,
 
 ``permutation`` — beyond the paper (its future work asks for a selection without a hand-set
 threshold): a surrogate test of each feature's across-trial similarity. The statistic is the mean
-aligned correlation :math:`C_f` over the ring of pairs :math:`(a, a+1 \bmod N)`, at a reduced rate
-(``test_rate``, block means). Surrogates circularly shift feature :math:`f` of the second
+aligned correlation :math:`C_f` over the pairs of demonstrations (all of them, or the ring
+:math:`(a, a+1 \bmod N)`), at a reduced rate (``test_rate``, block means). Surrogates circularly shift feature :math:`f` of the second
 demonstration of each pair by a random lag in :math:`[0.1\,n, 0.9\,n]` — which keeps its
 amplitude distribution and autocorrelation but breaks its timing — and go through *the same*
 DTW alignment, so the null includes what alignment alone adds to a correlation [2]_. From
@@ -36,6 +36,7 @@ References
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -113,10 +114,13 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
                           q: float = DEFAULT_Q, n_surrogates: int = 20,
                           test_rate: float = 10.0, band: float | int | None = 0.1,
                           seed: int | np.random.Generator | None = 0,
-                          backend: str = 'auto', score: str = 'weighted') -> Selection:
+                          backend: str = 'auto', score: str = 'weighted',
+                          pairs: str = 'all') -> Selection:
     """Surrogate test with Benjamini–Hochberg FDR control (module docstring).
 
-    ``demos`` are the (normalized) demonstrations that were scored, in the same order.
+    ``demos`` are the (normalized) demonstrations that were scored, in the same order;
+    ``pairs``: every pair of them (``'all'``) or the ring ``(a, a+1 mod N)`` (``'ring'``, N
+    pairs: cheaper, less powerful).
     """
     if not 0.0 < q < 1.0:
         msg = f'FDR level q must be in (0, 1), got {q}'
@@ -141,15 +145,21 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
                'too short for the permutation test')
         raise ScoringError(msg)
     n = len(series)
-    pairs = [(0, 1)] if n == 2 else [(a, (a + 1) % n) for a in range(n)]
+    if pairs not in ('all', 'ring'):
+        msg = f'pairs must be "all" or "ring", got {pairs!r}'
+        raise ScoringError(msg)
+    if pairs == 'all' or n == 2:
+        pair_list = list(itertools.combinations(range(n), 2))
+    else:
+        pair_list = [(a, (a + 1) % n) for a in range(n)]
     B = int(n_surrogates)
     observed = np.zeros(d)
     null = np.zeros((d, B))
-    for a, b in pairs:
+    for a, b in pair_list:
         xa, xb = series[a], series[b]
         res = dtw_batch(xa, xb, band=band, backend=backend)
         r, _ = aligned_correlation(xa, xb, res)
-        observed += r / len(pairs)
+        observed += r / len(pair_list)
         m = xb.shape[1]
         shifts = rng.integers(max(1, int(0.1 * m)), max(2, int(0.9 * m) + 1), size=(d, B))
         cols = (np.arange(m)[None, None, :] - shifts[:, :, None]) % m  # roll by shift
@@ -158,7 +168,7 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
         big_b = surr.reshape(d * B, m)
         res_s = dtw_batch(big_a, big_b, band=band, backend=backend)
         rs, _ = aligned_correlation(big_a, big_b, res_s)
-        null += rs.reshape(d, B) / len(pairs)
+        null += rs.reshape(d, B) / len(pair_list)
     mu = null.mean(axis=1)
     sd = null.std(axis=1, ddof=1)
     with np.errstate(divide='ignore', invalid='ignore'):

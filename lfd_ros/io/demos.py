@@ -18,8 +18,9 @@ import numpy as np
 
 from lfd_ros.core.demo import Demonstration, check_consistent
 from lfd_ros.core.errors import CoreError, DemoError
-from lfd_ros.core.features import DEFAULT_RATE, StreamCollector, cartesian_features, resample
-from lfd_ros.io.bags import custom_data, find_bags, read_bag
+from lfd_ros.core.features import (DEFAULT_RATE, StreamCollector, cartesian_features,
+                                   is_feature_topic, resample)
+from lfd_ros.io.bags import bag_info, custom_data, find_bags, read_bag
 from lfd_ros.io.errors import BagError
 
 log = logging.getLogger(__name__)
@@ -64,8 +65,10 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     path = Path(bag_path)
     meta = custom_data(path)
     collector = StreamCollector()
+    wanted = [t for t, (msgtype, _) in bag_info(path).topics.items()
+              if is_feature_topic(t, msgtype)]
     try:
-        for m in read_bag(path):
+        for m in read_bag(path, topics=wanted):
             collector.add(m.topic, m.msgtype, m.timestamp, m.data)
         series = resample(collector, rate=rate)
     except CoreError as err:

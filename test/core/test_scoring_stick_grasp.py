@@ -33,7 +33,7 @@ pytestmark = pytest.mark.skipif(len(_bags()) < 3,
 
 def test_gripper_and_grasping_force_rank_top_still_joints_low() -> None:
     from lfd_ros.io.demos import load_task
-    demos = load_task(_bags(), rate=50.0)
+    demos = load_task(_bags(), rate=25.0)
     scores = FeatureScorer(band=0.1, n_jobs=2).fit(demos).scores_
     ranked = scores.ranked_names()
     n = len(ranked)
