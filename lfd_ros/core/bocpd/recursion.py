@@ -122,11 +122,13 @@ class RunLengthRecursion:
         self.bp_model: list[int] = []
         self.log_evidence = 0.0
         self.last_detected = 0
+        self.vbest = 0.0
         self.map_start = 0
         self.map_model = 0
         self.map_prob = 1.0
 
     def _ensure(self, j: int, size: int) -> None:
+        self.models[j].ensure_capacity(size)
         if size <= self.cap[j]:
             return
         new = max(size, 2 * self.cap[j])
@@ -158,8 +160,9 @@ class RunLengthRecursion:
             else:
                 grow = lp[:n]
                 grow += self.log_1mh
-                lv[:, :n] += grow           # Viterbi values are kept relative to M_{t-1}
-                lv[:, n] = self.log_h + self.log_q[j] + lp[n]
+                lv[:, :n] += grow
+                lv[0, n] = self.log_h + self.log_q[j] + lp[n]
+                lv[1, n] = self.vbest + lv[0, n]
             self.start[j][n] = t
             i, iv = lv[:, :n + 1].argmax(axis=1).tolist()
             if lv[0, i] > top:
@@ -173,16 +176,15 @@ class RunLengthRecursion:
             tot = sum(float(np.exp(self.logp[j][:self.n[j] + 1] - top).sum()) for j in range(k))
         ev = top + math.log(tot)
         self.log_evidence += ev
-        self.bp_start.append(int(self.start[vj][vi]))
+        self.vbest = float(vtop)            # M_t; the Viterbi values are shifted by it only
+        self.bp_start.append(int(self.start[vj][vi]))   # when pruning (no drift in between)
         self.bp_model.append(vj)
-        shift = np.array([[ev], [vtop]])
         for j in range(k):
             mdl = self.models[j]
             n = self.n[j] + 1
-            self.lv[j][:, :n] -= shift
+            self.logp[j][:n] -= ev
             mdl.update(x, n)
-            mdl.observe(x)
-            mdl.reset_row(n)
+            mdl.observe(x)                  # row n already holds the prior
             self.n[j] = n
         self.t = t + 1
         self.map_start = int(self.start[mt][mi])
@@ -196,6 +198,9 @@ class RunLengthRecursion:
 
     def _prune(self, mt: int, mi: int, vj: int, vi: int) -> None:
         t1 = self.t
+        for j in range(len(self.models)):          # re-reference the Viterbi values to M_t
+            self.vit[j][:self.n[j]] -= self.vbest
+        self.vbest = 0.0
         drops = []
         total = 0
         for j in range(len(self.models)):
@@ -239,7 +244,7 @@ class RunLengthRecursion:
             self.lv[j][:, :m] = self.lv[j][:, idx]
             self.start[j][:m] = self.start[j][idx]
             self.lv[j][:, m:self.n[j] + 1] = -np.inf
-            self.models[j].compress(idx)
+            self.models[j].compress(idx, self.n[j])
             self.n[j] = m
 
     def _detect(self) -> Detection | None:

@@ -7,9 +7,11 @@ would start at the current sample). One step of the recursion is::
 
     lp = model.log_predictive(x, n)   # (n,) log pi(x_t | run stats), last = prior predictive
     model.update(x, n)                # rows 0..n-1 absorb x_t (reuses what log_predictive cached)
-    model.reset_row(n)                # row n becomes the prior again
 
-:meth:`compress` keeps a subset of rows (pruning). Rows are ordered oldest run first.
+Rows past the live ones always hold the prior (the arrays are filled with it when allocated,
+and :meth:`compress` refills what it frees), so growing by one run costs nothing;
+:meth:`ensure_capacity` grows the arrays. :meth:`compress` keeps a subset of rows (pruning).
+Rows are ordered oldest run first.
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ class ObservationModel(ABC):
         self.capacity_ = max(2, int(capacity))
         self._rows = {k: np.empty((self.capacity_,) + np.shape(v), dtype=np.asarray(v).dtype)
                       for k, v in self._prior.items()}
-        self.reset_row(0)
+        for k, v in self._prior.items():
+            self._rows[k][:] = v
 
     def _check_features(self, n_features: int) -> None:
         """Raise if the model cannot handle ``n_features`` (default: any)."""
@@ -78,16 +81,24 @@ class ObservationModel(ABC):
         for k, v in self._prior.items():
             self._rows[k][i] = v
 
+    def ensure_capacity(self, rows: int) -> None:
+        """At least ``rows`` rows allocated (the new ones hold the prior)."""
+        if rows > self.capacity_:
+            self._grow(max(2 * self.capacity_, rows))
+
     def _grow(self, capacity: int) -> None:
         for k, v in self._rows.items():
             new = np.empty((capacity,) + v.shape[1:], dtype=v.dtype)
             new[:self.capacity_] = v
+            new[self.capacity_:] = self._prior[k]
             self._rows[k] = new
         self.capacity_ = capacity
 
-    def compress(self, keep: np.ndarray) -> None:
-        """Keep rows ``keep`` (ascending) as rows ``0..len(keep)-1``; the next row is the prior."""
+    def compress(self, keep: np.ndarray, n: int | None = None) -> None:
+        """Keep rows ``keep`` (ascending) of the ``n`` live ones as rows ``0..len(keep)-1``;
+        the freed rows get the prior again."""
         m = len(keep)
-        for v in self._rows.values():
+        end = self.capacity_ if n is None else n
+        for k, v in self._rows.items():
             v[:m] = v[keep]
-        self.reset_row(m)
+            v[m:end] = self._prior[k]
