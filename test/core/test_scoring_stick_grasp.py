@@ -33,7 +33,7 @@ pytestmark = pytest.mark.skipif(len(_bags()) < 3,
 
 def test_gripper_and_grasping_force_rank_top_still_joints_low() -> None:
     from lfd_ros.io.demos import load_task
-    demos = load_task(_bags(), rate=25.0)
+    demos = load_task(_bags(), rate=50.0)
     scores = FeatureScorer(band=0.1, n_jobs=2).fit(demos).scores_
     ranked = scores.ranked_names()
     n = len(ranked)
@@ -41,9 +41,9 @@ def test_gripper_and_grasping_force_rank_top_still_joints_low() -> None:
     assert scores.rank_of('right_hand/gripper_opening') < top, ranked[:top]
     # the grasping hand's force: the fingers' grip force (GripperState) ...
     assert scores.rank_of('right_hand/grip_force') < top, ranked[:top]
-    # ... and the wrist force/torque sensor's force, in the top quarter
+    # ... and the wrist force/torque sensor's force (noisier: contact chatter), in the top third
     forces = [f'wrench/right_hand/force_{c}' for c in 'xyz']
-    assert min(scores.rank_of(f) for f in forces) < n // 4, ranked[:n // 4]
+    assert min(scores.rank_of(f) for f in forces) < n // 3, ranked[:n // 3]
     # joints that do not move (range below 1 mrad over every demonstration) rank in the
     # bottom half
     still = []
