@@ -158,6 +158,7 @@ class _State:
     last_ns: int | None = None
     dropped_backlog: int = 0
     error: str = ''
+    skipped: set[str] = field(default_factory=set)
 
 
 class RecordingWriter:
@@ -256,6 +257,11 @@ class RecordingWriter:
         self._thread.start()
         return path
 
+    @property
+    def metadata(self) -> dict[str, Any]:
+        """The demonstration metadata of the current recording (a copy)."""
+        return dict(self._metadata)
+
     def set_metadata(self, **items: Any) -> None:
         """Update the demonstration metadata (stored in the bag at ``stop``)."""
         self._metadata.update(items)
@@ -318,9 +324,14 @@ class RecordingWriter:
                 topic, msgtype, stamp, data = pending.popleft()
                 if failed:
                     continue
+                if topic in state.skipped:
+                    continue
                 try:
                     bag.write(topic, msgtype, stamp, data)
-                except (OSError, BagError) as err:
+                except BagError:  # a type the bag cannot describe: leave the topic out
+                    state.skipped.add(topic)
+                    continue
+                except OSError as err:
                     self._fail(err)
                     failed = True
                     continue
@@ -351,7 +362,8 @@ class RecordingWriter:
         state = self._state
         bag.set_metadata(**self._metadata)
         bag.set_metadata(recording={'dropped': self.dropped, 'counts': dict(state.counts),
-                                    'error': state.error})
+                                    'error': state.error,
+                                    'skipped_topics': sorted(state.skipped)})
         try:
             bag.close()
         except Exception as err:  # noqa: BLE001 - a full disk must not kill the node

@@ -31,7 +31,8 @@ from lfd_msgs.msg import DemoOutcome, RecorderStatus
 from lfd_msgs.srv import StartRecording, StopRecording
 
 from lfd_ros import topics
-from lfd_ros.io.errors import LfdIOError
+from lfd_ros.io.bags import message_class
+from lfd_ros.io.errors import BagError, LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
 from lfd_ros.nodes.conversions import pose_to_array
 
@@ -122,7 +123,8 @@ class RecorderNode(Node):
     def subscribe(self, topic: str, msgtype: str) -> None:
         try:
             cls = import_message(msgtype)
-        except (ImportError, AttributeError, ValueError):
+            message_class(msgtype)  # the bag needs its definition too
+        except (ImportError, AttributeError, ValueError, BagError):
             self.get_logger().warning(f'cannot record {topic}: unknown type {msgtype}')
             self.subscribed[topic] = msgtype  # do not retry
             return
@@ -229,6 +231,12 @@ class RecorderNode(Node):
             meta = {'success': bool(outcome.success), 'message': outcome.message,
                     'max_lift': float(outcome.max_lift),
                     'place_error': float(outcome.place_error)}
+            given = {k: pose_to_array(getattr(outcome.parameters, k)).tolist()
+                     for k in ('object_pose', 'goal_pose')}
+            known = self.writer.metadata.get('parameters', {})
+            if any(v != [0.0] * 7 for v in given.values()) and all(
+                    v == [0.0] * 7 for v in known.values()):
+                self.writer.set_metadata(parameters=given)  # the start request had none
         if note:
             meta['interrupted'] = note
         self.writer.set_metadata(outcome=meta)

@@ -242,3 +242,15 @@ def test_a_full_disk_is_reported_not_raised(tmp_path: Path) -> None:
     report = repair_bag(bag)  # what reached the disk is recoverable
     assert 0 < report.messages <= written
     assert positions(bag) == [float(i) for i in range(report.messages)]
+
+
+def test_unknown_type_leaves_out_the_topic_only(tmp_path: Path) -> None:
+    writer = RecordingWriter()
+    path = writer.start(tmp_path / 'd', metadata={})
+    for i in range(20):
+        writer.put('/odd', 'nope_msgs/msg/Thing', i, b'\x00\x01\x00\x00', seq=i + 1)
+        writer.put('/joint_states', JS, i, cdr(i), seq=i + 1)
+    summary = writer.stop()
+    assert summary.error == '' and summary.counts == {'/joint_states': 20}
+    assert bags.custom_data(path)['recording']['skipped_topics'] == ['/odd']
+    assert positions(path) == [float(i) for i in range(20)]
