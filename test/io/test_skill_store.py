@@ -134,7 +134,7 @@ def test_several_processes_read_while_one_writes(tmp_path: Path) -> None:
     path = tmp_path / 'lib.db'
     store = SkillStore(path)
     store.save_task(make_task('t0'))
-    ctx = mp.get_context('spawn')
+    ctx = mp.get_context('fork')    # separate processes, without re-importing everything
     with ctx.Pool(3) as pool:
         results = [pool.apply_async(_reader, (str(path), 30)) for _ in range(3)]
         for i in range(1, 8):

@@ -61,9 +61,14 @@ def robot_task() -> tuple[object, dict, np.ndarray]:
     return learn_task(demos, n_basis=20), kw, p
 
 
-@pytest.fixture
-def server(tmp_path: Path, start_node, ros_node):  # type: ignore[no-untyped-def]
+@pytest.fixture(scope='module')
+def server(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """One skill_server process and one client node for the whole module."""
+    from rclpy.node import Node
+
+    from conftest import NodeProcess
     from lfd_ros.io.skill_store import SkillStore
+    tmp_path = tmp_path_factory.mktemp('skill_server')
     task, kw, p = robot_task()
     library = tmp_path / 'lib.db'
     SkillStore(library).save_task(task)
@@ -72,10 +77,12 @@ def server(tmp_path: Path, start_node, ros_node):  # type: ignore[no-untyped-def
     for i in range(3):
         write_demo_bag(bags / 'synthetic' / f'demo_{i}', demo_id=f'demo_{i}', task='synth',
                        duration=4.0, rate=100.0, amp=0.3 + 0.05 * i, freq=0.25 + 0.03 * i)
-    proc = start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p',
-                      f'library:={library}', '-p', f'bag_roots:=["{bags}"]', '-p',
-                      f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02')
-    node = ros_node
+    proc = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.skill_server', '--ros-args', '-p',
+                        f'library:={library}', '-p', f'bag_roots:=["{bags}"]', '-p',
+                        f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02'],
+                       tmp_path / 'skill_server.log')
+    rclpy.init()
+    node = Node('test_skill_server_client')
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
     clients = {
         'list': node.create_client(ListSkills, topics.LIST_SKILLS),
@@ -87,7 +94,12 @@ def server(tmp_path: Path, start_node, ros_node):  # type: ignore[no-untyped-def
         wait_for(lambda c=c: c.service_is_ready() or not proc.alive(), 60, step=spin,
                  what=f'the {name} service')
         assert proc.alive(), proc.output()
-    return node, clients, proc, task, kw, p
+    try:
+        yield node, clients, proc, task, kw, p
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.stop()
 
 
 def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-def]
