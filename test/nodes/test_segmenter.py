@@ -97,3 +97,44 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
     reply = call(node, seg, SegmentBag.Request(bag_path='stick/demo_0', features=['joint/X']))
     assert not reply.success and 'joint/X' in reply.message
     assert proc.alive(), proc.output()
+
+
+def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
+                                                   ros_node) -> None:
+    """``lfd replay`` -> segmenter (use_sim_time): detections near the bag's phase changes."""
+    import subprocess
+    import sys
+    bag, demo = write_stick_grasp_bag(tmp_path / 'demo_0', seed=0)
+    sel = ('["right_hand/linear_velocity_x", "right_hand/linear_velocity_y", '
+           '"right_hand/linear_velocity_z", "right_hand/gripper_opening", '
+           '"right_hand/grip_force"]')
+    proc = start_node('lfd_ros.nodes.segmenter', '--ros-args', '-p', f'features:={sel}',
+                      '-p', 'use_sim_time:=true')
+    node = ros_node
+    events: list[ChangepointEvent] = []
+    node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, events.append, 50)
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.02)  # noqa: E731
+    reset = node.create_client(Trigger, topics.SEGMENTER_RESET)
+    wait_for(reset.service_is_ready, 30, step=spin, what='the segmenter')
+    replay = subprocess.Popen([sys.executable, '-m', 'lfd_ros.cli', 'replay', str(bag),
+                               '--rate', '4', '--delay', '2'], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_for(lambda: replay.poll() is not None, 120, step=spin, what='the replay')
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            spin()
+    finally:
+        if replay.poll() is None:
+            replay.kill()
+    assert replay.returncode == 0, replay.communicate()[0]
+    truth = demo.phase_boundaries()
+    idx = [e.sample_index for e in events]
+    near = [c for c in truth if any(abs(i - c) <= 25 for i in idx)]
+    assert len(near) >= 2, (idx, truth)
+    # stamps are the bag's (sim) time: 3 s + index / 100 Hz
+    for e in events:
+        t = e.header.stamp.sec + e.header.stamp.nanosec * 1e-9
+        assert abs(t - (3.0 + e.sample_index / 100.0)) < 0.02
+        assert e.model in ('ar(1)', 'ar(2)', 'ar(3)')
+    assert proc.alive(), proc.output()

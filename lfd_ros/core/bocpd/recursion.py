@@ -27,7 +27,12 @@ with :math:`M_t` the log probability of the best segmentation of :math:`x_{1:t}`
     V_t(t, m) &= M_{t-1} + \log H + \log q(m) + \log\pi_m^{(0)}(x_t),\qquad
     M_t = \max_{s, m} V_t(s, m),
 
-keeping one back-pointer (start, model) per sample. Pruning removes hypotheses whose posterior
+keeping one back-pointer (start, model) per sample.
+
+Online (causal) detections: at sample :math:`t`, with :math:`s` the start of the MAP
+hypothesis, a changepoint at :math:`s` is reported once :math:`t - s \ge` ``min_delay`` and
+:math:`s` is more than ``2 min_delay`` samples after the last one reported (the MAP start
+wavering by a sample or two is the same change). Pruning removes hypotheses whose posterior
 falls below ``threshold`` (unless younger than ``grace`` samples: a young run's posterior is
 still volatile, and the MAP path may need it later), runs longer than ``max_run_length``, and all but the
 ``max_hypotheses`` most probable, every ``prune_every`` samples (the bounds hold within
@@ -192,7 +197,8 @@ class RunLengthRecursion:
         self.map_prob = math.exp(top - ev)
         if self.t % self.prune_every == 0 or sum(self.n) > self.hard_cap:
             self._prune(mt, mi, vj, vi)
-        if self.map_start <= self.last_detected or t - self.map_start < self.min_delay:
+        if (self.map_start <= self.last_detected + 2 * self.min_delay
+                or t - self.map_start < self.min_delay):
             return None
         return self._detect()
 
