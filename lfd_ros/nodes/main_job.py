@@ -1,0 +1,548 @@
+"""The main job, end to end, over the real graph: demonstrations -> skills -> generalized execution.
+
+Stages (each timed; progress on the terminal):
+
+1. **graph** — start ``lfd_monitor``, ``sim_bridge``, ``recorder``, ``segmenter``,
+   ``feature_scorer`` and ``skill_server`` as processes (:mod:`lfd_ros.launcher`); score the
+   shipped sample demonstrations so the live segmenter has a feature selection to start with.
+2. **demonstrations** — the scripted teleoperator (``teleop_demonstrator``) performs the task in
+   its configurations, the recorder writes one bag each, and the segmenter runs live on the
+   sensor topics (reset at each new demonstration); its changepoints are collected here.
+3. **features** — ``/lfd/score_features`` on the new bags (the selection is published to the
+   segmenter and the skill server).
+4. **segmentation** — ``/lfd/segment_bag`` on every bag (offline MAP segmentation, F1 and covering
+   against the ground-truth phases), and the live detections scored the same way;
+   **learning** — ``/lfd/learn_task`` on the folder.
+5. **execution** — for new seeded stick and goal poses (inside the demonstrated range, and
+   outside by up to 10 cm), reset the simulation, send ``/lfd/execute_task`` and judge the outcome
+   by the demonstrator's criterion from the stick pose and gripper topics.
+6. **report** — ``out/report/index.html`` and ``out/report/metrics.json``
+   (:mod:`lfd_ros.nodes.main_job_report`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import ChangepointEvent, DemoPhase, FeatureSelection, GripperState
+from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
+from rclpy.action import ActionClient
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from std_srvs.srv import Trigger
+
+from lfd_ros import topics
+from lfd_ros.errors import LfdError
+from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec
+from lfd_ros.nodes import conversions as conv
+
+TASK = 'stick_grasp'
+
+
+class JobError(LfdError):
+    """A stage of the main job failed."""
+
+
+@dataclass(frozen=True)
+class JobConfig:
+    """What the main job does; the defaults are the issue's main job."""
+
+    out: Path = Path('out')
+    robot: str = 'default'
+    jvrc1_dir: str = ''
+    count: int = 9
+    inside: int = 10
+    outside: int = 5
+    seed: int = 2026
+    rtf: float = 1.0
+    samples: Path = Path('bags/samples')
+    hand: str = 'right'
+
+
+@dataclass
+class StageTimes:
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+class Progress:
+    """Stage lines with elapsed times; a live status line when the terminal is interactive."""
+
+    def __init__(self, stream: Any = sys.stdout) -> None:
+        self.stream = stream
+        self.tty = bool(getattr(stream, 'isatty', lambda: False)())
+        self.t0 = time.monotonic()
+        self.times = StageTimes()
+        self._status = ''
+
+    def line(self, text: str) -> None:
+        if self.tty and self._status:
+            self.stream.write('\r\033[K')
+        elapsed = time.monotonic() - self.t0
+        self.stream.write(f'[{elapsed:6.1f} s] {text}\n')
+        self.stream.flush()
+        self._status = ''
+
+    def status(self, text: str) -> None:
+        if self.tty:
+            self.stream.write('\r\033[K  ' + text[:150])
+            self.stream.flush()
+            self._status = text
+
+    @contextmanager
+    def stage(self, name: str, title: str) -> Iterator[None]:
+        self.line(f'== {title}')
+        start = time.monotonic()
+        try:
+            yield
+        finally:
+            self.times.seconds[name] = time.monotonic() - start
+            self.line(f'   {name} took {self.times.seconds[name]:.1f} s')
+
+
+def planar_params(x: float, y: float, yaw: float, z: float) -> list[float]:
+    return [x, y, z, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+class MainJob:
+    """Runs the stages against real node processes; results go into :attr:`results`."""
+
+    def __init__(self, config: JobConfig, progress: Progress | None = None) -> None:
+        self.cfg = config
+        self.out = config.out.resolve()
+        self.progress = progress or Progress()
+        self.bag_root = self.out / 'bags'
+        self.task_dir = self.bag_root / TASK
+        self.log_dir = self.out / 'logs'
+        self.results: dict[str, Any] = {'config': {
+            'robot': config.robot, 'count': config.count, 'inside': config.inside,
+            'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf}}
+        self.node: Node | None = None
+        self.graph: Graph | None = None
+        self.live: dict[str, list[dict[str, Any]]] = {}
+        self.truth_live: dict[str, list[tuple[float, int, str]]] = {}
+        self._current_demo = ''
+        self.reproductions: dict[str, np.ndarray] = {}
+        self._state: dict[str, Any] = {'object': None, 'goal': None, 'contact': 0,
+                                       'object_path': []}
+
+    # -- plumbing ------------------------------------------------------------------------------
+    def _spin_until(self, predicate: Callable[[], Any], timeout: float, what: str) -> Any:
+        deadline = time.monotonic() + timeout
+        while True:
+            value = predicate()
+            if value:
+                return value
+            if self.graph is not None and (dead := self.graph.failed()) is not None:
+                name, code = dead
+                msg = f'node {name} died (exit {code}); log: {self.graph.logs[name]}'
+                raise JobError(msg)
+            if time.monotonic() > deadline:
+                msg = f'timed out after {timeout:.0f} s waiting for {what}'
+                raise JobError(msg)
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def _spin_for(self, seconds: float) -> None:
+        """Process callbacks for ``seconds``, failing early if a node of the graph died."""
+        end = time.monotonic() + seconds
+        self._spin_until(lambda: time.monotonic() > end, seconds + 5, 'the spin')
+
+    def _call(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
+        client = self.node.create_client(srv_type, name)
+        try:
+            self._spin_until(client.service_is_ready, 60.0, f'the service {name}')
+            future = client.call_async(request)
+            self._spin_until(future.done, timeout, f'the reply of {name}')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def description(self) -> LaunchDescription:
+        robot = {'robot': self.cfg.robot}
+        if self.cfg.jvrc1_dir:
+            robot['jvrc1_dir'] = self.cfg.jvrc1_dir
+        roots = [str(self.bag_root), str(self.cfg.samples.resolve())]
+        sim_time = {'use_sim_time': True}
+        py = sys.executable
+        nodes = (
+            NodeSpec('lfd_monitor', (py, '-m', 'lfd_ros.nodes.monitor'), {'expected_nodes': [
+                'sim_bridge', 'recorder', 'segmenter', 'feature_scorer', 'skill_server']}),
+            NodeSpec('sim_bridge', (py, '-m', 'lfd_ros.nodes.sim_bridge'),
+                     {**robot, 'real_time_factor': self.cfg.rtf, 'ready': True}),
+            NodeSpec('recorder', (py, '-m', 'lfd_ros.nodes.recorder'),
+                     {'bag_root': str(self.bag_root), 'robot': self.cfg.robot, **sim_time}),
+            NodeSpec('segmenter', (py, '-m', 'lfd_ros.nodes.segmenter'),
+                     {'bag_roots': roots, **sim_time}),
+            NodeSpec('feature_scorer', (py, '-m', 'lfd_ros.nodes.feature_scorer'),
+                     {'bag_roots': roots}),
+            NodeSpec('skill_server', (py, '-m', 'lfd_ros.nodes.skill_server'),
+                     {**robot, 'library': str(self.out / 'library.sqlite'), 'bag_roots': roots,
+                      **sim_time}),
+        )
+        return LaunchDescription(name='main_job', nodes=nodes)
+
+    # -- stages --------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        self.out.mkdir(parents=True, exist_ok=True)
+        if self.task_dir.exists() and any(self.task_dir.iterdir()):
+            msg = f'{self.task_dir} already holds demonstrations: remove {self.out} or pick --out'
+            raise JobError(msg)
+        rclpy.init()
+        self.node = Node('lfd_main_job')
+        self.graph = Graph(self.description(), self.log_dir, say=lambda s: None)
+        try:
+            with self.progress.stage('graph', 'starting the graph'):
+                self.graph.start()
+                self._subscribe()
+                self._initial_selection()
+            with self.progress.stage('demonstrations',
+                                     f'{self.cfg.count} teleoperated demonstrations '
+                                     '(scripted teleoperator, recorder, live segmenter)'):
+                self.demonstrate()
+            with self.progress.stage('features', 'scoring the features (DTW + correlation)'):
+                self.score()
+            with self.progress.stage('segmentation', 'segmenting the demonstrations (BOCPDMS)'):
+                self.segment()
+            with self.progress.stage('learning', 'learning the task (DMP skills)'):
+                self.learn()
+                self.reproduce()
+            with self.progress.stage('execution', 'executing for new stick and goal poses'):
+                self.execute_all()
+        finally:
+            codes = self.graph.stop()
+            self.results['node_exit_codes'] = codes
+            self.node.destroy_node()
+            rclpy.try_shutdown()
+        self.results['stage_seconds'] = dict(self.progress.times.seconds)
+        return self.results
+
+    def _subscribe(self) -> None:
+        node = self.node
+        node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, self.changepoint_callback,
+                                 100)
+        node.create_subscription(DemoPhase, topics.DEMO_PHASE, self.phase_callback, 100)
+        node.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
+        node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: self._state.__setitem__(
+            'goal', conv.pose_to_array(m.pose)), 10)
+        node.create_subscription(GripperState, topics.gripper_state(self.cfg.hand),
+                                 lambda m: self._state.__setitem__('contact', int(m.in_contact)),
+                                 10)
+        self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
+
+    def object_callback(self, msg: PoseStamped) -> None:
+        pose = conv.pose_to_array(msg.pose)
+        self._state['object'] = pose
+        self._state['object_path'].append(pose[:3])
+
+    def changepoint_callback(self, msg: ChangepointEvent) -> None:
+        if not self._current_demo:
+            return
+        self.live.setdefault(self._current_demo, []).append({
+            't': conv.stamp_to_sec(msg.header.stamp), 'index': int(msg.sample_index),
+            'delay_samples': int(msg.delay_samples),
+            'latency': conv.stamp_to_sec(msg.detection_latency), 'model': msg.model})
+
+    def phase_callback(self, msg: DemoPhase) -> None:
+        if msg.demo_id != self._current_demo:
+            self._current_demo = msg.demo_id
+            if self._reset_segmenter.service_is_ready():
+                self._reset_segmenter.call_async(Trigger.Request())
+        self.truth_live.setdefault(msg.demo_id, []).append(
+            (conv.stamp_to_sec(msg.header.stamp), int(msg.index), msg.phase))
+
+    def _initial_selection(self) -> None:
+        """Score the shipped sample demonstrations: the live segmenter's first selection."""
+        samples = self.cfg.samples.resolve() / TASK
+        sim = self.node.create_client(ResetSim, topics.SIM_RESET)
+        self._spin_until(sim.service_is_ready, 120, 'the simulation')
+        self.node.destroy_client(sim)
+        if not samples.is_dir():
+            self.progress.line(f'   no sample bags in {samples}: the live segmenter waits for '
+                               'the first selection')
+            self.results['initial_selection'] = []
+            return
+        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
+                           ScoreFeatures.Request(task_folder=str(samples)), 300.0)
+        if not reply.success:
+            msg = f'scoring the sample demonstrations failed: {reply.message}'
+            raise JobError(msg)
+        self.results['initial_selection'] = list(reply.selection.features)
+        self.progress.line(f'   live selection from the samples: '
+                           f'{", ".join(reply.selection.features)}')
+
+    def demonstrate(self) -> None:
+        log = self.log_dir / 'teleop_demonstrator.log'
+        params = {'robot': self.cfg.robot, 'count': self.cfg.count, 'seed': self.cfg.seed,
+                  'task': TASK, 'recorder': 'always'}
+        if self.cfg.jvrc1_dir:
+            params['jvrc1_dir'] = self.cfg.jvrc1_dir
+        spec = NodeSpec('teleop_demonstrator', (sys.executable, '-m',
+                                                'lfd_ros.nodes.teleop_demonstrator'), params)
+        with log.open('wb') as fh:
+            proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
+                                    env=dict(os.environ, PYTHONUNBUFFERED='1'))
+        outcomes: list[dict[str, Any]] = []
+        timeout = 120.0 * self.cfg.count / max(self.cfg.rtf, 0.25) + 60
+        deadline = time.monotonic() + timeout
+        try:
+            while proc.poll() is None:
+                if time.monotonic() > deadline:
+                    msg = f'the demonstrations took over {timeout:.0f} s; log: {log}'
+                    raise JobError(msg)
+                self._spin_for(0.2)
+                new = read_outcomes(log)
+                for rec in new[len(outcomes):]:
+                    mark = 'ok  ' if rec.get('success') else 'FAIL'
+                    self.progress.line(f'   {mark} demonstration {rec["demo_id"]}: '
+                                       f'{rec["message"]}')
+                outcomes = new
+                self.progress.status(f'demonstration {self._current_demo or "-"}: '
+                                     f'{len(outcomes)}/{self.cfg.count} done, '
+                                     f'{sum(len(v) for v in self.live.values())} live changepoints')
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+                proc.wait(10)
+        outcomes = read_outcomes(log)
+        if len(outcomes) < self.cfg.count:
+            msg = (f'teleop_demonstrator exited (code {proc.returncode}) after {len(outcomes)} '
+                   f'of {self.cfg.count} demonstrations; log: {log}')
+            raise JobError(msg)
+        self._spin_for(1.0)  # the last live changepoints of the segmenter
+        self.results['demonstrations'] = outcomes
+
+    def score(self) -> None:
+        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
+                           ScoreFeatures.Request(task_folder=str(self.task_dir)), 600.0)
+        if not reply.success:
+            msg = f'feature scoring failed: {reply.message}'
+            raise JobError(msg)
+        self.results['features'] = {
+            'selected': list(reply.selection.features), 'method': reply.selection.method,
+            'warnings': list(reply.warnings),
+            'ranking': [{'name': s.name, 'correlation': s.correlation,
+                         'dtw_distance': s.dtw_distance, 'weighted_score': s.weighted_score,
+                         'p_value': s.p_value, 'constant': s.constant, 'selected': s.selected}
+                        for s in reply.scores]}
+        self.progress.line(f'   selected: {", ".join(reply.selection.features)}')
+        # the segmenter and skill server take the selection from the transient-local topic
+        got: list[FeatureSelection] = []
+        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        sub = self.node.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,
+                                            got.append, qos)
+        self._spin_until(lambda: got and list(got[-1].features) == list(
+            reply.selection.features), 20, 'the published selection')
+        self.node.destroy_subscription(sub)
+
+    def segment(self) -> None:
+        from lfd_ros.io.bags import find_bags
+
+        per_bag = []
+        for bag in find_bags(self.task_dir):
+            reply = self._call(SegmentBag, topics.SEGMENT_BAG, SegmentBag.Request(
+                bag_path=str(bag), preprocess=True), 600.0)
+            if not reply.success:
+                msg = f'segmenting {bag.name} failed: {reply.message}'
+                raise JobError(msg)
+            per_bag.append({'bag': bag.name, 'f1': reply.f1, 'covering': reply.covering,
+                            'has_ground_truth': reply.has_ground_truth,
+                            'changepoints': [int(c.sample_index) for c in reply.changepoints],
+                            'segments': [s.label for s in reply.segments]})
+            self.progress.status(f'{bag.name}: F1 {reply.f1:.3f} covering {reply.covering:.3f}')
+        self.results['segmentation'] = {'offline': per_bag, 'live': self.score_live()}
+        f1 = [b['f1'] for b in per_bag if b['has_ground_truth']]
+        cov = [b['covering'] for b in per_bag if b['has_ground_truth']]
+        if f1:
+            self.progress.line(f'   offline: mean F1 {np.mean(f1):.3f}, mean covering '
+                               f'{np.mean(cov):.3f} over {len(f1)} demonstrations')
+        live = self.results['segmentation']['live']
+        if live['demos']:
+            self.progress.line(f'   live:    mean F1 {live["mean_f1"]:.3f}, mean covering '
+                               f'{live["mean_covering"]:.3f}, median delay '
+                               f'{live["median_delay_s"]:.2f} s')
+
+    def score_live(self, rate: float = 100.0, margin_s: float = 0.25) -> dict[str, Any]:
+        """F1 and covering of the live detections against the live ground-truth phases."""
+        from lfd_ros.core.metrics import covering, f_measure
+
+        demos = []
+        for demo_id, truth in self.truth_live.items():
+            if len(truth) < 2:
+                continue
+            t0, t_end = truth[0][0], truth[-1][0]
+            true_cps = sorted({round((t - t0) * rate) for t, _i, _p in truth[1:]})
+            n = round((t_end - t0) * rate) + 1
+            cps = sorted({round((c['t'] - t0) * rate) for c in self.live.get(demo_id, [])
+                          if t0 < c['t'] < t_end})
+            delays = [c['delay_samples'] / rate for c in self.live.get(demo_id, [])]
+            demos.append({'demo_id': demo_id, 'true': true_cps, 'detected': cps,
+                          'f1': f_measure({0: true_cps}, cps, margin=round(margin_s * rate)),
+                          'covering': covering({0: true_cps}, cps, n),
+                          'median_delay_s': float(np.median(delays)) if delays else float('nan')})
+        return {'demos': demos,
+                'mean_f1': float(np.mean([d['f1'] for d in demos])) if demos else float('nan'),
+                'mean_covering': float(np.mean([d['covering'] for d in demos])) if demos
+                else float('nan'),
+                'median_delay_s': float(np.nanmedian([d['median_delay_s'] for d in demos]))
+                if demos else float('nan')}
+
+    def learn(self) -> None:
+        reply = self._call(LearnTask, topics.LEARN_TASK,
+                           LearnTask.Request(task=TASK, folder=str(self.task_dir)), 900.0)
+        if not reply.success:
+            msg = f'learning failed: {reply.message}'
+            raise JobError(msg)
+        desc = reply.task_description
+        self.results['learning'] = {'skills': [
+            {'name': s.name, 'space': s.space, 'frame': s.frame, 'duration': s.duration,
+             'gripper_start': s.gripper_start, 'gripper_end': s.gripper_end,
+             'n_demonstrations': s.n_demonstrations} for s in desc.skills],
+            'features': list(desc.features)}
+        self.progress.line(f'   {len(desc.skills)} skills: '
+                           + ', '.join(s.name.rsplit('/', 1)[-1] for s in desc.skills))
+
+    def reproduce(self) -> None:
+        """Plan the learned task for each demonstration's poses; compare with its hand path."""
+        from lfd_ros.io.bags import custom_data, find_bags
+        from lfd_ros.io.demos import load_demonstration
+
+        errors, pct = [], []
+        self.reproductions: dict[str, np.ndarray] = {}
+        cols = [f'{self.cfg.hand}_hand/position_{a}' for a in 'xyz']
+        for bag in find_bags(self.task_dir):
+            params = custom_data(bag).get('parameters', {})
+            if 'object_pose' not in params or 'goal_pose' not in params:
+                continue
+            req = PlanSkill.Request(task=TASK, use_parameters=True, dt=0.01)
+            req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
+                                                            type(req.parameters.object_pose))
+            req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
+                                                          type(req.parameters.goal_pose))
+            reply = self._call(PlanSkill, topics.PLAN_SKILL, req, 120.0)
+            if not reply.success or not reply.cartesian_path.poses:
+                self.progress.line(f'   plan for {bag.name} failed: {reply.message}')
+                continue
+            t = np.array([conv.stamp_to_sec(p.header.stamp) for p in reply.cartesian_path.poses])
+            xyz = np.array([conv.pose_to_array(p.pose)[:3] for p in reply.cartesian_path.poses])
+            demo = load_demonstration(bag)
+            if not all(demo.has(c) for c in cols):
+                continue
+            ref = np.column_stack([demo.column(c) for c in cols])
+            self.reproductions[demo.name] = np.column_stack([t - t[0], xyz])
+            # compare on normalized time (the plan runs at the demonstrations' mean speed)
+            u = np.linspace(0.0, 1.0, 200)
+            plan = np.column_stack([np.interp(u, (t - t[0]) / max(t[-1] - t[0], 1e-9), xyz[:, k])
+                                    for k in range(3)])
+            dem = np.column_stack([np.interp(u, demo.t / max(demo.t[-1], 1e-9), ref[:, k])
+                                   for k in range(3)])
+            err = float(np.mean(np.linalg.norm(plan - dem, axis=1)))
+            span = float(np.max(np.ptp(ref, axis=0))) or 1.0
+            errors.append(err)
+            pct.append(100.0 * err / span)
+        self.results['reproduction'] = {
+            'median_error_m': float(np.median(errors)) if errors else float('nan'),
+            'median_error_pct': float(np.median(pct)) if pct else float('nan'),
+            'per_demo_error_m': errors}
+        if errors:
+            self.progress.line(f'   reproduction of the demonstrations: median hand error '
+                               f'{1000 * np.median(errors):.1f} mm ({np.median(pct):.1f} % of '
+                               'the range)')
+
+    def execution_poses(self) -> list[dict[str, Any]]:
+        from lfd_ros.sim.robots import load_robot
+        from lfd_ros.sim.scene import scene_config
+        from lfd_ros.sim.task import ConfigRanges, outside_configs, random_configs
+
+        scene = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir or None))
+        ranges = ConfigRanges()
+        inside = random_configs(scene, self.cfg.inside, ranges=ranges, seed=self.cfg.seed)
+        outside = outside_configs(scene, self.cfg.outside, ranges, seed=self.cfg.seed + 1)
+        return ([{'kind': 'inside', **c.parameters()} for c in inside]
+                + [{'kind': 'outside', **c.parameters()} for c in outside])
+
+    def execute_all(self) -> None:
+        runs = []
+        for i, params in enumerate(self.execution_poses()):
+            outcome = self.execute_one(params)
+            runs.append({**params, **outcome})
+            mark = 'ok  ' if outcome['success'] else 'FAIL'
+            self.progress.line(f'   {mark} execution {i} ({params["kind"]}): {outcome["message"]}')
+        self.results['execution'] = {
+            'runs': runs,
+            'success_inside': rate([r['success'] for r in runs if r['kind'] == 'inside']),
+            'success_outside': rate([r['success'] for r in runs if r['kind'] == 'outside'])}
+
+    def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
+        from lfd_ros.sim.robots import load_robot
+        from lfd_ros.sim.scene import scene_config
+        from lfd_ros.sim.task import OutcomeMonitor
+
+        req = ResetSim.Request(ready=True)
+        req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
+                                                        type(req.parameters.object_pose))
+        req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
+                                                      type(req.parameters.goal_pose))
+        reply = self._call(ResetSim, topics.SIM_RESET, req, 60.0)
+        if not reply.success:
+            return {'success': False, 'message': f'reset failed: {reply.message}'}
+        self._state['object'] = None
+        self._spin_until(lambda: self._state['object'] is not None, 10, 'the stick pose')
+        self._state['object_path'] = []
+        rest_z = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
+                                         or None)).rest_z
+        monitor = OutcomeMonitor(self._state['object'], params['goal_pose'], rest_z)
+        goal = ExecuteTask.Goal(task=TASK, duration_scale=1.0)
+        goal.parameters = req.parameters
+        client = ActionClient(self.node, ExecuteTask, topics.EXECUTE_TASK)
+        try:
+            self._spin_until(client.server_is_ready, 30, 'the execute action')
+
+            def feedback(msg: Any) -> None:
+                label = msg.feedback.current_skill.rsplit('/', 1)[-1]
+                label = label.split('_', 1)[1] if '_' in label else label
+                if self._state['object'] is not None:
+                    monitor.update(label, self._state['object'], self._state['contact'])
+
+            handle_future = client.send_goal_async(goal, feedback_callback=feedback)
+            self._spin_until(handle_future.done, 30, 'the goal to be accepted')
+            handle = handle_future.result()
+            if not handle.accepted:
+                return {'success': False, 'message': 'goal rejected'}
+            result_future = handle.get_result_async()
+            self._spin_until(result_future.done, 180, 'the execution')
+            result = result_future.result().result
+        finally:
+            client.destroy()
+        if not result.success:
+            return {'success': False, 'message': f'execution failed: {result.message}',
+                    'object_path': np.array(self._state['object_path']).tolist()}
+        self._spin_for(0.5)
+        out = monitor.result(self._state['object'], self._state['contact'])
+        return {**out.as_dict(), 'object_path': np.array(self._state['object_path'])[::10]
+                .tolist()}
+
+
+def rate(values: list[bool]) -> float:
+    return float(np.mean(values)) if values else float('nan')
+
+
+def read_outcomes(log: Path) -> list[dict[str, Any]]:
+    """The outcome records the teleop_demonstrator prints (``lfd-outcome: {json}`` lines)."""
+    if not log.exists():
+        return []
+    prefix = 'lfd-outcome: '
+    return [json.loads(line[len(prefix):]) for line in log.read_text(errors='replace')
+            .splitlines() if line.startswith(prefix)]
