@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lfd_ros.sim.errors import DemonstrationError
+from lfd_ros.sim.errors import DemonstrationError, SimError
 from lfd_ros.sim.scene import SceneConfig, quat_yaw
 
 TASK = 'stick_grasp'
@@ -91,6 +91,37 @@ def random_configs(scene: SceneConfig, count: int, *, ranges: ConfigRanges | Non
                               int(rng.integers(0, 2 ** 31 - 1))))
     return out
 
+
+
+def outside_configs(scene: SceneConfig, count: int, ranges: ConfigRanges | None = None, *,
+                    seed: int = 0, margin: float = 0.10) -> list[TaskConfig]:
+    """``count`` seeded stick poses outside the x/y ``ranges`` by up to ``margin`` (on the table),
+    each with a goal drawn like :func:`random_configs`; poses the scene refuses are redrawn."""
+    r = ranges or ConfigRanges()
+    rng = np.random.default_rng(seed)
+    out: list[TaskConfig] = []
+    tries = 0
+    while len(out) < count:
+        tries += 1
+        if tries > 1000 * max(count, 1):
+            msg = f'cannot draw {count} valid poses outside the range within {margin} m'
+            raise DemonstrationError(msg)
+        x = rng.uniform(r.x[0] - margin, r.x[1] + margin)
+        y = rng.uniform(r.y[0] - margin, r.y[1] + margin)
+        if r.x[0] <= x <= r.x[1] and r.y[0] <= y <= r.y[1]:
+            continue
+        yaw = rng.uniform(*r.yaw)
+        gx, gy = x + rng.uniform(*r.goal_dx), y + rng.uniform(*r.goal_dy)
+        try:
+            cfg = TaskConfig(f'out_{len(out):03d}', scene.rest_pose(x, y, yaw),
+                             scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
+                             int(rng.integers(0, 2 ** 31 - 1)))
+            scene.check_pose(cfg.object_pose, 'stick')
+            scene.check_pose(cfg.goal_pose, 'goal')
+        except (SimError, ValueError):
+            continue
+        out.append(cfg)
+    return out
 
 @dataclass(frozen=True)
 class Outcome:
