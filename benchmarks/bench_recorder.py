@@ -17,6 +17,12 @@ Reference, same load, same machine, run side by side: ``bare``, a minimal rclpy 
 same raw subscriptions and executor that only counts messages (no queue, no bag) — the cost of
 receiving 8 000 msgs/s in rclpy at all; the recorder's CPU is printed as a ratio of it.
 
+``--pub-depth N`` sets the load publishers' history depth (default 10, what the sim bridge uses).
+With a reliable KEEP_LAST writer of depth 10 (10 ms at 1 kHz), samples the recorder process has
+not acknowledged in time are overwritten on the publisher's side when the machine is
+overloaded; the recorder sees them as sequence gaps and counts them (recorded + dropped =
+published in the runs so far). With ``--pub-depth 1000`` no message was lost.
+
 Run: ``python benchmarks/bench_recorder.py`` (60 s per run) or ``--duration 20``.
 """
 

@@ -10,6 +10,12 @@ subscriptions live as long as the node, so a recording starts without waiting fo
 Services: ``topics.RECORDER_START`` (lfd_msgs/StartRecording), ``topics.RECORDER_STOP``
 (lfd_msgs/StopRecording); status: ``topics.RECORDER_STATUS`` (lfd_msgs/RecorderStatus), published
 every ``status_period`` s and on every start/stop. SIGINT/SIGTERM close an open bag cleanly.
+
+Throughput: the callback of any subscription also takes every message already waiting on all
+subscriptions (:meth:`RecorderNode.drain_callback`), which divides the executor's per-message
+cost; ~8 000 messages/s take under half a core (``benchmarks/bench_recorder.py``). Publishers of
+1 kHz topics should keep a history of 100+ samples (reliable): with depth 10, a recorder briefly
+starved of CPU loses samples on the publisher's side (counted as dropped, not recovered).
 """
 
 from __future__ import annotations

@@ -254,3 +254,29 @@ def test_unknown_type_leaves_out_the_topic_only(tmp_path: Path) -> None:
     assert summary.error == '' and summary.counts == {'/joint_states': 20}
     assert bags.custom_data(path)['recording']['skipped_topics'] == ['/odd']
     assert positions(path) == [float(i) for i in range(20)]
+
+
+@pytest.mark.parametrize('compress', [False, True])
+def test_bags_are_standard_mcap(tmp_path: Path, compress: bool) -> None:
+    """What other tools (Foxglove, ros2 bag) rely on: profile ros2, ros2msg schemas, a summary."""
+    from mcap.reader import make_reader
+
+    writer = RecordingWriter(flush_period=0.05, compress=compress)
+    path = writer.start(tmp_path / 'd', metadata={'task': 't'})
+    for i in range(300):
+        writer.put('/joint_states', JS, 10**9 + i, cdr(i), seq=i + 1)
+        if i == 150:
+            time.sleep(0.1)  # at least two chunks
+    writer.stop()
+    with (path / 'd.mcap').open('rb') as fh:
+        reader = make_reader(fh)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == 300
+        assert len(summary.chunk_indexes) >= 2
+        assert {c.compression for c in summary.chunk_indexes} == {'zstd' if compress else ''}
+        (schema,) = summary.schemas.values()
+        assert schema.name == JS and schema.encoding == 'ros2msg'
+        (channel,) = summary.channels.values()
+        assert channel.message_encoding == 'cdr' and channel.topic == '/joint_states'
+        assert sum(1 for _ in reader.iter_messages()) == 300
