@@ -20,7 +20,6 @@ state.
 
 from __future__ import annotations
 
-import array
 import sys
 import threading
 import time
@@ -45,6 +44,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
@@ -238,108 +238,81 @@ class SimBridgeNode(Node):
 
     # -------------------------------------------------------------- publishing
     def _make_messages(self) -> None:
-        """Message objects reused at every publication (building messages is costly in rclpy)."""
-        self._time = Time()
-        self._clock_msg = Clock()
-        self._js = JointState()
-        self._js.name = list(self.world.joint_names)
-        self._wrench_msgs = {}
-        for name in self.robot.wrench_sensors:
-            msg = WrenchStamped()
-            msg.header.frame_id = self.robot.wrench_sensors[name].site
-            self._wrench_msgs[name] = msg
-        self._imu_msg = Imu()
-        self._imu_msg.header.frame_id = self.robot.imu.site if self.robot.imu else ''
-        self._pose_msgs = {h: self._new_pose() for h in self.robot.arms}
-        self._twist_msgs = {}
-        for h in self.robot.arms:
-            tw = TwistStamped()
-            tw.header.frame_id = FRAME
-            self._twist_msgs[h] = tw
-        self._grip_msgs = {}
-        for h in self.robot.grippers:
-            gm = GripperState()
-            gm.hand = h
-            self._grip_msgs[h] = gm
-        self._object_msg = self._new_pose()
-        self._goal_msg = self._new_pose()
+        """Serialized-message templates (:mod:`lfd_ros.nodes.sim_bridge_cdr`): rclpy's message
+        conversion would cost most of the loop at 500 Hz."""
+        self._clock_t = cdr.clock()
+        self._js_t = cdr.joint_state(self.world.joint_names)
+        self._wrench_t = {n: cdr.vector_pair_stamped(s.site)
+                          for n, s in self.robot.wrench_sensors.items()}
+        self._imu_t = cdr.imu(self.robot.imu.site) if self.robot.imu else None
+        self._pose_t = {h: cdr.pose_stamped(FRAME) for h in self.robot.arms}
+        self._twist_t = {h: cdr.vector_pair_stamped(FRAME) for h in self.robot.arms}
+        self._grip_t = {h: cdr.gripper_state(h) for h in self.robot.grippers}
+        self._object_t = cdr.pose_stamped(FRAME)
+        self._goal_t = cdr.pose_stamped(FRAME)
+        self._sec, self._nanosec = 0, 0
 
-    @staticmethod
-    def _new_pose() -> PoseStamped:
-        msg = PoseStamped()
-        msg.header.frame_id = FRAME
-        return msg
-
-    def _tick_stamp(self) -> Time:
+    def _tick_stamp(self) -> None:
         sec, nanosec = divmod(round(self.sim_time * 1e9), 1_000_000_000)
-        self._time.sec, self._time.nanosec = int(sec), int(nanosec)
-        return self._time
+        self._sec, self._nanosec = int(sec), int(nanosec)
 
     def publish_clock(self) -> None:
-        self._clock_msg.clock = self._tick_stamp()
-        self.clock_pub.publish(self._clock_msg)
+        self._tick_stamp()
+        self._clock_t.stamp(self._sec, self._nanosec)
+        self.clock_pub.publish(self._clock_t.data())
+
+    def _pose(self, t: cdr.Template, pos: np.ndarray, quat_wxyz: np.ndarray) -> bytes:
+        t.stamp(self._sec, self._nanosec)
+        t.floats('pose', [pos[0], pos[1], pos[2], quat_wxyz[1], quat_wxyz[2], quat_wxyz[3],
+                          quat_wxyz[0]])
+        return t.data()
 
     def publish_state(self) -> None:
         """Publish every state topic, stamped with the current simulation time."""
         w = self.world
-        stamp = self._time
+        sec, ns = self._sec, self._nanosec
         _, q, qd, eff = w.joint_state()
-        js = self._js
-        js.header.stamp = stamp
-        js.position = array.array('d', q.tobytes())
-        js.velocity = array.array('d', qd.tobytes())
-        js.effort = array.array('d', eff.tobytes())
-        self.joint_pub.publish(js)
+        js = self._js_t
+        js.stamp(sec, ns)
+        js.floats('position', q)
+        js.floats('velocity', qd)
+        js.floats('effort', eff)
+        self.joint_pub.publish(js.data())
         for name, pub in self.wrench_pubs.items():
             force, torque = w.wrench(name)
-            msg = self._wrench_msgs[name]
-            msg.header.stamp = stamp
-            f, t = msg.wrench.force, msg.wrench.torque
-            f.x, f.y, f.z = float(force[0]), float(force[1]), float(force[2])
-            t.x, t.y, t.z = float(torque[0]), float(torque[1]), float(torque[2])
-            pub.publish(msg)
-        if self.imu_pub is not None:
+            t = self._wrench_t[name]
+            t.stamp(sec, ns)
+            t.floats('values', np.concatenate([force, torque]))
+            pub.publish(t.data())
+        if self.imu_pub is not None and self._imu_t is not None:
             quat, gyro, acc = w.imu()
-            imu = self._imu_msg
-            imu.header.stamp = stamp
-            o = imu.orientation
-            o.w, o.x, o.y, o.z = float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])
-            g, a = imu.angular_velocity, imu.linear_acceleration
-            g.x, g.y, g.z = float(gyro[0]), float(gyro[1]), float(gyro[2])
-            a.x, a.y, a.z = float(acc[0]), float(acc[1]), float(acc[2])
-            self.imu_pub.publish(imu)
+            t = self._imu_t
+            t.stamp(sec, ns)
+            t.floats('orientation', [quat[1], quat[2], quat[3], quat[0]])
+            t.floats('angular_velocity', gyro)
+            t.floats('linear_acceleration', acc)
+            self.imu_pub.publish(t.data())
         for hand, pub in self.pose_pubs.items():
             pos, quat = w.hand_pose(hand)
-            pub.publish(self._fill_pose(self._pose_msgs[hand], stamp, pos, quat))
+            pub.publish(self._pose(self._pose_t[hand], pos, quat))
             lin, ang = w.hand_twist(hand)
-            tw = self._twist_msgs[hand]
-            tw.header.stamp = stamp
-            v, r = tw.twist.linear, tw.twist.angular
-            v.x, v.y, v.z = float(lin[0]), float(lin[1]), float(lin[2])
-            r.x, r.y, r.z = float(ang[0]), float(ang[1]), float(ang[2])
-            self.twist_pubs[hand].publish(tw)
+            t = self._twist_t[hand]
+            t.stamp(sec, ns)
+            t.floats('values', np.concatenate([lin, ang]))
+            self.twist_pubs[hand].publish(t.data())
         for hand, pub in self.grip_pubs.items():
             g = w.gripper(hand)
-            gm = self._grip_msgs[hand]
-            gm.header.stamp = stamp
-            gm.opening = g.opening
-            gm.command = g.command if g.command == g.command else -1.0
-            gm.in_contact = g.in_contact
-            gm.grip_force = g.grip_force
-            pub.publish(gm)
+            t = self._grip_t[hand]
+            t.stamp(sec, ns)
+            t.floats('opening_command', [g.opening, g.command if g.command == g.command
+                                         else -1.0])
+            t.flag('in_contact', g.in_contact)
+            t.floats('grip_force', [g.grip_force])
+            pub.publish(t.data())
         obj = w.object_pose()
-        self.object_pub.publish(self._fill_pose(self._object_msg, stamp, obj[:3], obj[3:]))
+        self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))
         goal = w.goal_pose()
-        self.goal_pub.publish(self._fill_pose(self._goal_msg, stamp, goal[:3], goal[3:]))
-
-    @staticmethod
-    def _fill_pose(msg: PoseStamped, stamp: Time, pos: np.ndarray,
-                   quat: np.ndarray) -> PoseStamped:
-        msg.header.stamp = stamp
-        p, o = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z = float(pos[0]), float(pos[1]), float(pos[2])
-        o.w, o.x, o.y, o.z = float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])
-        return msg
+        self.goal_pub.publish(self._pose(self._goal_t, goal[:3], goal[3:]))
 
     # -------------------------------------------------------------------- loop
     def _drain(self) -> None:
