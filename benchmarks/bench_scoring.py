@@ -101,9 +101,9 @@ def main() -> None:
     t0 = time.perf_counter()
     sel = threshold_selection(s)
     t_thr = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    perm = permutation_selection(s, scorer.demos_, n_surrogates=20, seed=0)
-    t_perm = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    perm = permutation_selection(s, scorer.demos_, n_surrogates=20, seed=0, n_jobs=args.jobs)
+    t_perm, c_perm = time.perf_counter() - t0, time.process_time() - c0
     kinds = demos[0].outcome['kinds']
     relevant = {n for n, k in kinds.items() if k == 'template'}
 
@@ -113,7 +113,8 @@ def main() -> None:
                 f'recall {hit / len(relevant):.2f} (known answer: {len(relevant)} templates)')
 
     print(f'  threshold selection (T = 0.9): {t_thr * 1e3:.1f} ms, {quality(sel.features)}')
-    print(f'  permutation selection (20 surrogates, 10 Hz, q = 0.05): {t_perm:.2f} s, '
+    print(f'  permutation selection (20 surrogates, 10 Hz, q = 0.05, all 36 pairs): wall '
+          f'{t_perm:.2f} s cpu {c_perm:.2f} s, '
           f'{quality(perm.features)}')
 
 

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,12 +116,12 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
                           test_rate: float = 10.0, band: float | int | None = 0.1,
                           seed: int | np.random.Generator | None = 0,
                           backend: str = 'auto', score: str = 'weighted',
-                          pairs: str = 'all') -> Selection:
+                          pairs: str = 'all', n_jobs: int = 1) -> Selection:
     """Surrogate test with Benjamini–Hochberg FDR control (module docstring).
 
     ``demos`` are the (normalized) demonstrations that were scored, in the same order;
     ``pairs``: every pair of them (``'all'``) or the ring ``(a, a+1 mod N)`` (``'ring'``, N
-    pairs: cheaper, less powerful).
+    pairs: cheaper, less powerful); ``n_jobs`` threads align pairs in parallel.
     """
     if not 0.0 < q < 1.0:
         msg = f'FDR level q must be in (0, 1), got {q}'
@@ -153,22 +154,33 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
     else:
         pair_list = [(a, (a + 1) % n) for a in range(n)]
     B = int(n_surrogates)
-    observed = np.zeros(d)
-    null = np.zeros((d, B))
-    for a, b in pair_list:
+    # the surrogates' shifts are drawn up front, so the result does not depend on n_jobs
+    shifts_of = {pair: rng.integers(max(1, int(0.1 * series[pair[1]].shape[1])),
+                                    max(2, int(0.9 * series[pair[1]].shape[1]) + 1),
+                                    size=(d, B)) for pair in pair_list}
+
+    def one(pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        a, b = pair
         xa, xb = series[a], series[b]
         res = dtw_batch(xa, xb, band=band, backend=backend)
         r, _ = aligned_correlation(xa, xb, res)
-        observed += r / len(pair_list)
         m = xb.shape[1]
-        shifts = rng.integers(max(1, int(0.1 * m)), max(2, int(0.9 * m) + 1), size=(d, B))
-        cols = (np.arange(m)[None, None, :] - shifts[:, :, None]) % m  # roll by shift
-        surr = np.take_along_axis(np.repeat(xb[:, None, :], B, axis=1), cols, axis=2)
-        big_a = np.repeat(xa[:, None, :], B, axis=1).reshape(d * B, -1)
-        big_b = surr.reshape(d * B, m)
+        cols = (np.arange(m)[None, None, :] - shifts_of[pair][:, :, None]) % m  # roll
+        surr = np.take_along_axis(np.broadcast_to(xb[:, None, :], (d, B, m)), cols, axis=2)
+        big_a = np.ascontiguousarray(np.broadcast_to(xa[:, None, :], (d, B, xa.shape[1]))
+                                     ).reshape(d * B, -1)
+        big_b = np.ascontiguousarray(surr).reshape(d * B, m)
         res_s = dtw_batch(big_a, big_b, band=band, backend=backend)
         rs, _ = aligned_correlation(big_a, big_b, res_s)
-        null += rs.reshape(d, B) / len(pair_list)
+        return r, rs.reshape(d, B)
+
+    if n_jobs > 1 and len(pair_list) > 1:
+        with ThreadPoolExecutor(n_jobs) as pool:
+            results = list(pool.map(one, pair_list))
+    else:
+        results = [one(pair) for pair in pair_list]
+    observed = np.mean([r for r, _ in results], axis=0)
+    null = np.mean([rs for _, rs in results], axis=0)
     mu = null.mean(axis=1)
     sd = null.std(axis=1, ddof=1)
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -234,7 +246,8 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
         if name == 'threshold':
             return threshold_selection(scores, threshold=value or DEFAULT_T)
         return permutation_selection(scores, scorer.demos_, q=value or DEFAULT_Q, band=band,
-                                     n_surrogates=n_surrogates, seed=seed, backend=backend)
+                                     n_surrogates=n_surrogates, seed=seed, backend=backend,
+                                     n_jobs=n_jobs)
 
     selection = run(method, threshold)
     other = None

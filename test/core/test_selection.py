@@ -39,8 +39,11 @@ def test_permutation_selects_template_not_noise(scorer: FeatureScorer) -> None:
     # alignment alone makes noise look correlated; the surrogates go through it too
     assert s.correlation[k_noise] > 0.5 and sel.p_values[k_noise] > 0.05
     assert sel.p_values[s.feature_names.index('still')] == 1.0
-    again = permutation_selection(s, scorer.demos_, q=0.05, n_surrogates=20, seed=0)
-    np.testing.assert_array_equal(again.p_values, sel.p_values)  # seeded
+    again = permutation_selection(s, scorer.demos_, q=0.05, n_surrogates=20, seed=0, n_jobs=2)
+    np.testing.assert_array_equal(again.p_values, sel.p_values)  # seeded, thread-independent
+    ring = permutation_selection(s, scorer.demos_, q=0.05, n_surrogates=20, seed=0,
+                                 pairs='ring')
+    assert {'warped', 'offset'} <= set(ring.features) and 'noise' not in ring
 
 
 def test_benjamini_hochberg_known_case() -> None:
