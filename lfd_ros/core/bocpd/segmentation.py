@@ -72,7 +72,7 @@ class SegmenterConfig:
     sensory: bool = True
     sensory_only: tuple[str, ...] = ('/gripper_opening', '/grip_force')
     snap_s: float = 0.3
-    min_segment_s: float = 0.3
+    min_segment_s: float = 0.5
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
