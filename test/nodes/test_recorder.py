@@ -64,10 +64,16 @@ class Client:
     def stop(self, **fields: Any) -> Any:
         return self.call(self.stop_cli, self.StopRecording.Request(**fields))
 
-    def burst(self, n: int = N_BURST, rate: float = 1000.0) -> None:
-        """Publish ``n`` JointState messages at ``rate`` Hz (paced by a monotonic clock)."""
+    def burst(self, n: int = N_BURST, rate: float = 1000.0, *,
+              at: tuple[int, Callable[[], object]] | None = None) -> None:
+        """Publish ``n`` JointState messages at ``rate`` Hz (paced by a monotonic clock).
+
+        ``at = (k, action)`` runs ``action`` just before message ``k`` is published.
+        """
         t0 = time.monotonic()
         for k in range(n):
+            if at is not None and k == at[0]:
+                at[1]()
             while time.monotonic() < t0 + k / rate:
                 pass
             self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(k * 1_000_000,
@@ -208,3 +214,22 @@ def test_sigkill_loses_at_most_a_second_and_repairs(start_node: Callable[..., An
     assert meta['demo_id'] == 'k1' and meta['notes'] == 'to be killed'
     assert meta['recording']['repaired'] is True
     assert not repair_bag(bag).repaired  # now readable: nothing to do
+
+
+def test_sigkill_mid_stream_loses_at_most_a_second(start_node: Callable[..., Any],
+                                                   client: Client, tmp_path: Path) -> None:
+    """Killed while data flows: what was received over 1 s before the kill is in the bag."""
+    rec = start_recorder(start_node, tmp_path)  # default flush period (0.5 s)
+    client.ready()
+    res = client.start('stick', demo_id='k2')
+    assert res.success, res.message
+    kill_at = 2500
+    client.burst(3000, at=(kill_at, lambda: rec.proc.kill()))
+    rec.stop(signal.SIGKILL)
+    bag = Path(res.bag_path)
+    report = repair_bag(bag)
+    got = joint_positions(bag)
+    assert got == [float(k) for k in range(len(got))]  # a prefix, in order, no holes
+    # 1 s at 1 kHz may be lost, plus a little for the messages still in flight at the kill
+    assert len(got) >= kill_at - 1000 - 100, (len(got), report.truncated)
+    assert len(got) <= kill_at
