@@ -253,5 +253,10 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
     other = None
     if both:
         other = run([m for m in SELECTIONS if m != method][0], None)
+    warnings = list(scores.warnings)
+    if (method == 'permutation' or both) and len(demos) < 5:
+        warnings.append(f'the permutation selection has little power with {len(demos)} '
+                        'demonstrations (5 or more advised): features with few long events, '
+                        'like the gripper, may be missed')
     return TaskScoring(scores=scores, selection=selection, other=other,
-                       warnings=scores.warnings)
+                       warnings=tuple(warnings))
