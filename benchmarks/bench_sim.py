@@ -78,7 +78,8 @@ def main() -> int:
     print(f'  bare mujoco mj_step (reference): RTF {bare[0]:6.2f} wall, {bare[1]:6.2f} CPU')
     print(f'  SimWorld (PD + gravity comp.):   RTF {ctl[0]:6.2f} wall, {ctl[1]:6.2f} CPU  '
           f'({ctl[1] / bare[1]:.2f} x reference, CPU)')
-    print(f'  sim_bridge unpaced, {args.rate:3.0f} Hz pub:  RTF {bridge[0]:6.2f} wall, {bridge[1]:6.2f} CPU  '
+    print(f'  sim_bridge unpaced, {args.rate:3.0f} Hz pub:  RTF {bridge[0]:6.2f} wall, '
+          f'{bridge[1]:6.2f} CPU  '
           f'({bridge[1] / bare[1]:.2f} x reference, CPU; target >= 3 wall: '
           f'{"met" if bridge[0] >= 3 else "NOT met"})')
     return 0

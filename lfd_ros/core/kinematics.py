@@ -126,8 +126,8 @@ class Kinematics:
         """Build from an MJCF file path or an MJCF XML string.
 
         ``base_pose`` ``[x, y, z, qw, qx, qy, qz]`` is the base body's world pose (default: the
-        origin): a free joint is locked there; a fixed base is moved there. ``velocity_limit`` replaces missing joint
-        speed limits (default :data:`DEFAULT_VELOCITY_LIMIT`).
+        origin): a free joint is locked there; a fixed base is moved there. ``velocity_limit``
+        replaces missing joint speed limits (default :data:`DEFAULT_VELOCITY_LIMIT`).
         """
         text = str(path_or_xml)
         if text.lstrip().startswith('<'):

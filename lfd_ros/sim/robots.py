@@ -78,8 +78,9 @@ class ExtraSite:
 class RobotConfig:
     """Everything the simulation needs to know about a robot beyond its MJCF.
 
-    ``arms`` maps a hand (``right``/``left``) to its arm joints (shoulder to wrist), ``gripper_joint``
-    to its gripper joint, ``ee_site`` to the site the hand is steered by (between the fingers).
+    ``arms`` maps a hand (``right``/``left``) to its arm joints (shoulder to wrist),
+    ``gripper_joint`` to its gripper joint, ``ee_site`` to the site the hand is steered by
+    (between the fingers).
     ``gains`` maps each joint to ``(kp, kd)``; ``home`` holds initial joint positions.
     """
 
@@ -119,7 +120,7 @@ class RobotConfig:
         raise RobotConfigError(msg)
 
     def with_gains_from_model(self, joint_names: list[str]) -> RobotConfig:
-        """Resolve a ``gains.file`` (one ``kp kd`` row per joint, model order) against the model."""
+        """Resolve a ``gains.file`` (one ``kp kd`` row per joint, model order) on the model."""
         if self.gains_file is None:
             return self
         rows = _read_gains_file(self.gains_file)

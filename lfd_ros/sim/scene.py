@@ -1,10 +1,10 @@
-"""The stick-grasp scene composed in code around any robot MJCF (MjSpec): table, stick, place target.
+"""The stick-grasp scene, composed in code around any robot MJCF (MjSpec): table, stick, goal.
 
 The robot file is read as it is (JVRC1 is never copied or edited on disk); the base is welded to
 the world (its free joint removed, the base body placed at the config's pose) or left floating,
 extra sites from the robot config are added, and the scene is attached: a floor, a static table,
-an upright box-section stick on a free joint with friction tuned for a physical two-finger grasp, and a
-mocap place target (visual only) that a reset can move without recompiling.
+an upright box-section stick on a free joint with friction tuned for a physical two-finger grasp,
+and a mocap place target (visual only) that a reset can move without recompiling.
 """
 
 from __future__ import annotations
@@ -132,7 +132,8 @@ def robot_spec(robot: RobotConfig) -> mujoco.MjSpec:
     for site in robot.extra_sites:
         body = spec.body(site.body)
         if body is None:
-            msg = f'robot {robot.name!r}: extra site {site.name!r} names unknown body {site.body!r}'
+            msg = (f'robot {robot.name!r}: extra site {site.name!r} names unknown body '
+                   f'{site.body!r}')
             raise SceneError(msg)
         body.add_site(name=site.name, pos=list(site.pos), size=[0.008, 0.008, 0.008],
                       group=3)

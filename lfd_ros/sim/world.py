@@ -233,8 +233,8 @@ class SimWorld:
                 self.qd_cmd[self._act[idx]] = v
             q = d.qpos[self._act_qadr]
             qd = d.qvel[self._act_dadr]
-            tau = (self._kp * (self.q_cmd[self._act] - q) + self._kd * (self.qd_cmd[self._act] - qd)
-                   + d.qfrc_bias[self._act_dadr])
+            tau = (self._kp * (self.q_cmd[self._act] - q)
+                   + self._kd * (self.qd_cmd[self._act] - qd) + d.qfrc_bias[self._act_dadr])
             d.ctrl[self._act_ids] = np.minimum(np.maximum(tau / self._gear, self._ctrl_lo),
                                                self._ctrl_hi)
             mujoco.mj_step(ph.model, d)
@@ -313,14 +313,11 @@ class SimWorld:
         return np.concatenate([d.mocap_pos[self._goal_mocap], d.mocap_quat[self._goal_mocap]])
 
     def stick_touches_table(self) -> bool:
-        m, d = self.physics.model, self.physics.data
+        d = self.physics.data
         table = self.physics.geom_id(scene_mod.TABLE_GEOM)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if {int(c.geom1), int(c.geom2)} == {table, self._stick_geom}:
-                return True
-        del m
-        return False
+        pair = {table, self._stick_geom}
+        return any({int(d.contact[i].geom1), int(d.contact[i].geom2)} == pair
+                   for i in range(d.ncon))
 
     def describe(self) -> dict[str, Any]:
         return {'robot': self.robot.name, 'joints': len(self.joint_names),
