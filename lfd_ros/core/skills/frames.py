@@ -77,7 +77,16 @@ def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatAr
 
 
 def parameter_vector(parameters: Mapping[str, Sequence[float]]) -> FloatArray:
-    """Task parameters as a vector for regression: object x, y, yaw, goal x, y."""
+    """Task parameters as a vector for regression: object x, y, yaw, goal x, y, yaw."""
     obj = frame_pose('object', parameters)
     goal = frame_pose('goal', parameters)
-    return np.array([obj[0], obj[1], yaw(obj[3:]), goal[0], goal[1]])
+    return np.array([obj[0], obj[1], yaw(obj[3:]), goal[0], goal[1], yaw(goal[3:])])
+
+
+def frame_from_vector(frame: str, theta: ArrayLike) -> FloatArray:
+    """Planar frame pose of ``frame`` from a :func:`parameter_vector`."""
+    v = np.asarray(theta, dtype=float)
+    if frame == 'world':
+        return IDENTITY.copy()
+    k = 0 if frame == 'object' else 3
+    return np.concatenate([[v[k], v[k + 1], 0.0], yaw_quat(float(v[k + 2]))])

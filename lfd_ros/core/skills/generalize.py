@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 from lfd_ros.core.dmp import CartesianDMP, DMP
 from lfd_ros.core.dmp.cartesian import CartesianTrajectory
 from lfd_ros.core.skills.errors import SkillError
-from lfd_ros.core.skills.frames import compose, frame_pose, parameter_vector
+from lfd_ros.core.skills.frames import (check_pose, compose, frame_from_vector, frame_pose,
+                                       parameter_vector, relative)
 from lfd_ros.core.skills.task import Skill
 
 FloatArray = NDArray[np.float64]
@@ -51,11 +52,19 @@ def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta
     return beta[0].reshape(demo_weights.shape[1:])
 
 
-def skill_goal(skill: Skill, parameters: Mapping[str, Sequence[float]]) -> FloatArray:
-    """The skill's goal for new task parameters (its frame's pose times its relative goal)."""
+def skill_frame(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -> FloatArray:
+    """World pose of the skill's task frame (the demonstrations' mean frame without
+    parameters)."""
+    if parameters is None:
+        return frame_from_vector(skill.frame, skill.demo_parameters.mean(axis=0))
+    return frame_pose(skill.frame, parameters)
+
+
+def skill_goal(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -> FloatArray:
+    """The skill's goal (world) for task parameters: its frame's pose times its relative goal."""
     if skill.space != 'cartesian':
         return skill.goal.copy()
-    return compose(frame_pose(skill.frame, parameters), skill.goal_relative)
+    return compose(skill_frame(skill, parameters), skill.goal_relative)
 
 
 def generalized_dmp(skill: Skill, parameters: Mapping[str, Sequence[float]] | None, *,
@@ -70,12 +79,37 @@ def plan_cartesian(skill: Skill, *, start: FloatArray | None = None,
                    goal: FloatArray | None = None,
                    parameters: Mapping[str, Sequence[float]] | None = None,
                    duration: float | None = None, dt: float = 0.01) -> CartesianTrajectory:
-    """Roll the skill out for new parameters (goal from the task frame unless ``goal``)."""
+    """Roll the skill out for new parameters, in world coordinates.
+
+    The DMP runs in the skill's task frame: ``start`` and ``goal`` (world poses; defaults: the
+    demonstrated start and the frame-relative goal) are expressed in the frame, and the rolled
+    out poses are mapped back to the world.
+    """
     if skill.space != 'cartesian':
         msg = f'skill {skill.name!r} is a {skill.space} skill, not Cartesian'
         raise SkillError(msg)
+    return rollout_in_frame(skill, start=start, goal=goal, parameters=parameters,
+                            duration=duration, dt=dt)
+
+
+def rollout_in_frame(skill: Skill, *, start: FloatArray | None, goal: FloatArray | None,
+                     parameters: Mapping[str, Sequence[float]] | None,
+                     duration: float | None, dt: float, t_end: float | None = None
+                     ) -> CartesianTrajectory:
+    frame = skill_frame(skill, parameters)
     dmp = generalized_dmp(skill, parameters)
-    if goal is None and parameters is not None:
-        goal = skill_goal(skill, parameters)
     assert isinstance(dmp, CartesianDMP)
-    return dmp.rollout(start, goal, duration=duration, dt=dt)
+    s_rel = None if start is None else relative(frame, check_pose('start', start))
+    g_rel = skill.goal_relative if goal is None else relative(frame, check_pose('goal', goal))
+    tr = dmp.rollout(s_rel, g_rel, duration=duration, dt=dt, t_end=t_end)
+    return to_world(frame, tr)
+
+
+def to_world(frame: FloatArray, tr: CartesianTrajectory) -> CartesianTrajectory:
+    from dataclasses import replace
+
+    from lfd_ros.core.skills.frames import rotate
+    poses = compose(frame, tr.poses)
+    return replace(tr, position=poses[:, :3], orientation=poses[:, 3:],
+                   velocity=rotate(frame[3:], tr.velocity),
+                   angular_velocity=rotate(frame[3:], tr.angular_velocity))

@@ -4,7 +4,9 @@ Each agreed segment gives one Cartesian skill of the grasping hand (position + o
 quaternion features) fitted over every demonstration (Eqs. (6)-(7) of [1]_ over all samples),
 plus one fit per demonstration for the regression of weights on task parameters. The skill's
 task frame is the one (world, object, goal) in which the segment's end pose varies least across
-demonstrations: the grasp follows the object, the place follows the goal. The gripper is a skill
+demonstrations: the grasp follows the object, the place follows the goal. The skill is learned
+in its task frame (each demonstration's poses expressed in that demonstration's frame), so the
+whole motion, not only its goal, turns and moves with the frame. The gripper is a skill
 channel: its command (0 open .. 1 closed) at the start and the end of each segment.
 
 References
@@ -101,9 +103,10 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             ys.append(poses[j][a:b])
             grip0.append(grips[j][a])
             grip1.append(grips[j][b - 1])
+        frame, goal_rel = choose_frame([y[-1] for y in ys], [d.parameters for d in demos])
+        ys = [relative(frame_pose(frame, d.parameters), y) for d, y in zip(demos, ys)]
         dmp = CartesianDMP(n_basis).fit(ts, ys)
         demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_ for t, y in zip(ts, ys)])
-        frame, goal_rel = choose_frame([y[-1] for y in ys], [d.parameters for d in demos])
         label = (phase_names[s] if phase_names is not None and len(phase_names) == n_seg
                  else f'segment_{s}')
         skills.append(Skill(

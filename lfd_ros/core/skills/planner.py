@@ -20,8 +20,9 @@ from numpy.typing import NDArray
 
 from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
 from lfd_ros.core.skills.errors import SkillError
-from lfd_ros.core.skills.frames import check_pose
-from lfd_ros.core.skills.generalize import generalized_dmp, skill_goal
+from lfd_ros.core.skills.frames import check_pose, relative
+from lfd_ros.core.skills.generalize import (generalized_dmp, rollout_in_frame, skill_frame,
+                                            skill_goal, to_world)
 from lfd_ros.core.skills.joint_plan import JointPlan, cartesian_to_joint
 from lfd_ros.core.skills.task import Skill, Task
 
@@ -87,13 +88,11 @@ class TaskPlanner:
         if not np.isfinite(tau):
             msg = f'duration must be finite, got {duration}'
             raise SkillError(msg)
-        g = check_pose('goal', goal) if goal is not None else (
-            skill_goal(skill, parameters) if parameters is not None else skill.goal)
+        g = check_pose('goal', goal) if goal is not None else skill_goal(skill, parameters)
         pos, quat = self.kin.fk(q0, self.hand)
         start = np.concatenate([pos, quat])
-        dmp = generalized_dmp(skill, parameters)
-        assert isinstance(dmp, CartesianDMP)
-        tr = dmp.rollout(start, g, duration=tau, dt=step, t_end=tau + self.settle)
+        tr = rollout_in_frame(skill, start=start, goal=g, parameters=parameters,
+                              duration=tau, dt=step, t_end=tau + self.settle)
         return self._finish(skill, tr.t, tr.poses, q0, tau, g, max_samples, parameters)
 
     def _finish(self, skill: Skill, t: FloatArray, poses: FloatArray, q0: FloatArray,
@@ -138,15 +137,18 @@ class TaskPlanner:
         """
         skill = plan.skill
         new_goal = skill_goal(skill, parameters)
+        frame = skill_frame(skill, plan.parameters)     # the running plan's frame
         dmp = generalized_dmp(skill, plan.parameters)
         assert isinstance(dmp, CartesianDMP)
         q0 = self.check_q(q_start)
         factor = plan.joints.retime_factor
         tau = plan.duration / factor
         ts = t_switch / factor
-        tr = dmp.rollout(plan.poses[0], plan.goal, duration=tau, dt=self.dt,
-                         t_end=max(tau, ts) + self.settle,
-                         goal_changes=[(ts, new_goal)], goal_switching=self.goal_switching)
+        tr = to_world(frame, dmp.rollout(
+            relative(frame, plan.poses[0]), relative(frame, plan.goal), duration=tau,
+            dt=self.dt, t_end=max(tau, ts) + self.settle,
+            goal_changes=[(ts, relative(frame, new_goal))],
+            goal_switching=self.goal_switching))
         k = int(np.searchsorted(tr.t, ts - 1e-9))
         q_seed = q0.copy()
         idx = self.kin.joint_indices(self.joints)

@@ -21,8 +21,8 @@ class Skill:
     ``weights`` (n_basis, k) are fitted over all demonstrations; ``demo_weights``
     (n_demos, n_basis, k) one demonstration each, with ``demo_parameters`` (n_demos, p) their
     task-parameter vectors, for the locally weighted regression of the weights.
-    ``goal_relative`` / ``start`` are poses (Cartesian) or joint vectors; a Cartesian skill's
-    goal is ``goal_relative`` expressed in its task ``frame``.
+    ``start`` / ``goal`` (mean demonstrated) and ``goal_relative`` are poses in the skill's task
+    ``frame`` (Cartesian skills are learned in it) or joint vectors (joint skills).
     """
 
     name: str
