@@ -442,13 +442,8 @@ class MainJob:
                 continue
             ref = np.column_stack([demo.column(c) for c in cols])
             self.reproductions[demo.name] = np.column_stack([t - t[0], xyz])
-            # compare on normalized time (the plan runs at the demonstrations' mean speed)
-            u = np.linspace(0.0, 1.0, 200)
-            plan = np.column_stack([np.interp(u, (t - t[0]) / max(t[-1] - t[0], 1e-9), xyz[:, k])
-                                    for k in range(3)])
-            dem = np.column_stack([np.interp(u, demo.t / max(demo.t[-1], 1e-9), ref[:, k])
-                                   for k in range(3)])
-            err = float(np.mean(np.linalg.norm(plan - dem, axis=1)))
+            # path error, independent of timing (the demonstrations hesitate, the plan does not)
+            err = path_distance(xyz, ref)
             span = float(np.max(np.ptp(ref, axis=0))) or 1.0
             errors.append(err)
             pct.append(100.0 * err / span)
@@ -533,6 +528,13 @@ class MainJob:
         out = monitor.result(self._state['object'], self._state['contact'])
         return {**out.as_dict(), 'object_path': np.array(self._state['object_path'])[::10]
                 .tolist()}
+
+
+def path_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric mean closest-point distance between two 3-D paths (m)."""
+    from scipy.spatial import cKDTree
+
+    return 0.5 * float(np.mean(cKDTree(b).query(a)[0]) + np.mean(cKDTree(a).query(b)[0]))
 
 
 def rate(values: list[bool]) -> float:

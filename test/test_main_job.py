@@ -1,0 +1,52 @@
+"""The main job end to end at a reduced scale: 3 demonstrations, 2 executions, the report.
+
+Runs ``lfd demo`` as a user would (its own process, real nodes over DDS, real MuJoCo), then checks
+that the learned task succeeds in the simulation and that the report's page, images and metrics
+exist and are non-empty.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_main_job_reduced(tmp_path: Path) -> None:
+    out = tmp_path / 'out'
+    proc = subprocess.run(
+        [sys.executable, '-m', 'lfd_ros.cli', 'demo', '--count', '3', '--inside', '2',
+         '--outside', '1', '--out', str(out), '--seed', '7'],
+        cwd=ROOT, env=dict(os.environ), capture_output=True, text=True, timeout=1500)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-4000:]
+
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    demos = metrics['demonstrations']
+    assert len(demos) == 3 and all(d['success'] for d in demos), demos
+    assert len(metrics['learning']['skills']) >= 2
+    runs = metrics['execution']['runs']
+    inside = [r for r in runs if r['kind'] == 'inside']
+    assert len(inside) == 2 and len(runs) == 3
+    # the learned task succeeds in the simulation, by the demonstrator's criterion
+    assert sum(r['success'] for r in inside) >= 1, inside
+    assert metrics['features']['selected']
+    assert len(metrics['segmentation']['offline']) == 3
+    assert set(metrics['stage_seconds']) >= {'graph', 'demonstrations', 'features',
+                                              'segmentation', 'learning', 'execution', 'report'}
+
+    page = (out / 'report' / 'index.html').read_text()
+    images = re.findall(r'<img src="([^"]+)"', page)
+    assert len(images) >= 5, images
+    for rel in images:
+        assert (out / 'report' / rel).stat().st_size > 1000, rel
+    for title in ('Demonstrations', 'Feature ranking', 'Segmentation against the ground truth',
+                  'Learned skills', 'Generalization to new stick and goal poses',
+                  'Time per stage'):
+        assert f'<h2>{title}</h2>' in page
+    assert 'success inside the demonstrated range' in log
