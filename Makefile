@@ -3,13 +3,19 @@ PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   := .venv
 RUN    := . ./lfd_env.sh &&
 
-.PHONY: setup test bench clean
+.PHONY: setup test demo bench clean
+ROBOT  ?= default
+DEMO_ARGS ?=
 
 setup:
 	@$(PYTHON) scripts/setup_env.py
 
 test: setup
 	@$(RUN) python -m pytest -q test
+
+demo: setup
+	@$(RUN) lfd demo --fresh --out out --robot $(ROBOT) \
+	  $(if $(JVRC1_DIR),--jvrc1-dir $(JVRC1_DIR)) $(DEMO_ARGS)
 
 bench: setup
 	@$(RUN) for b in benchmarks/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
