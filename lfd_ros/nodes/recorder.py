@@ -184,7 +184,11 @@ class RecorderNode(Node):
                        response: StartRecording.Response) -> StartRecording.Response:
         response.success = False
         if self.writer.active:
-            response.message = f'already recording {self.writer.path}; stop it first'
+            if self.writer.error:
+                response.message = (f'the recording to {self.writer.path} stopped on an error '
+                                    f'({self.writer.error}); call stop first')
+            else:
+                response.message = f'already recording {self.writer.path}; stop it first'
             return response
         try:
             check_name(request.task, 'task name')

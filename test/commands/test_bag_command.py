@@ -15,9 +15,28 @@ from lfd_ros.io.recording import RecordingWriter
 JS = 'sensor_msgs/msg/JointState'
 
 
-def lfd(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-m', 'lfd_ros.cli', *args], capture_output=True,
-                          text=True, timeout=60)
+class Result:
+    def __init__(self, returncode: int, stdout: str, stderr: str) -> None:
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def lfd(*args: str) -> Result:
+    """``lfd ARGS`` in this process (the dispatcher of the console script)."""
+    import contextlib
+    import io
+
+    from lfd_ros.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    return Result(code, out.getvalue(), err.getvalue())
+
+
+def test_console_entry_point(tmp_path: Path) -> None:
+    out = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', 'bag', 'info',
+                          str(tmp_path / 'nope')], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and 'does not exist' in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
 
 
 def make_bag(root: Path) -> Path:
