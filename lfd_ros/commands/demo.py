@@ -8,6 +8,7 @@ stick and goal poses, and writes ``OUT/report/index.html`` and ``OUT/report/metr
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 from pathlib import Path
 
@@ -44,10 +45,11 @@ def run(args: argparse.Namespace) -> int:
     if args.count < 2:
         raise CommandError(f'--count must be at least 2 (scoring compares demonstrations), '
                            f'got {args.count}')
+    # the main job is a simulation on this machine: keep its DDS traffic here unless told otherwise
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if args.fresh and args.out.exists():
         shutil.rmtree(args.out)
     if args.robot == 'jvrc1' and not args.jvrc1_dir:
-        import os
         args.jvrc1_dir = os.environ.get('JVRC1_DIR', '')
     config = JobConfig(out=args.out, robot=args.robot, jvrc1_dir=args.jvrc1_dir,
                        count=args.count, inside=args.inside, outside=args.outside,
