@@ -596,9 +596,7 @@ class Normalizer:
             msg = 'no demonstrations to normalize'
             raise FeatureError(msg)
         names = demos[0].feature_names
-        for d in demos[1:]:
-            if d.feature_names != names:
-                d = d.select(names)  # raises naming a missing feature
+        # select() raises naming a feature a demonstration lacks
         stacked = [d.select(names).features if d.feature_names != names else d.features
                    for d in demos]
         lo = np.min([x.min(axis=0) if len(x) else np.full(len(names), np.inf)
