@@ -179,6 +179,11 @@ def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[n
     req.window = req.window[:-1]
     reply = call(node, clients['recognize'], req)
     assert not reply.success and 'not a multiple' in reply.message
+    reply = call(node, clients['recognize'], RecognizeTask.Request(bag_path='synthetic/demo_1'))
+    assert reply.success, reply.message
+    assert reply.candidates[0] == 'synth'       # a bag of the task it was learned from
+    reply = call(node, clients['recognize'], RecognizeTask.Request(bag_path='/etc/passwd'))
+    assert not reply.success and 'bag roots' in reply.message
     assert proc.alive()
 
 
@@ -226,6 +231,32 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     assert feedback[-1].progress > 0.9 and all(0 < f.phase <= 1 for f in feedback)
     gripper = [tr.points[-1].positions[-1] for tr in received[:4]]
     assert received[0].joint_names[-1] == 'R_GRIPPER' and gripper[1] > gripper[0]
+
+    # goal switching: the object pose topic moves during the first (object-frame) skill
+    from geometry_msgs.msg import PoseStamped
+    pub = node.create_publisher(PoseStamped, topics.OBJECT_POSE, 10)
+    moved = PoseStamped()
+    moved.pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
+    wait_for(lambda: pub.get_subscription_count() > 0, 10, step=spin, what='a subscriber')
+    for _ in range(3):
+        pub.publish(moved)
+        spin()
+    received.clear()
+    switch = ExecuteTask.Goal(task='stick_grasp', duration_scale=1.0,
+                              use_current_object_pose=True)
+    switch.parameters.goal_pose = planar_pose(p[0] + 0.13, p[1] + 0.17)
+    future = client.send_goal_async(switch)
+    wait_for(future.done, 30, step=spin, what='goal acceptance')
+    wait_for(lambda: len(received) >= 1, 30, step=spin, what='the first trajectory')
+    moved.pose = planar_pose(p[0] + 0.11, p[1] + 0.05)
+    for _ in range(5):
+        pub.publish(moved)
+        spin()
+    res = future.result().get_result_async()
+    wait_for(res.done, 90, step=spin, what='the result')
+    assert res.result().result.success, res.result().result.message
+    assert 'goal switched in stick_grasp/00_approach' in proc.output()
+    assert len(received) >= 5                            # the re-planned rest was sent
 
     received.clear()
     feedback = []
