@@ -134,6 +134,7 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=123)
     parser.add_argument('--basis', type=int, default=30)
     parser.add_argument('--bags', type=Path, default=None, help='learn from these bags instead')
+    parser.add_argument('--segmentation', default='phases', help="'phases' or 'bocpd'")
     args = parser.parse_args()
 
     world = SimWorld('default')
@@ -152,8 +153,8 @@ def main() -> None:
                   f'{outcome.message}')
         print(f'recorded 9 demonstrations in {time.perf_counter() - t0:.1f} s')
     t1 = time.perf_counter()
-    task = learn_task(demos, n_basis=args.basis, hand=hand)
-    print(f'learned {len(task.skills)} skills in {time.perf_counter() - t1:.2f} s: ' +
+    task = learn_task(demos, n_basis=args.basis, hand=hand, segmentation=args.segmentation)
+    print(f'learned {len(task.skills)} skills ({args.segmentation} segmentation) in {time.perf_counter() - t1:.2f} s: ' +
           ', '.join(f'{s.name.split("/")[1]}[{s.frame}]' for s in task.skills))
     planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
     ranges = ConfigRanges()

@@ -55,17 +55,48 @@ def gripper_command(demos: Sequence[Demonstration], hand: str) -> list[np.ndarra
     return [np.clip((hi - c) / span, 0.0, 1.0) for c in cols]
 
 
+def phase_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
+                       ) -> list[list[int]]:
+    """The ground-truth phase changes of each demonstration."""
+    if any(d.phases is None for d in demos):
+        msg = 'no changepoints given and the demonstrations have no ground-truth phases ' \
+              "(use segmentation='bocpd')"
+        raise SkillError(msg)
+    return [d.phase_boundaries() for d in demos]
+
+
+def bocpd_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
+                       ) -> list[list[int]]:
+    """Changepoints found by the segmenter (lfd_ros.core.bocpd, MAP segmentation with sensory
+    filtering) on the selected features plus the gripper channel."""
+    from lfd_ros.core.bocpd.segmentation import segment_demonstration
+    out = []
+    for d in demos:
+        names = [f for f in features if d.has(f)]
+        names += [f for f in d.feature_names if f.endswith('gripper_opening') and
+                  f not in names]
+        out.append(list(segment_demonstration(d, features=names).changepoints))
+    return out
+
+
+SEGMENTATIONS = {'phases': phase_changepoints, 'bocpd': bocpd_changepoints}
+
+
 def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                changepoints: Sequence[Sequence[int]] | None = None,
                features: Sequence[str] = (), hand: str = 'right', n_basis: int = 30,
                n_segments: int | None = None, phase_names: Sequence[str] | None = None,
-               min_samples: int = 10) -> Task:
+               min_samples: int = 10, segmentation: str = 'phases') -> Task:
     """Learn a task from demonstrations and their changepoints.
 
-    Without ``changepoints`` the ground-truth phases of the demonstrations are used. Segments
-    are matched with :func:`~lfd_ros.core.skills.segments.match_segments` (DTW over
-    ``features``, default the hand pose).
+    Without ``changepoints`` they come from ``segmentation`` (a key of :data:`SEGMENTATIONS`:
+    the ground-truth ``'phases'``, or the ``'bocpd'`` segmenter). Segments are matched with
+    :func:`~lfd_ros.core.skills.segments.match_segments` (DTW over ``features``, default the
+    hand position).
     """
+    if segmentation not in SEGMENTATIONS:
+        msg = f'unknown segmentation {segmentation!r}; valid: {sorted(SEGMENTATIONS)}'
+        raise ValueError(msg)
     if not demos:
         msg = 'no demonstrations given'
         raise SkillError(msg)
@@ -76,14 +107,11 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             if key not in d.parameters:
                 msg = f'demonstration {d.name!r} has no {key!r} in its parameters'
                 raise SkillError(msg)
-    if changepoints is None:
-        if any(d.phases is None for d in demos):
-            msg = 'no changepoints given and the demonstrations have no ground-truth phases'
-            raise SkillError(msg)
-        changepoints = [d.phase_boundaries() for d in demos]
-        if phase_names is None:
-            phase_names = list(demos[0].phase_names)
     feats = list(features) or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    if changepoints is None:
+        changepoints = SEGMENTATIONS[segmentation](demos, feats)
+        if phase_names is None and segmentation == 'phases':
+            phase_names = list(demos[0].phase_names)
     arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
     bounds = match_segments(arrays, changepoints, n_segments=n_segments)
     n_seg = len(bounds[0]) + 1
