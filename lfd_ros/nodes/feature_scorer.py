@@ -7,7 +7,7 @@ relative to (or inside) one of the ``bag_roots`` parameter's folders — a path 
 ``/lfd/feature_selection`` with transient-local durability, so a segmenter started later gets it.
 
 Parameters: ``bag_roots`` (['bags']), ``method`` ('threshold' or 'permutation'), ``threshold``
-(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (1), ``n_surrogates``
+(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (2 threads), ``n_surrogates``
 (20), ``seed`` (0), ``task_folder`` ('': score this folder at start-up).
 """
 
@@ -88,7 +88,7 @@ class FeatureScorerNode(Node):
         self.declare_parameter('threshold', 0.0)
         self.declare_parameter('band', 0.1)
         self.declare_parameter('rate', 100.0)
-        self.declare_parameter('n_jobs', 1)
+        self.declare_parameter('n_jobs', 2)
         self.declare_parameter('n_surrogates', 20)
         self.declare_parameter('seed', 0)
         self.declare_parameter('task_folder', '')
