@@ -7,8 +7,8 @@ relative to (or inside) one of the ``bag_roots`` parameter's folders — a path 
 ``/lfd/feature_selection`` with transient-local durability, so a segmenter started later gets it.
 
 Parameters: ``bag_roots`` (['bags']), ``method`` ('threshold' or 'permutation'), ``threshold``
-(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (2 threads), ``n_surrogates``
-(20), ``seed`` (0), ``task_folder`` ('': score this folder at start-up).
+(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (2 threads),
+``n_surrogates`` (20), ``seed`` (0), ``task_folder`` ('': score this folder at start-up).
 """
 
 from __future__ import annotations
