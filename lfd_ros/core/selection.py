@@ -10,13 +10,14 @@ feature whose score reaches :math:`T` times the best,
 ``permutation`` — beyond the paper (its future work asks for a selection without a hand-set
 threshold): a surrogate test of each feature's across-trial similarity. The statistic is the mean
 aligned correlation :math:`C_f` over the pairs of demonstrations (all of them, or the ring
-:math:`(a, a+1 \bmod N)`), at a reduced rate (``test_rate``, block means). Surrogates
-circularly shift feature :math:`f` of the second demonstration of each pair by a random lag
-in :math:`[0.1\,n, 0.9\,n]` — which keeps its amplitude distribution and autocorrelation but
-breaks its timing — and go through *the same* DTW alignment, so the null includes what
-alignment alone adds to a correlation [2]_. From :math:`B` surrogate statistics with mean
-:math:`\mu_f` and standard deviation :math:`\sigma_f`, the one-sided p-value is the tail of the normal predictive distribution (Student's t with
-:math:`B-1` degrees of freedom, a mean of :math:`N` correlations being close to normal),
+:math:`(a, a+1 \bmod N)`), at a reduced rate (``test_rate``, block means). Surrogates circularly
+shift feature :math:`f` of the second demonstration of each pair by a random lag in
+:math:`[0.1\,n, 0.9\,n]` — which keeps its amplitude distribution and autocorrelation but
+breaks its timing — and go through *the same* DTW alignment, so the null includes what alignment alone adds to a
+correlation [2]_. From :math:`B` surrogate statistics with mean :math:`\mu_f` and standard
+deviation :math:`\sigma_f`, the one-sided p-value is the tail of the normal predictive distribution
+(Student's t with :math:`B-1` degrees of freedom, a mean of :math:`N` correlations being close to
+normal),
 
 .. math:: p_f = 1 - F_{t, B-1}\!\left(\frac{C_f - \mu_f}{\sigma_f\sqrt{1 + 1/B}}\right),
 
