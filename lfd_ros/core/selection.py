@@ -13,11 +13,11 @@ aligned correlation :math:`C_f` over the pairs of demonstrations (all of them, o
 :math:`(a, a+1 \bmod N)`), at a reduced rate (``test_rate``, block means). Surrogates circularly
 shift feature :math:`f` of the second demonstration of each pair by a random lag in
 :math:`[0.1\,n, 0.9\,n]` — which keeps its amplitude distribution and autocorrelation but
-breaks its timing — and go through *the same* DTW alignment, so the null includes what alignment alone adds to a
-correlation [2]_. From :math:`B` surrogate statistics with mean :math:`\mu_f` and standard
-deviation :math:`\sigma_f`, the one-sided p-value is the tail of the normal predictive distribution
-(Student's t with :math:`B-1` degrees of freedom, a mean of :math:`N` correlations being close to
-normal),
+breaks its timing — and go through *the same* DTW alignment, so the null includes what
+alignment alone adds to a correlation [2]_. From :math:`B` surrogate statistics with mean
+:math:`\mu_f` and standard deviation :math:`\sigma_f`, the one-sided p-value is the tail of the
+normal predictive distribution (Student's t with :math:`B-1` degrees of freedom, a mean of
+:math:`N` correlations being close to normal),
 
 .. math:: p_f = 1 - F_{t, B-1}\!\left(\frac{C_f - \mu_f}{\sigma_f\sqrt{1 + 1/B}}\right),
 
