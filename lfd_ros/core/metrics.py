@@ -98,7 +98,7 @@ def f_measure_pr(annotations: Mapping[object, Iterable[int]], predictions: Itera
 
 
 def partition_from_cps(locations: Iterable[int], n_obs: int) -> list[tuple[int, int]]:
-    """Segments ``[start, end)`` of ``range(n_obs)`` cut at ``locations`` (0 and repeats ignored)."""
+    """Segments ``[start, end)`` of ``range(n_obs)`` cut at ``locations`` (0, repeats ignored)."""
     cps = sorted({int(c) for c in locations})
     if cps and cps[0] < 0:
         msg = f'changepoint indices must be >= 0, got {cps[0]}'

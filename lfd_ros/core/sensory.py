@@ -48,14 +48,15 @@ def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
                    closed_above: bool = False) -> list[SensoryEvent]:
     r"""Gripper events from an opening (or closure) series, normalized to its own range.
 
-    With the closure :math:`c \in [0, 1]` (1 closed), the gripper is *open* below ``low``,
-    *closed* above ``high``, moving in between; it leaves a state only past the threshold by
-    ``hysteresis`` (no chatter from sensor noise). Each event index is then refined to where the
-    movement really starts or ends: back to the last sample within ``refine`` of the state it
-    left, forward to the first sample within ``refine`` of the state it reached. Events: ``gripper_close`` when it leaves open
-    (starts closing), ``gripper_closed`` when it becomes closed, ``gripper_open`` when it leaves
-    closed (starts opening), ``gripper_opened`` when it is open again. An opening series (the
-    default, ``closed_above=False``) is flipped; the range is that of the 1st-99th percentiles. NaN samples keep the last state; a series that
+    With the closure :math:`c \in [0, 1]` (1 closed; the range is that of the 1st-99th
+    percentiles; an opening series, the default ``closed_above=False``, is flipped), the gripper
+    is *open* below ``low``, *closed* above ``high``, moving in between; it leaves a state only
+    past the threshold by ``hysteresis`` (no chatter from sensor noise). Events:
+    ``gripper_close`` when it leaves open (starts closing), ``gripper_closed`` when it becomes
+    closed, ``gripper_open`` when it leaves closed (starts opening), ``gripper_opened`` when it
+    is open again. Each index is then refined to where the movement really starts or ends: back
+    to the last sample within ``refine`` of the state it left, forward to the first sample
+    within ``refine`` of the state it reached. NaN samples keep the last state; a series that
     never moves gives no event.
     """
     a = _series(opening, 'gripper series')

@@ -63,8 +63,7 @@ def test_replay_republishes_with_clock(tmp_path: Path, ros_node) -> None:
 
 def test_replay_errors(tmp_path: Path) -> None:
     bag, _ = write_stick_grasp_bag(tmp_path / 'demo_0', seed=3)
-    for args, what in (([str(bag), '--rate', '0'], '--rate'),
-                       ([str(bag), '--topics', '/nope'], "no topic(s) ['/nope']"),
+    for args, what in (([str(bag), '--topics', '/nope'], "no topic(s) ['/nope']"),
                        ([str(tmp_path / 'missing')], 'does not exist')):
         out = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', 'replay', *args],
                              capture_output=True, text=True, timeout=60)

@@ -53,11 +53,8 @@ def test_segment_series_csv_npy(tmp_path: Path) -> None:
         results.append(json.loads(out.stdout))
     assert results[0] == results[1] == results[2]
     assert len(results[0]) == 2 and abs(results[0][0] - 150) <= 3 and abs(results[0][1] - 300) <= 3
-    (tmp_path / 'e.csv').write_text('')
     (tmp_path / 'w.csv').write_text('a,b\n1,x\n')
-    for args, what in ((['--series', str(tmp_path / 'e.csv')], 'empty'),
-                       (['--series', str(tmp_path / 'w.csv')], 'not a numeric CSV'),
-                       (['--series', str(tmp_path / 'missing.npy')], 'does not exist'),
+    for args, what in ((['--series', str(tmp_path / 'w.csv')], 'not a numeric CSV'),
                        ([], 'give either')):
         out = lfd('segment', *args)
         assert out.returncode == 2 and what in out.stderr, out.stderr

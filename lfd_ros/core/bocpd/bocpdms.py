@@ -20,7 +20,6 @@ References
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -96,4 +95,4 @@ class BOCPDMS(_RunLengthDetector):
         return list(self._require().names)
 
 
-__all__ = ['BOCPDMS', 'ar_universe', 'math']
+__all__ = ['BOCPDMS', 'ar_universe']

@@ -264,6 +264,3 @@ class BOCPD(_RunLengthDetector):
             mdl.empirical_prior(data)
         return [mdl], [model_label(mdl)], np.zeros(1)
 
-
-def log_uniform(k: int) -> np.ndarray:
-    return np.full(k, -math.log(k))

@@ -34,7 +34,8 @@ hypothesis, a changepoint at :math:`s` is reported once :math:`t - s \ge` ``min_
 :math:`s` is more than ``2 min_delay`` samples after the last one reported (the MAP start
 wavering by a sample or two is the same change). Pruning removes hypotheses whose posterior
 falls below ``threshold`` (unless younger than ``grace`` samples: a young run's posterior is
-still volatile, and the MAP path may need it later), runs longer than ``max_run_length``, and all but the
+still volatile, and the MAP path may need it later), runs longer than ``max_run_length``,
+and all but the
 ``max_hypotheses`` most probable, every ``prune_every`` samples (the bounds hold within
 ``prune_every`` hypotheses); the MAP and the Viterbi-best hypotheses are never pruned.
 

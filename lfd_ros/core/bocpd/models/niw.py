@@ -1,6 +1,7 @@
 r"""Multivariate Gaussian with full covariance and a Normal-Inverse-Wishart prior.
 
-Prior :math:`\Sigma \sim IW(\Psi_0, \nu_0)`, :math:`\mu \mid \Sigma \sim N(\mu_0, \Sigma/\kappa_0)`.
+Prior :math:`\Sigma \sim IW(\Psi_0, \nu_0)`,
+:math:`\mu \mid \Sigma \sim N(\mu_0, \Sigma/\kappa_0)`.
 After :math:`n` samples (Eqs. (250)-(254) of [1]_, written recursively)
 
 .. math::

@@ -107,7 +107,7 @@ class BayesianVAR(ObservationModel):
         return f'ar({self.lags})' if self.lags else 'mean'
 
     def empirical_prior(self, data: np.ndarray) -> None:
-        r""":math:`b_0 = a_0 \cdot` the variance of the samples' first differences (noise scale)."""
+        r""":math:`b_0 = a_0 \cdot` the variance of the samples' first differences (noise)."""
         data = np.asarray(data, dtype=float)
         if len(data) > 2:
             var = np.diff(data, axis=0).var(axis=0) / 2.0 if self.lags else data.var(axis=0)
