@@ -36,6 +36,10 @@ def test_segment_bag_with_ground_truth(tmp_path: Path) -> None:
     bad = lfd('segment', str(bag), '--features', 'joint/NOPE/position')
     assert bad.returncode == 2 and 'joint/NOPE/position' in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+    from lfd_ros.io.bags import write_bag
+    empty = write_bag(tmp_path / 'empty', [], metadata={'task': 'stick_grasp'})
+    out = lfd('segment', str(empty))
+    assert out.returncode == 2 and 'no feature topics' in out.stderr, out.stderr
 
 
 def test_segment_series_csv_npy(tmp_path: Path) -> None:
