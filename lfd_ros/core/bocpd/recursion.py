@@ -148,6 +148,8 @@ class RunLengthRecursion:
 
     def step(self, x: np.ndarray) -> Detection | None:
         """Absorb one finite sample; return the online detection it triggers, if any."""
+        if len(self.models) == 1 and self.t:
+            return self._step_single(x)
         t = self.t
         first = t == 0
         k = len(self.models)
@@ -200,6 +202,45 @@ class RunLengthRecursion:
             self._prune(mt, mi, vj, vi)
         if (self.map_start <= self.last_detected + 2 * self.min_delay
                 or t - self.map_start < self.min_delay):
+            return None
+        return self._detect()
+
+    def _step_single(self, x: np.ndarray) -> Detection | None:
+        """:meth:`step` for one model after the first sample (the same recursion, fewer calls)."""
+        t = self.t
+        n = self.n[0]
+        if n + 2 > self.cap[0]:
+            self._ensure(0, n + 2)
+        mdl = self.models[0]
+        lp = mdl.log_predictive(x, n + 1)
+        lv = self.lv[0]
+        grow = lp[:n]
+        grow += self.log_1mh
+        lv[:, :n] += grow
+        new = self.log_h + self.log_q[0] + lp[n]
+        lv[0, n] = new
+        lv[1, n] = self.vbest + new
+        start = self.start[0]
+        start[n] = t
+        n1 = n + 1
+        i, iv = lv[:, :n1].argmax(axis=1).tolist()
+        lj = lv[0]
+        top = lj[i]
+        ev = top + math.log(_sum(np.exp(lj[:n1] - top)))
+        self.log_evidence += ev
+        self.vbest = float(lv[1, iv])
+        self.bp_start.append(int(start[iv]))
+        self.bp_model.append(0)
+        lj[:n1] -= ev
+        mdl.update(x, n1)
+        mdl.observe(x)
+        self.n[0] = n1
+        self.t = t1 = t + 1
+        ms = self.map_start = int(start[i])
+        self.map_prob = math.exp(top - ev)
+        if t1 % self.prune_every == 0 or n1 > self.hard_cap:
+            self._prune(0, i, 0, iv)
+        if ms <= self.last_detected + 2 * self.min_delay or t - ms < self.min_delay:
             return None
         return self._detect()
 
