@@ -166,8 +166,11 @@ def test_cubic_and_quintic_reach_the_point(client: Client, vel: list[float],
     assert client.position('R_ELBOW_Y') == pytest.approx(0.6, abs=0.01)
 
 
-@pytest.mark.parametrize('bad', ['non_increasing', 'unknown_joint', 'mixed_velocities'])
-def test_invalid_trajectory_is_rejected_whole(client: Client, bad: str) -> None:
+@pytest.mark.parametrize(('bad', 'reason'), [('non_increasing', 'must increase strictly'),
+                                             ('unknown_joint', "unknown joints ['NO_SUCH_JOINT']"),
+                                             ('mixed_velocities', 'velocities must be given')])
+def test_invalid_trajectory_is_rejected_whole(bridge: NodeProcess, client: Client, bad: str,
+                                              reason: str) -> None:
     _reset(client)
     before = client.position('R_ELBOW_P')
     if bad == 'non_increasing':
@@ -179,6 +182,7 @@ def test_invalid_trajectory_is_rejected_whole(client: Client, bad: str) -> None:
         client.send(['R_ELBOW_P'], [(0.5, [-0.9], [0.0], None), (1.0, [-0.8], None, None)])
     client.wait_sim(1.2)
     assert client.position('R_ELBOW_P') == pytest.approx(before, abs=0.005)
+    assert 'trajectory rejected: ' in bridge.output() and reason in bridge.output()
 
 
 def test_new_trajectory_replaces_the_running_one(client: Client) -> None:
