@@ -41,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='real-time factor of the simulation (default 1; 0 = unpaced)')
     parser.add_argument('--jvrc1-dir', default='', help='JVRC1 model directory')
     parser.add_argument('--no-recorder', action='store_true', help='do not start a recorder')
+    parser.add_argument('--snapshots', type=Path, default=None,
+                        help='save PNG frames of the run there (10 per simulated second)')
     parser.add_argument('--timeout', type=float, default=0.0,
                         help='give up after this many seconds (default: 60 s per demo)')
     parser.add_argument('--log-dir', type=Path, default=None,
@@ -97,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
                      and importlib.util.find_spec('lfd_ros.nodes.recorder') is not None)
     try:
         procs.append(_node('lfd_ros.nodes.sim_bridge',
-                           {**common, 'real_time_factor': args.rtf, 'ready': True},
+                           {**common, 'real_time_factor': args.rtf, 'ready': True,
+                            'snapshot_dir': str(args.snapshots.resolve()) if args.snapshots
+                            else ''},
                            log_dir / 'sim_bridge.log'))
         if have_recorder:
             procs.append(_node('lfd_ros.nodes.recorder', {'bag_root': str(out.parent),
