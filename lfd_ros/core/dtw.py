@@ -64,12 +64,15 @@ class BatchDTW:
 
     ``ii[p, :lengths[p]]`` and ``jj[p, :lengths[p]]`` hold the warping path of pair ``p`` from
     the end cell back to ``(0, 0)`` (backtracking order); :meth:`path` gives it forward.
+    ``moments`` (``c`` backend, else None): per pair, the sums along the path of
+    :math:`a = x_i - x_0`, :math:`b = y_j - y_0`, :math:`a^2`, :math:`b^2`, :math:`ab`.
     """
 
     distances: np.ndarray  # (n_pairs,)
     ii: np.ndarray  # (n_pairs, max_length) int
     jj: np.ndarray
     lengths: np.ndarray  # (n_pairs,) int
+    moments: np.ndarray | None = None  # (n_pairs, 5)
 
     def path(self, p: int) -> np.ndarray:
         """Warping path of pair ``p``, ``(length, 2)`` from ``(0, 0)`` to ``(n-1, m-1)``."""
@@ -293,7 +296,7 @@ _C_SOURCE = r"""
    Returns 0, or -1 if out of memory. */
 int dtw_batch(const double *Xt, const double *Yt, int64_t d, int64_t n, int64_t m,
               int64_t lo_off, int64_t hi_off, double *dist, int64_t *ii, int64_t *jj,
-              int64_t *lengths) {
+              int64_t *lengths, double *mom) {
     const int64_t B = 64;
     int64_t W = hi_off - lo_off + 1, cap = n + m - 1;
     double *prev = malloc(sizeof(double) * W * B), *cur = malloc(sizeof(double) * W * B);
@@ -350,8 +353,12 @@ int dtw_batch(const double *Xt, const double *Yt, int64_t d, int64_t n, int64_t 
     for (int64_t p = 0; p < d; ++p) {
         int64_t i = n - 1, j = m - 1, L = 0;
         int64_t *pi = ii + p * cap, *pj = jj + p * cap;
+        /* moments of the aligned values along the path, shifted by the first values */
+        double x0 = Xt[p], y0 = Yt[p], sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
         for (;;) {
             pi[L] = i; pj[L] = j; ++L;
+            double a = Xt[i * d + p] - x0, b = Yt[j * d + p] - y0;
+            sa += a; sb += b; saa += a * a; sbb += b * b; sab += a * b;
             if (i == 0 && j == 0) break;
             uint8_t cd = dirs[((size_t)i * (size_t)W + (size_t)(j - (i + lo_off))) * (size_t)d
                               + (size_t)p];
@@ -359,6 +366,8 @@ int dtw_batch(const double *Xt, const double *Yt, int64_t d, int64_t n, int64_t 
             if (cd != 1) --j;
         }
         lengths[p] = L;
+        mom[5 * p] = sa; mom[5 * p + 1] = sb; mom[5 * p + 2] = saa; mom[5 * p + 3] = sbb;
+        mom[5 * p + 4] = sab;
     }
     free(prev); free(cur); free(infs); free(dirs);
     return 0;
@@ -411,7 +420,7 @@ def _compiled() -> object | None:
     dp = np.ctypeslib.ndpointer(dtype=np.float64, flags='C_CONTIGUOUS')
     ip = np.ctypeslib.ndpointer(dtype=np.int64, flags='C_CONTIGUOUS')
     i64 = ctypes.c_int64
-    f.argtypes = [dp, dp, i64, i64, i64, i64, i64, dp, ip, ip, ip]
+    f.argtypes = [dp, dp, i64, i64, i64, i64, i64, dp, ip, ip, ip, dp]
     f.restype = ctypes.c_int
     _C_LIB = lib
     return lib
@@ -435,14 +444,16 @@ def _c_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
     ii = np.zeros((d, cap), dtype=np.int64)
     jj = np.zeros((d, cap), dtype=np.int64)
     lengths = np.empty(d, dtype=np.int64)
+    moments = np.empty((d, 5))
     status = lib.dtw_batch(  # type: ignore[attr-defined]
         np.ascontiguousarray(X.T), np.ascontiguousarray(Y.T), d, n, m, lo_off, hi_off, dist,
-        ii, jj, lengths)
+        ii, jj, lengths, moments)
     if status != 0:
         msg = f'out of memory aligning series of lengths {n} and {m}'
         raise DTWError(msg)
     k = int(lengths.max())
-    return BatchDTW(distances=dist, ii=ii[:, :k], jj=jj[:, :k], lengths=lengths)
+    return BatchDTW(distances=dist, ii=ii[:, :k], jj=jj[:, :k], lengths=lengths,
+                    moments=moments)
 
 
 #: backend name -> ``(X (n_pairs, n), Y (n_pairs, m), radius | None) -> BatchDTW``

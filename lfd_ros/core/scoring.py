@@ -62,20 +62,30 @@ SCORES = ('weighted', 'correlation')
 
 def aligned_correlation(Xa: np.ndarray, Xb: np.ndarray, res: BatchDTW, *, eps: float = 1e-12
                         ) -> tuple[np.ndarray, np.ndarray]:
-    """Pearson ``r`` and two-sided p-value of every row pair ``Xa[f], Xb[f]`` along its path."""
+    """Pearson ``r`` and two-sided p-value of every row pair ``Xa[f], Xb[f]`` along its path.
+
+    Uses the path moments when the DTW backend computed them (``c``), else gathers the aligned
+    values.
+    """
     d = Xa.shape[0]
-    rows = np.arange(d)[:, None]
-    mask = np.arange(res.ii.shape[1])[None, :] < res.lengths[:, None]
     L = res.lengths.astype(float)
-    va = np.where(mask, Xa[rows, res.ii], 0.0)
-    vb = np.where(mask, Xb[rows, res.jj], 0.0)
-    ma = va.sum(axis=1) / L
-    mb = vb.sum(axis=1) / L
-    ca = np.where(mask, va - ma[:, None], 0.0)
-    cb = np.where(mask, vb - mb[:, None], 0.0)
-    saa = np.einsum('ij,ij->i', ca, ca)
-    sbb = np.einsum('ij,ij->i', cb, cb)
-    sab = np.einsum('ij,ij->i', ca, cb)
+    if res.moments is not None:
+        sa, sb, qa, qb, qab = res.moments.T
+        saa = np.maximum(qa - sa * sa / L, 0.0)
+        sbb = np.maximum(qb - sb * sb / L, 0.0)
+        sab = qab - sa * sb / L
+    else:
+        rows = np.arange(d)[:, None]
+        mask = np.arange(res.ii.shape[1])[None, :] < res.lengths[:, None]
+        va = np.where(mask, Xa[rows, res.ii], 0.0)
+        vb = np.where(mask, Xb[rows, res.jj], 0.0)
+        ma = va.sum(axis=1) / L
+        mb = vb.sum(axis=1) / L
+        ca = np.where(mask, va - ma[:, None], 0.0)
+        cb = np.where(mask, vb - mb[:, None], 0.0)
+        saa = np.einsum('ij,ij->i', ca, ca)
+        sbb = np.einsum('ij,ij->i', cb, cb)
+        sab = np.einsum('ij,ij->i', ca, cb)
     ok = (saa > eps * L) & (sbb > eps * L) & (L > 2)
     r = np.zeros(d)
     r[ok] = np.clip(sab[ok] / np.sqrt(saa[ok] * sbb[ok]), -1.0, 1.0)

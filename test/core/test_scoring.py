@@ -7,7 +7,7 @@ import pytest
 from synthetic_demos import known_answer_demos
 
 from lfd_ros.core.demo import Demonstration
-from lfd_ros.core.dtw import dtw_batch
+from lfd_ros.core.dtw import c_available, dtw_batch
 from lfd_ros.core.errors import DemoError
 from lfd_ros.core.scoring import FeatureScorer, aligned_correlation, score_features
 from scipy import stats
@@ -65,10 +65,15 @@ def test_correlation_matrix_and_table(scored: FeatureScorer) -> None:
     assert len(table.splitlines()) == 1 + len(s.feature_names)
 
 
-def test_aligned_correlation_matches_scipy() -> None:
+@pytest.mark.parametrize('backend', ['numpy', 'c', 'dtaidistance'])
+def test_aligned_correlation_matches_scipy(backend: str) -> None:
+    if backend == 'c' and not c_available():
+        pytest.skip('no C compiler')
     rng = np.random.default_rng(0)
-    X, Y = rng.standard_normal((4, 60)), rng.standard_normal((4, 50))
-    res = dtw_batch(X, Y, band=0.2)
+    X, Y = rng.standard_normal((4, 60)) + 5.0, rng.standard_normal((4, 50))
+    X[3] = 2.0 + 1e-3 * np.sin(np.arange(60))  # small variance on a large offset
+    res = dtw_batch(X, Y, band=0.2, backend=backend)
+    assert (res.moments is not None) == (backend == 'c')
     r, p = aligned_correlation(X, Y, res)
     for f in range(4):
         path = res.path(f)
