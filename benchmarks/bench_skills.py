@@ -10,6 +10,8 @@
    executed in the simulation as JointTrajectories (JointTrajectoryController semantics, the
    gripper joint as a channel); success is judged by the demonstrator's criterion
    (lfd_ros.sim.task.OutcomeMonitor: lifted >= 5 cm, set down within 3 cm of the goal, released).
+   With ``--segmentation bocpd`` the segments have no phase names; the judge then calls
+   "transport" the time the gripper is closed with the stick lifted.
 
 Run: ``python benchmarks/bench_skills.py [--inside 20] [--outside 10] [--seed 123]``.
 """
@@ -92,11 +94,18 @@ def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfi
             velocities=tuple(tuple(r) for r in vel[1:])))
         label = skill.name.rsplit('/', 1)[-1]
         phase = label.split('_', 1)[1] if '_' in label else label
-        end = world.time + float(plan.joints.t[-1])
+        start = world.time
+        end = start + float(plan.joints.t[-1])
         while world.time < end - 1e-9:
             world.step(int(round(0.01 / dt)))
             obs = observe(world, hand)
-            monitor.update(phase, obs.object_pose, obs.fingers_touching)
+            if phase not in PHASES:   # unlabeled segments: the phase from the gripper channel
+                closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
+                high = obs.object_pose[2] - config.object_pose[2] > monitor.lift_threshold
+                label = ('transport' if high else 'lift') if closed else 'approach'
+            else:
+                label = phase
+            monitor.update(label, obs.object_pose, obs.fingers_touching)
     world.step(int(round(after / dt)))
     obs = observe(world, hand)
     out = monitor.result(obs.object_pose, obs.fingers_touching)

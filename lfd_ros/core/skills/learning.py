@@ -7,7 +7,8 @@ task frame is the one (world, object, goal) in which the segment's end pose vari
 demonstrations: the grasp follows the object, the place follows the goal. The skill is learned
 in its task frame (each demonstration's poses expressed in that demonstration's frame), so the
 whole motion, not only its goal, turns and moves with the frame. The gripper is a skill
-channel: its command (0 open .. 1 closed) at the start and the end of each segment.
+channel: its command (0 open .. 1 closed) at the start and the end of each segment and, when
+it opens or closes within the segment, the mean fraction of the segment at which it does.
 
 References
 ----------
@@ -119,7 +120,7 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     params = np.array([parameter_vector(d.parameters) for d in demos])
     skills = []
     for s in range(n_seg):
-        ts, ys, grip0, grip1 = [], [], [], []
+        ts, ys, grip0, grip1, switches = [], [], [], [], []
         for j, d in enumerate(demos):
             edges = [0, *bounds[j], d.n_samples]
             a, b = edges[s], edges[s + 1]
@@ -131,6 +132,9 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             ys.append(poses[j][a:b])
             grip0.append(grips[j][a])
             grip1.append(grips[j][b - 1])
+            g = grips[j][a:b] >= 0.5
+            if g[0] != g[-1]:           # the gripper opens or closes in this segment
+                switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
         frame, goal_rel = choose_frame([y[-1] for y in ys], [d.parameters for d in demos])
         ys = [relative(frame_pose(frame, d.parameters), y) for d, y in zip(demos, ys)]
         dmp = CartesianDMP(n_basis).fit(ts, ys)
@@ -141,7 +145,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             name=f'{name}/{s:02d}_{label}', task=name, index=s, space='cartesian',
             dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
             gripper_start=float(np.mean(grip0)), gripper_end=float(np.mean(grip1)),
-            weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
+            gripper_switch=float(np.mean(switches)) if 2 * len(switches) >= len(demos)
+            else -1.0, weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
             demo_weights=demo_w, demo_parameters=params, hand=hand))
     return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(features),
                 n_demonstrations=len(demos), learned_at=time.time(),

@@ -53,12 +53,14 @@ class TaskPlanner:
     """Plans skills for the ``hand`` of a robot (``kin``: lfd_ros.core.kinematics.Kinematics)."""
 
     def __init__(self, kin: Any, *, hand: str, joints: Sequence[str], dt: float = 0.01,
-                 settle: float = 0.2, goal_switching: GoalSwitching | None = None) -> None:
+                 settle: float = 0.2, goal_switching: GoalSwitching | None = None,
+                 gripper_ramp: float = 0.3) -> None:
         self.kin = kin
         self.hand = hand
         self.joints = list(joints)
         self.dt = dt
         self.settle = settle
+        self.gripper_ramp = gripper_ramp
         self.goal_switching = goal_switching or GoalSwitching(alpha_g=8.0, tau_g=1.0)
 
     def check_q(self, q: Any) -> FloatArray:
@@ -104,8 +106,13 @@ class TaskPlanner:
                                 min_factor=min_factor)
         q_end = q0.copy()
         q_end[self.kin.joint_indices(self.joints)] = jp.q[-1]
-        s = np.clip(t / max(tau, 1e-9), 0.0, 1.0)
-        grip = skill.gripper_start + (skill.gripper_end - skill.gripper_start) * s
+        g0, g1 = skill.gripper_start, skill.gripper_end
+        if skill.gripper_switch < 0:      # no switch in the skill: linear between its ends
+            s = np.clip(t / max(tau, 1e-9), 0.0, 1.0)
+        else:                              # a ramp of ``gripper_ramp`` s at the switch
+            t_switch = skill.gripper_switch * tau
+            s = np.clip((t - t_switch) / self.gripper_ramp + 0.5, 0.0, 1.0)
+        grip = g0 + (g1 - g0) * s
         return SkillPlan(skill=skill, t=jp.t, poses=poses, joints=jp, q_end=q_end,
                          gripper=grip, duration=tau * jp.retime_factor, goal=goal,
                          parameters=parameters)

@@ -42,6 +42,7 @@ class Skill:
     demo_weights: FloatArray
     demo_parameters: FloatArray
     hand: str = 'right'
+    gripper_switch: float = -1.0   # fraction of the skill where the gripper switches; <0: none
     alpha_z: float = 25.0
     alpha_x: float = 4.6
     widths: str = 'paper'
@@ -72,7 +73,8 @@ class Skill:
                 'dimensions': list(self.dimensions), 'frame': self.frame,
                 'n_basis': self.n_basis, 'duration': self.duration,
                 'gripper_start': self.gripper_start, 'gripper_end': self.gripper_end,
-                'hand': self.hand, 'alpha_z': self.alpha_z, 'alpha_x': self.alpha_x,
+                'hand': self.hand, 'gripper_switch': self.gripper_switch,
+                'alpha_z': self.alpha_z, 'alpha_x': self.alpha_x,
                 'widths': self.widths}
 
     @classmethod
@@ -83,6 +85,7 @@ class Skill:
                    duration=float(meta['duration']),
                    gripper_start=float(meta['gripper_start']),
                    gripper_end=float(meta['gripper_end']), hand=meta.get('hand', 'right'),
+                   gripper_switch=float(meta.get('gripper_switch', -1.0)),
                    alpha_z=float(meta.get('alpha_z', 25.0)),
                    alpha_x=float(meta.get('alpha_x', 4.6)),
                    widths=meta.get('widths', 'paper'), **arrays)
