@@ -16,8 +16,10 @@ pose error, projected onto the joint limits after each step:
     \Delta q = J^\top (J J^\top + \lambda^2 I)^{-1} e, \qquad
     q \leftarrow \Pi_{[q_{min}, q_{max}]}(q + \Delta q)
 
-(Eq. (11) of [1]_, with the world-aligned frame Jacobian :math:`J` of [2]_). A target the limits
-do not allow is tracked as closely as they allow, and the result says it was not reached.
+(Eq. (11) of [1]_, with the world-aligned frame Jacobian :math:`J` of [2]_); joints at a limit
+that :math:`\Delta q` pushes further out are removed from :math:`J` for that step (an active set),
+so that the projected step still descends. A target the limits do not allow is tracked as closely
+as they allow, and the result says it was not reached.
 
 References
 ----------
@@ -257,6 +259,14 @@ class Kinematics:
             if stall >= 8:
                 break
             dq = jac_a.T @ np.linalg.solve(jac_a @ jac_a.T + eye, err)
+            # joints at a limit that the step pushes further out are frozen and the step
+            # recomputed without them (else clipping leaves a step that is no descent)
+            blocked = ((q[idx] <= lo + 1e-9) & (dq < 0)) | ((q[idx] >= hi - 1e-9) & (dq > 0))
+            if np.any(blocked):
+                free = ~blocked
+                jac_f = jac_a[:, free]
+                dq = np.zeros_like(dq)
+                dq[free] = jac_f.T @ np.linalg.solve(jac_f @ jac_f.T + eye, err)
             step = float(np.max(np.abs(dq)))
             if step > max_step:
                 dq *= max_step / step
