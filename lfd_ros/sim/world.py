@@ -178,6 +178,11 @@ class SimWorld:
         if not np.isfinite(command):
             msg = f'gripper command must be finite, got {command}'
             raise SimError(msg)
+        if self._grip_cmd[hand] != self._grip_cmd[hand]:   # NaN: a trajectory had the gripper
+            g = self.robot.grippers[hand]
+            span = g.closed - g.open
+            now = (self.q_cmd[self._grip_idx[hand]] - g.open) / span if span else 0.0
+            self._grip_cmd[hand] = float(np.clip(now, 0.0, 1.0))
         self._grip_goal[hand] = float(np.clip(command, 0.0, 1.0))
 
     def set_hand_target(self, hand: str, pos: Sequence[float],

@@ -90,3 +90,16 @@ def test_bad_reset_pose_is_rejected(world: SimWorld) -> None:
         world.reset(object_pose=[3.0, 0.0, 1.1, 1, 0, 0, 0])
     with pytest.raises(SceneError, match='7 finite values'):
         world.reset(object_pose=[0.3, 0.0])
+
+
+def test_gripper_command_after_a_gripper_trajectory(world: SimWorld) -> None:
+    """A trajectory may drive the gripper joint; a later teleop command takes it back."""
+    from lfd_ros.sim.trajectory import JointTrajectory
+    world.reset()
+    world.set_trajectory(JointTrajectory(('R_GRIPPER',), (0.3,), ((0.02,),)))
+    world.step(500)
+    assert world.physics.qpos('R_GRIPPER') == pytest.approx(0.02, abs=1e-3)
+    world.set_gripper('right', 1.0)
+    world.step(1000)
+    assert world.gripper('right').opening < 0.005
+    assert np.all(np.isfinite(world.q_cmd))
