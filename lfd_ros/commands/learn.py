@@ -1,7 +1,7 @@
 """``lfd learn``: learn a task's skills from its demonstration bags into the skill library.
 
 Offline (no ROS graph needed): the bags are read (``lfd_ros.io.demos``), segmented by their
-ground-truth phases, each segment is learned as a Cartesian DMP of the grasping hand, and the
+ground-truth phases (or ``--segmentation bocpd``: by the segmenter), each segment is learned as a Cartesian DMP of the grasping hand, and the
 task is stored in the SQLite library (``--library``, default ``~/.lfd_ros/skills.db``; the
 ``skill_server`` node reads the same file).
 """
@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--basis', type=int, default=30, help='basis functions (default 30)')
     parser.add_argument('--hand', default='right', help='grasping hand (default right)')
     parser.add_argument('--rate', type=float, default=100.0, help='feature rate Hz (100)')
+    parser.add_argument('--segmentation', choices=('phases', 'bocpd'), default='phases',
+                        help="segments from the ground-truth 'phases' (default) or 'bocpd'")
     parser.add_argument('--library', type=Path, default=DEFAULT_PATH)
 
 
@@ -38,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
             raise CommandError(f'{p}: no such file or directory')
     source = args.bags[0] if len(args.bags) == 1 else list(args.bags)
     demos = load_task(source, rate=args.rate)
-    task = learn_task(demos, task=args.task or None, n_basis=args.basis, hand=args.hand)
+    task = learn_task(demos, task=args.task or None, n_basis=args.basis, hand=args.hand,
+                      segmentation=args.segmentation)
     store = SkillStore(args.library)
     store.save_task(task)
     print(f'learned task {task.name!r} from {task.n_demonstrations} demonstrations into '

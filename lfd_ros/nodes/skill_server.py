@@ -14,7 +14,8 @@ Parameters: ``library`` (SQLite path, ``~/.lfd_ros/skills.db``), ``robot`` ('def
 ``hand`` ('' = the robot's grasping hand), ``trajectory_topic``, ``bag_roots`` (['bags']),
 ``n_basis`` (30), ``rate`` (100.0 Hz feature rate for learning), ``dt`` (0.02 s plan period),
 ``recognition_threshold`` (0.5), ``switch_threshold`` (0.01 m), ``include_gripper`` (True:
-the gripper joint is a channel of the trajectory).
+the gripper joint is a channel of the trajectory), ``segmentation`` ('phases': the bags'
+ground-truth phases, or 'bocpd': the segmenter's changepoints).
 """
 
 from __future__ import annotations
@@ -109,9 +110,15 @@ class SkillServerNode(Node):
         self.declare_parameter('recognition_threshold', 0.5)
         self.declare_parameter('switch_threshold', 0.01)
         self.declare_parameter('include_gripper', True)
+        self.declare_parameter('segmentation', 'phases')
         p = {n: self.get_parameter(n).value for n in (
             'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
-            'recognition_threshold', 'switch_threshold', 'include_gripper')}
+            'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation')}
+        from lfd_ros.core.skills.learning import SEGMENTATIONS
+        if p['segmentation'] not in SEGMENTATIONS:
+            raise ValueError(f'unknown segmentation {p["segmentation"]!r}; valid: '
+                             f'{sorted(SEGMENTATIONS)}')
+        self.segmentation = str(p['segmentation'])
         if int(p['n_basis']) < 2 or not float(p['dt']) > 0 or not float(p['rate']) > 0:
             raise ValueError('n_basis must be >= 2, dt and rate > 0')
         self.n_basis = int(p['n_basis'])
@@ -264,7 +271,8 @@ class SkillServerNode(Node):
             if n_basis < 2:
                 raise RequestError(f'n_basis must be >= 2, got {n_basis}')
             demos = load_task(paths, rate=self.rate)
-            task = learn_task(demos, task=request.task or None, n_basis=n_basis, hand=self.hand)
+            task = learn_task(demos, task=request.task or None, n_basis=n_basis, hand=self.hand,
+                              segmentation=self.segmentation)
             self.store.save_task(task)
             response.task_description = task_description(task, self.get_clock().now().to_msg())
             response.success = True

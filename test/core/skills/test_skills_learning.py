@@ -95,3 +95,14 @@ def test_learn_errors_are_clear() -> None:
                    feature_names=d.feature_names, parameters=d.parameters)
     with pytest.raises(SkillError, match='no ground-truth phases'):
         learn_task([bare])
+
+
+def test_segmentation_registry() -> None:
+    demos = grid_demos(3)
+    with pytest.raises(ValueError, match='valid'):
+        learn_task(demos, segmentation='magic')
+    task = learn_task(demos, n_basis=10, segmentation='bocpd')
+    assert len(task.skills) >= 2
+    assert all(s.name.startswith('stick_grasp/') and '_segment_' in s.name for s in task.skills)
+    assert sum(s.duration for s in task.skills) == pytest.approx(
+        np.mean([d.duration for d in demos]), rel=0.05)
