@@ -71,6 +71,7 @@ class SimBridgeNode(Node):
         self.declare_parameter('goal_pose', [0.0])
         self.declare_parameter('ready', False)
         self.declare_parameter('duration', 0.0)     # stop after this much sim time (0: never)
+        self.declare_parameter('max_velocity', 200.0)   # faster joints: divergence, reset
         self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
         self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
         gp = self.get_parameter
@@ -85,7 +86,8 @@ class SimBridgeNode(Node):
         self.duration = float(gp('duration').value)
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None,
                            floating=bool(gp('floating').value))
-        self.world = SimWorld(robot, scene_config(robot))
+        self.world = SimWorld(robot, scene_config(robot),
+                              max_qvel=float(gp('max_velocity').value))
         self.robot = self.world.robot
         obj = [float(v) for v in gp('object_pose').value]
         goal = [float(v) for v in gp('goal_pose').value]
@@ -329,6 +331,7 @@ class SimBridgeNode(Node):
         wall0, sim0 = time.monotonic(), self.sim_time
         self.publish_clock()
         self.publish_state()
+        last_good = self.sim_time
         while rclpy.ok(context=self.context):
             self._drain()
             if self.paused:
@@ -340,12 +343,15 @@ class SimBridgeNode(Node):
             except PhysicsError as err:
                 self.diverged += 1
                 self.get_logger().error(f'{err}; resetting the simulation')
+                # MuJoCo may already have reset the state (time 0): keep the clock monotonic
+                self._offset = max(self._offset + self.world.time, last_good)
                 self.world.physics.reset()
                 self._reset(**self._reset_args)  # type: ignore[arg-type]
                 wall0, sim0 = time.monotonic(), self.sim_time
                 continue
             self.publish_clock()
             self.publish_state()
+            last_good = self.sim_time
             if self.snapshots is not None and self.sim_time >= self._next_snapshot:
                 self.snapshots.save()
                 self._next_snapshot = self.sim_time + self.snapshot_period

@@ -58,11 +58,12 @@ class SimWorld:
     """
 
     def __init__(self, robot: RobotConfig | str = 'default', scene: SceneConfig | None = None,
-                 *, gripper_rate: float = 2.0, jvrc1_dir: str | None = None) -> None:
+                 *, gripper_rate: float = 2.0, jvrc1_dir: str | None = None,
+                 max_qvel: float = 200.0) -> None:
         cfg = load_robot(robot, jvrc1_dir=jvrc1_dir) if isinstance(robot, str) else robot
         self.scene = scene if scene is not None else scene_mod.scene_config(cfg)
         model = scene_mod.build_model(cfg, self.scene)
-        self.physics = Physics(model)
+        self.physics = Physics(model, max_qvel=max_qvel)
         self.kin = Kinematics.from_mjcf(scene_mod.robot_xml(cfg), ee_frames=cfg.ee_site,
                                         base_pose=cfg.base_pose)
         self.joint_names = list(self.kin.joint_names)
