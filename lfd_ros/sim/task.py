@@ -123,6 +123,32 @@ def outside_configs(scene: SceneConfig, count: int, ranges: ConfigRanges | None 
         out.append(cfg)
     return out
 
+def outside_configs(scene: SceneConfig, count: int, ranges: ConfigRanges | None = None, *,
+                    seed: int = 0, margin: tuple[float, float] = (0.015, 0.035),
+                    start: int = 0) -> list[TaskConfig]:
+    """``count`` seeded configurations with the stick just outside ``ranges`` (for testing
+    generalization beyond the demonstrations): one coordinate (x or y, alternately) lies
+    ``margin`` beyond a bound of its range, the other inside; yaw and goal as in
+    :func:`random_configs`. The margins keep the stick within the arm's reach."""
+    r = ranges or ConfigRanges()
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(start, start + count):
+        x, y = rng.uniform(*r.x), rng.uniform(*r.y)
+        beyond = rng.uniform(*margin)
+        side = int(rng.integers(0, 2))
+        if i % 2 == 0:
+            x = r.x[0] - beyond if side == 0 else r.x[1] + beyond
+        else:
+            y = r.y[0] - beyond if side == 0 else r.y[1] + beyond
+        yaw = rng.uniform(*r.yaw)
+        gx, gy = x + rng.uniform(*r.goal_dx), y + rng.uniform(*r.goal_dy)
+        out.append(TaskConfig(f'outside_{i:03d}', scene.rest_pose(x, y, yaw),
+                              scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
+                              int(rng.integers(0, 2 ** 31 - 1))))
+    return out
+
+
 @dataclass(frozen=True)
 class Outcome:
     """Outcome of one demonstration (fields of lfd_msgs/DemoOutcome)."""

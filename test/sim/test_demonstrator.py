@@ -78,3 +78,18 @@ def test_monitor_detects_a_drop_and_a_miss() -> None:
     m.update('transport', (0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
     assert m.result((0.3, -0.06, 1.1, 1, 0, 0, 0), 0).success
     assert not m.result((0.3, -0.06, 1.1, 1, 0, 0, 0), 2).success  # not released
+
+
+def test_outside_configs_lie_beyond_the_ranges() -> None:
+    from lfd_ros.sim.scene import SceneConfig
+    from lfd_ros.sim.task import ConfigRanges, outside_configs, random_configs
+    scene, r = SceneConfig(), ConfigRanges()
+    for c in outside_configs(scene, 20, r, seed=2):
+        x, y = c.object_pose[:2]
+        inside_x = r.x[0] <= x <= r.x[1]
+        inside_y = r.y[0] <= y <= r.y[1]
+        assert inside_x != inside_y             # exactly one coordinate is outside
+        scene.check_pose(c.object_pose, 'object')
+    for c in random_configs(scene, 20, ranges=r, seed=2):
+        assert r.x[0] <= c.object_pose[0] <= r.x[1] and r.y[0] <= c.object_pose[1] <= r.y[1]
+    assert outside_configs(scene, 3, r, seed=5) == outside_configs(scene, 3, r, seed=5)
