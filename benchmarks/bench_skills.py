@@ -163,7 +163,8 @@ def main() -> None:
         print(f'recorded 9 demonstrations in {time.perf_counter() - t0:.1f} s')
     t1 = time.perf_counter()
     task = learn_task(demos, n_basis=args.basis, hand=hand, segmentation=args.segmentation)
-    print(f'learned {len(task.skills)} skills ({args.segmentation} segmentation) in {time.perf_counter() - t1:.2f} s: ' +
+    print(f'learned {len(task.skills)} skills ({args.segmentation} segmentation) in '
+          f'{time.perf_counter() - t1:.2f} s: ' +
           ', '.join(f'{s.name.split("/")[1]}[{s.frame}]' for s in task.skills))
     planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
     ranges = ConfigRanges()

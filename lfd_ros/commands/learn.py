@@ -1,9 +1,10 @@
 """``lfd learn``: learn a task's skills from its demonstration bags into the skill library.
 
 Offline (no ROS graph needed): the bags are read (``lfd_ros.io.demos``), segmented by their
-ground-truth phases (or ``--segmentation bocpd``: by the segmenter), each segment is learned as a Cartesian DMP of the grasping hand, and the
-task is stored in the SQLite library (``--library``, default ``~/.lfd_ros/skills.db``; the
-``skill_server`` node reads the same file).
+ground-truth phases (or ``--segmentation bocpd``: by the segmenter), each segment is learned
+as a Cartesian DMP of the grasping hand, and the task is stored in the SQLite library
+(``--library``, default ``~/.lfd_ros/skills.db``; the ``skill_server`` node reads the same
+file).
 """
 
 from __future__ import annotations

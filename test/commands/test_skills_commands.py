@@ -63,7 +63,8 @@ def test_learn_skills_plan(tmp_path: Path, capsys) -> None:  # type: ignore[no-u
     assert len(err.strip().splitlines()) == 1
 
 
-def test_execute_through_the_skill_server(tmp_path: Path, start_node, capsys) -> None:  # type: ignore
+def test_execute_through_the_skill_server(tmp_path: Path, start_node,  # type: ignore
+                                          capsys) -> None:
     from lfd_ros.io.skill_store import SkillStore
     from test_skill_server import robot_task
     task, kw, p = robot_task()

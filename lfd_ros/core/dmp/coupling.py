@@ -76,7 +76,7 @@ class ObstacleAvoidance:
     dims: tuple[int, ...] | None = None
 
     def term(self, y: FloatArray) -> FloatArray:
-        r""":math:`C(y) = -\nabla U(y) = \eta (1/d - 1/d_0) \frac{y - o}{d^3}` summed over obstacles."""
+        r""":math:`C(y) = -\nabla U(y) = \eta (1/d - 1/d_0) (y - o) / d^3`, over obstacles."""
         obstacles = np.atleast_2d(np.asarray(self.obstacles, dtype=float))
         k = obstacles.shape[1]
         dims = list(self.dims) if self.dims is not None else list(range(k))

@@ -3,9 +3,10 @@ r"""Cartesian skill paths to joint trajectories (Pinocchio IK) within joint limi
 Every pose of the path is solved by :meth:`lfd_ros.core.kinematics.Kinematics.ik`, warm-started
 at the previous solution. A pose that IK cannot reach (within ``pos_tolerance`` on the way,
 ``goal_tolerance`` at the end), or a joint outside its position limits, refuses the plan
-(:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample and joint). Joint velocities above the limits are removed by retiming: the time axis is stretched
-uniformly by the largest ratio :math:`\max_{k,j} |\dot q_{kj}| / \dot q^{max}_j` (times a margin),
-so the path is unchanged and every velocity is within its limit.
+(:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample and joint). Joint
+velocities above the limits are removed by retiming: the time axis is stretched uniformly by
+the largest ratio :math:`\max_{k,j} |\dot q_{kj}| / \dot q^{max}_j` (times a margin), so the
+path is unchanged and every velocity is within its limit.
 """
 
 from __future__ import annotations

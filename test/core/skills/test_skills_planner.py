@@ -1,4 +1,4 @@
-"""Planning learned tasks as joint trajectories on the default robot (lfd_ros.core.skills.planner)."""
+"""Planning learned tasks as joint trajectories on the default robot (core.skills.planner)."""
 
 from __future__ import annotations
 
