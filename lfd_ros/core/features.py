@@ -23,7 +23,8 @@ finite differences and the angular velocity from the quaternion derivative,
 
 :class:`Normalizer` maps each feature to [0, 1] across all demonstrations of a task, as the skill
 maps of [2]_ do: :math:`\tilde x = (x - \min) / (\max - \min)`; a constant feature
-(:math:`\max - \min \le \epsilon`) is kept, mapped to 0 and marked in ``constant_``.
+(range within a small tolerance, see :class:`Normalizer`) is kept, mapped to 0 and marked in
+``constant_``.
 
 References
 ----------
@@ -584,12 +585,16 @@ class Normalizer:
     .. math:: \tilde x_f = \frac{x_f - \min_f}{\max_f - \min_f}
 
     with :math:`\min_f, \max_f` over every sample of every demonstration (the skill maps of the
-    paper, sec. III-B). Features with :math:`\max_f - \min_f \le` ``eps`` are constant: they are
-    kept, mapped to 0, and marked in ``constant_``.
+    paper, sec. III-B). A feature is constant when
+    :math:`\max_f - \min_f \le \epsilon + \rho \max(|\min_f|, |\max_f|)` (``eps``,
+    ``rtol``): it is kept, mapped to 0, and marked in ``constant_``. The defaults (1e-6 in SI
+    units, 1e-6 relative) treat a still joint's numerical drift (1e-9 in simulation) as
+    constant instead of stretching it to [0, 1].
     """
 
-    def __init__(self, *, eps: float = 1e-9) -> None:
+    def __init__(self, *, eps: float = 1e-6, rtol: float = 1e-6) -> None:
         self.eps = float(eps)
+        self.rtol = float(rtol)
 
     def fit(self, demos: Sequence[Demonstration]) -> Self:
         if not demos:
@@ -606,7 +611,7 @@ class Normalizer:
         self.feature_names_ = names
         self.min_ = lo
         self.max_ = hi
-        self.constant_ = ~(hi - lo > self.eps)
+        self.constant_ = ~(hi - lo > self.eps + self.rtol * np.maximum(np.abs(lo), np.abs(hi)))
         self.scale_ = np.where(self.constant_, 1.0, hi - lo)
         return self
 
@@ -625,9 +630,9 @@ class Normalizer:
         return tuple(n for n, c in zip(self.feature_names_, self.constant_) if c)
 
 
-def normalize(demos: Sequence[Demonstration], *, eps: float = 1e-9
+def normalize(demos: Sequence[Demonstration], *, eps: float = 1e-6, rtol: float = 1e-6
               ) -> tuple[list[Demonstration], np.ndarray]:
     """Normalized copies of ``demos`` and the ``(n_features,)`` constant-feature mask."""
-    norm = Normalizer(eps=eps)
+    norm = Normalizer(eps=eps, rtol=rtol)
     out = norm.fit_transform(demos)
     return out, norm.constant_

@@ -28,8 +28,9 @@ For :math:`N` demonstrations of a task, features normalized to [0, 1] across the
 
 The reported p-value of a feature is its worst pairwise one, :math:`\max_{a<b} p^f_{ab}`. A
 correlation with a p-value above 0.05 means little: the paper notes that demonstrations shorter
-than a few seconds give such p-values, and a warning says so. (Aligned samples are autocorrelated, so
-these p-values are optimistic; :mod:`lfd_ros.core.selection` offers a surrogate test that is not.)
+than a few seconds give such p-values, and a warning says so. (Aligned samples are
+autocorrelated, so these p-values are optimistic; :mod:`lfd_ros.core.selection` offers a
+surrogate test that is not.)
 
 A pair where a feature does not vary in one of the demonstrations has :math:`r = 0`, :math:`p = 1`;
 a feature constant over all demonstrations is marked ``constant`` and scores 0.
@@ -199,9 +200,9 @@ class FeatureScorer:
             constant = norm.constant_.copy()
             demos = [norm.transform(d) for d in demos]
         else:
-            spread = (np.max([d.features.max(axis=0) for d in demos], axis=0)
-                      - np.min([d.features.min(axis=0) for d in demos], axis=0))
-            constant = ~(spread > 1e-9)
+            hi = np.max([d.features.max(axis=0) for d in demos], axis=0)
+            lo = np.min([d.features.min(axis=0) for d in demos], axis=0)
+            constant = ~(hi - lo > 1e-6 + 1e-6 * np.maximum(np.abs(lo), np.abs(hi)))
         short = [d.name for d in demos if d.n_samples < 3]
         if short:
             msg = f'demonstration(s) {short} have fewer than 3 samples: nothing to correlate'

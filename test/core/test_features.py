@@ -164,3 +164,15 @@ def test_rclpy_messages_give_the_same_rows_as_rosbags_messages() -> None:
     assert len(ra) >= 49
     np.testing.assert_allclose(ra, rb[:len(ra)], atol=1e-12)
     assert a.phase_name_ == b.phase_name_ != ''
+
+
+def test_numerical_drift_is_constant_real_motion_is_not() -> None:
+    t = np.linspace(0, 1, 50)
+    drift = 0.25 + 1e-9 * np.sin(9 * t)  # a still joint in simulation
+    small = 0.02 * np.sin(3 * t)  # a real 2 cm motion
+    demos = [Demonstration(name=str(k), task='t', robot='r', t=t,
+                           features=np.column_stack([drift, small, drift * 0 + 3.0 + 1e-7]),
+                           feature_names=('drift', 'small', 'offset')) for k in range(2)]
+    norm = Normalizer().fit(demos)
+    np.testing.assert_array_equal(norm.constant_, [True, False, True])
+    assert not Normalizer(eps=0.0, rtol=0.0).fit(demos).constant_[0]
