@@ -3,6 +3,12 @@
 One small YAML per robot in ``lfd_ros/sim/robots/`` (``default``, ``jvrc1``). The default robot is
 the upper-body humanoid shipped in ``lfd_ros/sim/models/``; JVRC1 is read from its own directory
 (``JVRC1_DIR``, or ``../shared/robots/jvrc_mj_description`` beside the repository), never copied.
+
+When a config adds sites to a model it does not own (``extra_sites``: JVRC1's grasp sites), the
+model is re-emitted once, with the sites and absolute asset paths, as a derived MJCF in the
+temporary directory (``<tmp>/lfd_ros_models/``, named by a hash of its inputs);
+:attr:`RobotConfig.mjcf_path` is that file, so that the simulation and every Pinocchio model read
+from ``mjcf_path`` see the same frames. :attr:`RobotConfig.source_mjcf_path` is the original.
 """
 
 from __future__ import annotations
@@ -101,6 +107,7 @@ class RobotConfig:
     extra_sites: tuple[ExtraSite, ...] = ()
     scene: dict[str, Any] = field(default_factory=dict)
     gains_file: Path | None = None
+    source_mjcf_path: Path | None = None
 
     @property
     def gripper_joint(self) -> dict[str, str]:
@@ -205,9 +212,12 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         msg = f'robot {raw["name"]!r}: gains file {gains_file} does not exist'
         raise RobotConfigError(msg)
     imu = raw.get('imu')
+    extra = tuple(ExtraSite(s['name'], s['body'], tuple(float(v) for v in s['pos']))
+                  for s in raw.get('extra_sites', []))  # type: ignore[misc]
     cfg = RobotConfig(
         name=str(raw['name']),
-        mjcf_path=mjcf,
+        mjcf_path=_derived_mjcf(mjcf, extra) if extra else mjcf,
+        source_mjcf_path=mjcf,
         base_body=str(base['body']),
         base_pose=tuple(float(v) for v in base['pose']),
         floating=bool(base.get('floating', False)) if floating is None else bool(floating),
@@ -220,8 +230,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         gains=gains,
         default_gain=(float(default_gain[0]), float(default_gain[1])) if default_gain else None,
         home={j: float(v) for j, v in raw.get('home', {}).items()},
-        extra_sites=tuple(ExtraSite(s['name'], s['body'], tuple(float(v) for v in s['pos']))
-                          for s in raw.get('extra_sites', [])),  # type: ignore[misc]
+        extra_sites=extra,
         scene=dict(raw.get('scene', {})),
         gains_file=gains_file,
     )
@@ -232,3 +241,40 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         msg = f'grasp_hand {cfg.grasp_hand!r} is not one of the arms {list(cfg.arms)}'
         raise ValueError(msg)
     return cfg
+
+
+def _derived_mjcf(source: Path, sites: tuple[ExtraSite, ...]) -> Path:
+    """``source`` with ``sites`` added and absolute asset paths, written once to a temp dir."""
+    import hashlib
+    import tempfile
+
+    import mujoco
+
+    key = hashlib.sha256(source.read_bytes() + repr((str(source), sites)).encode()).hexdigest()
+    out_dir = Path(tempfile.gettempdir()) / 'lfd_ros_models'
+    out = out_dir / f'{source.stem}_{key[:16]}.xml'
+    if out.is_file():
+        return out
+    try:
+        spec = mujoco.MjSpec.from_file(str(source))
+        for attr in ('meshdir', 'texturedir'):
+            setattr(spec, attr, str((source.parent / (getattr(spec, attr) or '')).resolve()))
+        for site in sites:
+            body = spec.body(site.body)
+            if body is None:
+                msg = f'{source.name}: extra site {site.name!r} names unknown body {site.body!r}'
+                raise RobotConfigError(msg)
+            body.add_site(name=site.name, pos=list(site.pos), size=[0.008, 0.008, 0.008],
+                          group=3)
+        spec.compile()
+        xml = spec.to_xml()
+    except RobotConfigError:
+        raise
+    except Exception as err:  # mujoco parse / compile errors
+        msg = f'cannot prepare the model {source}: {err}'
+        raise RobotConfigError(msg) from None
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(f'.{os.getpid()}.tmp')
+    tmp.write_text(xml)
+    tmp.replace(out)
+    return out

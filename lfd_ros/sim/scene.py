@@ -129,7 +129,10 @@ def robot_spec(robot: RobotConfig) -> mujoco.MjSpec:
     base.quat = list(pose[3:])
     if robot.floating:
         base.add_freejoint(name='root')
+    existing = {x.name for x in spec.sites}
     for site in robot.extra_sites:
+        if site.name in existing:      # already in the derived model (robots._derived_mjcf)
+            continue
         body = spec.body(site.body)
         if body is None:
             msg = (f'robot {robot.name!r}: extra site {site.name!r} names unknown body '

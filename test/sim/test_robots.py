@@ -53,7 +53,10 @@ def test_jvrc1_gains_follow_the_model_joint_order() -> None:
 @needs_jvrc1
 def test_jvrc1_is_read_in_place_with_a_fixed_base() -> None:
     robot = load_robot('jvrc1')
-    assert str(robot.mjcf_path).startswith(str(jvrc1_dir()))
+    assert robot.source_mjcf_path is not None
+    assert str(robot.source_mjcf_path).startswith(str(jvrc1_dir()))
+    # the grasp sites live in a derived file outside the repository, not in JVRC1's directory
+    assert not str(robot.mjcf_path).startswith(str(jvrc1_dir()))
     model = scene.build_model(robot, scene.scene_config(robot))
     free = [model.joint(i).name for i in range(model.njnt)
             if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_FREE]
@@ -69,3 +72,19 @@ def test_floating_base_option() -> None:
     z_float = floating.physics.body_pose('PELVIS_S')[0][2]
     assert z_fixed == pytest.approx(0.85)
     assert z_float < 0.84          # a free upper body falls: the base is not welded
+
+
+@pytest.mark.parametrize('name', ['default', pytest.param('jvrc1', marks=needs_jvrc1)])
+def test_kinematics_from_mjcf_path_matches_the_simulation(name: str) -> None:
+    """Other stages build Kinematics from ``robot.mjcf_path``: same frames as the simulation."""
+    from lfd_ros.core.kinematics import Kinematics
+    robot = load_robot(name)
+    kin = Kinematics.from_mjcf(str(robot.mjcf_path), ee_frames=dict(robot.ee_site),
+                               base_pose=robot.base_pose)
+    world = SimWorld(robot)
+    q = world.joint_state()[1]
+    for hand in robot.arms:
+        pos, quat = kin.fk(q, hand)
+        sim_pos, sim_quat = world.hand_pose(hand)
+        np.testing.assert_allclose(pos, sim_pos, atol=1e-9)
+        assert abs(abs(float(np.dot(quat, sim_quat))) - 1) < 1e-9
