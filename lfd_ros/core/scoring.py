@@ -207,14 +207,19 @@ class FeatureScorer:
         if short:
             msg = f'demonstration(s) {short} have fewer than 3 samples: nothing to correlate'
             raise ScoringError(msg)
-        series = [np.ascontiguousarray(d.features.T) for d in demos]
+        # normalized constant features are 0 everywhere: distance 0, r = 0, p = 1 without DTW
+        live = ~constant if self.normalize else np.ones(len(names), dtype=bool)
+        series = [np.ascontiguousarray(d.features[:, live].T) for d in demos]
         pairs = tuple(itertools.combinations(range(len(demos)), 2))
 
         def one(pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             a, b = pair
-            res = dtw_batch(series[a], series[b], band=self.band, backend=self.backend)
-            r, p = aligned_correlation(series[a], series[b], res)
-            return res.distances, r, p
+            dist, r, p = np.zeros(len(names)), np.zeros(len(names)), np.ones(len(names))
+            if live.any():
+                res = dtw_batch(series[a], series[b], band=self.band, backend=self.backend)
+                dist[live] = res.distances
+                r[live], p[live] = aligned_correlation(series[a], series[b], res)
+            return dist, r, p
 
         if self.n_jobs > 1 and len(pairs) > 1:
             with ThreadPoolExecutor(self.n_jobs) as pool:

@@ -122,3 +122,17 @@ def test_bad_input_errors() -> None:
         score_features([demos[0], demos[1].select(['warped', 'noise'])])
     with pytest.raises(ValueError, match='valid'):
         FeatureScorer(backend='cuda')
+
+
+def test_constant_features_skipped_exactly() -> None:
+    demos = known_answer_demos(3, seed=5)
+    a = FeatureScorer(band=0.1).fit(demos).scores_
+    b = FeatureScorer(band=0.1, normalize=False).fit(
+        [d.with_features(f) for d, f in zip(demos, [x.features for x in
+                                                    FeatureScorer().fit(demos).demos_])]
+    ).scores_  # same normalized data, every feature aligned
+    np.testing.assert_allclose(a.distance, b.distance, atol=1e-12)
+    np.testing.assert_allclose(a.correlation, b.correlation, atol=1e-12)
+    np.testing.assert_allclose(a.weighted, b.weighted, atol=1e-12)
+    k = a.feature_names.index('still')
+    assert a.constant[k] and (a.pair_p_value[:, k] == 1.0).all()
