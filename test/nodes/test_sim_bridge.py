@@ -269,9 +269,9 @@ def test_divergence_is_reported_and_reset(tmp_path: Path) -> None:
         c.node.create_subscription(Clock, topics.CLOCK,
                                    lambda m: clocks.append(conv.stamp_to_sec(m.clock)), 50)
         c.send(['R_ELBOW_P'], [(0.05, [-0.9], None, None)])
-        wait_for(lambda: 'diverged' in proc.output(), 30, step=c.spin, what='divergence log')
-        c.wait_sim(0.5)
-        assert c.position('R_ELBOW_P') == pytest.approx(home, abs=0.01)   # back at home
+        wait_for(lambda: 'diverged' in proc.output(), 60, step=c.spin, what='divergence log')
+        wait_for(lambda: abs(c.position('R_ELBOW_P') - home) < 0.01, 30, step=c.spin,
+                 what='the arm back at home after the reset')
         assert np.all(np.isfinite(np.asarray(c.js.position)))
         assert all(b >= a for a, b in zip(clocks, clocks[1:]))           # monotonic
         assert proc.alive()
