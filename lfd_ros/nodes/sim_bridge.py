@@ -28,7 +28,6 @@ from collections.abc import Callable
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, TwistStamped, WrenchStamped
 from lfd_msgs.msg import GripperState
 from lfd_msgs.srv import ResetSim
