@@ -20,6 +20,7 @@ ground-truth phases, or 'bocpd': the segmenter's changepoints).
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 import time
@@ -39,6 +40,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -140,6 +142,7 @@ class SkillServerNode(Node):
         self.planner = TaskPlanner(self.kin, hand=self.hand, joints=self.robot.arms[self.hand],
                                    dt=float(p['dt']))
         self._lock = threading.Lock()
+        self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self._joint_state: dict[str, float] = {}
         self._object_pose: np.ndarray | None = None
         self._goal_pose: np.ndarray | None = None
@@ -460,6 +463,14 @@ class SkillServerNode(Node):
             offset = 0.0      # time of the running plan's start within the skill
             end = float(plan.joints.t[-1])
             while rclpy.ok():
+                if self.stopping.is_set():
+                    self.hold()
+                    goal_handle.abort()
+                    result.success = False
+                    result.message = f'the skill server is shutting down (during ' \
+                                     f'{plan.skill.name!r})'
+                    result.skills_executed = i
+                    return result
                 elapsed = (self.get_clock().now().nanoseconds - t0) / 1e9
                 if goal_handle.is_cancel_requested:
                     self.hold()
@@ -507,21 +518,29 @@ class SkillServerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
+    """Run the node; SIGINT/SIGTERM stop it cleanly (a running execution is aborted, the arm
+    told to hold, then the executor and the context are shut down in order)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         node = SkillServerNode()
     except (InvalidParameterTypeException, ValueError, LfdError) as err:
         print(f'skill_server: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(1)
+    node.stopping = stop
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:
-        executor.spin()
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
+        stop.set()
+        executor.shutdown(timeout_sec=5.0)
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -99,7 +99,10 @@ def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        proc.stop()
+        code = proc.stop()
+    log = proc.log_path.read_text(errors='replace')
+    assert code == 0, log                              # SIGINT: a clean exit
+    assert 'Traceback' not in log and 'never retrieved' not in log, log
 
 
 def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-def]
