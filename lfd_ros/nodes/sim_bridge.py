@@ -348,8 +348,13 @@ class SimBridgeNode(Node):
                 self._reset(**self._reset_args)  # type: ignore[arg-type]
                 wall0, sim0 = time.monotonic(), self.sim_time
                 continue
-            self.publish_clock()
-            self.publish_state()
+            try:
+                self.publish_clock()
+                self.publish_state()
+            except Exception:
+                if not rclpy.ok(context=self.context):
+                    break       # shut down (SIGINT) between the check and the publication
+                raise
             last_good = self.sim_time
             if self.snapshots is not None and self.sim_time >= self._next_snapshot:
                 self.snapshots.save()
