@@ -17,6 +17,7 @@ from typing import Any
 from lfd_ros.commands import CommandError
 
 NAME = 'replay'
+REPLAY_DEPTH = 1000  # publisher history: a slow subscriber catches up instead of losing data
 HELP = 'republish a bag at 1x or faster, with /clock'
 
 
@@ -63,8 +64,9 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init()
     node = rclpy.create_node('lfd_replay')
     try:
-        pubs = {t: node.create_publisher(cls, t, 100) for t, cls in classes.items()}
-        clock_pub = None if args.no_clock else node.create_publisher(Clock, '/clock', 10)
+        pubs = {t: node.create_publisher(cls, t, REPLAY_DEPTH) for t, cls in classes.items()}
+        clock_pub = (None if args.no_clock
+                     else node.create_publisher(Clock, '/clock', REPLAY_DEPTH))
         time.sleep(max(args.delay, 0.0))
         count = 0
         t_bag0: int | None = None
