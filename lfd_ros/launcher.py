@@ -134,6 +134,18 @@ def load_description(path: str | Path, *,
     return parse_description(data, source=str(path), overrides=overrides)
 
 
+def find_description(name: str) -> Path:
+    """A shipped launch description by file name: the source tree's ``launch_scripts/``, or the
+    installed ``share/lfd_ros/launch_scripts/``."""
+    candidates = [Path(__file__).resolve().parents[1] / 'launch_scripts' / name,
+                  Path(sys.prefix) / 'share' / 'lfd_ros' / 'launch_scripts' / name]
+    for path in candidates:
+        if path.exists():
+            return path
+    msg = f'launch description {name!r} not found (looked in {[str(c) for c in candidates]})'
+    raise LaunchError(msg)
+
+
 def log_tail(path: Path, lines: int = 8) -> str:
     try:
         return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])

@@ -78,3 +78,13 @@ def test_a_dying_node_is_reported_and_the_launcher_fails(tmp_path: Path) -> None
     assert 'node broken died with exit status' in text, text
     assert 'period' in text  # the tail of the node's log explains why
     assert 'stopped:' not in text
+
+
+def test_shipped_descriptions_are_valid() -> None:
+    from lfd_ros.launcher import load_description
+
+    for path in sorted((ROOT / 'launch_scripts').glob('*.yaml')):
+        desc = load_description(path)
+        for node in desc.nodes:
+            module = node.command[-1]
+            assert (ROOT / (module.replace('.', '/') + '.py')).exists(), (path, module)

@@ -32,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='real-time factor of the simulation (1.0)')
     parser.add_argument('--samples', type=Path, default=Path('bags/samples'),
                         help='sample bags whose selection starts the live segmenter')
+    parser.add_argument('--segmentation', choices=('bocpd', 'phases'), default='bocpd',
+                        help='skills from the BOCPD segmentation (default) or the ground-truth '
+                        'phases of the scripted demonstrations')
     parser.add_argument('--fresh', action='store_true',
                         help='delete OUT first (otherwise OUT must not hold a previous run)')
 
@@ -53,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         args.jvrc1_dir = os.environ.get('JVRC1_DIR', '')
     config = JobConfig(out=args.out, robot=args.robot, jvrc1_dir=args.jvrc1_dir,
                        count=args.count, inside=args.inside, outside=args.outside,
-                       seed=args.seed, rtf=args.rtf, samples=args.samples)
+                       seed=args.seed, rtf=args.rtf, samples=args.samples,
+                       segmentation=args.segmentation)
     progress = Progress()
     job = MainJob(config, progress)
     results = job.run()

@@ -40,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rtf', type=float, default=1.0,
                         help='real-time factor of the simulation (default 1; 0 = unpaced)')
     parser.add_argument('--jvrc1-dir', default='', help='JVRC1 model directory')
+    parser.add_argument('--rate', type=float, default=500.0,
+                        help='state publishing rate of the simulation, Hz (default 500)')
+    parser.add_argument('--compress', action='store_true',
+                        help='zstd-compress the bags\' MCAP chunks')
     parser.add_argument('--no-recorder', action='store_true', help='do not start a recorder')
     parser.add_argument('--snapshots', type=Path, default=None,
                         help='save PNG frames of the run there (10 per simulated second)')
@@ -78,6 +82,9 @@ def run(args: argparse.Namespace) -> int:
     if args.count < 1:
         msg = f'--count must be >= 1, got {args.count}'
         raise CommandError(msg)
+    if not args.rate > 0:
+        msg = f'--rate must be > 0 Hz, got {args.rate}'
+        raise CommandError(msg)
     if args.rtf < 0:
         msg = f'--rtf must be >= 0, got {args.rtf}'
         raise CommandError(msg)
@@ -106,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
         if have_recorder:
             procs.append(_node('lfd_ros.nodes.recorder', {'bag_root': str(out.parent),
                                                           'robot': args.robot,
+                                                          'compress': args.compress,
                                                           'use_sim_time': True},
                                log_dir / 'recorder.log'))
         demo_log = log_dir / 'teleop_demonstrator.log'

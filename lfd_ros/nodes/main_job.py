@@ -47,7 +47,8 @@ from std_srvs.srv import Trigger
 
 from lfd_ros import topics
 from lfd_ros.errors import LfdError
-from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec
+from lfd_ros.launcher import (Graph, LaunchDescription, NodeSpec, find_description,
+                              load_description)
 from lfd_ros.nodes import conversions as conv
 
 TASK = 'stick_grasp'
@@ -71,6 +72,7 @@ class JobConfig:
     rtf: float = 1.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
+    segmentation: str = 'bocpd'  # skills from the segmenter's changepoints ('phases': ground truth)
 
 
 @dataclass
@@ -129,7 +131,8 @@ class MainJob:
         self.log_dir = self.out / 'logs'
         self.results: dict[str, Any] = {'config': {
             'robot': config.robot, 'count': config.count, 'inside': config.inside,
-            'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf}}
+            'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf,
+            'segmentation': config.segmentation}}
         self.node: Node | None = None
         self.graph: Graph | None = None
         self.live: dict[str, list[dict[str, Any]]] = {}
@@ -171,28 +174,18 @@ class MainJob:
             self.node.destroy_client(client)
 
     def description(self) -> LaunchDescription:
+        """``launch_scripts/graph.yaml`` with this job's robot, folders and library."""
         robot = {'robot': self.cfg.robot}
         if self.cfg.jvrc1_dir:
             robot['jvrc1_dir'] = self.cfg.jvrc1_dir
         roots = [str(self.bag_root), str(self.cfg.samples.resolve())]
-        sim_time = {'use_sim_time': True}
-        py = sys.executable
-        nodes = (
-            NodeSpec('lfd_monitor', (py, '-m', 'lfd_ros.nodes.monitor'), {'expected_nodes': [
-                'sim_bridge', 'recorder', 'segmenter', 'feature_scorer', 'skill_server']}),
-            NodeSpec('sim_bridge', (py, '-m', 'lfd_ros.nodes.sim_bridge'),
-                     {**robot, 'real_time_factor': self.cfg.rtf, 'ready': True}),
-            NodeSpec('recorder', (py, '-m', 'lfd_ros.nodes.recorder'),
-                     {'bag_root': str(self.bag_root), 'robot': self.cfg.robot, **sim_time}),
-            NodeSpec('segmenter', (py, '-m', 'lfd_ros.nodes.segmenter'),
-                     {'bag_roots': roots, **sim_time}),
-            NodeSpec('feature_scorer', (py, '-m', 'lfd_ros.nodes.feature_scorer'),
-                     {'bag_roots': roots}),
-            NodeSpec('skill_server', (py, '-m', 'lfd_ros.nodes.skill_server'),
-                     {**robot, 'library': str(self.out / 'library.sqlite'), 'bag_roots': roots,
-                      **sim_time}),
-        )
-        return LaunchDescription(name='main_job', nodes=nodes)
+        return load_description(find_description('graph.yaml'), overrides={
+            'sim_bridge': {**robot, 'real_time_factor': self.cfg.rtf},
+            'recorder': {'bag_root': str(self.bag_root), 'robot': self.cfg.robot},
+            'segmenter': {'bag_roots': roots},
+            'feature_scorer': {'bag_roots': roots},
+            'skill_server': {**robot, 'library': str(self.out / 'library.sqlite'),
+                             'bag_roots': roots, 'segmentation': self.cfg.segmentation}})
 
     # -- stages --------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
