@@ -30,10 +30,9 @@ from lfd_ros.core.skills import SkillError
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.core.skills.task import Task
-from lfd_ros.sim.errors import SimError
 from lfd_ros.sim.runner import observe, prepare, run_demo
 from lfd_ros.sim.task import (PHASES, ConfigRanges, OutcomeMonitor, TaskConfig, default_configs,
-                              random_configs)
+                              outside_configs, random_configs)
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
@@ -112,30 +111,6 @@ def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfi
     return out.success, out.message
 
 
-def outside_configs(world: SimWorld, count: int, ranges: ConfigRanges, *, seed: int,
-                    margin: float = 0.10) -> list[TaskConfig]:
-    """Seeded stick poses outside the demonstrated x/y range by up to ``margin`` (on the table)."""
-    rng = np.random.default_rng(seed)
-    out: list[TaskConfig] = []
-    while len(out) < count:
-        x = rng.uniform(ranges.x[0] - margin, ranges.x[1] + margin)
-        y = rng.uniform(ranges.y[0] - margin, ranges.y[1] + margin)
-        if ranges.x[0] <= x <= ranges.x[1] and ranges.y[0] <= y <= ranges.y[1]:
-            continue
-        yaw = rng.uniform(*ranges.yaw)
-        gx, gy = x + rng.uniform(*ranges.goal_dx), y + rng.uniform(*ranges.goal_dy)
-        try:
-            cfg = TaskConfig(f'out_{len(out):03d}', world.scene.rest_pose(x, y, yaw),
-                             world.scene.rest_pose(gx, gy, rng.uniform(*ranges.goal_yaw)),
-                             int(rng.integers(0, 2 ** 31 - 1)))
-            world.scene.check_pose(cfg.object_pose, 'stick')
-            world.scene.check_pose(cfg.goal_pose, 'goal')
-        except (SimError, ValueError):
-            continue
-        out.append(cfg)
-    return out
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--inside', type=int, default=20)
@@ -170,7 +145,7 @@ def main() -> None:
     ranges = ConfigRanges()
     sets = [('inside', random_configs(world.scene, args.inside, ranges=ranges,
                                       seed=args.seed)),
-            ('outside', outside_configs(world, args.outside, ranges, seed=args.seed + 1))]
+            ('outside', outside_configs(world.scene, args.outside, ranges, seed=args.seed + 1))]
     for label, configs in sets:
         ok = 0
         t2 = time.perf_counter()

@@ -17,3 +17,7 @@ class StoreError(LfdIOError):
 
 class RecordingError(LfdIOError):
     """A recording cannot be started, written or stopped (bad name, busy, disk, ...)."""
+
+
+class PathError(LfdIOError):
+    """A requested path is empty, missing, or outside the configured roots."""

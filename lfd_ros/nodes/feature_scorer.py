@@ -28,29 +28,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from lfd_ros import topics
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
+from lfd_ros.io.errors import PathError
+from lfd_ros.io.paths import resolve_in_roots
 from lfd_ros.io.demos import load_task
-
-
-class PathError(LfdError):
-    """A requested path is outside the configured bag roots."""
-
-
-def resolve_in_roots(path: str, roots: list[Path]) -> Path:
-    """``path`` resolved inside one of ``roots``; :class:`PathError` if it would leave them."""
-    if not path:
-        raise PathError('empty path')
-    if '..' in Path(path).parts:
-        raise PathError(f'path {path!r} contains ".." (paths must stay inside the bag roots)')
-    cand = Path(path)
-    for root in roots:
-        full = (cand if cand.is_absolute() else root / cand).resolve()
-        if full.is_relative_to(root) and full.exists():
-            return full
-    for root in roots:
-        full = (cand if cand.is_absolute() else root / cand).resolve()
-        if full.is_relative_to(root):
-            raise PathError(f'{path!r} does not exist in bag root {str(root)!r}')
-    raise PathError(f'{path!r} is outside the bag roots {[str(r) for r in roots]}')
 
 
 def selection_msg(result: TaskScoring, task: str, stamp: Any) -> FeatureSelection:

@@ -222,7 +222,7 @@ class SegmenterNode(Node):
 
     def segment_bag(self, request: SegmentBag.Request) -> SegmentationResult:
         from lfd_ros.io.demos import load_demonstration
-        from lfd_ros.nodes.feature_scorer import resolve_in_roots
+        from lfd_ros.io.paths import resolve_in_roots
         path = resolve_in_roots(request.bag_path, self.bag_roots)
         demo = load_demonstration(path, rate=self.rate)
         feats = tuple(request.features) or self.features or None

@@ -50,27 +50,13 @@ from lfd_ros.core.skills.planner import SkillPlan, TaskPlanner
 from lfd_ros.core.skills.recognition import TaskRecognizer
 from lfd_ros.core.skills.task import Task
 from lfd_ros.errors import LfdError
+from lfd_ros.io.paths import resolve_in_roots
 from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
 from lfd_ros.nodes import conversions as conv
 
 
 class RequestError(LfdError):
     """A request the skill server refuses (the message says why)."""
-
-
-def resolve_in_roots(path: str, roots: list[Path]) -> Path:
-    """``path`` inside one of ``roots`` (relative to it or absolute below it)."""
-    if not path:
-        raise RequestError('empty path')
-    if '..' in Path(path).parts:
-        raise RequestError(f'path {path!r} contains ".."; paths must stay inside the bag roots')
-    cand = Path(path)
-    for root in roots:
-        full = (cand if cand.is_absolute() else root / cand).resolve()
-        if full.is_relative_to(root) and full.exists():
-            return full
-    raise RequestError(f'{path!r} is not an existing path inside the bag roots '
-                       f'{[str(r) for r in roots]}')
 
 
 def pose_is_set(pose: Pose) -> bool:

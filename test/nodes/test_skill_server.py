@@ -160,7 +160,7 @@ def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[n
     assert len(reply.task_description.skills) == 8     # the 8 ground-truth phases
     for request, text in [
             (LearnTask.Request(folder='../etc'), '..'),
-            (LearnTask.Request(folder='absent'), 'not an existing path'),
+            (LearnTask.Request(folder='absent'), 'does not exist in bag root'),
             (LearnTask.Request(), 'bag_paths or a folder')]:
         reply = call(node, clients['learn'], request)
         assert not reply.success and text in reply.message, (text, reply.message)
