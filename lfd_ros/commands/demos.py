@@ -107,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         procs.append(_node('lfd_ros.nodes.sim_bridge',
                            {**common, 'real_time_factor': args.rtf, 'ready': True,
+                            'rate': args.rate,
                             'snapshot_dir': str(args.snapshots.resolve()) if args.snapshots
                             else ''},
                            log_dir / 'sim_bridge.log'))
