@@ -139,6 +139,7 @@ class MainJob:
         self.truth_live: dict[str, list[tuple[float, int, str]]] = {}
         self._current_demo = ''
         self.reproductions: dict[str, np.ndarray] = {}
+        self.good_bags: list[str] = []
         self._state: dict[str, Any] = {'object': None, 'goal': None, 'contact': 0,
                                        'object_path': []}
 
@@ -316,10 +317,17 @@ class MainJob:
             raise JobError(msg)
         self._spin_for(1.0)  # the last live changepoints of the segmenter
         self.results['demonstrations'] = outcomes
+        # skills are learned from the demonstrations that achieved the task
+        self.good_bags = [str(o['bag_path']) for o in outcomes
+                          if o.get('success') and o.get('bag_path')]
+        if len(self.good_bags) < 2:
+            msg = (f'only {len(self.good_bags)} of {len(outcomes)} demonstrations succeeded; '
+                   'scoring and learning need at least 2')
+            raise JobError(msg)
 
     def score(self) -> None:
         reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
-                           ScoreFeatures.Request(task_folder=str(self.task_dir)), 600.0)
+                           ScoreFeatures.Request(bag_paths=self.good_bags), 600.0)
         if not reply.success:
             msg = f'feature scoring failed: {reply.message}'
             raise JobError(msg)
@@ -394,7 +402,7 @@ class MainJob:
 
     def learn(self) -> None:
         reply = self._call(LearnTask, topics.LEARN_TASK,
-                           LearnTask.Request(task=TASK, folder=str(self.task_dir)), 900.0)
+                           LearnTask.Request(task=TASK, bag_paths=self.good_bags), 900.0)
         if not reply.success:
             msg = f'learning failed: {reply.message}'
             raise JobError(msg)

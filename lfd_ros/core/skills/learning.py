@@ -83,6 +83,37 @@ def bocpd_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
 SEGMENTATIONS = {'phases': phase_changepoints, 'bocpd': bocpd_changepoints}
 
 
+def merge_short_segments(bounds: list[list[int]], lengths: Sequence[int],
+                         min_samples: int) -> list[list[int]]:
+    """Drop, in every demonstration at once, the boundary of any segment shorter than
+    ``min_samples`` in some demonstration (the shorter neighbour absorbs it), so the skills
+    stay matched across demonstrations and each has enough samples to fit a DMP."""
+    bounds = [list(b) for b in bounds]
+    while bounds and bounds[0]:
+        worst, where = None, None
+        for j, (b, n) in enumerate(zip(bounds, lengths)):
+            edges = [0, *b, n]
+            for s in range(len(edges) - 1):
+                size = edges[s + 1] - edges[s]
+                if size < min_samples and (worst is None or size < worst):
+                    worst, where = size, (j, s, edges)
+        if where is None:
+            break
+        j, s, edges = where
+        n_b = len(bounds[0])
+        if s == 0:
+            k = 0                               # first segment: drop its end
+        elif s == n_b:
+            k = n_b - 1                         # last segment: drop its start
+        else:                                   # merge into the shorter neighbour
+            left = edges[s] - edges[s - 1]
+            right = edges[s + 2] - edges[s + 1]
+            k = s - 1 if left <= right else s
+        for b in bounds:
+            del b[k]
+    return bounds
+
+
 def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                changepoints: Sequence[Sequence[int]] | None = None,
                features: Sequence[str] = (), hand: str = 'right', n_basis: int = 30,
@@ -114,7 +145,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
         if phase_names is None and segmentation == 'phases':
             phase_names = list(demos[0].phase_names)
     arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
-    bounds = match_segments(arrays, changepoints, n_segments=n_segments)
+    bounds = merge_short_segments(match_segments(arrays, changepoints, n_segments=n_segments),
+                                  [d.n_samples for d in demos], min_samples)
     n_seg = len(bounds[0]) + 1
     grips = gripper_command(demos, hand)
     params = np.array([parameter_vector(d.parameters) for d in demos])
