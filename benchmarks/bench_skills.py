@@ -32,7 +32,7 @@ from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.core.skills.task import Task
 from lfd_ros.sim.runner import observe, prepare, run_demo
 from lfd_ros.sim.task import (PHASES, ConfigRanges, OutcomeMonitor, TaskConfig, default_configs,
-                              outside_configs, random_configs)
+                              observed_phase, outside_configs, random_configs)
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
@@ -92,19 +92,16 @@ def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfi
             positions=tuple(tuple(r) for r in pos[1:]),
             velocities=tuple(tuple(r) for r in vel[1:])))
         label = skill.name.rsplit('/', 1)[-1]
-        phase = label.split('_', 1)[1] if '_' in label else label
         start = world.time
         end = start + float(plan.joints.t[-1])
         while world.time < end - 1e-9:
             world.step(int(round(0.01 / dt)))
             obs = observe(world, hand)
-            if phase not in PHASES:   # unlabeled segments: the phase from the gripper channel
-                closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
-                high = obs.object_pose[2] - config.object_pose[2] > monitor.lift_threshold
-                label = ('transport' if high else 'lift') if closed else 'approach'
-            else:
-                label = phase
-            monitor.update(label, obs.object_pose, obs.fingers_touching)
+            closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
+            phase = observed_phase(label, gripper_closed=bool(closed),
+                                   lift=obs.object_pose[2] - config.object_pose[2],
+                                   lift_threshold=monitor.lift_threshold)
+            monitor.update(phase, obs.object_pose, obs.fingers_touching)
     world.step(int(round(after / dt)))
     obs = observe(world, hand)
     out = monitor.result(obs.object_pose, obs.fingers_touching)

@@ -232,9 +232,12 @@ class MainJob:
         node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: self._state.__setitem__(
             'goal', conv.pose_to_array(m.pose)), 10)
         node.create_subscription(GripperState, topics.gripper_state(self.cfg.hand),
-                                 lambda m: self._state.__setitem__('contact', int(m.in_contact)),
-                                 10)
+                                 self.gripper_callback, 10)
         self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
+
+    def gripper_callback(self, msg: GripperState) -> None:
+        self._state['contact'] = int(msg.in_contact)
+        self._state['closed'] = msg.command >= 0.5
 
     def object_callback(self, msg: PoseStamped) -> None:
         pose = conv.pose_to_array(msg.pose)
@@ -484,7 +487,7 @@ class MainJob:
     def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
         from lfd_ros.sim.robots import load_robot
         from lfd_ros.sim.scene import scene_config
-        from lfd_ros.sim.task import OutcomeMonitor
+        from lfd_ros.sim.task import OutcomeMonitor, observed_phase
 
         req = ResetSim.Request(ready=True)
         req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
@@ -506,11 +509,17 @@ class MainJob:
         try:
             self._spin_until(client.server_is_ready, 30, 'the execute action')
 
+            start_z = float(self._state['object'][2])
+
             def feedback(msg: Any) -> None:
-                label = msg.feedback.current_skill.rsplit('/', 1)[-1]
-                label = label.split('_', 1)[1] if '_' in label else label
-                if self._state['object'] is not None:
-                    monitor.update(label, self._state['object'], self._state['contact'])
+                obj = self._state['object']
+                if obj is None:
+                    return
+                phase = observed_phase(msg.feedback.current_skill.rsplit('/', 1)[-1],
+                                       gripper_closed=bool(self._state.get('closed')),
+                                       lift=float(obj[2]) - start_z,
+                                       lift_threshold=monitor.lift_threshold)
+                monitor.update(phase, obj, self._state['contact'])
 
             handle_future = client.send_goal_async(goal, feedback_callback=feedback)
             self._spin_until(handle_future.done, 30, 'the goal to be accepted')

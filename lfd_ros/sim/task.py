@@ -94,58 +94,37 @@ def random_configs(scene: SceneConfig, count: int, *, ranges: ConfigRanges | Non
 
 
 def outside_configs(scene: SceneConfig, count: int, ranges: ConfigRanges | None = None, *,
-                    seed: int = 0, margin: float = 0.10) -> list[TaskConfig]:
-    """``count`` seeded stick poses outside the x/y ``ranges`` by up to ``margin`` (on the table),
-    each with a goal drawn like :func:`random_configs`; poses the scene refuses are redrawn."""
-    r = ranges or ConfigRanges()
-    rng = np.random.default_rng(seed)
-    out: list[TaskConfig] = []
-    tries = 0
-    while len(out) < count:
-        tries += 1
-        if tries > 1000 * max(count, 1):
-            msg = f'cannot draw {count} valid poses outside the range within {margin} m'
-            raise DemonstrationError(msg)
-        x = rng.uniform(r.x[0] - margin, r.x[1] + margin)
-        y = rng.uniform(r.y[0] - margin, r.y[1] + margin)
-        if r.x[0] <= x <= r.x[1] and r.y[0] <= y <= r.y[1]:
-            continue
-        yaw = rng.uniform(*r.yaw)
-        gx, gy = x + rng.uniform(*r.goal_dx), y + rng.uniform(*r.goal_dy)
-        try:
-            cfg = TaskConfig(f'out_{len(out):03d}', scene.rest_pose(x, y, yaw),
-                             scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
-                             int(rng.integers(0, 2 ** 31 - 1)))
-            scene.check_pose(cfg.object_pose, 'stick')
-            scene.check_pose(cfg.goal_pose, 'goal')
-        except (SimError, ValueError):
-            continue
-        out.append(cfg)
-    return out
-
-def outside_configs(scene: SceneConfig, count: int, ranges: ConfigRanges | None = None, *,
-                    seed: int = 0, margin: tuple[float, float] = (0.015, 0.035),
+                    seed: int = 0, margin: tuple[float, float] = (0.01, 0.10),
                     start: int = 0) -> list[TaskConfig]:
     """``count`` seeded configurations with the stick just outside ``ranges`` (for testing
     generalization beyond the demonstrations): one coordinate (x or y, alternately) lies
     ``margin`` beyond a bound of its range, the other inside; yaw and goal as in
-    :func:`random_configs`. The margins keep the stick within the arm's reach."""
+    :func:`random_configs` (the issue's "outside by up to 10 cm"); a draw that leaves the table
+    is drawn again. Some of these poses are beyond the arm's reach: that is part of the test."""
     r = ranges or ConfigRanges()
     rng = np.random.default_rng(seed)
-    out = []
-    for i in range(start, start + count):
+    out: list[TaskConfig] = []
+    i = start
+    while len(out) < count:
         x, y = rng.uniform(*r.x), rng.uniform(*r.y)
         beyond = rng.uniform(*margin)
         side = int(rng.integers(0, 2))
-        if i % 2 == 0:
+        if len(out) % 2 == 0:
             x = r.x[0] - beyond if side == 0 else r.x[1] + beyond
         else:
             y = r.y[0] - beyond if side == 0 else r.y[1] + beyond
         yaw = rng.uniform(*r.yaw)
         gx, gy = x + rng.uniform(*r.goal_dx), y + rng.uniform(*r.goal_dy)
-        out.append(TaskConfig(f'outside_{i:03d}', scene.rest_pose(x, y, yaw),
-                              scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
-                              int(rng.integers(0, 2 ** 31 - 1))))
+        cfg = TaskConfig(f'outside_{i:03d}', scene.rest_pose(x, y, yaw),
+                         scene.rest_pose(gx, gy, rng.uniform(*r.goal_yaw)),
+                         int(rng.integers(0, 2 ** 31 - 1)))
+        i += 1
+        try:
+            scene.check_pose(cfg.object_pose, 'stick')
+            scene.check_pose(cfg.goal_pose, 'goal')
+        except (SimError, ValueError):
+            continue
+        out.append(cfg)
     return out
 
 
@@ -164,6 +143,23 @@ class Outcome:
         return {'success': self.success, 'message': self.message, 'max_lift': self.max_lift,
                 'place_error': self.place_error, 'dropped': self.dropped,
                 'final_pose': list(self.final_pose)}
+
+
+def observed_phase(label: str, *, gripper_closed: bool, lift: float,
+                   lift_threshold: float = 0.05) -> str:
+    """The phase an :class:`OutcomeMonitor` needs, during an execution of learned skills.
+
+    A skill named for a phase of the task (ground-truth segmentation) gives it directly; an
+    unlabeled segment (BOCPD: ``segment_3``) gets it from the gripper and the stick: closed and
+    lifted above ``lift_threshold`` is ``transport``, closed below it is ``lift``, else
+    ``approach``.
+    """
+    phase = label.split('_', 1)[1] if '_' in label else label
+    if phase in PHASES:
+        return phase
+    if not gripper_closed:
+        return 'approach'
+    return 'transport' if lift > lift_threshold else 'lift'
 
 
 @dataclass
