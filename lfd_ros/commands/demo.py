@@ -32,9 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='real-time factor of the simulation (1.0)')
     parser.add_argument('--samples', type=Path, default=Path('bags/samples'),
                         help='sample bags whose selection starts the live segmenter')
-    parser.add_argument('--segmentation', choices=('bocpd', 'phases'), default='bocpd',
-                        help='skills from the BOCPD segmentation (default) or the ground-truth '
-                        'phases of the scripted demonstrations')
+    parser.add_argument('--segmentation', choices=('phases', 'bocpd'), default='phases',
+                        help='cut the skills at the ground-truth phases of the demonstrations '
+                        '(default) or at the BOCPD changepoints')
     parser.add_argument('--fresh', action='store_true',
                         help='delete OUT first (otherwise OUT must not hold a previous run)')
 

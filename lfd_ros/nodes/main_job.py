@@ -72,7 +72,10 @@ class JobConfig:
     rtf: float = 1.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
-    segmentation: str = 'bocpd'  # skills from the segmenter's changepoints ('phases': ground truth)
+    # where skills are cut: 'phases' (the demonstrations' ground-truth phases) until the BOCPD
+    # segmentation reaches its quality target on these demonstrations; 'bocpd' for the
+    # segmenter's changepoints (both segmentations are scored in the report either way)
+    segmentation: str = 'phases'
 
 
 @dataclass
@@ -237,7 +240,7 @@ class MainJob:
 
     def gripper_callback(self, msg: GripperState) -> None:
         self._state['contact'] = int(msg.in_contact)
-        self._state['closed'] = msg.command >= 0.5
+        self._state['closed'] = bool(msg.in_contact) or msg.command >= 0.5
 
     def object_callback(self, msg: PoseStamped) -> None:
         pose = conv.pose_to_array(msg.pose)

@@ -140,6 +140,12 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
                    reproductions: dict[str, np.ndarray], hand: str) -> None:
     learning = results.get('learning', {})
     sec = report.section('Learned skills')
+    seg = results.get('config', {}).get('segmentation', 'phases')
+    sec.paragraphs.append(
+        'Skills cut at the ' + ('ground-truth phases of the demonstrations (the BOCPD '
+                                'segmentation above is scored, not used for learning)'
+                                if seg == 'phases' else 'BOCPD changepoints (the segmenter)')
+        + '; one Cartesian DMP per skill, learned from every successful demonstration.')
     sec.tables.append((['skill', 'space', 'task frame', 'duration (s)', 'gripper start',
                         'gripper end', 'demonstrations'],
                        [[s['name'], s['space'], s['frame'], s['duration'], s['gripper_start'],
