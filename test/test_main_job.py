@@ -1,4 +1,4 @@
-"""The main job end to end at a reduced scale: 3 demonstrations, 2 executions, the report.
+"""The main job end to end at a reduced scale: 4 demonstrations, 3 executions, the report.
 
 Runs ``lfd demo`` as a user would (its own process, real nodes over DDS, real MuJoCo), then checks
 that the learned task succeeds in the simulation and that the report's page, images and metrics
@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_main_job_reduced(tmp_path: Path) -> None:
     out = tmp_path / 'out'
     proc = subprocess.run(
-        [sys.executable, '-m', 'lfd_ros.cli', 'demo', '--count', '3', '--inside', '2',
+        [sys.executable, '-m', 'lfd_ros.cli', 'demo', '--count', '4', '--inside', '2',
          '--outside', '1', '--out', str(out), '--seed', '7'],
         cwd=ROOT, env=dict(os.environ), capture_output=True, text=True, timeout=1500)
     log = proc.stdout + proc.stderr
@@ -29,7 +29,7 @@ def test_main_job_reduced(tmp_path: Path) -> None:
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     demos = metrics['demonstrations']
     # the scripted teleoperator is judged like a person: most of its demonstrations succeed
-    assert len(demos) == 3 and sum(d['success'] for d in demos) >= 2, demos
+    assert len(demos) == 4 and sum(d['success'] for d in demos) >= 2, demos
     assert len(metrics['learning']['skills']) >= 2
     runs = metrics['execution']['runs']
     inside = [r for r in runs if r['kind'] == 'inside']
@@ -37,7 +37,7 @@ def test_main_job_reduced(tmp_path: Path) -> None:
     # the learned task succeeds in the simulation, by the demonstrator's criterion
     assert sum(r['success'] for r in inside) >= 1, inside
     assert metrics['features']['selected']
-    assert len(metrics['segmentation']['offline']) == 3
+    assert len(metrics['segmentation']['offline']) == 4
     assert set(metrics['stage_seconds']) >= {'graph', 'demonstrations', 'features',
                                               'segmentation', 'learning', 'execution', 'report'}
 
