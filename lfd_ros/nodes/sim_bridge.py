@@ -55,9 +55,6 @@ from lfd_ros.sim.world import SimWorld
 FRAME = 'world'
 
 
-SENSOR_DEPTH = 500  # 1 s of state at the default 500 Hz
-
-
 class SimBridgeNode(Node):
     """The simulation node; :meth:`run` is its loop (physics, pacing, publishing, callbacks)."""
 
@@ -109,21 +106,19 @@ class SimBridgeNode(Node):
         self.paused = False
         self.diverged = 0
 
-        # deep history: a subscriber starved for a moment (the recorder) catches up, not drops
-        depth = SENSOR_DEPTH
-        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, depth)
-        self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, depth)
-        self.wrench_pubs = {name: self.create_publisher(WrenchStamped, topics.wrench(name), depth)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, 10)
+        self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, 10)
+        self.wrench_pubs = {name: self.create_publisher(WrenchStamped, topics.wrench(name), 10)
                             for name in self.robot.wrench_sensors}
-        self.imu_pub = self.create_publisher(Imu, topics.IMU, depth) if self.robot.imu else None
-        self.pose_pubs = {h: self.create_publisher(PoseStamped, topics.hand_pose(h), depth)
+        self.imu_pub = self.create_publisher(Imu, topics.IMU, 10) if self.robot.imu else None
+        self.pose_pubs = {h: self.create_publisher(PoseStamped, topics.hand_pose(h), 10)
                           for h in self.robot.arms}
-        self.twist_pubs = {h: self.create_publisher(TwistStamped, topics.hand_twist(h), depth)
+        self.twist_pubs = {h: self.create_publisher(TwistStamped, topics.hand_twist(h), 10)
                            for h in self.robot.arms}
-        self.grip_pubs = {h: self.create_publisher(GripperState, topics.gripper_state(h), depth)
+        self.grip_pubs = {h: self.create_publisher(GripperState, topics.gripper_state(h), 10)
                           for h in self.robot.grippers}
-        self.object_pub = self.create_publisher(PoseStamped, topics.OBJECT_POSE, depth)
-        self.goal_pub = self.create_publisher(PoseStamped, topics.GOAL_POSE, depth)
+        self.object_pub = self.create_publisher(PoseStamped, topics.OBJECT_POSE, 10)
+        self.goal_pub = self.create_publisher(PoseStamped, topics.GOAL_POSE, 10)
         self.create_subscription(JointTrajectoryMsg, topics.JOINT_TRAJECTORY,
                                  self.trajectory_callback, 10)
         for hand in self.robot.arms:
