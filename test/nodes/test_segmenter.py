@@ -117,7 +117,7 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
     reset = node.create_client(Trigger, topics.SEGMENTER_RESET)
     wait_for(reset.service_is_ready, 30, step=spin, what='the segmenter')
     replay = subprocess.Popen([sys.executable, '-m', 'lfd_ros.cli', 'replay', str(bag),
-                               '--rate', '4', '--delay', '2'], stdout=subprocess.PIPE,
+                               '--rate', '2', '--delay', '2'], stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
     try:
         wait_for(lambda: replay.poll() is not None, 120, step=spin, what='the replay')

@@ -24,7 +24,7 @@ def test_one_demonstration_over_dds(tmp_path: Path) -> None:
     from rclpy.node import Node
 
     bridge = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.sim_bridge', '--ros-args',
-                          '-p', 'real_time_factor:=0.0', '-p', 'ready:=true'],
+                          '-p', 'real_time_factor:=1.0', '-p', 'ready:=true'],
                          tmp_path / 'bridge.log')
     context = Context()
     rclpy.init(context=context)
