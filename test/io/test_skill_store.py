@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import signal
 import sqlite3
 import subprocess
@@ -119,26 +118,32 @@ def test_survives_a_process_killed_mid_write(tmp_path: Path) -> None:
     assert store.task_names() == ['first', 'second']
 
 
-def _reader(path: str, n: int) -> int:
-    store = SkillStore(path)
-    ok = 0
-    for _ in range(n):
-        names = store.task_names()
-        for name in names:
-            store.load_task(name)
-            ok += 1
-    return ok
+READER = """
+from lfd_ros.io.skill_store import SkillStore
+store = SkillStore({path!r})
+ok = 0
+for _ in range({n}):
+    for name in store.task_names():
+        store.load_task(name)
+        ok += 1
+print(ok)
+"""
 
 
 def test_several_processes_read_while_one_writes(tmp_path: Path) -> None:
     path = tmp_path / 'lib.db'
     store = SkillStore(path)
     store.save_task(make_task('t0'))
-    ctx = mp.get_context('fork')    # separate processes, without re-importing everything
-    with ctx.Pool(3) as pool:
-        results = [pool.apply_async(_reader, (str(path), 30)) for _ in range(3)]
-        for i in range(1, 8):
-            store.save_task(make_task(f't{i}', seed=i))
-        counts = [r.get(timeout=120) for r in results]
+    # separate reader processes (spawned, not forked: the test process may hold DDS threads)
+    readers = [subprocess.Popen([sys.executable, '-c', READER.format(path=str(path), n=30)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               for _ in range(3)]
+    for i in range(1, 8):
+        store.save_task(make_task(f't{i}', seed=i))
+    counts = []
+    for proc in readers:
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err
+        counts.append(int(out.strip()))
     assert all(c >= 30 for c in counts)
     assert len(store.task_names()) == 8
