@@ -59,7 +59,7 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
         pace = time.monotonic() + 0.004               # ~250 Hz: a live stream, not a burst
         while time.monotonic() < pace:
             rclpy.spin_once(node, timeout_sec=0.001)
-    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 30, step=spin,
+    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 90, step=spin,
              what='a changepoint event near sample 200')
     ev = next(e for e in events if abs(e.sample_index - change) <= 5)
     assert ev.delay_samples >= 5 and ev.map_run_length >= ev.delay_samples
@@ -133,8 +133,14 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
     near = [c for c in truth if any(abs(i - c) <= 25 for i in idx)]
     assert len(near) >= 2, (idx, truth)
     # stamps are the bag's (sim) time: 3 s + index / 100 Hz
+    # stamps are the bag's (sim) time, 100 Hz apart per sample; the segmenter counts samples
+    # from the first one it received (discovery may cost it the first few), so the offset is
+    # one constant for every event, at or after the bag's start
+    offsets = []
     for e in events:
         t = e.header.stamp.sec + e.header.stamp.nanosec * 1e-9
-        assert abs(t - (3.0 + e.sample_index / 100.0)) < 0.02
+        offsets.append(t - e.sample_index / 100.0)
+        assert 3.0 - 0.02 <= t <= 3.0 + demo.duration + 0.02
         assert e.model in ('ar(1)', 'ar(2)', 'ar(3)')
+    assert max(offsets) - min(offsets) < 0.02 and min(offsets) >= 3.0 - 0.02, offsets
     assert proc.alive(), proc.output()

@@ -53,7 +53,7 @@ def test_execute_task_in_simulation_over_dds(start_node: Callable[..., Any], ros
     goal = world.scene.rest_pose(obj[0], obj[1] + 0.145, 0.0)
     config = TaskConfig('new', obj, goal, 0)
 
-    start_node('lfd_ros.nodes.sim_bridge', '--ros-args', '-p', 'real_time_factor:=0.0',
+    start_node('lfd_ros.nodes.sim_bridge', '--ros-args', '-p', 'real_time_factor:=1.0',
                '-p', 'rate:=200.0')
     start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p', f'library:={library}',
                '-p', 'use_sim_time:=true')
