@@ -20,12 +20,11 @@ from typing import Any
 import rclpy
 from lfd_msgs.msg import FeatureScore, FeatureSelection
 from lfd_msgs.srv import ScoreFeatures
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_ros import topics
+from lfd_ros.nodes.spin import run_node
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
 from lfd_ros.io.errors import PathError
@@ -155,20 +154,7 @@ class FeatureScorerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = FeatureScorerNode()
-    except (InvalidParameterTypeException, ValueError) as err:
-        print(f'feature_scorer: invalid parameter: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(FeatureScorerNode, 'feature_scorer', args)
 
 
 if __name__ == '__main__':

@@ -14,13 +14,12 @@ import sys
 import rclpy
 from lfd_msgs.msg import GraphStatus, NodeStatus
 from lfd_msgs.srv import GetHealth, ReportStatus
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 import lfd_ros
 from lfd_ros import topics
+from lfd_ros.nodes.spin import run_node
 
 STATES = ('ok', 'warn', 'error')
 
@@ -101,20 +100,7 @@ class MonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = MonitorNode()
-    except (InvalidParameterTypeException, ValueError) as err:
-        print(f'lfd_monitor: invalid parameter: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(MonitorNode, 'lfd_monitor', args)
 
 
 if __name__ == '__main__':

@@ -34,14 +34,13 @@ from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, Segment
 from lfd_msgs.srv import SegmentBag
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lfd_ros import topics
+from lfd_ros.nodes.spin import run_node
 from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult,
                                              SegmenterConfig, segment_demonstration)
@@ -235,20 +234,7 @@ class SegmenterNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = SegmenterNode()
-    except (InvalidParameterTypeException, ValueError, LfdError) as err:
-        print(f'segmenter: invalid parameter: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(SegmenterNode, 'segmenter', args)
 
 
 if __name__ == '__main__':
