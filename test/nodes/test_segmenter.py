@@ -129,10 +129,12 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
             replay.kill()
     assert replay.returncode == 0, replay.communicate()[0]
     truth = demo.phase_boundaries()
-    idx = [e.sample_index for e in events]
+    # the segmenter counts samples from the first one it received, and discovery may cost it
+    # the first few under load: the bag's own sample index comes from the stamp (3 s + i/100 Hz)
+    idx = [round((e.header.stamp.sec + e.header.stamp.nanosec * 1e-9 - 3.0) * 100.0)
+           for e in events]
     near = [c for c in truth if any(abs(i - c) <= 25 for i in idx)]
-    assert len(near) >= 2, (idx, truth)
-    # stamps are the bag's (sim) time: 3 s + index / 100 Hz
+    assert len(near) >= 2, (idx, [e.sample_index for e in events], truth)
     # stamps are the bag's (sim) time, 100 Hz apart per sample; the segmenter counts samples
     # from the first one it received (discovery may cost it the first few), so the offset is
     # one constant for every event, at or after the bag's start
