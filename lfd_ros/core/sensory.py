@@ -1,16 +1,19 @@
 """Filtering changepoints with discrete sensory events (Sec. III-C of the paper).
 
 Events come from the gripper state (:func:`gripper_events`: the gripper starts closing, is
-closed, starts opening, is open) and
-from the contact force (:func:`contact_events`: its norm rises above an onset threshold or
-falls below a release threshold, with hysteresis). :class:`SensoryFilter` then
+closed, starts opening, is open), from the contact force (:func:`contact_events`: its norm
+rises above an onset threshold or falls below a release threshold, with hysteresis) and from
+the end effector's own motion (:func:`motion_events`: it starts or stops moving; a hand at rest
+between two movements is where a teleoperator ends one sub-task and begins the next).
+:class:`SensoryFilter` then
 
 1. **moves** every changepoint within ``snap`` samples of an event onto that event (nearest);
 2. **adds** the events no changepoint explains (``add_unmatched``: a grasp or a release is a
    phase change even when the signal model missed it);
 3. **confirms**: with ``require_confirmation``, drops changepoints that no event supports;
-4. **merges** changepoints closer than ``min_segment`` samples (an event-anchored one wins,
-   else the earlier), and drops those closer than ``min_segment`` to either end.
+4. **merges** changepoints less than ``min_segment`` samples after the first of their group
+   into one (groups taken left to right): the mean of its events of the ``add_kinds`` (the
+   events that mark phase changes), else of its other event-anchored ones, else the earliest; and drops those closer than ``min_segment`` to either end or to the previous one.
 
 All indices are sample indices; a changepoint is the first sample of a new segment.
 """
@@ -25,7 +28,7 @@ import numpy as np
 from lfd_ros.core.errors import SegmentationError
 
 EVENT_KINDS = ('gripper_close', 'gripper_closed', 'gripper_open', 'gripper_opened',
-               'contact_onset', 'contact_release')
+               'contact_onset', 'contact_release', 'motion_stop', 'motion_start', 'motion_pause')
 
 
 class SensoryEvent(NamedTuple):
@@ -146,6 +149,103 @@ def contact_events(force: np.ndarray, *, onset: float = 2.0,
     return out
 
 
+def smooth(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving average over ``width`` samples (edges: the available samples only)."""
+    a = np.asarray(x, dtype=float)
+    if width <= 1 or a.size == 0:
+        return a.copy()
+    ok = np.isfinite(a)
+    k = np.ones(int(width))
+    num = np.convolve(np.where(ok, a, 0.0), k, mode='same')
+    den = np.convolve(ok.astype(float), k, mode='same')
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(den > 0, num / np.maximum(den, 1.0), np.nan)
+
+
+def motion_events(velocity: np.ndarray, rate: float, *, smooth_s: float = 0.2,
+                  rest: float = 0.05, moving: float = 0.25, min_peak: float = 0.03,
+                  min_move_s: float = 0.2, trim: bool = True) -> list[SensoryEvent]:
+    r"""Where an end effector starts and stops moving, from its linear velocity ``(n, 3)``.
+
+    Each velocity component is smoothed by a centred moving average of ``smooth_s`` seconds
+    (tremor averages out of a vector, not out of its norm), then
+    :math:`s_t = \lVert \bar v_t \rVert`. With :math:`s_{max}` its 95th percentile, the
+    effector *moves* while :math:`s_t >` ``moving`` :math:`s_{max}` and *rests* while
+    :math:`s_t <` ``rest`` :math:`s_{max}` (hysteresis in between). Each movement of at least
+    ``min_move_s`` seconds gives a ``motion_start`` at the last resting sample before it and a
+    ``motion_stop`` at the first resting sample after it; a mere slow-down between two
+    movements (the speed never rests) gives no event. With ``trim``, the first start and the
+    last stop are left out: they bound the demonstration (the lead-in and lead-out at rest
+    belong to its first and last phases). An effector whose :math:`s_{max}` is below
+    ``min_peak`` (m/s) does not move: no events.
+    """
+    v = np.asarray(velocity, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 3:
+        msg = f'velocity must be an (n, 3) series, got shape {v.shape}'
+        raise SegmentationError(msg)
+    width = max(1, int(round(smooth_s * rate)))
+    sv = np.column_stack([smooth(v[:, k], width) for k in range(3)])
+    sp = np.linalg.norm(sv, axis=1)
+    fin = sp[np.isfinite(sp)]
+    if fin.size == 0:
+        return []
+    peak = float(np.percentile(fin, 95.0))
+    if peak < min_peak:
+        return []
+    lo, hi = rest * peak, moving * peak
+    s = np.where(np.isfinite(sp), sp, 0.0)
+    resting = s < lo
+    out: list[SensoryEvent] = []
+    n, i = len(s), 0
+    min_len = int(round(min_move_s * rate))
+    while i < n:
+        if s[i] <= hi:
+            i += 1
+            continue
+        a = i                                  # back to the last resting sample
+        while a > 0 and not resting[a]:
+            a -= 1
+        c = i                                  # forward to the first resting sample
+        while c < n - 1 and not resting[c]:
+            c += 1
+        if c - a >= min_len:
+            if resting[a]:
+                out.append(SensoryEvent(int(a), 'motion_start'))
+            if resting[c]:
+                out.append(SensoryEvent(int(c), 'motion_stop'))
+        i = c + 1
+    if trim and out:
+        # the first start and the last stop bound the demonstration, not a phase of it
+        if out[0].kind == 'motion_start':
+            out = out[1:]
+        if out and out[-1].kind == 'motion_stop':
+            out = out[:-1]
+    return sorted(set(out))
+
+
+def pair_pauses(events: Iterable[SensoryEvent], max_pause: int) -> list[SensoryEvent]:
+    """A ``motion_stop`` soon followed by a ``motion_start`` becomes one ``motion_pause``.
+
+    When the effector rests for at most ``max_pause`` samples and nothing else happens
+    meanwhile (no gripper or contact event), the rest is one transition between two movements:
+    the pair becomes a ``motion_pause`` at its middle. A longer rest, or one in which the
+    gripper acts (a grasp, a release), keeps both ends.
+    """
+    ev = sorted(events)
+    out: list[SensoryEvent] = []
+    i = 0
+    while i < len(ev):
+        e = ev[i]
+        if (e.kind == 'motion_stop' and i + 1 < len(ev) and ev[i + 1].kind == 'motion_start'
+                and ev[i + 1].index - e.index <= max_pause):
+            out.append(SensoryEvent((e.index + ev[i + 1].index) // 2, 'motion_pause'))
+            i += 2
+            continue
+        out.append(e)
+        i += 1
+    return out
+
+
 class SensoryFilter:
     """Confirm, move and merge changepoints with sensory events (see the module docstring).
 
@@ -205,12 +305,23 @@ class SensoryFilter:
                     moved.append(e)
                     anchored.add(e)
         out: list[int] = []
-        for c in sorted(set(moved)):                    # 4. merge
+        for group in self._groups(sorted(set(moved))):  # 4. merge
+            pinned = ([c for c in group if c in addable] or
+                      [c for c in group if c in anchored])
+            c = int(round(float(np.mean(pinned)))) if pinned else group[0]
             if c < self.min_segment or n_samples - c < self.min_segment:
                 continue
             if out and c - out[-1] < self.min_segment:
-                if c in anchored and out[-1] not in anchored:
-                    out[-1] = c
                 continue
             out.append(c)
         return out
+
+    def _groups(self, points: list[int]) -> list[list[int]]:
+        """Consecutive points within ``min_segment`` of their group's first one."""
+        groups: list[list[int]] = []
+        for c in points:
+            if groups and c - groups[-1][0] < self.min_segment:
+                groups[-1].append(c)
+            else:
+                groups.append([c])
+        return groups

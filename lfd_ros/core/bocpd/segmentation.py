@@ -23,7 +23,8 @@ from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import Preprocessor, RunningNormalizer, zscore
-from lfd_ros.core.sensory import SensoryEvent, SensoryFilter, contact_events, gripper_events
+from lfd_ros.core.sensory import (SensoryEvent, SensoryFilter, contact_events, gripper_events,
+                                  motion_events, pair_pauses)
 
 DETECTORS = ('bocpd', 'bocpdms')
 
@@ -73,6 +74,9 @@ class SegmenterConfig:
     sensory_only: tuple[str, ...] = ('/gripper_opening', '/grip_force')
     snap_s: float = 0.3
     min_segment_s: float = 0.5
+    motion: bool = True
+    confirm: bool = True
+    add_motion: bool = False
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
@@ -84,6 +88,15 @@ class SegmenterConfig:
 
     def with_(self, **changes: Any) -> SegmenterConfig:
         return replace(self, **changes)
+
+    def make_filter(self, rate: float) -> SensoryFilter:
+        """The sensory filter of this configuration at ``rate`` Hz."""
+        adds = ['gripper_close', 'gripper_opened']
+        if self.add_motion:
+            adds += ['motion_start', 'motion_stop', 'motion_pause']
+        return SensoryFilter(snap=int(round(self.snap_s * rate)),
+                             min_segment=max(1, int(round(self.min_segment_s * rate))),
+                             require_confirmation=self.confirm, add_kinds=adds)
 
     def make_detector(self, rate: float, *, noise: np.ndarray | None = None
                       ) -> _RunLengthDetector:
@@ -117,15 +130,37 @@ class SegmentationResult:
     covering: float | None = None
 
 
-def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0) -> list[SensoryEvent]:
-    """Gripper and contact events from the demonstration's gripper and force features."""
+def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0,
+                   motion: bool = True, max_pause_s: float = 0.8) -> list[SensoryEvent]:
+    """Gripper, contact and (``motion``) end-effector motion events of a demonstration.
+
+    Gripper events come from ``*/gripper_opening``, contact events from ``*/grip_force``,
+    motion events (:func:`~lfd_ros.core.sensory.motion_events`) from each
+    ``<effector>/linear_velocity_{x,y,z}`` triple, or the rate-scaled difference of
+    ``<effector>/position_{x,y,z}`` when the velocity is not recorded. A rest of at most
+    ``max_pause_s`` between two movements is one ``motion_pause``
+    (:func:`~lfd_ros.core.sensory.pair_pauses`).
+    """
     events: list[SensoryEvent] = []
+    rate = demo.rate or 100.0
+    effectors: set[str] = set()
     for name in demo.feature_names:
         if name.endswith('/gripper_opening'):
             events += gripper_events(demo.column(name))
         elif name.endswith('/grip_force'):
             events += contact_events(demo.column(name), onset=contact_onset)
-    return sorted(set(events))
+        elif name.endswith(('/linear_velocity_x', '/position_x')) and motion:
+            effectors.add(name.rsplit('/', 1)[0])
+    for eff in sorted(effectors):
+        if all(demo.has(f'{eff}/linear_velocity_{a}') for a in 'xyz'):
+            v = np.column_stack([demo.column(f'{eff}/linear_velocity_{a}') for a in 'xyz'])
+        elif all(demo.has(f'{eff}/position_{a}') for a in 'xyz') and eff.endswith('_hand'):
+            pos = np.column_stack([demo.column(f'{eff}/position_{a}') for a in 'xyz'])
+            v = np.vstack([np.zeros((1, 3)), np.diff(pos, axis=0) * rate])
+        else:
+            continue
+        events += motion_events(v, rate)
+    return pair_pauses(set(events), int(round(max_pause_s * rate)))
 
 
 def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
@@ -209,10 +244,8 @@ def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None
     events: list[SensoryEvent] = []
     final = list(cps)
     if cfg.sensory:
-        events = sensory_events(demo.select(names))
-        filt = SensoryFilter(snap=int(round(cfg.snap_s * rate)),
-                             min_segment=max(1, int(round(cfg.min_segment_s * rate))))
-        final = filt.filter(cps, events, demo.n_samples)
+        events = sensory_events(demo, motion=cfg.motion)
+        final = cfg.make_filter(rate).filter(cps, events, demo.n_samples)
     segs = _label_segments(final, spans, demo.n_samples)
     truth = demo.phase_boundaries() if demo.phases is not None else None
     f1 = cov = None
