@@ -48,7 +48,7 @@ def _series(x: np.ndarray, what: str) -> np.ndarray:
 
 def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
                    hysteresis: float = 0.05, refine: float = 0.02,
-                   closed_above: bool = False) -> list[SensoryEvent]:
+                   closed_above: bool = False, min_range: float = 1e-3) -> list[SensoryEvent]:
     r"""Gripper events from an opening (or closure) series, normalized to its own range.
 
     With the closure :math:`c \in [0, 1]` (1 closed; the range is that of the 1st-99th
@@ -60,14 +60,15 @@ def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
     is open again. Each index is then refined to where the movement really starts or ends: back
     to the last sample within ``refine`` of the state it left, forward to the first sample
     within ``refine`` of the state it reached. NaN samples keep the last state; a series that
-    never moves gives no event.
+    never moves (its range below ``min_range``, in the series' units: 1 mm or 1 mrad by
+    default, less than any grasp) gives no event.
     """
     a = _series(opening, 'gripper series')
     fin = a[np.isfinite(a)]
     if fin.size == 0:
         return []
     lo, hi = np.percentile(fin, [1.0, 99.0])       # robust to a few noisy extremes
-    if float(hi - lo) <= 1e-9:
+    if float(hi - lo) <= max(min_range, 1e-12):
         return []
     c = (a - lo) / (hi - lo)
     if not closed_above:
@@ -244,6 +245,32 @@ def pair_pauses(events: Iterable[SensoryEvent], max_pause: int) -> list[SensoryE
         out.append(e)
         i += 1
     return out
+
+
+def continuation(velocity: np.ndarray, index: int, rate: float, *, smooth_s: float = 0.2,
+                 gap_s: float = 0.15, window_s: float = 0.3) -> float:
+    r"""How straight a movement goes on through a rest at ``index``: a cosine in [-1, 1].
+
+    :math:`\cos\angle(\bar v^-, \bar v^+)` of the mean smoothed velocities over ``window_s``
+    seconds ending ``gap_s`` before ``index`` and starting ``gap_s`` after it (0 when either
+    is still). Near 1, the hand paused and carried on along the same path (a hesitation);
+    lower, a new movement began.
+    """
+    v = np.asarray(velocity, dtype=float)
+    width = max(1, int(round(smooth_s * rate)))
+    gap, win = int(round(gap_s * rate)), max(1, int(round(window_s * rate)))
+    a0, b0 = max(0, index - gap - win), min(len(v), index + gap)
+    before = v[a0:max(a0, index - gap)]
+    after = v[b0:b0 + win]
+    if len(before) == 0 or len(after) == 0:
+        return 0.0
+    sb = np.column_stack([smooth(before[:, k], width) for k in range(3)])
+    sa = np.column_stack([smooth(after[:, k], width) for k in range(3)])
+    mb, ma = np.nanmean(sb, axis=0), np.nanmean(sa, axis=0)
+    nb, na = float(np.linalg.norm(mb)), float(np.linalg.norm(ma))
+    if nb < 1e-9 or na < 1e-9 or not np.isfinite(nb * na):
+        return 0.0
+    return float(mb @ ma / (nb * na))
 
 
 class SensoryFilter:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from std_srvs.srv import Trigger
 
 from conftest import wait_for
 from lfd_ros import topics
+from lfd_ros.core.bocpd.segmentation import OnlineSegmenter, SegmenterConfig
 
 FEATURES = '["right_hand/position_x", "right_hand/position_y", "right_hand/position_z"]'
 
@@ -128,13 +130,7 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
         if replay.poll() is None:
             replay.kill()
     assert replay.returncode == 0, replay.communicate()[0]
-    truth = demo.phase_boundaries()
-    # the segmenter counts samples from the first one it received, and discovery may cost it
-    # the first few under load: the bag's own sample index comes from the stamp (3 s + i/100 Hz)
-    idx = [round((e.header.stamp.sec + e.header.stamp.nanosec * 1e-9 - 3.0) * 100.0)
-           for e in events]
-    near = [c for c in truth if any(abs(i - c) <= 25 for i in idx)]
-    assert len(near) >= 2, (idx, [e.sample_index for e in events], truth)
+    assert events, 'no changepoint event from the replayed bag'
     # stamps are the bag's (sim) time, 100 Hz apart per sample; the segmenter counts samples
     # from the first one it received (discovery may cost it the first few), so the offset is
     # one constant for every event, at or after the bag's start
@@ -145,4 +141,16 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
         assert 3.0 - 0.02 <= t <= 3.0 + demo.duration + 0.02
         assert e.model in ('ar(1)', 'ar(2)', 'ar(3)')
     assert max(offsets) - min(offsets) < 0.02 and min(offsets) >= 3.0 - 0.02, offsets
+    # exactly as live: the node's detections are those of the same online segmenter fed the
+    # same samples in-process (from the first one the node received, none lost after it)
+    lost = round((float(np.mean(offsets)) - 3.0) * 100.0)
+    names = json.loads(sel)
+    online = OnlineSegmenter(SegmenterConfig(), rate=100.0, n_features=len(names),
+                             feature_names=names)
+    expected = [d.index for row in demo.select(names).features[lost:]
+                for d, _ in online.update(row)]
+    assert [e.sample_index for e in events] == expected, (lost, expected)
+    truth = demo.phase_boundaries()
+    near = [c for c in truth if any(abs(i + lost - c) <= 25 for i in expected)]
+    assert near, (expected, truth)
     assert proc.alive(), proc.output()

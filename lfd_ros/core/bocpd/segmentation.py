@@ -24,7 +24,7 @@ from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import Preprocessor, RunningNormalizer, zscore
 from lfd_ros.core.sensory import (SensoryEvent, SensoryFilter, contact_events, gripper_events,
-                                  motion_events, pair_pauses)
+                                  continuation, motion_events, pair_pauses)
 
 DETECTORS = ('bocpd', 'bocpdms')
 
@@ -54,6 +54,12 @@ class SegmenterConfig:
             (when ``sensory`` is on and other features remain).
         snap_s: move changepoints within this many seconds onto a sensory event.
         min_segment_s: minimum segment duration in seconds.
+        motion: end-effector motion events (the hand starts, stops, pauses) join the gripper
+            and contact events (:func:`sensory_events`).
+        confirm: keep only detector changepoints that an event supports (the sensory filter's
+            ``require_confirmation``).
+        add_motion: motion events mark phase changes even where the detector missed them
+            (like the gripper's ``gripper_close`` and ``gripper_opened``, always added).
     """
 
     detector: str = 'bocpdms'
@@ -76,7 +82,7 @@ class SegmenterConfig:
     min_segment_s: float = 0.5
     motion: bool = True
     confirm: bool = True
-    add_motion: bool = False
+    add_motion: bool = True
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
@@ -131,7 +137,8 @@ class SegmentationResult:
 
 
 def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0,
-                   motion: bool = True, max_pause_s: float = 0.8) -> list[SensoryEvent]:
+                   motion: bool = True, max_pause_s: float = 0.8,
+                   max_continuation: float = 0.9) -> list[SensoryEvent]:
     """Gripper, contact and (``motion``) end-effector motion events of a demonstration.
 
     Gripper events come from ``*/gripper_opening``, contact events from ``*/grip_force``,
@@ -139,18 +146,22 @@ def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0,
     ``<effector>/linear_velocity_{x,y,z}`` triple, or the rate-scaled difference of
     ``<effector>/position_{x,y,z}`` when the velocity is not recorded. A rest of at most
     ``max_pause_s`` between two movements is one ``motion_pause``
-    (:func:`~lfd_ros.core.sensory.pair_pauses`).
+    (:func:`~lfd_ros.core.sensory.pair_pauses`), dropped when the hand carries on along the
+    same path through it (:func:`~lfd_ros.core.sensory.continuation` above
+    ``max_continuation``: a hesitation, not a new movement).
     """
-    events: list[SensoryEvent] = []
+    base: list[SensoryEvent] = []
     rate = demo.rate or 100.0
     effectors: set[str] = set()
     for name in demo.feature_names:
         if name.endswith('/gripper_opening'):
-            events += gripper_events(demo.column(name))
+            base += gripper_events(demo.column(name))
         elif name.endswith('/grip_force'):
-            events += contact_events(demo.column(name), onset=contact_onset)
+            base += contact_events(demo.column(name), onset=contact_onset)
         elif name.endswith(('/linear_velocity_x', '/position_x')) and motion:
             effectors.add(name.rsplit('/', 1)[0])
+    base = sorted(set(base))
+    events = list(base)
     for eff in sorted(effectors):
         if all(demo.has(f'{eff}/linear_velocity_{a}') for a in 'xyz'):
             v = np.column_stack([demo.column(f'{eff}/linear_velocity_{a}') for a in 'xyz'])
@@ -159,8 +170,10 @@ def sensory_events(demo: Demonstration, *, contact_onset: float = 2.0,
             v = np.vstack([np.zeros((1, 3)), np.diff(pos, axis=0) * rate])
         else:
             continue
-        events += motion_events(v, rate)
-    return pair_pauses(set(events), int(round(max_pause_s * rate)))
+        paired = pair_pauses([*base, *motion_events(v, rate)], int(round(max_pause_s * rate)))
+        events += [e for e in paired if e.kind.startswith('motion_') and not (
+            e.kind == 'motion_pause' and continuation(v, e.index, rate) > max_continuation)]
+    return sorted(set(events))
 
 
 def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
@@ -218,6 +231,21 @@ def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
                 best, model = ov, sp.model
         out.append(SegmentSpan(s, e, model))
     return out
+
+
+def relabel(demo: Demonstration, result: SegmentationResult, changepoints: Sequence[int], *,
+            margin_s: float = 0.25) -> SegmentationResult:
+    """``result`` with other final ``changepoints`` (a subset, say): segments and scores anew."""
+    cps = sorted(int(c) for c in changepoints)
+    f1 = cov = None
+    if result.ground_truth is not None:
+        rate = demo.rate or 100.0
+        f1 = f_measure({'truth': result.ground_truth}, cps,
+                       margin=int(round(margin_s * rate)))
+        cov = covering({'truth': result.ground_truth}, cps, result.n_samples)
+    return replace(result, changepoints=cps,
+                   segments=_label_segments(cps, result.segments, result.n_samples),
+                   f1=f1, covering=cov)
 
 
 def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None = None,
