@@ -8,13 +8,15 @@ T x best rule) run on the same demonstrations.
 
 Metrics (TCPDBench definitions, :mod:`lfd_ros.core.metrics`): F1 with a 0.25 s margin and
 covering, one annotator (the phase boundaries), averaged over demonstrations. In the same run:
-raw versus preprocessed (position features differenced, all z-scored) features, all versus selected features, BOCPD (one model)
-versus BOCPDMS, with and without the sensory filter, and the offline baselines ruptures PELT and
+raw versus preprocessed (position features differenced, all z-scored) features, all versus
+selected features, BOCPD (one model) versus BOCPDMS, with and without the sensory filter (and
+with only its gripper and contact events, or with motion events that only confirm), and the
+offline baselines ruptures PELT and
 BinSeg (l2 cost; penalty ``pen = 2 d log(n) s^2`` with ``s^2`` the median per-feature noise
 variance; BinSeg also with the true number of changes, an oracle) on the same preprocessed
 selected features (same differencing and z-scoring), with and without the same sensory filter.
 
-Run: ``python benchmarks/bench_segmentation.py [BAG_FOLDER]``.
+Run: ``python benchmarks/bench_segmentation.py [BAG_FOLDER ...]`` (one table per folder).
 """
 
 from __future__ import annotations
@@ -33,7 +35,6 @@ from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import difference, zscore
-from lfd_ros.core.sensory import SensoryFilter
 
 MARGIN_S = 0.25
 FALLBACK = ('right_hand/linear_velocity_x', 'right_hand/linear_velocity_y',
@@ -95,7 +96,14 @@ def evaluate(demos: list[Demonstration], run: Callable[[Demonstration], list[int
 
 
 def main() -> None:
-    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / 'bags'
+    folders = [Path(a) for a in sys.argv[1:]] or [Path(__file__).resolve().parents[1] / 'bags']
+    for i, folder in enumerate(folders):
+        if i:
+            print()
+        run_folder(folder)
+
+
+def run_folder(folder: Path) -> None:
     demos, source = load(folder)
     sel, how = selected_features(demos)
     n = [d.n_samples for d in demos]
@@ -112,6 +120,10 @@ def main() -> None:
 
     rows += [
         ('BOCPDMS AR(1..3), selected, preprocessed, sensory (default)', ours(sel, default)),
+        ('BOCPDMS AR(1..3), selected, preprocessed, gripper/contact events only (no motion)',
+         ours(sel, default.with_(motion=False, confirm=False, add_motion=False))),
+        ('BOCPDMS AR(1..3), selected, preprocessed, sensory, motion events confirm only',
+         ours(sel, default.with_(add_motion=False))),
         ('BOCPDMS AR(1..3), selected, raw, sensory', ours(sel, default.with_(preprocess='raw'))),
         ('BOCPDMS AR(1..3), all, preprocessed, sensory', ours(None, default)),
         ('BOCPDMS AR(1..3), all, raw, sensory', ours(None, default.with_(preprocess='raw'))),
@@ -130,9 +142,7 @@ def main() -> None:
             n_true = len(d.phase_boundaries()) if oracle else None
             cps = ruptures_cps(x, method, n_true, d.rate)
             if sensory:
-                filt = SensoryFilter(snap=int(round(default.snap_s * d.rate)),
-                                     min_segment=int(round(default.min_segment_s * d.rate)))
-                cps = filt.filter(cps, sensory_events(d.select(sel)), d.n_samples)
+                cps = default.make_filter(d.rate).filter(cps, sensory_events(d), d.n_samples)
             return cps
         return run
 

@@ -41,7 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--raw', action='store_true', help='no preprocessing (no z-score, '
                         'no differencing)')
     parser.add_argument('--no-sensory', action='store_true',
-                        help='do not filter with gripper and contact events')
+                        help='do not filter with sensory (gripper, contact, motion) events')
+    parser.add_argument('--no-motion', action='store_true',
+                        help='filter with gripper and contact events only, not with where '
+                        'the hands start, stop and pause')
     parser.add_argument('--lam', type=float, default=1.5,
                         help='expected segment duration in seconds (1.5)')
     parser.add_argument('--rate', type=float, default=100.0,
@@ -88,7 +91,9 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError('--lam and --rate must be positive')
     cfg = SegmenterConfig(detector=args.detector, model=args.model, lam_s=args.lam,
                           preprocess='raw' if args.raw else 'zscore',
-                          sensory=not args.no_sensory)
+                          sensory=not args.no_sensory,
+                          **(dict(motion=False, confirm=False, add_motion=False)
+                             if args.no_motion else {}))
     if args.series is not None:
         x = load_series(args.series)
         cps, _, det = segment_signal(x, rate=args.rate, config=cfg)

@@ -72,9 +72,9 @@ class JobConfig:
     rtf: float = 1.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
-    # where skills are cut: 'phases' (the demonstrations' ground-truth phases) until the BOCPD
-    # segmentation reaches its quality target on these demonstrations; 'bocpd' for the
-    # segmenter's changepoints (both segmentations are scored in the report either way)
+    # where skills are cut: 'phases' (the demonstrations' ground-truth phases: the skills carry
+    # the phase names); 'bocpd' for the segmenter's changepoints (the offline segmentation is
+    # scored in the report either way)
     segmentation: str = 'phases'
 
 
