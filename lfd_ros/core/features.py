@@ -366,17 +366,21 @@ class OnlineExtractor:
             feature of the topics in ``topics``.
         topics: the topics to wait for when ``feature_names`` is None; None: the topics seen in
             the first ``warmup`` seconds.
+        optional: more features to emit after ``feature_names`` when their topics have been
+            seen by the time every wanted feature has (they are never waited for).
         warmup: seconds of messages to collect before freezing the set of topics (``topics`` and
             ``feature_names`` None only).
     """
 
     def __init__(self, *, rate: float = DEFAULT_RATE, feature_names: Sequence[str] | None = None,
-                 topics: Sequence[str] | None = None, warmup: float = 0.2) -> None:
+                 topics: Sequence[str] | None = None, warmup: float = 0.2,
+                 optional: Sequence[str] = ()) -> None:
         if rate <= 0:
             msg = f'rate must be positive, got {rate}'
             raise FeatureError(msg)
         self.rate = float(rate)
         self.wanted = tuple(feature_names) if feature_names is not None else None
+        self.optional = tuple(n for n in optional if self.wanted is None or n not in self.wanted)
         self.topics = tuple(topics) if topics is not None else None
         self.warmup = float(warmup)
         self.reset()
@@ -404,8 +408,9 @@ class OnlineExtractor:
                     where.setdefault(n, (topic, j))
             if not all(n in where for n in self.wanted):
                 return
-            self._columns = [where[n] for n in self.wanted]
-            self.feature_names_ = self.wanted
+            extra = tuple(n for n in self.optional if n in where)
+            self._columns = [where[n] for n in (*self.wanted, *extra)]
+            self.feature_names_ = (*self.wanted, *extra)
             self._required = tuple(sorted({topic for topic, _ in self._columns}))
         else:
             topics = self.topics if self.topics is not None else tuple(sorted(self._names))

@@ -48,7 +48,8 @@ def _series(x: np.ndarray, what: str) -> np.ndarray:
 
 def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
                    hysteresis: float = 0.05, refine: float = 0.02,
-                   closed_above: bool = False, min_range: float = 1e-3) -> list[SensoryEvent]:
+                   closed_above: bool = False, min_range: float = 1e-3,
+                   min_snr: float = 20.0) -> list[SensoryEvent]:
     r"""Gripper events from an opening (or closure) series, normalized to its own range.
 
     With the closure :math:`c \in [0, 1]` (1 closed; the range is that of the 1st-99th
@@ -61,7 +62,8 @@ def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
     to the last sample within ``refine`` of the state it left, forward to the first sample
     within ``refine`` of the state it reached. NaN samples keep the last state; a series that
     never moves (its range below ``min_range``, in the series' units: 1 mm or 1 mrad by
-    default, less than any grasp) gives no event.
+    default, less than any grasp, or below ``min_snr`` times its noise level, from the median
+    absolute first difference) gives no event.
     """
     a = _series(opening, 'gripper series')
     fin = a[np.isfinite(a)]
@@ -69,6 +71,10 @@ def gripper_events(opening: np.ndarray, *, low: float = 0.1, high: float = 0.9,
         return []
     lo, hi = np.percentile(fin, [1.0, 99.0])       # robust to a few noisy extremes
     if float(hi - lo) <= max(min_range, 1e-12):
+        return []
+    d = np.diff(fin)
+    noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / np.sqrt(2.0) if d.size else 0.0
+    if float(hi - lo) <= min_snr * noise:          # only sensor noise so far: no grasp yet
         return []
     c = (a - lo) / (hi - lo)
     if not closed_above:

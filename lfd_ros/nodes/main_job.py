@@ -138,7 +138,7 @@ class MainJob:
             'segmentation': config.segmentation}}
         self.node: Node | None = None
         self.graph: Graph | None = None
-        self.live: dict[str, list[dict[str, Any]]] = {}
+        self.live_events: list[dict[str, Any]] = []
         self.truth_live: dict[str, list[tuple[float, int, str]]] = {}
         self._current_demo = ''
         self.reproductions: dict[str, np.ndarray] = {}
@@ -248,11 +248,11 @@ class MainJob:
         self._state['object_path'].append(pose[:3])
 
     def changepoint_callback(self, msg: ChangepointEvent) -> None:
-        if not self._current_demo:
-            return
-        self.live.setdefault(self._current_demo, []).append({
+        # kept by time: the filter's last changepoints of a demonstration come at the reset,
+        # when the next one has begun; score_live assigns each to the demonstration it is in
+        self.live_events.append({
             't': conv.stamp_to_sec(msg.header.stamp), 'index': int(msg.sample_index),
-            'delay_samples': int(msg.delay_samples),
+            'delay_samples': int(msg.delay_samples), 'source': msg.source or 'detector',
             'latency': conv.stamp_to_sec(msg.detection_latency), 'model': msg.model})
 
     def phase_callback(self, msg: DemoPhase) -> None:
@@ -311,7 +311,7 @@ class MainJob:
                 outcomes = new
                 self.progress.status(f'demonstration {self._current_demo or "-"}: '
                                      f'{len(outcomes)}/{self.cfg.count} done, '
-                                     f'{sum(len(v) for v in self.live.values())} live changepoints')
+                                     f'{len(self.live_events)} live changepoints')
         finally:
             if proc.poll() is None:
                 proc.terminate()
@@ -321,6 +321,12 @@ class MainJob:
             msg = (f'teleop_demonstrator exited (code {proc.returncode}) after {len(outcomes)} '
                    f'of {self.cfg.count} demonstrations; log: {log}')
             raise JobError(msg)
+        # the last demonstration is over: its pending changepoints become final at the reset
+        if self._reset_segmenter.service_is_ready():
+            done = self._reset_segmenter.call_async(Trigger.Request())
+            deadline = time.monotonic() + 10.0
+            while not done.done() and time.monotonic() < deadline:
+                self._spin_for(0.1)
         self._spin_for(1.0)  # the last live changepoints of the segmenter
         self.results['demonstrations'] = outcomes
         # skills are learned from the demonstrations that achieved the task
@@ -369,20 +375,25 @@ class MainJob:
                             'changepoints': [int(c.sample_index) for c in reply.changepoints],
                             'segments': [s.label for s in reply.segments]})
             self.progress.status(f'{bag.name}: F1 {reply.f1:.3f} covering {reply.covering:.3f}')
-        self.results['segmentation'] = {'offline': per_bag, 'live': self.score_live()}
+        self.results['segmentation'] = {'offline': per_bag,
+                                        'live': self.score_live(source='sensory'),
+                                        'live_detector': self.score_live(source='detector')}
         f1 = [b['f1'] for b in per_bag if b['has_ground_truth']]
         cov = [b['covering'] for b in per_bag if b['has_ground_truth']]
         if f1:
             self.progress.line(f'   offline: mean F1 {np.mean(f1):.3f}, mean covering '
                                f'{np.mean(cov):.3f} over {len(f1)} demonstrations')
-        live = self.results['segmentation']['live']
-        if live['demos']:
-            self.progress.line(f'   live:    mean F1 {live["mean_f1"]:.3f}, mean covering '
-                               f'{live["mean_covering"]:.3f}, median delay '
-                               f'{live["median_delay_s"]:.2f} s')
+        for key, what in (('live', 'live, filtered'), ('live_detector', 'live, detector')):
+            live = self.results['segmentation'][key]
+            if live['demos']:
+                self.progress.line(f'   {what + ":":17s} mean F1 {live["mean_f1"]:.3f}, mean '
+                                   f'covering {live["mean_covering"]:.3f}, median delay '
+                                   f'{live["median_delay_s"]:.2f} s')
 
-    def score_live(self, rate: float = 100.0, margin_s: float = 0.25) -> dict[str, Any]:
-        """F1 and covering of the live detections against the live ground-truth phases."""
+    def score_live(self, rate: float = 100.0, margin_s: float = 0.25,
+                   source: str = 'sensory') -> dict[str, Any]:
+        """F1 and covering of the live changepoints of ``source`` ('sensory': final, after the
+        live sensory filter; 'detector': the raw detections) against the live phases."""
         from lfd_ros.core.metrics import covering, f_measure
 
         demos = []
@@ -392,9 +403,10 @@ class MainJob:
             t0, t_end = truth[0][0], truth[-1][0]
             true_cps = sorted({round((t - t0) * rate) for t, _i, _p in truth[1:]})
             n = round((t_end - t0) * rate) + 1
-            cps = sorted({round((c['t'] - t0) * rate) for c in self.live.get(demo_id, [])
-                          if t0 < c['t'] < t_end})
-            delays = [c['delay_samples'] / rate for c in self.live.get(demo_id, [])]
+            mine = [c for c in self.live_events if c['source'] == source and
+                    t0 < c['t'] < t_end + 2.0]
+            cps = sorted({round((c['t'] - t0) * rate) for c in mine if c['t'] < t_end})
+            delays = [c['delay_samples'] / rate for c in mine]
             demos.append({'demo_id': demo_id, 'true': true_cps, 'detected': cps,
                           'f1': f_measure({0: true_cps}, cps, margin=round(margin_s * rate)),
                           'covering': covering({0: true_cps}, cps, n),

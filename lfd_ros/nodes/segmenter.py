@@ -7,7 +7,11 @@ segmenter (:class:`lfd_ros.core.bocpd.segmentation.OnlineSegmenter`) and publish
 - ``/lfd/changepoints`` (lfd_msgs/ChangepointEvent) for every causal detection, with its delay
   in samples and its detection latency (node clock: when the detecting row was computed minus
   when the changepoint's row was; header stamp: the changepoint sample's time);
-- ``/lfd/segments`` (lfd_msgs/Segment) for the segment each detection closes.
+- ``/lfd/changepoints`` again, ``source='sensory'``, for every changepoint the live sensory
+  filter (:class:`lfd_ros.core.bocpd.live_filter.OnlineSensoryFilter`: the offline filter
+  over the recent gripper, force and hand-velocity samples) makes final, ``filter_lag_s`` late;
+- ``/lfd/segments`` (lfd_msgs/Segment) for the segment each final changepoint closes (each
+  detection, with ``sensory_filter`` off or no sensory topic in the stream).
 
 The features come from the ``features`` parameter, else from the feature scorer's selection
 (``/lfd/feature_selection``, transient local: a new selection restarts the stream), else every
@@ -18,7 +22,8 @@ MAP segmentation of a bag inside ``bag_roots``, with F1 and covering when it hol
 Parameters: ``features`` ([]), ``detector`` ('bocpdms'), ``model`` ('independent', for
 'bocpd'), ``preprocess`` ('running' online; the bag service uses 'zscore'), ``diff`` (True),
 ``lam_s`` (1.5), ``rate`` (100.0 Hz), ``min_delay`` (5), ``hands`` (['right', 'left']),
-``wrench_sensors`` (['right_hand', 'left_hand']), ``bag_roots`` (['bags']).
+``wrench_sensors`` (['right_hand', 'left_hand']), ``bag_roots`` (['bags']),
+``sensory_filter`` (True), ``filter_lag_s`` (1.5 s).
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from std_srvs.srv import Trigger
 from lfd_ros import topics
 from lfd_ros.nodes.spin import run_node
 from lfd_ros.core.bocpd.recursion import Detection
+from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
 from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult,
                                              SegmenterConfig, segment_demonstration)
 from lfd_ros.core.features import OnlineExtractor
@@ -68,8 +74,9 @@ def sensor_topics(hands: list[str], wrenches: list[str]) -> list[tuple[str, Any,
 
 
 def changepoint_msg(det: Detection, stamp_ns: int, latency_ns: int,
-                    features: tuple[str, ...]) -> ChangepointEvent:
+                    features: tuple[str, ...], source: str = 'detector') -> ChangepointEvent:
     msg = ChangepointEvent()
+    msg.source = source
     msg.header.stamp = ns_to_stamp(stamp_ns, Time)
     msg.sample_index = int(det.index)
     msg.probability = float(det.probability)
@@ -108,6 +115,8 @@ class SegmenterNode(Node):
         self.declare_parameter('hands', ['right', 'left'])
         self.declare_parameter('wrench_sensors', ['right_hand', 'left_hand'])
         self.declare_parameter('bag_roots', ['bags'])
+        self.declare_parameter('sensory_filter', True)
+        self.declare_parameter('filter_lag_s', 1.5)
         p = self.get_parameter
         self.rate = float(p('rate').value)
         self.config = SegmenterConfig(
@@ -118,6 +127,12 @@ class SegmenterNode(Node):
         self.param_features = tuple(f for f in p('features').value if f)
         self.selection: tuple[str, ...] = ()
         self.bag_roots = [Path(r).resolve() for r in p('bag_roots').value]
+        self.hands = [str(h) for h in p('hands').value]
+        self.use_filter = bool(p('sensory_filter').value) and self.config.sensory
+        self.filter_lag_s = float(p('filter_lag_s').value)
+        if self.use_filter and self.filter_lag_s <= self.config.min_segment_s:
+            raise LfdError(f'filter_lag_s ({self.filter_lag_s}) must exceed the minimum segment '
+                           f'duration ({self.config.min_segment_s} s)')
         self.cp_pub = self.create_publisher(ChangepointEvent, topics.CHANGEPOINTS, 10)
         self.seg_pub = self.create_publisher(Segment, topics.SEGMENTS, 10)
         for topic, cls, msgtype in sensor_topics(list(p('hands').value),
@@ -142,9 +157,34 @@ class SegmenterNode(Node):
 
     def restart(self) -> None:
         """A new stream: new extractor and segmenter (a new demonstration)."""
-        self.extractor = OnlineExtractor(rate=self.rate, feature_names=self.features or None)
+        optional = sensory_feature_names(self.hands) if self.use_filter else ()
+        self.extractor = OnlineExtractor(rate=self.rate, feature_names=self.features or None,
+                                         optional=optional)
         self.online: OnlineSegmenter | None = None
+        self.live_filter: OnlineSensoryFilter | None = None
+        self.n_detector = 0                       # the detector's columns come first in a row
+        self.sensory_cols: list[int] = []
+        self.last_final = 0
+        self.last_model = ''
         self.received: deque[int] = deque(maxlen=RECEIVE_HISTORY)   # receive time per row
+
+    def _start_stream(self, names: tuple[str, ...]) -> None:
+        """The first row: which columns feed the detector, which the sensory filter."""
+        det = names[:len(self.features)] if self.features else names
+        self.n_detector = len(det)
+        self.online = OnlineSegmenter(self.config, rate=self.rate, n_features=len(det),
+                                      feature_names=det)
+        if self.use_filter:
+            wanted = sensory_feature_names(self.hands)
+            self.sensory_cols = [names.index(n) for n in wanted if n in names]
+            if self.sensory_cols:
+                self.live_filter = OnlineSensoryFilter(
+                    self.config, self.rate, [names[i] for i in self.sensory_cols],
+                    lag_s=self.filter_lag_s)
+            else:
+                self.get_logger().warning(
+                    f'no gripper, force or hand velocity among {list(names)[:8]}: the live '
+                    'sensory filter is off for this stream')
 
     # --- callbacks ---------------------------------------------------------------------------
     def selection_callback(self, msg: FeatureSelection) -> None:
@@ -166,26 +206,56 @@ class SegmenterNode(Node):
             if self.n_errors <= 5 or self.n_errors % 1000 == 0:
                 self.get_logger().error(f'sample rejected ({self.n_errors} so far): {err}')
 
+    def _stamp_ns(self, index: int) -> int:
+        return round(((self.extractor.t0_ or 0.0) + index / self.rate) * 1e9)
+
+    def _seen_ns(self, index: int, now_ns: int) -> int:
+        back = len(self.received) - 1 - (self.online.n_samples_ - 1 - index) \
+            if self.online is not None else -1
+        return self.received[back] if 0 <= back < len(self.received) else now_ns
+
     def process_row(self, row: np.ndarray, now_ns: int) -> None:
         if self.online is None:
-            self.online = OnlineSegmenter(self.config, rate=self.rate, n_features=len(row),
-                                          feature_names=self.extractor.feature_names_)
+            self._start_stream(self.extractor.feature_names_)
+        assert self.online is not None
         self.received.append(now_ns)
-        n = self.online.n_samples_ + 1             # rows so far, this one included
-        for det, (start, end) in self.online.update(row):
-            back = n - 1 - det.index
-            seen_ns = self.received[-1 - back] if back < len(self.received) else now_ns
-            t0 = self.extractor.t0_ or 0.0
-            change_ns = round((t0 + det.index / self.rate) * 1e9)
-            start_ns = round((t0 + start / self.rate) * 1e9)
-            feats = self.extractor.feature_names_
-            self.cp_pub.publish(changepoint_msg(det, change_ns, now_ns - seen_ns, feats))
-            self.seg_pub.publish(segment_msg(start, end, start_ns, change_ns,
-                                             f'segment_{start}', det.model))
+        feats = self.extractor.feature_names_[:self.n_detector]
+        found = self.online.update(row[:self.n_detector])
+        for det, (start, end) in found:
+            change_ns = self._stamp_ns(det.index)
+            self.last_model = det.model
+            self.cp_pub.publish(changepoint_msg(det, change_ns,
+                                                now_ns - self._seen_ns(det.index, now_ns), feats))
+            if self.live_filter is None:
+                self.seg_pub.publish(segment_msg(start, end, self._stamp_ns(start), change_ns,
+                                                 f'segment_{start}', det.model))
+        if self.live_filter is not None:
+            final = self.live_filter.update(row[self.sensory_cols], [d.index for d, _ in found])
+            self.publish_final(final, now_ns)
+
+    def publish_final(self, final: list[int], now_ns: int) -> None:
+        """Changepoints the live sensory filter made final: events and closed segments."""
+        if self.online is None:
+            return
+        n = self.online.n_samples_
+        feats = self.extractor.feature_names_[:self.n_detector]
+        for c in final:
+            det = Detection(index=c, detected_at=n - 1, delay=n - 1 - c, probability=1.0,
+                            model=self.last_model, run_length=n - 1 - c)
+            change_ns = self._stamp_ns(c)
+            self.cp_pub.publish(changepoint_msg(det, change_ns,
+                                                now_ns - self._seen_ns(c, now_ns), feats,
+                                                source='sensory'))
+            self.seg_pub.publish(segment_msg(self.last_final, c, self._stamp_ns(self.last_final),
+                                             change_ns, f'segment_{self.last_final}',
+                                             self.last_model))
+            self.last_final = c
 
     def reset_callback(self, request: Trigger.Request,
                        response: Trigger.Response) -> Trigger.Response:
         n = self.online.n_samples_ if self.online is not None else 0
+        if self.live_filter is not None:            # the stream ended: what is pending is final
+            self.publish_final(self.live_filter.flush(), self.get_clock().now().nanoseconds)
         self.restart()
         response.success = True
         response.message = f'segmenter reset after {n} samples'
@@ -209,6 +279,7 @@ class SegmenterNode(Node):
             ev.sample_index = int(c)
             ev.features = list(result.features)
             ev.probability = 1.0
+            ev.source = 'offline'
             response.changepoints.append(ev)
         for i, s in enumerate(result.segments):
             response.segments.append(segment_msg(s.start, s.end, round(s.start / rate * 1e9),

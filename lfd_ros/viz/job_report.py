@@ -88,13 +88,18 @@ def segmentation_section(report: Report, results: dict[str, Any],
     seg = results.get('segmentation', {})
     offline = seg.get('offline', [])
     live = seg.get('live', {})
+    raw = seg.get('live_detector', {})
     sec = report.section('Segmentation against the ground truth')
     sec.paragraphs.append(
         f'Offline (MAP, segment_bag): mean F1 {_mean([b["f1"] for b in offline]):.3f}, mean '
-        f'covering {_mean([b["covering"] for b in offline]):.3f}. Live (online detections on '
-        f'the sensor topics while demonstrating): mean F1 {live.get("mean_f1", float("nan")):.3f}'
-        f', mean covering {live.get("mean_covering", float("nan")):.3f}, median detection delay '
-        f'{live.get("median_delay_s", float("nan")):.2f} s. F1 margin 0.25 s.')
+        f'covering {_mean([b["covering"] for b in offline]):.3f}. Live (on the sensor topics '
+        f'while demonstrating, after the live sensory filter): mean F1 '
+        f'{live.get("mean_f1", float("nan")):.3f}, mean covering '
+        f'{live.get("mean_covering", float("nan")):.3f}, median delay '
+        f'{live.get("median_delay_s", float("nan")):.2f} s; the raw online detections: mean F1 '
+        f'{raw.get("mean_f1", float("nan")):.3f}, mean covering '
+        f'{raw.get("mean_covering", float("nan")):.3f}, median delay '
+        f'{raw.get("median_delay_s", float("nan")):.2f} s. F1 margin 0.25 s.')
     live_by = {d['demo_id']: d for d in live.get('demos', [])}
     rows = []
     for b in offline:

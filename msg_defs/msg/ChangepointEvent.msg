@@ -7,3 +7,5 @@ string[] features                  # features that contributed to the detection
 string model                       # most probable observation model of the new segment (BOCPDMS)
 uint32 delay_samples               # samples between the change and its detection (0 = offline)
 builtin_interfaces/Duration detection_latency   # wall/sim time between the change and its detection
+string source                      # 'detector' (a causal detection), 'sensory' (final, after the
+                                   # live sensory filter) or 'offline' (segment_bag)

@@ -17,6 +17,7 @@ from std_srvs.srv import Trigger
 from conftest import wait_for
 from lfd_ros import topics
 from lfd_ros.core.bocpd.segmentation import OnlineSegmenter, SegmenterConfig
+from lfd_ros.core.metrics import f_measure
 
 FEATURES = '["right_hand/position_x", "right_hand/position_y", "right_hand/position_z"]'
 
@@ -130,6 +131,20 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
         if replay.poll() is None:
             replay.kill()
     assert replay.returncode == 0, replay.communicate()[0]
+    reply = call(node, reset, Trigger.Request())          # the end of the demonstration
+    assert reply.success, reply.message
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:
+        spin()
+    # the live sensory filter: final changepoints, 1.5 s late or at the reset, near the truth
+    final = [e for e in events if e.source == 'sensory']
+    events = [e for e in events if e.source == 'detector']
+    assert final, 'no changepoint from the live sensory filter'
+    stamps = [round((e.header.stamp.sec + e.header.stamp.nanosec * 1e-9 - 3.0) * 100.0)
+              for e in final]
+    f1 = f_measure({0: demo.phase_boundaries()}, stamps, margin=25)
+    assert f1 >= 0.8, (stamps, demo.phase_boundaries())
+    assert all(e.delay_samples >= 150 for e in final[:-2])
     assert events, 'no changepoint event from the replayed bag'
     # stamps are the bag's (sim) time, 100 Hz apart per sample; the segmenter counts samples
     # from the first one it received (discovery may cost it the first few), so the offset is
