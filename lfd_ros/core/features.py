@@ -478,6 +478,11 @@ class OnlineExtractor:
                 return self._empty()
         return self._emit()
 
+    def wants(self, topic: str) -> bool:
+        """Whether a message on ``topic`` can still matter (False once the set of topics is
+        frozen without it): a caller may skip deserializing it."""
+        return self._required is None or topic in self._required
+
     def _empty(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(0), np.zeros((0, len(self.feature_names_)))
 

@@ -217,6 +217,7 @@ class MainJob:
                 self.learn()
                 self.reproduce()
             with self.progress.stage('execution', 'executing for new stick and goal poses'):
+                self._subscribe_state()
                 self.execute_all()
         finally:
             codes = self.graph.stop()
@@ -231,12 +232,19 @@ class MainJob:
         node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, self.changepoint_callback,
                                  100)
         node.create_subscription(DemoPhase, topics.DEMO_PHASE, self.phase_callback, 100)
+        self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
+
+    def _subscribe_state(self) -> None:
+        """The robot's and the stick's state, for judging executions. Subscribed only then:
+        these topics stream at the simulation's rate, and during the demonstrations the
+        2-core machine needs every cycle for the teleoperator, the simulation and the
+        recorder (a starved teleoperator makes the hand stutter)."""
+        node = self.node
         node.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
         node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: self._state.__setitem__(
             'goal', conv.pose_to_array(m.pose)), 10)
         node.create_subscription(GripperState, topics.gripper_state(self.cfg.hand),
                                  self.gripper_callback, 10)
-        self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
 
     def gripper_callback(self, msg: GripperState) -> None:
         self._state['contact'] = int(msg.in_contact)

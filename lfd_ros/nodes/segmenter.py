@@ -41,6 +41,7 @@ from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, Segme
 from lfd_msgs.srv import SegmentBag
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
@@ -137,8 +138,10 @@ class SegmenterNode(Node):
         self.seg_pub = self.create_publisher(Segment, topics.SEGMENTS, 10)
         for topic, cls, msgtype in sensor_topics(list(p('hands').value),
                                                  list(p('wrench_sensors').value)):
+            # raw: a message on a topic the features do not use is never deserialized
             self.create_subscription(
-                cls, topic, lambda m, t=topic, mt=msgtype: self.sensor_callback(m, t, mt), 200)
+                cls, topic, lambda m, t=topic, c=cls, mt=msgtype: self.raw_callback(m, t, c, mt),
+                200, raw=True)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,
@@ -194,6 +197,10 @@ class SegmenterNode(Node):
         self.selection = feats
         self.get_logger().info(f'feature selection for task {msg.task!r}: {list(feats)}')
         self.restart()
+
+    def raw_callback(self, data: bytes, topic: str, cls: Any, msgtype: str) -> None:
+        if self.extractor.wants(topic):
+            self.sensor_callback(deserialize_message(data, cls), topic, msgtype)
 
     def sensor_callback(self, msg: Any, topic: str, msgtype: str) -> None:
         now = self.get_clock().now().nanoseconds

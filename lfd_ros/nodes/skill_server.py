@@ -40,6 +40,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -129,17 +130,18 @@ class SkillServerNode(Node):
                                    dt=float(p['dt']))
         self._lock = threading.Lock()
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
-        self._joint_state: dict[str, float] = {}
-        self._object_pose: np.ndarray | None = None
-        self._goal_pose: np.ndarray | None = None
+        self._joints: dict[str, float] = {}
+        # the robot's state streams at up to 1 kHz, and the server reads it only to plan: the
+        # latest serialized message is kept and deserialized when read (no per-message cost)
+        self._raw: dict[str, bytes] = {}
+        self._decoded: dict[str, Any] = {}
         group = ReentrantCallbackGroup()
         self.traj_pub = self.create_publisher(JointTrajectory, p['trajectory_topic'], 10)
-        self.create_subscription(JointState, topics.JOINT_STATES, self.joint_state_callback, 10,
-                                 callback_group=group)
-        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_pose_callback, 10,
-                                 callback_group=group)
-        self.create_subscription(PoseStamped, topics.GOAL_POSE, self.goal_pose_callback, 10,
-                                 callback_group=group)
+        for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
+                                ('object', PoseStamped, topics.OBJECT_POSE),
+                                ('goal', PoseStamped, topics.GOAL_POSE)):
+            self.create_subscription(cls, topic, lambda data, k=key: self._raw.__setitem__(k, data),
+                                     10, callback_group=group, raw=True)
         self.create_service(LearnTask, topics.LEARN_TASK, self.learn_callback,
                             callback_group=group)
         self.create_service(ListSkills, topics.LIST_SKILLS, self.list_callback,
@@ -160,19 +162,36 @@ class SkillServerNode(Node):
                                f'{self.robot.name}, {self.hand} hand')
 
     # ------------------------------------------------------------------ topics
-    def joint_state_callback(self, msg: JointState) -> None:
-        names, pos, _, _ = conv.joint_state_to_arrays(msg)
-        with self._lock:
-            self._joint_state.update({n: float(v) for n, v in zip(names, pos)
-                                      if np.isfinite(v)})
+    def _latest(self, key: str, cls: Any) -> Any:
+        """The latest message of stream ``key``, deserialized once (None before the first)."""
+        data = self._raw.get(key)
+        if data is None:
+            return None
+        cached = self._decoded.get(key)
+        if cached is not None and cached[0] is data:
+            return cached[1]
+        msg = deserialize_message(data, cls)
+        self._decoded[key] = (data, msg)
+        return msg
 
-    def object_pose_callback(self, msg: PoseStamped) -> None:
-        with self._lock:
-            self._object_pose = conv.pose_to_array(msg.pose)
+    @property
+    def _joint_state(self) -> dict[str, float]:
+        """Measured joint positions (the latest message merged into those seen before)."""
+        msg = self._latest('joints', JointState)
+        if msg is not None:
+            names, pos, _, _ = conv.joint_state_to_arrays(msg)
+            self._joints.update({n: float(v) for n, v in zip(names, pos) if np.isfinite(v)})
+        return self._joints
 
-    def goal_pose_callback(self, msg: PoseStamped) -> None:
-        with self._lock:
-            self._goal_pose = conv.pose_to_array(msg.pose)
+    @property
+    def _object_pose(self) -> np.ndarray | None:
+        msg = self._latest('object', PoseStamped)
+        return None if msg is None else conv.pose_to_array(msg.pose)
+
+    @property
+    def _goal_pose(self) -> np.ndarray | None:
+        msg = self._latest('goal', PoseStamped)
+        return None if msg is None else conv.pose_to_array(msg.pose)
 
     # ------------------------------------------------------------------ helpers
     def current_q(self) -> np.ndarray:
