@@ -11,7 +11,8 @@ covering, one annotator (the phase boundaries), averaged over demonstrations. In
 raw versus preprocessed (position features differenced, all z-scored) features, all versus
 selected features, BOCPD (one model) versus BOCPDMS, with and without the sensory filter (and
 with only its gripper and contact events, or with motion events that only confirm), and the
-offline baselines ruptures PELT and
+live path of the segmenter node (online BOCPDMS and the live sensory filter, run in-process
+sample by sample), and the offline baselines ruptures PELT and
 BinSeg (l2 cost; penalty ``pen = 2 d log(n) s^2`` with ``s^2`` the median per-feature noise
 variance; BinSeg also with the true number of changes, an oracle) on the same preprocessed
 selected features (same differencing and z-scoring), with and without the same sensory filter.
@@ -29,8 +30,10 @@ from pathlib import Path
 import numpy as np
 import ruptures as rpt
 
-from lfd_ros.core.bocpd.segmentation import (SegmenterConfig, diff_mask, robust_noise,
-                                             segment_demonstration, sensory_events)
+from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
+from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmenterConfig, diff_mask,
+                                             robust_noise, segment_demonstration,
+                                             sensory_events)
 from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
@@ -146,6 +149,19 @@ def run_folder(folder: Path) -> None:
             return cps
         return run
 
+    def live(d: Demonstration) -> list[int]:
+        # the segmenter node's live path, in-process: online BOCPDMS on the selected features,
+        # the live sensory filter on the gripper, force and hand-velocity samples (1.5 s lag)
+        online = OnlineSegmenter(default, rate=d.rate, n_features=len(sel), feature_names=sel)
+        names = [n for n in sensory_feature_names(['right', 'left']) if d.has(n)]
+        filt = OnlineSensoryFilter(default, d.rate, names)
+        x, s = d.select(sel).features, d.select(names).features
+        out: list[int] = []
+        for i in range(d.n_samples):
+            out += filt.update(s[i], [det.index for det, _ in online.update(x[i])])
+        return out + filt.flush()
+
+    rows.append(('live: online BOCPDMS + live sensory filter (1.5 s lag), selected', live))
     for method in ('pelt', 'binseg'):
         for sensory in (False, True):
             tag = 'sensory' if sensory else 'no sensory filter'

@@ -32,7 +32,8 @@ def changepoint(i: int) -> object:
     dur = bags.message_class('builtin_interfaces/msg/Duration')
     return cp(header=header(stamp=time(sec=i, nanosec=0), frame_id='world'), sample_index=i,
               probability=0.25 * i, map_run_length=3 * i, features=['a', f'f{i}'],
-              model='ar1', delay_samples=i, detection_latency=dur(sec=0, nanosec=1000 * i))
+              model='ar1', delay_samples=i, detection_latency=dur(sec=0, nanosec=1000 * i),
+              source='detector')
 
 
 @pytest.mark.parametrize('storage', STORAGES)
