@@ -194,12 +194,12 @@ class OutcomeMonitor:
                                      'the stick fell back during transport')
 
     def result(self, object_pose: Sequence[float], fingers_touching: int) -> Outcome:
-        """Judge the demonstration from the final stick pose and finger contacts."""
+        """Judge the demonstration (or execution) from the final stick pose and finger contacts."""
         pose = tuple(float(v) for v in object_pose)
         err = math.dist(pose[:2], tuple(self.goal[:2]))
         standing = abs(pose[2] - self.rest_z) < 0.02
         if 'transport' not in self._phase_seen:
-            ok, msg = False, 'the demonstration stopped before transport'
+            ok, msg = False, 'the transport phase was never reached'
         elif self.dropped_:
             ok, msg = False, self.drop_reason_
         elif not self.lifted_:
