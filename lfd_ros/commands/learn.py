@@ -1,7 +1,8 @@
 """``lfd learn``: learn a task's skills from its demonstration bags into the skill library.
 
 Offline (no ROS graph needed): the bags are read (``lfd_ros.io.demos``), segmented by their
-ground-truth phases (or ``--segmentation bocpd``: by the segmenter), each segment is learned
+ground-truth phases when they all have them, else by the segmenter (``--segmentation phases`` or
+``bocpd`` forces one), each segment is learned
 as a Cartesian DMP of the grasping hand, and the task is stored in the SQLite library
 (``--library``, default ``~/.lfd_ros/skills.db``; the ``skill_server`` node reads the same
 file).
@@ -26,8 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--basis', type=int, default=30, help='basis functions (default 30)')
     parser.add_argument('--hand', default='right', help='grasping hand (default right)')
     parser.add_argument('--rate', type=float, default=100.0, help='feature rate Hz (100)')
-    parser.add_argument('--segmentation', choices=('phases', 'bocpd'), default='phases',
-                        help="segments from the ground-truth 'phases' (default) or 'bocpd'")
+    parser.add_argument('--segmentation', choices=('auto', 'phases', 'bocpd'), default='auto',
+                        help="'auto' (default): the ground-truth phases when every bag has them, "
+                        "else 'bocpd'; or force 'phases' or 'bocpd'")
     parser.add_argument('--library', type=Path, default=DEFAULT_PATH)
 
 

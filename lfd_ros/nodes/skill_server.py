@@ -14,8 +14,9 @@ Parameters: ``library`` (SQLite path, ``~/.lfd_ros/skills.db``), ``robot`` ('def
 ``hand`` ('' = the robot's grasping hand), ``trajectory_topic``, ``bag_roots`` (['bags']),
 ``n_basis`` (30), ``rate`` (100.0 Hz feature rate for learning), ``dt`` (0.02 s plan period),
 ``recognition_threshold`` (0.5), ``switch_threshold`` (0.01 m), ``include_gripper`` (True:
-the gripper joint is a channel of the trajectory), ``segmentation`` ('phases': the bags'
-ground-truth phases, or 'bocpd': the segmenter's changepoints).
+the gripper joint is a channel of the trajectory), ``segmentation`` ('auto': the bags'
+ground-truth phases when they all have them, else the segmenter's changepoints; 'phases';
+'bocpd').
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ class SkillServerNode(Node):
         self.declare_parameter('recognition_threshold', 0.5)
         self.declare_parameter('switch_threshold', 0.01)
         self.declare_parameter('include_gripper', True)
-        self.declare_parameter('segmentation', 'phases')
+        self.declare_parameter('segmentation', 'auto')
         p = {n: self.get_parameter(n).value for n in (
             'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
             'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation')}

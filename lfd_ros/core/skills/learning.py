@@ -80,7 +80,17 @@ def bocpd_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
     return out
 
 
-SEGMENTATIONS = {'phases': phase_changepoints, 'bocpd': bocpd_changepoints}
+def auto_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
+                      ) -> list[list[int]]:
+    """The ground-truth phases when every demonstration has them (the skills get the phase
+    names), else the segmenter's changepoints (bags of a person teleoperating, say)."""
+    if all(d.phases is not None for d in demos):
+        return phase_changepoints(demos, features)
+    return bocpd_changepoints(demos, features)
+
+
+SEGMENTATIONS = {'phases': phase_changepoints, 'bocpd': bocpd_changepoints,
+                 'auto': auto_changepoints}
 
 
 def merge_short_segments(bounds: list[list[int]], lengths: Sequence[int],
@@ -122,7 +132,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     """Learn a task from demonstrations and their changepoints.
 
     Without ``changepoints`` they come from ``segmentation`` (a key of :data:`SEGMENTATIONS`:
-    the ground-truth ``'phases'``, or the ``'bocpd'`` segmenter). Segments are matched with
+    the ground-truth ``'phases'``, the ``'bocpd'`` segmenter, or ``'auto'``: the phases when
+    every demonstration has them, else the segmenter). Segments are matched with
     :func:`~lfd_ros.core.skills.segments.match_segments` (DTW over ``features``, default the
     hand position).
     """
@@ -142,7 +153,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     feats = list(features) or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
     if changepoints is None:
         changepoints = SEGMENTATIONS[segmentation](demos, feats)
-        if phase_names is None and segmentation == 'phases':
+        if phase_names is None and (segmentation == 'phases' or (
+                segmentation == 'auto' and all(d.phases is not None for d in demos))):
             phase_names = list(demos[0].phase_names)
     arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
     bounds = merge_short_segments(match_segments(arrays, changepoints, n_segments=n_segments),

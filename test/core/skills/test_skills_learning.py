@@ -106,3 +106,14 @@ def test_segmentation_registry() -> None:
     assert all(s.name.startswith('stick_grasp/') and '_segment_' in s.name for s in task.skills)
     assert sum(s.duration for s in task.skills) == pytest.approx(
         np.mean([d.duration for d in demos]), rel=0.05)
+
+
+def test_auto_segmentation_uses_the_phases_when_every_demo_has_them() -> None:
+    demos = grid_demos(3)
+    named = learn_task(demos, n_basis=10, segmentation='auto')
+    assert [s.name.split('/')[1].split('_', 1)[1] for s in named.skills] == list(
+        demos[0].phase_names)
+    bare = [type(d)(name=d.name, task=d.task, robot=d.robot, t=d.t, features=d.features,
+                    feature_names=d.feature_names, parameters=d.parameters) for d in demos]
+    unnamed = learn_task(bare, n_basis=10, segmentation='auto')       # the segmenter's cuts
+    assert len(unnamed.skills) >= 2 and all('_segment_' in s.name for s in unnamed.skills)
