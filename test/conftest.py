@@ -59,7 +59,8 @@ class NodeProcess:
                                      env=env or dict(os.environ), cwd=ROOT)
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:               # stop() closes it; the file stays readable
+            self._log.flush()
         return self.log_path.read_text(errors='replace')
 
     def alive(self) -> bool:

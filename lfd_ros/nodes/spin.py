@@ -26,6 +26,11 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT/SIGTERM shut the context down while a callback ran: that callback may fail
+        # on the invalid context; it is the shutdown, not an error of the node
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

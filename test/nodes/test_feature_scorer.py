@@ -96,4 +96,5 @@ def test_score_service_and_transient_local_selection(tmp_path: Path, start_node,
         reply = call(node, client, request)
         assert not reply.success and expected in reply.message, (request, reply.message)
     assert proc.alive(), proc.output()
-    assert proc.stop() == 0, proc.output()
+    code = proc.stop()
+    assert code == 0, (code, proc.output())

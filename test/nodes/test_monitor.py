@@ -59,4 +59,5 @@ def test_health_and_status_over_dds(start_node, ros_node) -> None:
     assert got[-1].version == '9.9'
 
     assert monitor.alive(), monitor.output()
-    assert monitor.stop(signal.SIGTERM) == 0, monitor.output()
+    code = monitor.stop(signal.SIGTERM)
+    assert code == 0, (code, monitor.output())
