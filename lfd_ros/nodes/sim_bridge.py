@@ -20,6 +20,7 @@ state.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -397,8 +398,14 @@ def main(args: list[str] | None = None) -> None:
         spinner = getattr(node, 'spinner', None)
         if spinner is not None:
             spinner.join(timeout=5.0)
-        node.destroy_node()
+        if spinner is None or not spinner.is_alive():
+            node.destroy_node()     # never under a spinner that is still in its wait set
         rclpy.try_shutdown()
+    # a clean stop: leave without interpreter finalization, which can crash (SIGSEGV seen
+    # once in a CI run) while the DDS and MuJoCo extensions tear down under a daemon thread
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == '__main__':
