@@ -20,7 +20,6 @@ from typing import Any
 from lfd_ros.commands import CommandError
 
 NAME = 'replay'
-MATCH_TIMEOUT = 10.0  # s, after --delay: for the graph's subscribers to match
 REPLAY_DEPTH = 1000  # publisher history: a slow subscriber catches up instead of losing data
 HELP = ('republish a bag or a folder of bags at 1x or faster, with /clock (through the live '
         'segmenter and the recognizer)')
@@ -84,20 +83,6 @@ class Replayer:
             self.pubs[topic] = self.node.create_publisher(message_type(topics[topic]), topic,
                                                           REPLAY_DEPTH)
         return bool(new)
-
-    def wait_matched(self, timeout: float) -> list[str]:
-        """Wait until every publisher has matched the subscribers the graph shows for its topic.
-
-        The ROS graph learns of a subscriber before the writer/reader pair is matched; messages
-        published in between are lost to that subscriber. Returns the topics still unmatched.
-        """
-        deadline = time.monotonic() + max(timeout, 0.0)
-        while True:
-            lagging = [t for t, pub in self.pubs.items()
-                       if pub.get_subscription_count() < self.node.count_subscribers(t)]
-            if not lagging or time.monotonic() >= deadline:
-                return lagging
-            time.sleep(0.05)
 
     def play(self, path: Path, topics: dict[str, str]) -> tuple[int, float]:
         """Republish one bag, paced by its receive stamps / rate; returns (messages, bag s)."""
@@ -165,11 +150,6 @@ def run(args: argparse.Namespace) -> int:
         for bag, topics in plan:
             if player.prepare(topics):
                 time.sleep(max(args.delay, 0.0))
-                lagging = player.wait_matched(MATCH_TIMEOUT)
-                if lagging:
-                    print(f'lfd replay: subscribers of {lagging} not matched after '
-                          f'{args.delay + MATCH_TIMEOUT:g} s; they may miss the start',
-                          flush=True)
             if len(plan) > 1:
                 # a new demonstration: the live segmenter starts afresh (when one runs)
                 call_if_present(node, Trigger, names.SEGMENTER_RESET, Trigger.Request())
