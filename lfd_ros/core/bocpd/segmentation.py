@@ -233,21 +233,6 @@ def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
     return out
 
 
-def relabel(demo: Demonstration, result: SegmentationResult, changepoints: Sequence[int], *,
-            margin_s: float = 0.25) -> SegmentationResult:
-    """``result`` with other final ``changepoints`` (a subset, say): segments and scores anew."""
-    cps = sorted(int(c) for c in changepoints)
-    f1 = cov = None
-    if result.ground_truth is not None:
-        rate = demo.rate or 100.0
-        f1 = f_measure({'truth': result.ground_truth}, cps,
-                       margin=int(round(margin_s * rate)))
-        cov = covering({'truth': result.ground_truth}, cps, result.n_samples)
-    return replace(result, changepoints=cps,
-                   segments=_label_segments(cps, result.segments, result.n_samples),
-                   f1=f1, covering=cov)
-
-
 def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None = None,
                           config: SegmenterConfig | None = None,
                           margin_s: float = 0.25) -> SegmentationResult:
