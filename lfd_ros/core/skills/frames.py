@@ -1,4 +1,9 @@
-"""Poses ``[x, y, z, qw, qx, qy, qz]`` and task frames (world, object, goal)."""
+"""Poses ``[x, y, z, qw, qx, qy, qz]`` and task frames.
+
+A task frame is ``world`` or one named by the task parameters: parameter ``<f>_pose`` defines
+frame ``f`` (the perceived ones, :mod:`lfd_ros.core.skills.task_parameters`: ``object`` and
+``goal`` for the primary object, ``<p>`` and ``<p>_goal`` for any other).
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills.errors import SkillError
 
 FloatArray = NDArray[np.float64]
-FRAMES = ('world', 'object', 'goal')
+DEFAULT_PARAMETER_FRAMES = ('object', 'goal')
 IDENTITY = np.array([0.0, 0, 0, 1, 0, 0, 0])
 
 
@@ -76,17 +81,24 @@ def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatAr
     return np.concatenate([[pose[0], pose[1], 0.0], yaw_quat(yaw(pose[3:]))])
 
 
-def parameter_vector(parameters: Mapping[str, Sequence[float]]) -> FloatArray:
-    """Task parameters as a vector for regression: object x, y, yaw, goal x, y, yaw."""
-    obj = frame_pose('object', parameters)
-    goal = frame_pose('goal', parameters)
-    return np.array([obj[0], obj[1], yaw(obj[3:]), goal[0], goal[1], yaw(goal[3:])])
+def parameter_vector(parameters: Mapping[str, Sequence[float]],
+                     frames: Sequence[str] = DEFAULT_PARAMETER_FRAMES) -> FloatArray:
+    """Task parameters as a vector for regression: x, y, yaw of each of ``frames``."""
+    out = []
+    for f in frames:
+        p = frame_pose(f, parameters)
+        out += [p[0], p[1], yaw(p[3:])]
+    return np.array(out, dtype=float)
 
 
-def frame_from_vector(frame: str, theta: ArrayLike) -> FloatArray:
-    """Planar frame pose of ``frame`` from a :func:`parameter_vector`."""
+def frame_from_vector(frame: str, theta: ArrayLike,
+                      frames: Sequence[str] = DEFAULT_PARAMETER_FRAMES) -> FloatArray:
+    """Planar frame pose of ``frame`` from a :func:`parameter_vector` over ``frames``."""
     v = np.asarray(theta, dtype=float)
     if frame == 'world':
         return IDENTITY.copy()
-    k = 0 if frame == 'object' else 3
+    if frame not in frames:
+        msg = f'frame {frame!r} is not among the parameter frames {list(frames)}'
+        raise SkillError(msg)
+    k = 3 * list(frames).index(frame)
     return np.concatenate([[v[k], v[k + 1], 0.0], yaw_quat(float(v[k + 2]))])

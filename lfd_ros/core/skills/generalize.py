@@ -56,8 +56,21 @@ def skill_frame(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) 
     """World pose of the skill's task frame (the demonstrations' mean frame without
     parameters)."""
     if parameters is None:
-        return frame_from_vector(skill.frame, skill.demo_parameters.mean(axis=0))
+        return frame_from_vector(skill.frame, skill.demo_parameters.mean(axis=0),
+                                 skill.parameter_frames)
     return frame_pose(skill.frame, parameters)
+
+
+def parameter_theta(skill: Skill, parameters: Mapping[str, Sequence[float]]) -> FloatArray:
+    """The skill's regression vector (x, y, yaw of each of its ``parameter_frames``) for
+    ``parameters``; a frame the parameters lack (an object the request does not name) takes
+    the demonstrations' mean."""
+    mean = skill.demo_parameters.mean(axis=0)
+    out = mean.copy()
+    for i, f in enumerate(skill.parameter_frames):
+        if f'{f}_pose' in parameters:
+            out[3 * i:3 * i + 3] = parameter_vector(parameters, (f,))
+    return out
 
 
 def skill_goal(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -> FloatArray:
@@ -71,7 +84,7 @@ def generalized_dmp(skill: Skill, parameters: Mapping[str, Sequence[float]] | No
                     k: int = 4) -> DMP | CartesianDMP:
     if parameters is None:
         return skill.dmp()
-    theta = parameter_vector(parameters)
+    theta = parameter_theta(skill, parameters)
     return skill.dmp(regress_weights(skill.demo_weights, skill.demo_parameters, theta, k=k))
 
 

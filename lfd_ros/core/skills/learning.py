@@ -1,10 +1,24 @@
 r"""From segmented demonstrations to a :class:`~lfd_ros.core.skills.task.Task`.
 
+Only what a person's recording holds is used: the sensor topics and the recorded object poses.
+The task parameters of each demonstration are *perceived*
+(:mod:`lfd_ros.core.skills.task_parameters`: each object's pose when it was grasped and when it
+was released); the recording request's typed parameters are annotations, compared with the
+perceived ones (a warning when more than ``tolerance`` apart). The skills are cut by the
+segmenter (BOCPDMS with the sensory filter, ``segmentation='bocpd'``, the default); the
+demonstrations' ground-truth phases cut them only when asked (``'ground_truth'``, for
+evaluation). Skills are named from what they do (:func:`segment_label`: the gripper, the
+grasped object's motion and the perceived grasp and release), never from phase names. The
+feature selection (``features``) says which hand the task is about (the prefixes of the
+selected features), which features the segments are matched and recognized by, and is stored
+with the task.
+
 Each agreed segment gives one Cartesian skill of the grasping hand (position + orientation
 quaternion features) fitted over every demonstration (Eqs. (6)-(7) of [1]_ over all samples),
 plus one fit per demonstration for the regression of weights on task parameters. The skill's
-task frame is the one (world, object, goal) in which the segment's end pose varies least across
-demonstrations: the grasp follows the object, the place follows the goal. The skill is learned
+task frame is the one among the perceived parameters' frames and the world
+(:func:`~lfd_ros.core.skills.task_parameters.candidate_frames`) in which the segment's end pose
+varies least across demonstrations: the grasp follows the object, the place its goal. The skill is learned
 in its task frame (each demonstration's poses expressed in that demonstration's frame), so the
 whole motion, not only its goal, turns and moves with the frame. The gripper is a skill
 channel: its command (0 open .. 1 closed) at the start and the end of each segment and, when
@@ -18,7 +32,8 @@ References
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -27,9 +42,11 @@ from lfd_ros.core.dmp import CartesianDMP
 from lfd_ros.core.dmp.cartesian import mean_quaternion
 from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills.errors import SkillError
-from lfd_ros.core.skills.frames import FRAMES, frame_pose, parameter_vector, relative
+from lfd_ros.core.skills.frames import frame_pose, parameter_vector, relative
 from lfd_ros.core.skills.segments import match_segments
 from lfd_ros.core.skills.task import POSE_DIMENSIONS, Skill, Task
+from lfd_ros.core.skills.task_parameters import (DEFAULT_OBJECT_TOPICS, PerceivedParameters,
+                                                 candidate_frames, object_poses, perceive)
 
 POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
                  'orientation_y', 'orientation_z')
@@ -56,12 +73,15 @@ def gripper_command(demos: Sequence[Demonstration], hand: str) -> list[np.ndarra
     return [np.clip((hi - c) / span, 0.0, 1.0) for c in cols]
 
 
-def phase_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
-                       ) -> list[list[int]]:
-    """The ground-truth phase changes of each demonstration."""
-    if any(d.phases is None for d in demos):
-        msg = 'no changepoints given and the demonstrations have no ground-truth phases ' \
-              "(use segmentation='bocpd')"
+def ground_truth_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
+                              ) -> list[list[int]]:
+    """The ground-truth phase changes of each demonstration (for evaluation only: a person's
+    recording has none)."""
+    missing = [d.name for d in demos if d.phases is None]
+    if missing:
+        msg = (f'the demonstrations {missing[:5]} have no ground-truth phases '
+               "(segmentation='ground_truth' is for evaluating on scripted demonstrations; "
+               "use segmentation='bocpd')")
         raise SkillError(msg)
     return [d.phase_boundaries() for d in demos]
 
@@ -80,17 +100,12 @@ def bocpd_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
     return out
 
 
-def auto_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
-                      ) -> list[list[int]]:
-    """The ground-truth phases when every demonstration has them (the skills get the phase
-    names), else the segmenter's changepoints (bags of a person teleoperating, say)."""
-    if all(d.phases is not None for d in demos):
-        return phase_changepoints(demos, features)
-    return bocpd_changepoints(demos, features)
-
-
-SEGMENTATIONS = {'phases': phase_changepoints, 'bocpd': bocpd_changepoints,
-                 'auto': auto_changepoints}
+#: how the skills are cut: the segmenter (default) or, for evaluation, the ground truth
+SEGMENTATIONS = {'bocpd': bocpd_changepoints, 'ground_truth': ground_truth_changepoints,
+                 'phases': ground_truth_changepoints}
+#: the canonical name of each segmentation key (``'phases'`` is an alias)
+SEGMENTATION_NAMES = {'bocpd': 'bocpd', 'ground_truth': 'ground_truth',
+                      'phases': 'ground_truth'}
 
 
 def merge_short_segments(bounds: list[list[int]], lengths: Sequence[int],
@@ -124,18 +139,104 @@ def merge_short_segments(bounds: list[list[int]], lengths: Sequence[int],
     return bounds
 
 
+def feature_hand(features: Sequence[str]) -> str | None:
+    """The hand the selected features are mostly about (``right_hand/...``,
+    ``wrench/right_hand/...`` -> ``right``), or None when none names a hand."""
+    counts: dict[str, int] = {}
+    for f in features:
+        for part in f.split('/')[:2]:
+            if part.endswith('_hand') and len(part) > 5:
+                counts[part[:-5]] = counts.get(part[:-5], 0) + 1
+                break
+    if not counts:
+        return None
+    return max(sorted(counts), key=counts.__getitem__)
+
+
+def segment_label(closed: np.ndarray, obj: np.ndarray | None, a: int, b: int,
+                  grasp: int, release: int, *, move: float = 0.01) -> str:
+    """What a segment ``[a, b)`` does, from signals: the gripper (``closed`` per sample), the
+    grasped object's positions ``obj`` (n, 3) and the perceived grasp and release samples.
+
+    Open then closed: ``grasp``; closed then open: ``release``; closed throughout: ``lift`` /
+    ``place`` when the object mostly rises / descends by more than 2 cm, ``transport`` when it
+    moves otherwise, ``hold`` when it stays (within ``move``); open throughout: ``reach``
+    before the grasp, ``retreat`` after the release.
+    """
+    n = b - a
+    edge = max(1, n // 10)
+    c0 = bool(np.mean(closed[a:a + edge]) >= 0.5)
+    c1 = bool(np.mean(closed[b - edge:b]) >= 0.5)
+    if not c0 and c1:
+        return 'grasp'
+    if c0 and not c1:
+        return 'release'
+    if c0 and c1:
+        if obj is None:
+            return 'transport'
+        seg = obj[a:b]
+        if float(np.max(np.linalg.norm(seg - seg[0], axis=1))) < move:
+            return 'hold'
+        dz = float(seg[-1, 2] - seg[0, 2])
+        dxy = float(np.linalg.norm(seg[-1, :2] - seg[0, :2]))
+        if dz > 0.02 and dz > dxy:
+            return 'lift'
+        if dz < -0.02 and -dz > dxy:
+            return 'place'
+        return 'transport'
+    return 'reach' if (a + b) / 2 < (grasp + release) / 2 else 'retreat'
+
+
+def segment_labels(demos: Sequence[Demonstration], bounds: Sequence[Sequence[int]],
+                   grips: Sequence[np.ndarray], perceived: Sequence[PerceivedParameters],
+                   has_gripper: bool) -> list[str]:
+    """One label per agreed segment: the most frequent :func:`segment_label` over the
+    demonstrations (ties: the first demonstration's)."""
+    per_demo = []
+    for d, b, g, p in zip(demos, bounds, grips, perceived):
+        tr = p.primary_track
+        obj = object_poses(d, tr.prefix)
+        if has_gripper:
+            closed = g >= 0.5
+        else:                      # no gripper signal: held between the perceived events
+            closed = np.zeros(d.n_samples, dtype=bool)
+            closed[tr.grasp_index:tr.release_index] = True
+        edges = [0, *b, d.n_samples]
+        per_demo.append([segment_label(closed, None if obj is None else obj[:, :3],
+                                       edges[s], edges[s + 1], tr.grasp_index,
+                                       tr.release_index) for s in range(len(edges) - 1)])
+    out = []
+    for s in range(len(per_demo[0])):
+        votes = [lab[s] for lab in per_demo]
+        out.append(max(dict.fromkeys(votes), key=votes.count))
+    return out
+
+
 def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                changepoints: Sequence[Sequence[int]] | None = None,
-               features: Sequence[str] = (), hand: str = 'right', n_basis: int = 30,
-               n_segments: int | None = None, phase_names: Sequence[str] | None = None,
-               min_samples: int = 10, segmentation: str = 'phases') -> Task:
-    """Learn a task from demonstrations and their changepoints.
+               features: Sequence[str] = (), hand: str | None = None, n_basis: int = 30,
+               n_segments: int | None = None, min_samples: int = 10,
+               segmentation: str = 'bocpd',
+               object_topics: Sequence[str] = DEFAULT_OBJECT_TOPICS,
+               tolerance: float = 0.01) -> Task:
+    """Learn a task from demonstrations (module docstring).
 
-    Without ``changepoints`` they come from ``segmentation`` (a key of :data:`SEGMENTATIONS`:
-    the ground-truth ``'phases'``, the ``'bocpd'`` segmenter, or ``'auto'``: the phases when
-    every demonstration has them, else the segmenter). Segments are matched with
-    :func:`~lfd_ros.core.skills.segments.match_segments` (DTW over ``features``, default the
-    hand position).
+    Args:
+        demos: the demonstrations of one task.
+        task: its name (default: the demonstrations').
+        changepoints: per demonstration (sample indices); None: from ``segmentation``.
+        features: the feature selection (e.g. the feature scorer's); empty: the hand position.
+        hand: the hand the skills drive; None: the selection's, else the hand that grasped the
+            object.
+        segmentation: a key of :data:`SEGMENTATIONS`: ``'bocpd'`` (the segmenter, default) or
+            ``'ground_truth'`` (alias ``'phases'``: the recorded phases, for evaluation).
+        object_topics: the PoseStamped topics of the objects (perception).
+        tolerance: distance (m) beyond which an annotated parameter gets a warning.
+
+    Raises:
+        SkillError: no demonstrations, no hand pose, no object pose stream or no object moved
+            (:class:`~lfd_ros.core.skills.task_parameters.TaskParameterError`, naming the bag),
+            unusable segments.
     """
     if segmentation not in SEGMENTATIONS:
         msg = f'unknown segmentation {segmentation!r}; valid: {sorted(SEGMENTATIONS)}'
@@ -144,24 +245,36 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
         msg = 'no demonstrations given'
         raise SkillError(msg)
     name = task or demos[0].task
+    selected = [f for f in features if all(d.has(f) for d in demos)]
+    if features and not selected:
+        msg = (f'none of the selected features {list(features)[:6]} is in every '
+               'demonstration')
+        raise SkillError(msg)
+    hand = hand or feature_hand(selected)
+    perceived = perceive(demos, object_topics=object_topics,
+                         hands=[hand] if hand else None, tolerance=tolerance)
+    if hand is None:
+        votes = [p.primary_track.hand for p in perceived if p.primary_track.hand]
+        hand = max(dict.fromkeys(votes), key=votes.count) if votes else 'right'
+    params = [p.parameters() for p in perceived]
+    warnings = [w for p in perceived for w in p.warnings]
+    frames = candidate_frames(params[0])
+    parameter_frames = tuple(f for f in frames if f != 'world')
     poses = [hand_poses(d, hand) for d in demos]
-    for d in demos:
-        for key in ('object_pose', 'goal_pose'):
-            if key not in d.parameters:
-                msg = f'demonstration {d.name!r} has no {key!r} in its parameters'
-                raise SkillError(msg)
-    feats = list(features) or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    feats = selected or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    method = 'given' if changepoints is not None else SEGMENTATION_NAMES[segmentation]
     if changepoints is None:
         changepoints = SEGMENTATIONS[segmentation](demos, feats)
-        if phase_names is None and (segmentation == 'phases' or (
-                segmentation == 'auto' and all(d.phases is not None for d in demos))):
-            phase_names = list(demos[0].phase_names)
     arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
     bounds = merge_short_segments(match_segments(arrays, changepoints, n_segments=n_segments),
                                   [d.n_samples for d in demos], min_samples)
     n_seg = len(bounds[0]) + 1
     grips = gripper_command(demos, hand)
-    params = np.array([parameter_vector(d.parameters) for d in demos])
+    has_gripper = all(d.has(f'{hand}_hand/gripper_opening') for d in demos)
+    labels = segment_labels(demos, bounds, grips, perceived, has_gripper)
+    theta = np.array([parameter_vector(p, parameter_frames) for p in params])
+    signals = tuple(f'{hand}_hand/{f}' for f in POSE_FEATURES) + (
+        (f'{hand}_hand/gripper_opening',) if has_gripper else ())
     skills = []
     for s in range(n_seg):
         ts, ys, grip0, grip1, switches = [], [], [], [], []
@@ -179,29 +292,35 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             g = grips[j][a:b] >= 0.5
             if g[0] != g[-1]:           # the gripper opens or closes in this segment
                 switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
-        frame, goal_rel = choose_frame([y[-1] for y in ys], [d.parameters for d in demos])
-        ys = [relative(frame_pose(frame, d.parameters), y) for d, y in zip(demos, ys)]
+        frame, goal_rel = choose_frame([y[-1] for y in ys], params, frames)
+        ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, ys)]
         dmp = CartesianDMP(n_basis).fit(ts, ys)
         demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_ for t, y in zip(ts, ys)])
-        label = (phase_names[s] if phase_names is not None and len(phase_names) == n_seg
-                 else f'segment_{s}')
         skills.append(Skill(
-            name=f'{name}/{s:02d}_{label}', task=name, index=s, space='cartesian',
+            name=f'{name}/{s:02d}_{labels[s]}', task=name, index=s, space='cartesian',
             dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
             gripper_start=float(np.mean(grip0)), gripper_end=float(np.mean(grip1)),
             gripper_switch=float(np.mean(switches)) if 2 * len(switches) >= len(demos)
             else -1.0, weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
-            demo_weights=demo_w, demo_parameters=params, hand=hand))
-    return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(features),
+            demo_weights=demo_w, demo_parameters=theta, hand=hand,
+            parameter_frames=parameter_frames, signals=signals, segmentation=method))
+    return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(feats),
                 n_demonstrations=len(demos), learned_at=time.time(),
-                templates=[np.column_stack([d.column(f) for f in feats]) for d in demos])
+                templates=[np.column_stack([d.column(f) for f in feats]) for d in demos],
+                warnings=warnings, parameters=params)
 
 
-def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[dict]
-                 ) -> tuple[str, np.ndarray]:
-    """Task frame in which the end poses vary least, and the mean end pose in it."""
+def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[Mapping[str, Any]],
+                 frames: Sequence[str] | None = None) -> tuple[str, np.ndarray]:
+    """Task frame in which the end poses vary least, and the mean end pose in it.
+
+    The candidates are ``frames`` (default: the frames the first demonstration's parameters
+    define, then ``world``); the spread is the mean variance of the end positions expressed in
+    each demonstration's frame (ties go to a task frame rather than the world).
+    """
+    cands = tuple(frames) if frames is not None else candidate_frames(parameters[0])
     best: tuple[float, str, np.ndarray] | None = None
-    for frame in FRAMES:
+    for frame in cands:
         rel = np.array([relative(frame_pose(frame, p), e) for p, e in zip(parameters, ends)])
         spread = float(np.mean(np.var(rel[:, :3], axis=0)))
         if frame == 'world':

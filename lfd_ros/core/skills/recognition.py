@@ -1,6 +1,8 @@
 r"""Task recognition: DTW nearest neighbour over the selected features.
 
-Each known task keeps templates (feature windows of its demonstrations). A query window is
+Each known task keeps templates (windows of its demonstrations over the task's own features:
+its feature selection, stored with the task). A query window (with its feature names: the
+columns each task compares are picked from it by name) is
 z-scored with the statistics of each template, and its DTW distance (per sample and feature,
 :mod:`lfd_ros.core.dtw`, summed over features) to every template is computed. The score of a
 task is its best (smallest) distance; the confidence is
@@ -50,27 +52,51 @@ class TaskRecognizer:
         self.scale = scale
         self.length = length
 
-    def fit(self, templates: Mapping[str, Sequence[FloatArray]]) -> Self:
+    def fit(self, templates: Mapping[str, Sequence[FloatArray]],
+            features: Mapping[str, Sequence[str]] | None = None) -> Self:
+        """``templates[task]``: windows (samples x features); ``features[task]``: the names of
+        their columns (needed to predict with named windows)."""
         self.templates_ = {k: [np.asarray(t, dtype=float) for t in v]
                            for k, v in templates.items() if len(v)}
         if not self.templates_:
             msg = 'no task with templates in the library'
             raise SkillError(msg)
+        self.features_ = {k: tuple(features[k]) for k in self.templates_
+                          if features is not None and k in features}
         return self
 
-    def predict(self, window: FloatArray) -> tuple[str | None, float, dict[str, float]]:
-        """(task or None when unknown, confidence, {task: best distance})."""
+    def predict(self, window: FloatArray, feature_names: Sequence[str] | None = None
+                ) -> tuple[str | None, float, dict[str, float]]:
+        """(task or None when unknown, confidence, {task: best distance}).
+
+        With ``feature_names`` (the window's columns), each task is compared on its own
+        features, picked from the window; a task whose features the window lacks is skipped.
+        Without, every task whose templates have the window's number of columns is compared.
+        """
         w = np.asarray(window, dtype=float)
         if w.ndim != 2 or w.shape[0] < 2 or not np.all(np.isfinite(w)):
             msg = f'the window must be finite samples x features, got shape {w.shape}'
             raise SkillError(msg)
+        names = None if feature_names is None else list(feature_names)
+        if names is not None and len(names) != w.shape[1]:
+            msg = f'the window has {w.shape[1]} columns but {len(names)} feature names'
+            raise SkillError(msg)
         scores = {}
         for task, temps in self.templates_.items():
-            if temps[0].shape[1] != w.shape[1]:
+            own = self.features_.get(task)
+            if names is not None and own is not None:
+                if not all(f in names for f in own):
+                    continue
+                q = w[:, [names.index(f) for f in own]]
+            else:
+                q = w
+            if temps[0].shape[1] != q.shape[1]:
                 continue
-            scores[task] = min(window_distance(w, t, length=self.length) for t in temps)
+            scores[task] = min(window_distance(q, t, length=self.length) for t in temps)
         if not scores:
-            msg = f'no task has templates with {w.shape[1]} features'
+            wanted = sorted({f for v in self.features_.values() for f in v})[:8]
+            msg = (f'no task compares the window\'s {w.shape[1]} features '
+                   f'{(names or [])[:6]}' + (f'; the tasks compare {wanted}' if wanted else ''))
             raise SkillError(msg)
         best = min(scores, key=scores.__getitem__)
         conf = float(np.exp(-scores[best] / self.scale))

@@ -46,6 +46,10 @@ class Skill:
     alpha_z: float = 25.0
     alpha_x: float = 4.6
     widths: str = 'paper'
+    # the frames whose x, y, yaw make up ``demo_parameters`` (the perceived task parameters)
+    parameter_frames: tuple[str, ...] = ('object', 'goal')
+    signals: tuple[str, ...] = ()  # the recorded features the skill reproduces
+    segmentation: str = ''         # how the skill was cut ('bocpd', 'ground_truth', 'given')
 
     @property
     def n_demonstrations(self) -> int:
@@ -75,7 +79,8 @@ class Skill:
                 'gripper_start': self.gripper_start, 'gripper_end': self.gripper_end,
                 'hand': self.hand, 'gripper_switch': self.gripper_switch,
                 'alpha_z': self.alpha_z, 'alpha_x': self.alpha_x,
-                'widths': self.widths}
+                'widths': self.widths, 'parameter_frames': list(self.parameter_frames),
+                'signals': list(self.signals), 'segmentation': self.segmentation}
 
     @classmethod
     def from_parts(cls, meta: dict[str, Any], arrays: dict[str, FloatArray]) -> Skill:
@@ -88,12 +93,16 @@ class Skill:
                    gripper_switch=float(meta.get('gripper_switch', -1.0)),
                    alpha_z=float(meta.get('alpha_z', 25.0)),
                    alpha_x=float(meta.get('alpha_x', 4.6)),
-                   widths=meta.get('widths', 'paper'), **arrays)
+                   widths=meta.get('widths', 'paper'),
+                   parameter_frames=tuple(meta.get('parameter_frames', ('object', 'goal'))),
+                   signals=tuple(meta.get('signals', ())),
+                   segmentation=str(meta.get('segmentation', '')), **arrays)
 
 
 @dataclass
 class Task:
-    """Ordered skills of a task plus the features that mattered and recognition templates."""
+    """Ordered skills of a task plus the features that mattered (the feature selection, or the
+    hand position without one) and recognition templates over those features."""
 
     name: str
     robot: str
@@ -102,3 +111,18 @@ class Task:
     n_demonstrations: int
     learned_at: float = 0.0
     templates: list[FloatArray] = field(default_factory=list)  # feature windows for recognition
+    # not stored: what learning noticed (annotations far from the perceived parameters, ...)
+    warnings: list[str] = field(default_factory=list)
+    # not stored: the perceived task parameters of each demonstration
+    parameters: list[dict[str, list[float]]] = field(default_factory=list)
+
+    @property
+    def hand(self) -> str:
+        return self.skills[0].hand if self.skills else 'right'
+
+    def recognition_features(self) -> tuple[str, ...]:
+        """The features the recognition templates hold (the task's own; older libraries
+        stored none: the hand position)."""
+        if self.features:
+            return tuple(self.features)
+        return tuple(f'{self.hand}_hand/position_{c}' for c in 'xyz')

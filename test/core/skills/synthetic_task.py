@@ -3,7 +3,11 @@
 The right hand starts at HOME, approaches the grasp pose GRASP_REL in the object frame, lifts
 by LIFT, transports to PLACE_REL in the goal frame, and retreats by RETREAT; the gripper closes
 during lift/transport. Each phase is a minimum-jerk motion with a demonstration-specific
-duration, so the phases and their boundaries are known exactly.
+duration, so the phases and their boundaries are known exactly. The object (features
+``object/position_x..orientation_z``, as the ``/lfd/object/pose`` topic gives) rests at its pose
+until the grip closes, moves with the hand while it is closed, and once released settles onto
+its goal pose within 0.1 s: the perceived task parameters are known exactly (the object's pose
+and the goal).
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from lfd_ros.core.demo import Demonstration
-from lfd_ros.core.skills.frames import compose, yaw_quat
+from lfd_ros.core.skills.frames import compose, inverse, yaw_quat
 
 PHASES = ('approach', 'lift', 'transport', 'retreat')
 HOME = np.array([0.2, -0.3, 0.9, 1.0, 0.0, 0.0, 0.0])
@@ -22,6 +26,9 @@ RETREAT = np.array([-0.1, 0.0, 0.15])
 NAMES = tuple(f'right_hand/{n}' for n in ('position_x', 'position_y', 'position_z',
                                            'orientation_w', 'orientation_x', 'orientation_y',
                                            'orientation_z', 'gripper_opening'))
+OBJECT_NAMES = tuple(f'object/{n}' for n in ('position_x', 'position_y', 'position_z',
+                                              'orientation_w', 'orientation_x',
+                                              'orientation_y', 'orientation_z'))
 
 
 def min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
@@ -38,7 +45,10 @@ def min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 def demo(obj_xy: tuple[float, float], obj_yaw: float, goal_xy: tuple[float, float], *,
          seed: int, name: str = 'd', rate: float = 100.0, task: str = 'stick_grasp',
          home: np.ndarray = HOME, grasp_rel: np.ndarray = GRASP_REL,
-         place_rel: np.ndarray = PLACE_REL, height: float = 0.75) -> Demonstration:
+         place_rel: np.ndarray = PLACE_REL, height: float = 0.75, with_object: bool = True,
+         annotations: dict | None = None) -> Demonstration:
+    """One demonstration; ``annotations`` (default: the true poses) become its
+    ``parameters``, as a recording request's typed parameters would."""
     rng = np.random.default_rng(seed)
     obj = np.concatenate([[obj_xy[0], obj_xy[1], height], yaw_quat(obj_yaw)])
     goal = np.concatenate([[goal_xy[0], goal_xy[1], height], yaw_quat(0.0)])
@@ -61,11 +71,29 @@ def demo(obj_xy: tuple[float, float], obj_yaw: float, goal_xy: tuple[float, floa
         grip.append(np.full(len(seg), 0.0 if closed else 0.08))
     poses = np.vstack(parts)
     features = np.column_stack([poses, np.concatenate(grip)])
+    names = NAMES
+    phase = np.concatenate(phases)
+    if with_object:
+        held = (phase == 1) | (phase == 2)
+        k_grasp = int(np.argmax(held))
+        k_release = int(len(held) - np.argmax(held[::-1]))
+        inv = inverse(compose(inverse(obj), poses[k_grasp]))   # the hand in the object frame
+        o = np.tile(obj, (len(poses), 1))
+        o[held] = compose(poses[held], inv)
+        released = o[k_release - 1].copy()
+        settle = int(round(0.1 * rate))
+        for k in range(k_release, len(poses)):
+            s = min(1.0, (k - k_release + 1) / settle)
+            o[k, :3] = (1 - s) * released[:3] + s * goal[:3]
+            o[k, 3:] = goal[3:] if s >= 1.0 else released[3:]
+        features = np.column_stack([features, o])
+        names = NAMES + OBJECT_NAMES
     t = np.arange(len(poses)) / rate
+    params = ({'object_pose': obj.tolist(), 'goal_pose': goal.tolist()} if annotations is None
+              else annotations)
     return Demonstration(name=name, task=task, robot='default', t=t, features=features,
-                         feature_names=NAMES, phases=np.concatenate(phases),
-                         phase_names=PHASES,
-                         parameters={'object_pose': obj.tolist(), 'goal_pose': goal.tolist()})
+                         feature_names=names, phases=phase, phase_names=PHASES,
+                         parameters=params)
 
 
 def grid_demos(n: int = 9, task: str = 'stick_grasp', *, obj_base: tuple[float, float] = (
