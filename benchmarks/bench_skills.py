@@ -2,18 +2,26 @@
 
 1. The scripted demonstrator (lfd_ros.sim.runner, the FSM the teleop_demonstrator node drives)
    performs the 9 grid demonstrations in MuJoCo; each is recorded at 100 Hz into a
-   :class:`~lfd_ros.core.demo.Demonstration` (hand pose, gripper opening, ground-truth phase) --
-   or, with ``--bags DIR``, the demonstrations are loaded from recorded bags.
-2. The task is learned (one Cartesian DMP per phase, task frames, gripper channel).
+   :class:`~lfd_ros.core.demo.Demonstration` (hand pose, gripper opening and grip force, the
+   stick's pose as perception gives it; the ground-truth phase is kept for the evaluation
+   option only; no task parameters, as a person's recording has none) -- or, with
+   ``--bags DIR``, the demonstrations are loaded from recorded bags (``--strip`` drops their
+   metadata parameters and phases).
+2. The task is learned as a person's recording allows: task parameters perceived from the
+   stick's poses, skills cut by the segmenter (``--segmentation bocpd``, the default;
+   ``ground_truth`` cuts at the recorded phases, an evaluation option, labelled so), named from
+   signals, frames chosen from data, the gripper as a channel.
 3. For 20 seeded random stick and goal poses inside the demonstrated range, and 10 outside it
    by up to 10 cm, the task is planned (LWR weights, task-frame goals, IK within limits) and
    executed in the simulation as JointTrajectories (JointTrajectoryController semantics, the
    gripper joint as a channel); success is judged by the demonstrator's criterion
-   (lfd_ros.sim.task.OutcomeMonitor: lifted >= 5 cm, set down within 3 cm of the goal, released).
-   With ``--segmentation bocpd`` the segments have no phase names; the judge then calls
-   "transport" the time the gripper is closed with the stick lifted.
+   (lfd_ros.sim.task.OutcomeMonitor: lifted >= 5 cm, set down within 3 cm of the goal, released),
+   fed with a phase derived from signals, never from the skills' names: "transport" while the
+   planned gripper is closed with the stick lifted (lfd_ros.sim.task.observed_phase of an
+   unlabelled segment).
 
-Run: ``python benchmarks/bench_skills.py [--inside 20] [--outside 10] [--seed 123]``.
+Run: ``python benchmarks/bench_skills.py [--inside 20] [--outside 10] [--seed 123]``; the
+targets (issue 11): inside >= 19/20, outside >= 8/10.
 """
 
 from __future__ import annotations
@@ -37,7 +45,9 @@ from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
 HAND_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
-                 'orientation_y', 'orientation_z', 'gripper_opening')
+                 'orientation_y', 'orientation_z', 'gripper_opening', 'grip_force')
+OBJECT_FEATURES = tuple(f'object/{f}' for f in HAND_FEATURES[:7])
+TARGETS = {'inside': 19 / 20, 'outside': 8 / 10}
 
 
 def record_demo(world: SimWorld, config: TaskConfig) -> tuple[Demonstration, object]:
@@ -48,18 +58,22 @@ def record_demo(world: SimWorld, config: TaskConfig) -> tuple[Demonstration, obj
 
     def on_step(w: SimWorld, cmd: object) -> None:
         pos, q = w.hand_pose(hand)
-        rows.append(np.concatenate([pos, q, [w.gripper(hand).opening]]))
+        g = w.gripper(hand)
+        rows.append(np.concatenate([pos, q, [g.opening, g.grip_force], w.object_pose()]))
         times.append(w.time)
         phases.append(int(cmd.phase_index))  # type: ignore[attr-defined]
 
     run = run_demo(world, config, on_step=on_step)
     x = np.array(rows)
     x[:, 3:7] = quat.make_continuous(x[:, 3:7])
+    x[:, 12:16] = quat.make_continuous(x[:, 12:16])
+    # no task parameters: learning perceives them from the stick's poses
     demo = Demonstration(name=config.demo_id, task='stick_grasp', robot=world.robot.name,
                          t=np.array(times) - times[0], features=x,
-                         feature_names=tuple(f'{hand}_hand/{f}' for f in HAND_FEATURES),
+                         feature_names=tuple(f'{hand}_hand/{f}' for f in HAND_FEATURES)
+                         + OBJECT_FEATURES,
                          phases=np.array(phases), phase_names=PHASES,
-                         parameters=config.parameters(), outcome=run.outcome.as_dict())
+                         outcome=run.outcome.as_dict())
     return demo, run.outcome
 
 
@@ -91,14 +105,14 @@ def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfi
             joint_names=names, times=tuple(float(v) for v in times),
             positions=tuple(tuple(r) for r in pos[1:]),
             velocities=tuple(tuple(r) for r in vel[1:])))
-        label = skill.name.rsplit('/', 1)[-1]
         start = world.time
         end = start + float(plan.joints.t[-1])
         while world.time < end - 1e-9:
             world.step(int(round(0.01 / dt)))
             obs = observe(world, hand)
             closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
-            phase = observed_phase(label, gripper_closed=bool(closed),
+            # the judge's phase from signals only (an unlabelled segment), not the skill name
+            phase = observed_phase('', gripper_closed=bool(closed),
                                    lift=obs.object_pose[2] - config.object_pose[2],
                                    lift_threshold=monitor.lift_threshold)
             monitor.update(phase, obs.object_pose, obs.fingers_touching)
@@ -115,16 +129,28 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=123)
     parser.add_argument('--basis', type=int, default=30)
     parser.add_argument('--bags', type=Path, default=None, help='learn from these bags instead')
-    parser.add_argument('--segmentation', default='phases', help="'phases' or 'bocpd'")
+    parser.add_argument('--segmentation', choices=('bocpd', 'ground_truth', 'phases'),
+                        default='bocpd',
+                        help="'bocpd' (default: the segmenter) or 'ground_truth' (the recorded "
+                        "phases, an evaluation option)")
+    parser.add_argument('--strip', action='store_true',
+                        help='with --bags: drop the bags\' metadata parameters and phases')
     args = parser.parse_args()
+    import os
+    print(f'uptime: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} '
+          f'{os.getloadavg()[2]:.2f} (1/5/15 min load, {os.cpu_count()} cores)')
 
     world = SimWorld('default')
     hand = world.robot.grasp_hand
     t0 = time.perf_counter()
     if args.bags:
         from lfd_ros.io.demos import load_task
+        from dataclasses import replace
         demos = load_task(args.bags)
-        print(f'loaded {len(demos)} demonstrations from {args.bags}')
+        if args.strip:
+            demos = [replace(d, parameters={}, phases=None, phase_names=()) for d in demos]
+        print(f'loaded {len(demos)} demonstrations from {args.bags}'
+              + (' (parameters and phases stripped)' if args.strip else ''))
     else:
         demos = []
         for cfg in default_configs(world.scene, 9, seed=0):
@@ -135,9 +161,13 @@ def main() -> None:
         print(f'recorded 9 demonstrations in {time.perf_counter() - t0:.1f} s')
     t1 = time.perf_counter()
     task = learn_task(demos, n_basis=args.basis, hand=hand, segmentation=args.segmentation)
-    print(f'learned {len(task.skills)} skills ({args.segmentation} segmentation) in '
+    cut = ('the ground-truth phases (evaluation option)'
+           if task.skills[0].segmentation == 'ground_truth' else 'the segmenter (BOCPDMS)')
+    print(f'learned {len(task.skills)} skills, cut by {cut}, in '
           f'{time.perf_counter() - t1:.2f} s: ' +
           ', '.join(f'{s.name.split("/")[1]}[{s.frame}]' for s in task.skills))
+    for w in task.warnings:
+        print(f'  warning: {w}')
     planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
     ranges = ConfigRanges()
     sets = [('inside', random_configs(world.scene, args.inside, ranges=ranges,
@@ -154,7 +184,8 @@ def main() -> None:
                   f'{"ok  " if success else "FAIL"} {message}')
         n = max(len(configs), 1)
         print(f'{label} the demonstrated range: {ok}/{len(configs)} successful '
-              f'({100 * ok / n:.0f} %), {(time.perf_counter() - t2) / n:.1f} s per execution')
+              f'({100 * ok / n:.0f} %), {(time.perf_counter() - t2) / n:.1f} s per execution; '
+              f'target >= {TARGETS[label]:.0%}: ratio {ok / n / TARGETS[label]:.2f}')
 
 
 if __name__ == '__main__':

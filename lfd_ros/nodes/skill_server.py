@@ -14,9 +14,17 @@ Parameters: ``library`` (SQLite path, ``~/.lfd_ros/skills.db``), ``robot`` ('def
 ``hand`` ('' = the robot's grasping hand), ``trajectory_topic``, ``bag_roots`` (['bags']),
 ``n_basis`` (30), ``rate`` (100.0 Hz feature rate for learning), ``dt`` (0.02 s plan period),
 ``recognition_threshold`` (0.5), ``switch_threshold`` (0.01 m), ``include_gripper`` (True:
-the gripper joint is a channel of the trajectory), ``segmentation`` ('auto': the bags'
-ground-truth phases when they all have them, else the segmenter's changepoints; 'phases';
-'bocpd').
+the gripper joint is a channel of the trajectory), ``segmentation`` ('bocpd', the default: the
+segmenter cuts the skills; 'ground_truth', alias 'phases': the bags' ground-truth phases, an
+evaluation option), ``object_topics`` (['/lfd/object/pose']: the PoseStamped topics of the
+objects, from which each demonstration's task parameters are perceived), ``annotation_tolerance``
+(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning).
+
+Learning and recognition use the feature selection: the latest ``/lfd/feature_selection``
+(transient local, from the feature scorer) of the task, unless the LearnTask request names
+features; it decides which hand the task is about (unless ``hand`` is set), which features the
+segments are matched on, and the recognition templates (stored with the task; a RecognizeTask
+window is compared on each task's own features).
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Pose, PoseStamped
 from lfd_msgs.action import ExecuteTask
-from lfd_msgs.msg import SkillDescription, TaskDescription
+from lfd_msgs.msg import FeatureSelection, SkillDescription, TaskDescription
 from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 from nav_msgs.msg import Path as PathMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -41,6 +49,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
@@ -100,15 +109,23 @@ class SkillServerNode(Node):
         self.declare_parameter('recognition_threshold', 0.5)
         self.declare_parameter('switch_threshold', 0.01)
         self.declare_parameter('include_gripper', True)
-        self.declare_parameter('segmentation', 'auto')
+        self.declare_parameter('segmentation', 'bocpd')
+        self.declare_parameter('object_topics', [topics.OBJECT_POSE])
+        self.declare_parameter('annotation_tolerance', 0.01)
         p = {n: self.get_parameter(n).value for n in (
             'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
-            'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation')}
+            'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation',
+            'object_topics', 'annotation_tolerance')}
         from lfd_ros.core.skills.learning import SEGMENTATIONS
+        from lfd_ros.core.skills.task_parameters import object_prefixes
         if p['segmentation'] not in SEGMENTATIONS:
             raise ValueError(f'unknown segmentation {p["segmentation"]!r}; valid: '
                              f'{sorted(SEGMENTATIONS)}')
         self.segmentation = str(p['segmentation'])
+        self.object_topics = [str(t) for t in p['object_topics'] if t]
+        object_prefixes(self.object_topics)             # a clear error for a bad topic
+        self.annotation_tolerance = float(p['annotation_tolerance'])
+        self.learn_hand = str(p['hand']) or None        # None: the data says which hand
         if int(p['n_basis']) < 2 or not float(p['dt']) > 0 or not float(p['rate']) > 0:
             raise ValueError('n_basis must be >= 2, dt and rate > 0')
         self.n_basis = int(p['n_basis'])
@@ -143,6 +160,12 @@ class SkillServerNode(Node):
                                 ('goal', PoseStamped, topics.GOAL_POSE)):
             self.create_subscription(cls, topic, lambda data, k=key: self._raw.__setitem__(k, data),
                                      10, callback_group=group, raw=True)
+        # the feature selection of each task (transient local: the latest one of the scorer)
+        self.selections: dict[str, tuple[str, ...]] = {}
+        self.create_subscription(
+            FeatureSelection, topics.FEATURE_SELECTION, self.selection_callback,
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                       reliability=ReliabilityPolicy.RELIABLE), callback_group=group)
         self.create_service(LearnTask, topics.LEARN_TASK, self.learn_callback,
                             callback_group=group)
         self.create_service(ListSkills, topics.LIST_SKILLS, self.list_callback,
@@ -266,6 +289,25 @@ class SkillServerNode(Node):
         return self.store.load_task(name)
 
     # ------------------------------------------------------------------ services
+    def selection_callback(self, msg: FeatureSelection) -> None:
+        feats = tuple(str(f) for f in msg.features)
+        with self._lock:
+            self.selections[str(msg.task)] = feats
+        self.get_logger().info(f'feature selection for task {msg.task!r}: {list(feats)[:8]}'
+                               + (' ...' if len(feats) > 8 else ''))
+
+    def learning_features(self, request: LearnTask.Request, task: str
+                          ) -> tuple[tuple[str, ...], str]:
+        """The features to learn ``task`` with, and where they came from."""
+        given = tuple(getattr(request, 'features', ()) or ())
+        if given:
+            return given, 'the request'
+        with self._lock:
+            sel = self.selections.get(task) or self.selections.get('')
+        if sel:
+            return sel, f'{topics.FEATURE_SELECTION} of {task!r}'
+        return (), 'no feature selection: the hand position'
+
     def learn_callback(self, request: LearnTask.Request,
                        response: LearnTask.Response) -> LearnTask.Response:
         try:
@@ -279,14 +321,35 @@ class SkillServerNode(Node):
             n_basis = int(request.n_basis) or self.n_basis
             if n_basis < 2:
                 raise RequestError(f'n_basis must be >= 2, got {n_basis}')
+            segmentation = str(getattr(request, 'segmentation', '') or self.segmentation)
             demos = load_task(paths, rate=self.rate)
-            task = learn_task(demos, task=request.task or None, n_basis=n_basis, hand=self.hand,
-                              segmentation=self.segmentation)
+            name = request.task or demos[0].task
+            features, source = self.learning_features(request, name)
+            task = learn_task(demos, task=request.task or None, n_basis=n_basis,
+                              hand=self.learn_hand, segmentation=segmentation,
+                              features=features, object_topics=self.object_topics,
+                              tolerance=self.annotation_tolerance)
             self.store.save_task(task)
             response.task_description = task_description(task, self.get_clock().now().to_msg())
+            if hasattr(response, 'warnings'):
+                response.warnings = list(task.warnings)
+            cut = ('at the ground-truth phases (an evaluation option)'
+                   if task.skills[0].segmentation == 'ground_truth' else
+                   'by the segmenter' if task.skills[0].segmentation == 'bocpd' else
+                   'at the given changepoints')
             response.success = True
-            response.message = f'learned task {task.name!r}: {len(task.skills)} skills from ' \
-                               f'{task.n_demonstrations} demonstrations'
+            response.message = (
+                f'learned task {task.name!r}: {len(task.skills)} skills from '
+                f'{task.n_demonstrations} demonstrations, cut {cut}; {task.hand} hand; '
+                f'features from {source}; frames '
+                f'{", ".join(f"{s.name.rsplit("/", 1)[-1]}[{s.frame}]" for s in task.skills)}')
+            if task.hand != self.hand:
+                response.message += (f'; note: the skills drive the {task.hand} hand, this '
+                                     f'server plans for the {self.hand} hand (its hand '
+                                     'parameter)')
+            if task.warnings:
+                response.message += f'; {len(task.warnings)} warning(s): ' + \
+                    '; '.join(task.warnings)
         except (LfdError, ValueError) as err:
             response.success = False
             response.message = str(err)
@@ -379,12 +442,15 @@ class SkillServerNode(Node):
                      if not any(p.startswith(f'{n}:') for p in self.store.problems())}
             if not tasks:
                 raise RequestError('the skill library has no tasks to recognize')
+            own = {n: t.recognition_features() for n, t in tasks.items()}
             if request.bag_path:
                 from lfd_ros.io.demos import load_demonstration
                 demo = load_demonstration(resolve_in_roots(request.bag_path, self.roots),
                                           rate=self.rate)
-                hand = self.hand
-                names = [f'{hand}_hand/position_{c}' for c in 'xyz']
+                names = sorted({f for fs in own.values() for f in fs if demo.has(f)})
+                if not names:
+                    raise RequestError(f'the bag {request.bag_path} has none of the features '
+                                       f'the tasks compare ({sorted(own)})')
                 window = np.column_stack([demo.column(n) for n in names])
             else:
                 n_f = len(request.feature_names)
@@ -392,13 +458,15 @@ class SkillServerNode(Node):
                     raise RequestError(f'window has {len(request.window)} values, not a '
                                        f'multiple of its {n_f} feature names')
                 window = np.asarray(request.window, dtype=float).reshape(-1, n_f)
-                expected = [f'{self.hand}_hand/position_{c}' for c in 'xyz']
-                if list(request.feature_names) != expected:
-                    raise RequestError(f'the window must hold the features {expected}, got '
-                                       f'{list(request.feature_names)}')
+                names = list(request.feature_names)
+                if not any(all(f in names for f in fs) for fs in own.values()):
+                    raise RequestError(
+                        f'the window must hold the features of a task: got {names[:6]}, the '
+                        f'tasks compare ' + '; '.join(f'{n}: {list(fs)[:6]}'
+                                                      for n, fs in own.items()))
             rec = TaskRecognizer(threshold=threshold).fit(
-                {n: t.templates for n, t in tasks.items()})
-            best, conf, scores = rec.predict(window)
+                {n: t.templates for n, t in tasks.items()}, own)
+            best, conf, scores = rec.predict(window, names)
             response.known = best is not None
             response.task = best or ''
             response.confidence = conf

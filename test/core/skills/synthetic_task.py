@@ -106,3 +106,52 @@ def grid_demos(n: int = 9, task: str = 'stick_grasp', *, obj_base: tuple[float, 
                         (goal_base[0] + step * j, goal_base[1] + step * i), seed=k,
                         name=f'demo_{k}', task=task, **kwargs))  # type: ignore[arg-type]
     return out
+
+
+def write_bag(path: object, d: Demonstration, *, start_ns: int = 5_000_000_000,
+              parameters: dict | None = None) -> object:
+    """``d`` as a demonstration bag: the right hand's pose and gripper, the object's pose
+    (when ``d`` has it) and the ground-truth phases; ``parameters`` (default ``d``'s) as the
+    metadata annotations."""
+    from pathlib import Path
+
+    from lfd_ros.io import bags
+    cls = bags.message_class
+    hdr, stamp = cls('std_msgs/msg/Header'), cls('builtin_interfaces/msg/Time')
+    ps, pose_c = cls('geometry_msgs/msg/PoseStamped'), cls('geometry_msgs/msg/Pose')
+    pt, qt = cls('geometry_msgs/msg/Point'), cls('geometry_msgs/msg/Quaternion')
+    gr, ph = cls('lfd_msgs/msg/GripperState'), cls('lfd_msgs/msg/DemoPhase')
+    has_obj = d.has('object/position_x')
+
+    def pose_msg(h: object, v: np.ndarray) -> object:
+        return ps(header=h, pose=pose_c(position=pt(x=v[0], y=v[1], z=v[2]),
+                                        orientation=qt(w=v[3], x=v[4], y=v[5], z=v[6])))
+
+    def messages():  # type: ignore[no-untyped-def]
+        hand = np.column_stack([d.column(n) for n in NAMES[:7]])
+        obj = np.column_stack([d.column(n) for n in OBJECT_NAMES]) if has_obj else None
+        opening = d.column('right_hand/gripper_opening')
+        phase = -1
+        for i, t in enumerate(d.t):
+            ns = start_ns + int(round(t * 1e9))
+            h = hdr(stamp=stamp(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                    frame_id='world')
+            if d.phases is not None and int(d.phases[i]) != phase:
+                phase = int(d.phases[i])
+                yield ('/lfd/demo_phase', 'lfd_msgs/msg/DemoPhase', ns,
+                       ph(header=h, demo_id=d.name, index=phase, phase=d.phase_names[phase]))
+            yield '/lfd/right_hand/pose', 'geometry_msgs/msg/PoseStamped', ns, pose_msg(
+                h, hand[i])
+            closed = opening[i] < 0.04
+            yield ('/lfd/right_hand/gripper', 'lfd_msgs/msg/GripperState', ns,
+                   gr(header=h, hand='right', opening=float(opening[i]),
+                      command=1.0 if closed else 0.0, in_contact=bool(closed),
+                      grip_force=10.0 if closed else 0.0))
+            if obj is not None:
+                yield '/lfd/object/pose', 'geometry_msgs/msg/PoseStamped', ns, pose_msg(
+                    h, obj[i])
+
+    meta = {'task': d.task, 'demo_id': d.name, 'robot': d.robot,
+            'parameters': d.parameters if parameters is None else parameters,
+            'outcome': {'success': True, 'message': 'synthetic'}, 'notes': 'synthetic'}
+    return bags.write_bag(Path(str(path)), messages(), metadata=meta)

@@ -36,10 +36,12 @@ def test_match_segments_agrees_on_count_and_carries_changepoints() -> None:
 
 
 def test_learned_task_frames_and_gripper_channel() -> None:
-    task = learn_task(grid_demos(9), n_basis=20)
-    assert [s.name for s in task.skills] == ['stick_grasp/00_approach', 'stick_grasp/01_lift',
+    task = learn_task(grid_demos(9), n_basis=20, segmentation='ground_truth')
+    # named from the signals (the recorded phase 'approach' is a reach), not the phase names
+    assert [s.name for s in task.skills] == ['stick_grasp/00_reach', 'stick_grasp/01_lift',
                                              'stick_grasp/02_transport',
                                              'stick_grasp/03_retreat']
+    assert {s.segmentation for s in task.skills} == {'ground_truth'}
     frames = [s.frame for s in task.skills]
     assert frames[0] == 'object' and frames[2] == 'goal'
     d0 = grid_demos(1)[0]
@@ -94,26 +96,30 @@ def test_learn_errors_are_clear() -> None:
     bare = type(d)(name='x', task='t', robot='r', t=d.t, features=d.features,
                    feature_names=d.feature_names, parameters=d.parameters)
     with pytest.raises(SkillError, match='no ground-truth phases'):
-        learn_task([bare])
+        learn_task([bare], segmentation='ground_truth')
 
 
-def test_segmentation_registry() -> None:
+def test_segmentation_registry_and_the_segmenter_by_default() -> None:
     demos = grid_demos(3)
     with pytest.raises(ValueError, match='valid'):
         learn_task(demos, segmentation='magic')
-    task = learn_task(demos, n_basis=10, segmentation='bocpd')
+    task = learn_task(demos, n_basis=10)                 # default: the segmenter
+    assert {s.segmentation for s in task.skills} == {'bocpd'}
     assert len(task.skills) >= 2
-    assert all(s.name.startswith('stick_grasp/') and '_segment_' in s.name for s in task.skills)
+    labels = [s.name.split('/')[1].split('_', 1)[1] for s in task.skills]
+    assert set(labels) <= {'reach', 'grasp', 'lift', 'transport', 'place', 'release',
+                           'retreat', 'hold'}
+    assert labels[0] == 'reach' and labels[-1] == 'retreat'
     assert sum(s.duration for s in task.skills) == pytest.approx(
         np.mean([d.duration for d in demos]), rel=0.05)
+    alias = learn_task(demos, n_basis=10, segmentation='phases')
+    assert {s.segmentation for s in alias.skills} == {'ground_truth'}
 
 
-def test_auto_segmentation_uses_the_phases_when_every_demo_has_them() -> None:
-    demos = grid_demos(3)
-    named = learn_task(demos, n_basis=10, segmentation='auto')
-    assert [s.name.split('/')[1].split('_', 1)[1] for s in named.skills] == list(
-        demos[0].phase_names)
-    bare = [type(d)(name=d.name, task=d.task, robot=d.robot, t=d.t, features=d.features,
-                    feature_names=d.feature_names, parameters=d.parameters) for d in demos]
-    unnamed = learn_task(bare, n_basis=10, segmentation='auto')       # the segmenter's cuts
-    assert len(unnamed.skills) >= 2 and all('_segment_' in s.name for s in unnamed.skills)
+def test_phase_names_in_the_bags_never_name_the_skills() -> None:
+    from dataclasses import replace
+    demos = [replace(d, phase_names=('p_zero', 'p_one', 'p_two', 'p_three'))
+             for d in grid_demos(3)]
+    for seg in ('bocpd', 'ground_truth'):
+        task = learn_task(demos, n_basis=10, segmentation=seg)
+        assert not any('p_' in s.name for s in task.skills), [s.name for s in task.skills]
