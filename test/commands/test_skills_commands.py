@@ -14,6 +14,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT / 'test' / 'nodes'))
+sys.path.insert(0, str(ROOT / 'test' / 'core' / 'skills'))
 
 
 def lfd_here(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
@@ -26,20 +27,32 @@ def lfd_here(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-unt
 
 def test_learn_skills_plan(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     from synthetic_demos import write_demo_bag
-    for i in range(3):
-        write_demo_bag(tmp_path / 'bags' / 'synth' / f'demo_{i}', demo_id=f'demo_{i}',
-                       task='synth', duration=4.0, rate=100.0, amp=0.3 + 0.05 * i)
+    from synthetic_task import grid_demos, write_bag
+    for i, d in enumerate(grid_demos(3, task='synth')):
+        write_bag(tmp_path / 'bags' / 'synth' / f'demo_{i}', d, parameters={})
     lib = str(tmp_path / 'lib.db')
     code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'bags' / 'synth'), '--library',
                               lib, '--basis', '15')
     assert code == 0, err
     assert "learned task 'synth' from 3 demonstrations" in out
-    assert out.count('synth/') == 8
+    assert 'right hand, skills cut by the segmenter' in out
+    assert 'synth/00_reach' in out and 'frame=object' in out and 'frame=goal' in out
+    code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'bags' / 'synth'), '--library',
+                              lib, '--basis', '15', '--segmentation', 'ground_truth')
+    assert code == 0, err
+    assert 'ground-truth phases (evaluation option)' in out and out.count('synth/') == 4
     code, out, err = lfd_here(capsys, 'skills', '--library', lib)
     assert code == 0, err
-    assert 'synth (synthetic, 3 demonstrations' in out and 'synth/07_retreat' in out
+    assert 'synth (default, 3 demonstrations' in out and 'synth/03_retreat' in out
     code, out, err = lfd_here(capsys, 'skills', 'nope', '--library', lib)
     assert code == 2 and "unknown task 'nope'" in err
+    for i in range(2):           # bags without an object pose: a clear error naming the bag
+        write_demo_bag(tmp_path / 'bags' / 'bare' / f'demo_{i}', demo_id=f'demo_{i}',
+                       task='bare', duration=4.0, rate=100.0, amp=0.3 + 0.05 * i)
+    code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'bags' / 'bare'), '--library',
+                              lib)
+    assert code == 2 and 'no object pose' in err and 'bare/demo_0' in err
+    assert len(err.strip().splitlines()) == 1
     code, out, err = lfd_here(capsys, 'learn', str(tmp_path / 'absent'), '--library', lib)
     assert code == 2 and 'no such file' in err
 

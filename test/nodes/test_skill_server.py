@@ -21,7 +21,7 @@ from conftest import wait_for
 from lfd_ros import topics
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'core' / 'skills'))
-from synthetic_task import demo, grid_demos  # noqa: E402
+from synthetic_task import demo, grid_demos, write_bag  # noqa: E402
 
 TRAJ_TOPIC = '/test_skills/joint_trajectory'
 
@@ -74,9 +74,15 @@ def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     SkillStore(library).save_task(task)
     bags = tmp_path / 'bags'
     from synthetic_demos import write_demo_bag
-    for i in range(3):
+    for i in range(3):     # bags without an object pose topic: nothing to learn from
         write_demo_bag(bags / 'synthetic' / f'demo_{i}', demo_id=f'demo_{i}', task='synth',
                        duration=4.0, rate=100.0, amp=0.3 + 0.05 * i, freq=0.25 + 0.03 * i)
+    for i, d in enumerate(grid_demos(4, task='synth')):     # hand, gripper and object poses
+        # a person's recording: no typed parameters, except one 3 cm off (a warning)
+        given = None if i != 2 else {
+            'object_pose': (np.array(d.parameters['object_pose']) + [0.03, 0, 0, 0, 0, 0, 0]
+                            ).tolist()}
+        write_bag(bags / 'objects' / f'demo_{i}', d, parameters=given or {})
     proc = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.skill_server', '--ros-args', '-p',
                         f'library:={library}', '-p', f'bag_roots:=["{bags}"]', '-p',
                         f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02'],
@@ -154,18 +160,34 @@ def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-
 
 def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[no-untyped-def]
     node, clients, proc, task, kw, p = server
-    reply = call(node, clients['learn'], LearnTask.Request(folder='synthetic'), timeout=120)
+    reply = call(node, clients['learn'], LearnTask.Request(folder='objects'), timeout=120)
     assert reply.success, reply.message
     assert reply.task_description.name == 'synth'
-    assert len(reply.task_description.skills) == 8     # the 8 ground-truth phases
+    skills = reply.task_description.skills
+    # cut by the segmenter, named from the signals, frames from the perceived parameters
+    assert 'cut by the segmenter' in reply.message
+    assert skills[0].name.endswith('_reach') and skills[-1].name.endswith('_retreat')
+    assert skills[0].frame == 'object' and skills[-1].frame == 'goal'
+    assert len(reply.warnings) == 1 and 'object_pose is 3.0 cm' in reply.warnings[0]
+    assert 'demo_2' in reply.warnings[0] and '1 warning(s)' in reply.message
+    reply = call(node, clients['learn'], LearnTask.Request(folder='synthetic'), timeout=120)
+    assert not reply.success and 'no object pose' in reply.message
+    assert 'synthetic/demo_0' in reply.message                      # names the bag
+    gt = call(node, clients['learn'], LearnTask.Request(folder='objects', task='synth_gt',
+                                                        segmentation='ground_truth'),
+              timeout=120)
+    assert gt.success and 'ground-truth phases (an evaluation option)' in gt.message
+    assert [s.name.split('_', 2)[-1] for s in gt.task_description.skills] == [
+        'reach', 'lift', 'transport', 'retreat']
     for request, text in [
             (LearnTask.Request(folder='../etc'), '..'),
             (LearnTask.Request(folder='absent'), 'does not exist in bag root'),
-            (LearnTask.Request(), 'bag_paths or a folder')]:
+            (LearnTask.Request(), 'bag_paths or a folder'),
+            (LearnTask.Request(folder='objects', segmentation='magic'), 'valid')]:
         reply = call(node, clients['learn'], request)
         assert not reply.success and text in reply.message, (text, reply.message)
     listing = call(node, clients['list'], ListSkills.Request())
-    assert sorted(t.name for t in listing.tasks) == ['stick_grasp', 'synth']
+    assert sorted(t.name for t in listing.tasks) == ['stick_grasp', 'synth', 'synth_gt']
 
     new = demo((p[0] + 0.09, p[1] + 0.05), 0.0, (p[0] + 0.12, p[1] + 0.16), seed=7, **kw)
     window = new.features[:, :3]
@@ -182,9 +204,13 @@ def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[n
     req.window = req.window[:-1]
     reply = call(node, clients['recognize'], req)
     assert not reply.success and 'not a multiple' in reply.message
-    reply = call(node, clients['recognize'], RecognizeTask.Request(bag_path='synthetic/demo_1'))
+    reply = call(node, clients['recognize'], RecognizeTask.Request(bag_path='objects/demo_1'))
     assert reply.success, reply.message
-    assert reply.candidates[0] == 'synth'       # a bag of the task it was learned from
+    assert reply.candidates[0] in ('synth', 'synth_gt')   # a bag of the task it was learned from
+    req.feature_names = ['left_hand/position_x', 'left_hand/position_y', 'left_hand/position_z']
+    req.window = window.reshape(-1).tolist()
+    reply = call(node, clients['recognize'], req)
+    assert not reply.success and 'the features of a task' in reply.message
     reply = call(node, clients['recognize'], RecognizeTask.Request(bag_path='/etc/passwd'))
     assert not reply.success and 'bag roots' in reply.message
     assert proc.alive()
@@ -267,4 +293,35 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     assert not out.result.success and 'cancelled' in out.result.message
     wait_for(lambda: len(received) >= 2, 10, step=spin, what='the hold trajectory')
     assert len(received[-1].points) == 1                 # the arm holds where it is
+    assert proc.alive()
+
+
+def test_learning_uses_the_feature_selection(server) -> None:  # type: ignore[no-untyped-def]
+    from lfd_msgs.msg import FeatureSelection
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    node, clients, proc, task, kw, p = server
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    pub = node.create_publisher(FeatureSelection, topics.FEATURE_SELECTION, QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        reliability=ReliabilityPolicy.RELIABLE))
+    sel = ['right_hand/position_z', 'right_hand/gripper_opening', 'object/position_z']
+    pub.publish(FeatureSelection(task='synth_sel', features=sel))
+    wait_for(lambda: "feature selection for task 'synth_sel'" in proc.output(), 30, step=spin,
+             what='the selection at the skill server')
+    reply = call(node, clients['learn'], LearnTask.Request(folder='objects', task='synth_sel'),
+                 timeout=120)
+    assert reply.success, reply.message
+    assert list(reply.task_description.features) == sel
+    assert f'features from {topics.FEATURE_SELECTION}' in reply.message
+    # recognition compares the task's own features: a window of them, named
+    d = grid_demos(4)[3]
+    req = RecognizeTask.Request(feature_names=['object/position_z'] + sel[:2])
+    req.window = np.column_stack([d.column(n) for n in req.feature_names]).reshape(-1).tolist()
+    reply = call(node, clients['recognize'], req)
+    assert reply.success and reply.candidates == ['synth_sel'], reply.message
+    # the request's features win over the topic
+    reply = call(node, clients['learn'], LearnTask.Request(
+        folder='objects', task='synth_sel', features=['right_hand/position_x']), timeout=120)
+    assert reply.success and list(reply.task_description.features) == [
+        'right_hand/position_x'] and 'features from the request' in reply.message
     assert proc.alive()
