@@ -337,12 +337,12 @@ class SkillServerNode(Node):
                    if task.skills[0].segmentation == 'ground_truth' else
                    'by the segmenter' if task.skills[0].segmentation == 'bocpd' else
                    'at the given changepoints')
+            frames = ', '.join(f'{s.name.rsplit("/", 1)[-1]}[{s.frame}]' for s in task.skills)
             response.success = True
             response.message = (
                 f'learned task {task.name!r}: {len(task.skills)} skills from '
                 f'{task.n_demonstrations} demonstrations, cut {cut}; {task.hand} hand; '
-                f'features from {source}; frames '
-                f'{", ".join(f"{s.name.rsplit("/", 1)[-1]}[{s.frame}]" for s in task.skills)}')
+                f'features from {source}; frames {frames}')
             if task.hand != self.hand:
                 response.message += (f'; note: the skills drive the {task.hand} hand, this '
                                      f'server plans for the {self.hand} hand (its hand '

@@ -284,7 +284,7 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     res = future.result().get_result_async()
     wait_for(res.done, 90, step=spin, what='the result')
     assert res.result().result.success, res.result().result.message
-    assert 'goal switched in stick_grasp/00_approach' in proc.output()
+    assert f'goal switched in {task.skills[0].name}' in proc.output()
     assert len(received) >= 5                            # the re-planned rest was sent
 
     received.clear()
