@@ -17,7 +17,6 @@ from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills.errors import SkillError
 
 FloatArray = NDArray[np.float64]
-DEFAULT_PARAMETER_FRAMES = ('object', 'goal')
 IDENTITY = np.array([0.0, 0, 0, 1, 0, 0, 0])
 
 
@@ -82,7 +81,7 @@ def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatAr
 
 
 def parameter_vector(parameters: Mapping[str, Sequence[float]],
-                     frames: Sequence[str] = DEFAULT_PARAMETER_FRAMES) -> FloatArray:
+                     frames: Sequence[str]) -> FloatArray:
     """Task parameters as a vector for regression: x, y, yaw of each of ``frames``."""
     out = []
     for f in frames:
@@ -91,8 +90,7 @@ def parameter_vector(parameters: Mapping[str, Sequence[float]],
     return np.array(out, dtype=float)
 
 
-def frame_from_vector(frame: str, theta: ArrayLike,
-                      frames: Sequence[str] = DEFAULT_PARAMETER_FRAMES) -> FloatArray:
+def frame_from_vector(frame: str, theta: ArrayLike, frames: Sequence[str]) -> FloatArray:
     """Planar frame pose of ``frame`` from a :func:`parameter_vector` over ``frames``."""
     v = np.asarray(theta, dtype=float)
     if frame == 'world':

@@ -1,7 +1,9 @@
 r"""Generalization of skills to new task parameters.
 
 Goal: a skill's goal follows its task frame, :math:`g = T_{frame}(\theta) \, g_{rel}` (the grasp
-relative to the stick, the place relative to the goal).
+relative to the stick, the place relative to the goal). The task parameters :math:`\theta` are
+x, y, yaw of each of the skill's ``parameter_frames``: at learning time the perceived ones
+(:mod:`lfd_ros.core.skills.task_parameters`), at planning time the request's.
 
 Weights: locally weighted regression of the per-demonstration forcing weights on the task
 parameters from the ``k`` nearest demonstrations (the paper's "take the closest demonstrations

@@ -46,7 +46,8 @@ class Skill:
     alpha_z: float = 25.0
     alpha_x: float = 4.6
     widths: str = 'paper'
-    # the frames whose x, y, yaw make up ``demo_parameters`` (the perceived task parameters)
+    # the frames whose x, y, yaw make up ``demo_parameters`` (the perceived task parameters'
+    # frames; the default is what libraries stored before it was recorded held)
     parameter_frames: tuple[str, ...] = ('object', 'goal')
     signals: tuple[str, ...] = ()  # the recorded features the skill reproduces
     segmentation: str = ''         # how the skill was cut ('bocpd', 'ground_truth', 'given')
