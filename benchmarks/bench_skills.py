@@ -133,6 +133,9 @@ def main() -> None:
                         default='bocpd',
                         help="'bocpd' (default: the segmenter) or 'ground_truth' (the recorded "
                         "phases, an evaluation option)")
+    parser.add_argument('--select', action='store_true',
+                        help='score the demonstrations first and learn with the feature '
+                        'selection (what the skill server gets from /lfd/feature_selection)')
     parser.add_argument('--strip', action='store_true',
                         help='with --bags: drop the bags\' metadata parameters and phases')
     args = parser.parse_args()
@@ -160,7 +163,14 @@ def main() -> None:
                   f'{outcome.message}')
         print(f'recorded 9 demonstrations in {time.perf_counter() - t0:.1f} s')
     t1 = time.perf_counter()
-    task = learn_task(demos, n_basis=args.basis, hand=hand, segmentation=args.segmentation)
+    features: list[str] = []
+    if args.select:
+        from lfd_ros.core.selection import score_and_select
+        features = list(score_and_select(demos, both=False).selection.features)
+        print(f'feature selection ({len(features)}): {", ".join(features[:8])}'
+              + (' ...' if len(features) > 8 else ''))
+    task = learn_task(demos, n_basis=args.basis, hand=None if args.select else hand,
+                      segmentation=args.segmentation, features=features)
     cut = ('the ground-truth phases (evaluation option)'
            if task.skills[0].segmentation == 'ground_truth' else 'the segmenter (BOCPDMS)')
     print(f'learned {len(task.skills)} skills, cut by {cut}, in '
