@@ -21,8 +21,9 @@ task frame is the one among the perceived parameters' frames and the world
 varies least across demonstrations: the grasp follows the object, the place its goal. The skill
 is learned in its task frame (each demonstration's poses expressed in that demonstration's
 frame), so the whole motion, not only its goal, turns and moves with the frame. The gripper is
-a skill channel: its command (0 open .. 1 closed) at the start and the end of each segment and, when
-it opens or closes within the segment, the mean fraction of the segment at which it does.
+a skill channel: its command (0 open .. 1 closed) at the start and the end of each segment
+and, when it opens or closes within the segment, the mean fraction of the segment at which it
+does.
 
 References
 ----------
