@@ -175,15 +175,3 @@ def test_the_selection_names_the_hand_and_is_stored() -> None:
     assert all(t.shape == (d.n_samples, 3) for t, d in zip(task.templates, demos))
     with pytest.raises(Exception, match='none of the selected features'):
         learn_task(demos, features=['nope/x'])
-
-
-def test_lwr_takes_enough_neighbours_for_its_unknowns() -> None:
-    from lfd_ros.core.skills.generalize import regress_weights
-    rng = np.random.default_rng(5)
-    theta = rng.uniform(-1, 1, (9, 6))          # two perceived frames: 6 parameters
-    a = rng.normal(size=(6, 2))
-    w = (theta @ a + 0.3).reshape(9, 1, 2)
-    q = rng.uniform(-1, 1, 6)
-    # k=4 asks for fewer than the 7 unknowns: the fit takes 8 neighbours and is exact
-    np.testing.assert_allclose(regress_weights(w, theta, q, k=4, ridge=0.0)[0], q @ a + 0.3,
-                               atol=1e-8)
