@@ -36,23 +36,15 @@ FloatArray = NDArray[np.float64]
 
 def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta: FloatArray,
                     *, k: int = 4, bandwidth: float = 1.0, ridge: float = 1e-3) -> FloatArray:
-    """Locally weighted linear regression of weights (n_demos, ...) at parameters ``theta``.
-
-    The ``k`` nearest demonstrations, but at least one more than the regression's unknowns
-    (the intercept and one slope per varying parameter) when there are that many: with fewer,
-    the local linear fit is underdetermined and its slopes (set by the ridge alone) can
-    extrapolate the weights far off (the perceived parameters have 3 values per frame, so
-    their number grows with the objects).
-    """
+    """Locally weighted linear regression of weights (n_demos, ...) at parameters ``theta``."""
     n = demo_weights.shape[0]
     if n == 1:
         return demo_weights[0].copy()
     scale = demo_parameters.std(axis=0)
-    varying = int(np.sum(scale >= 1e-9))
     scale[scale < 1e-9] = 1.0
     d = (demo_parameters - theta) / scale
     dist = np.linalg.norm(d, axis=1)
-    near = np.argsort(dist)[:min(max(k, varying + 2), n)]
+    near = np.argsort(dist)[:min(k, n)]
     kern = np.exp(-0.5 * (dist[near] / bandwidth) ** 2) + 1e-12
     x = np.hstack([np.ones((near.size, 1)), d[near]])
     y = demo_weights[near].reshape(near.size, -1)
