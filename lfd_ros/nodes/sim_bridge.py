@@ -37,7 +37,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
@@ -54,6 +54,10 @@ from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
 FRAME = 'world'
+#: every applied teleop target, for measuring the teleoperation latency (sensor_msgs/TimeReference:
+#: ``time_ref`` = the command's DDS source timestamp, ``header.stamp`` = wall time when applied,
+#: ``source`` = the hand)
+TELEOP_APPLIED = '/lfd/sim/teleop_applied'
 
 
 class SimBridgeNode(Node):
@@ -122,9 +126,11 @@ class SimBridgeNode(Node):
         self.goal_pub = self.create_publisher(PoseStamped, topics.GOAL_POSE, 10)
         self.create_subscription(JointTrajectoryMsg, topics.JOINT_TRAJECTORY,
                                  self.trajectory_callback, 10)
+        self.applied_pub = self.create_publisher(TimeReference, TELEOP_APPLIED, 100)
         for hand in self.robot.arms:
             self.create_subscription(PoseStamped, topics.teleop_target(hand),
-                                     lambda msg, h=hand: self.target_callback(h, msg), 10)
+                                     lambda msg, info, h=hand: self.target_callback(h, msg, info),
+                                     10)
         for hand in self.robot.grippers:
             self.create_subscription(Float64, topics.teleop_gripper(hand),
                                      lambda msg, h=hand: self.gripper_callback(h, msg), 10)
@@ -188,10 +194,11 @@ class SimBridgeNode(Node):
         self.get_logger().info(f'trajectory accepted: {len(traj.joint_names)} joints, '
                                f'{len(traj.times)} points, {kind} interpolation')
 
-    def target_callback(self, hand: str, msg: PoseStamped) -> None:
-        self._inbox.append(lambda: self._apply_target(hand, msg))
+    def target_callback(self, hand: str, msg: PoseStamped, info: dict[str, int]) -> None:
+        sent_ns = int(info.get('source_timestamp', 0))
+        self._inbox.append(lambda: self._apply_target(hand, msg, sent_ns))
 
-    def _apply_target(self, hand: str, msg: PoseStamped) -> None:
+    def _apply_target(self, hand: str, msg: PoseStamped, sent_ns: int = 0) -> None:
         pose = conv.pose_to_array(msg.pose)
         quat = pose[3:] if np.linalg.norm(pose[3:]) > 1e-6 else None
         try:
@@ -199,6 +206,12 @@ class SimBridgeNode(Node):
         except LfdError as err:
             self.get_logger().error(f'{hand} hand target rejected: {err}')
             return
+        if self.applied_pub.get_subscription_count():
+            rep = TimeReference()
+            rep.header.stamp = conv.ns_to_stamp(time.time_ns(), type(rep.header.stamp))
+            rep.time_ref = conv.ns_to_stamp(sent_ns, type(rep.time_ref))
+            rep.source = hand
+            self.applied_pub.publish(rep)
         now = time.monotonic()
         if not result.success and result.pos_error > 0.005 and now - self._ik_warned > 1.0:
             self._ik_warned = now
