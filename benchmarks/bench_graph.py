@@ -98,7 +98,7 @@ class Launch:
             if self.proc.poll() is not None:
                 raise SystemExit(f'lfd launch exited with {self.proc.returncode}; log: '
                                  f'{self.log.name}')
-            self.pids = {node_name(c): c for c in children(self.proc.pid)}
+            self.pids = {n: c for c in children(self.proc.pid) if (n := node_name(c)) in names}
             if all(n in self.pids for n in names):
                 return self.pids
             time.sleep(0.2)
@@ -284,7 +284,9 @@ def main() -> int:
     args = ap.parse_args()
     description = ROOT / 'launch_scripts' / 'graph.yaml'
     work = Path(tempfile.mkdtemp(prefix='bench_graph_'))
-    sets = [f'sim_bridge.rate={args.rate:g}', *args.set]
+    roots = f'["bags", "{ROOT / "bags" / "samples"}"]'    # as the main job: the samples too
+    sets = [f'sim_bridge.rate={float(args.rate)!r}', f'feature_scorer.bag_roots={roots}',
+            f'segmenter.bag_roots={roots}', *args.set]
     print(f'# bench_graph: {description.relative_to(ROOT)}, state rate {args.rate:g} Hz, '
           f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, scratch {work}')
     table: list[str] = []
@@ -315,7 +317,7 @@ def main() -> int:
         reply = probe.call(ScoreFeatures, '/lfd/score_features',
                            ScoreFeatures.Request(task_folder=str(samples)), 300.0)
         print(f'initial selection from the samples: {reply.success} '
-              f'{list(reply.selection.features)}')
+              f'{list(reply.selection.features) or reply.message}')
         time.sleep(5.0)
         cpu, _ = sample(pids, args.window)
         table.append(row('idle: nobody teleoperating, not recording', cpu))
