@@ -17,11 +17,11 @@ Reference, same load, same machine, run side by side: ``bare``, a minimal rclpy 
 same raw subscriptions and executor that only counts messages (no queue, no bag) — the cost of
 receiving 8 000 msgs/s in rclpy at all; the recorder's CPU is printed as a ratio of it.
 
-``--pub-depth N`` sets the load publishers' history depth (default 10, what the sim bridge uses).
-With a reliable KEEP_LAST writer of depth 10 (10 ms at 1 kHz), samples the recorder process has
-not acknowledged in time are overwritten on the publisher's side when the machine is
-overloaded; the recorder sees them as sequence gaps and counts them (recorded + dropped =
-published in the runs so far). With ``--pub-depth 1000`` no message was lost.
+``--pub-depth N`` sets the load publishers' history depth (default 1000, the sim bridge's
+``history_depth``). With a reliable KEEP_LAST writer of depth 10 (10 ms at 1 kHz), samples the
+recorder process has not acknowledged in time are overwritten on the publisher's side when the
+machine is overloaded; the recorder sees them as sequence gaps and counts them (recorded +
+dropped = published in the runs so far; 97.96 % recorded in one such run).
 
 Run: ``python benchmarks/bench_recorder.py`` (60 s per run) or ``--duration 20``.
 """
@@ -43,7 +43,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf('SC_CLK_TCK')
 SENSORS = ('right_hand', 'left_hand', 'right_foot', 'left_foot')
-PUB_DEPTH = [10]
+PUB_DEPTH = [1000]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -238,20 +238,20 @@ def run_recorder(driver: Driver, duration: float, compress: bool, work: Path) ->
                             '-p', f'bag_root:={root}', '-p', f'compress:={compress}'],
                            stdout=log.open('w'), stderr=subprocess.STDOUT, cwd=ROOT)
     try:
-        # the recorder subscribes to what it finds on the graph: start the load first, let it
-        # be discovered, then start recording, then let the load publish
+        # the recorder subscribes, at the start, to what it finds on the graph: start the load
+        # first, let it be discovered, then start recording, then let the load publish
         pub = child([__file__, '--publish', str(duration), '--pub-depth', str(PUB_DEPTH[0])],
                     work / 'publisher.log')
         deadline = time.monotonic() + 30
-        wanted = [f'recording {t} [' for t, _, _ in load_topics()]
-        while not all(w in log.read_text() for w in wanted):
+        wanted = {t for t, _, _ in load_topics()}
+        while not wanted <= {t for t, _ in driver.node.get_topic_names_and_types()}:
             if time.monotonic() > deadline:
-                raise TimeoutError('the recorder did not subscribe to the load topics')
-            time.sleep(0.1)
-        go(pub, duration)
+                raise TimeoutError('the load topics did not appear on the graph')
+            driver.executor.spin_once(timeout_sec=0.1)
         res = driver.call(driver.start_cli, driver.StartRecording.Request(task='bench'))
         if not res.success:
             raise RuntimeError(res.message)
+        go(pub, duration)
         cpu0, t0 = cpu_seconds(rec.pid), time.monotonic()
         published = finish(pub, duration)
         driver.settle()  # the last messages in flight
@@ -308,8 +308,9 @@ def report(name: str, r: dict[str, Any]) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--duration', type=float, default=60.0, help='seconds per run')
-    parser.add_argument('--pub-depth', type=int, default=10,
-                        help='history depth of the load publishers (10: as the sim bridge)')
+    parser.add_argument('--pub-depth', type=int, default=1000,
+                        help="history depth of the load publishers (1000: the sim bridge's "
+                             'default history_depth)')
     parser.add_argument('--publish', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--bare', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--keep', action='store_true', help='keep the bags')

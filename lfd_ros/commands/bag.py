@@ -6,9 +6,11 @@ import argparse
 import json
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 from lfd_ros.commands import CommandError
-from lfd_ros.io.bags import bag_info
+from lfd_ros.io.bags import bag_info, read_bag
+from lfd_ros.io.recording import stream_rates
 from lfd_ros.io.repair import repair_bag
 
 NAME = 'bag'
@@ -59,14 +61,35 @@ def info(path: Path, *, as_json: bool) -> int:
     print(f'start:     {start.isoformat()} ({meta.start_ns} ns)')
     print(f'messages:  {meta.message_count}')
     width = max((len(t) for t in meta.topics), default=5)
-    print('topics:')
+    rates, lost, source = topic_rates(path, meta)
+    print(f'topics ({source}; "lost": counted by the recorder):')
+    print(f'  {"topic":<{width}}  {"count":>9}  {"rate Hz":>9}  {"expected":>9}  {"lost":>6}  type')
     for topic, (msgtype, count) in sorted(meta.topics.items()):
-        print(f'  {topic:<{width}}  {count:>9}  {msgtype}')
+        r = rates.get(topic, {})
+        got = f'{r["achieved"]:9.1f}' if 'achieved' in r else f'{"-":>9}'
+        exp = f'{r["expected"]:9.1f}' if 'expected' in r else f'{"-":>9}'
+        n_lost = f'{lost[topic]:>6}' if topic in lost else f'{"-":>6}'
+        print(f'  {topic:<{width}}  {count:>9}  {got}  {exp}  {n_lost}  {msgtype}')
     if meta.custom_data:
         print('lfd metadata:')
         for key, value in sorted(meta.custom_data.items()):
             print(f'  {key}: {json.dumps(value, sort_keys=True)}')
     return 0
+
+
+def topic_rates(path: Path, meta: Any) -> tuple[dict[str, dict[str, float]], dict[str, int],
+                                               str]:
+    """Per topic: the achieved rate against the expected one (the publisher's period, the
+    median interval of a periodic stream), from the recorder's metadata, else from the bag's
+    timestamps; and the losses the recorder counted (empty for bags without them)."""
+    rec = meta.custom_data.get('recording') or {}
+    lost = {str(k): int(v) for k, v in (rec.get('lost') or {}).items()}
+    if rec.get('rates'):
+        return dict(rec['rates']), lost, 'rates from the recorder'
+    stamps: dict[str, list[int]] = {}
+    for m in read_bag(path, raw=True):
+        stamps.setdefault(m.topic, []).append(m.timestamp)
+    return stream_rates(stamps), lost, 'rates from the bag timestamps'
 
 
 def repair(path: Path, *, force: bool, keep_original: bool) -> int:

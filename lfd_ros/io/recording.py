@@ -40,6 +40,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from lfd_ros.io.bags import BagWriter
 from lfd_ros.io.errors import BagError, RecordingError
 
@@ -112,18 +114,28 @@ class _Stream:
 
 
 class SequenceTracker:
-    """Count messages lost on one topic from the publishers' sequence numbers (see module doc)."""
+    """Count messages lost on one topic from the publishers' sequence numbers (see module doc).
+
+    ``published_`` is what the publishers sent over the recording: for each publisher's
+    stream, last - first + 1 of its sequence numbers (messages without numbers count as sent).
+    """
 
     def __init__(self) -> None:
         self.streams_: list[_Stream] = []
         self.dropped_ = 0
         self.unknown_ = 0  # messages without a sequence number
+        self.received_ = 0
+
+    @property
+    def published_(self) -> int:
+        return self.received_ + self.dropped_
 
     def update(self, seq: int) -> int:
         """Account for one received message with publication sequence number ``seq``.
 
         Returns the number of messages found missing before it.
         """
+        self.received_ += 1
         if seq in (UNSUPPORTED_SEQ, _MAX_SEQ):
             self.unknown_ += 1
             return 0
@@ -140,6 +152,44 @@ class SequenceTracker:
         return gap
 
 
+def stamp_gaps(stamps: list[int], *, factor: float = 1.5) -> int:
+    """Samples missing from a periodic stream, judged from its stamps (ns): each interval
+    longer than ``factor`` times the median interval counts ``round(interval / median) - 1``.
+    Streams of fewer than 20 samples, or not periodic, count 0."""
+    if len(stamps) < 20:
+        return 0
+    arr = np.sort(np.asarray(stamps, dtype=np.int64))
+    dt = np.diff(arr)
+    dt = dt[dt > 0]
+    if dt.size < 10:
+        return 0
+    med = float(np.median(dt))
+    if np.mean(np.abs(dt - med) < 0.1 * med) < 0.8:
+        return 0     # not periodic (events): nothing is "missing"
+    big = dt[dt > factor * med]
+    return int(np.sum(np.round(big / med) - 1))
+
+
+def stream_rates(streams: dict[str, list[int]]) -> dict[str, dict[str, float]]:
+    """Per topic: ``achieved`` (messages per second over its span) and ``expected`` (1 / the
+    median interval, for periodic streams), in Hz."""
+    out: dict[str, dict[str, float]] = {}
+    for topic, stamps in streams.items():
+        if len(stamps) < 2:
+            continue
+        arr = np.sort(np.asarray(stamps, dtype=np.int64))
+        span = (arr[-1] - arr[0]) / 1e9
+        dt = np.diff(arr)
+        dt = dt[dt > 0]
+        rec = {'achieved': round((len(arr) - 1) / span, 3) if span > 0 else 0.0}
+        if dt.size >= 10:
+            med = float(np.median(dt))
+            if np.mean(np.abs(dt - med) < 0.1 * med) >= 0.8:
+                rec['expected'] = round(1e9 / med, 3)
+        out[topic] = rec
+    return out
+
+
 @dataclass(frozen=True)
 class RecordingSummary:
     """What a finished recording holds."""
@@ -149,6 +199,9 @@ class RecordingSummary:
     duration: float  # seconds between the first and the last message
     dropped: int
     error: str = ''
+    lost: dict[str, int] = field(default_factory=dict)       # per topic, every cause
+    published: dict[str, int] = field(default_factory=dict)  # per topic, sent by the publishers
+    skipped: dict[str, int] = field(default_factory=dict)    # per topic, gaps in the stamps
 
 
 @dataclass
@@ -157,8 +210,11 @@ class _State:
     first_ns: int | None = None
     last_ns: int | None = None
     dropped_backlog: int = 0
+    backlog_by_topic: dict[str, int] = field(default_factory=dict)
     error: str = ''
     skipped: set[str] = field(default_factory=set)
+    stamps: dict[str, list[int]] = field(default_factory=dict)
+    gaps: dict[str, int] = field(default_factory=dict)
 
 
 class RecordingWriter:
@@ -216,8 +272,26 @@ class RecordingWriter:
 
     @property
     def dropped(self) -> int:
+        """Messages lost in transport, publisher history or the queue (all topics)."""
         return (sum(t.dropped_ for t in self._trackers.values())
                 + self._state.dropped_backlog)
+
+    @property
+    def lost(self) -> dict[str, int]:
+        """Per topic: messages lost so far (sequence gaps, the writer's full queue) and, once
+        the recording stopped, samples its publisher skipped (gaps in the stamps)."""
+        out = {t: tr.dropped_ for t, tr in list(self._trackers.items())}
+        for t, n in list(self._state.backlog_by_topic.items()):
+            out[t] = out.get(t, 0) + n
+        for t, n in list(self._state.gaps.items()):
+            out[t] = out.get(t, 0) + n
+        return out
+
+    @property
+    def published(self) -> dict[str, int]:
+        """Per topic: messages its publishers sent during the recording (sequence numbers)."""
+        return {t: tr.published_ + self._state.gaps.get(t, 0)
+                for t, tr in list(self._trackers.items())}
 
     @property
     def duration(self) -> float:
@@ -267,8 +341,12 @@ class RecordingWriter:
         self._metadata.update(items)
 
     def put(self, topic: str, msgtype: str, timestamp_ns: int, data: bytes,
-            seq: int = UNSUPPORTED_SEQ) -> bool:
-        """Queue one serialized message; ``False`` when it is not recorded (idle, error, full)."""
+            seq: int = UNSUPPORTED_SEQ, source_ns: int | None = None) -> bool:
+        """Queue one serialized message; ``False`` when it is not recorded (idle, error, full).
+
+        ``source_ns``: the message's own stamp (its header), if it has one; the rates and the
+        gaps a publisher left are judged from it (else from ``timestamp_ns``).
+        """
         if not self._accepting:
             return False
         tracker = self._trackers.get(topic)
@@ -277,8 +355,14 @@ class RecordingWriter:
         tracker.update(seq)
         if len(self._pending) >= self.max_backlog:
             self._state.dropped_backlog += 1
+            by_topic = self._state.backlog_by_topic
+            by_topic[topic] = by_topic.get(topic, 0) + 1
             return False
         self._pending.append((topic, msgtype, timestamp_ns, data))
+        stamps = self._state.stamps.get(topic)
+        if stamps is None:
+            stamps = self._state.stamps[topic] = []
+        stamps.append(timestamp_ns if source_ns is None else source_ns)
         return True
 
     def stop(self, *, timeout: float = 30.0) -> RecordingSummary:
@@ -295,7 +379,8 @@ class RecordingWriter:
         path, self._path = self._path, None
         summary = RecordingSummary(path=path, counts=dict(self._state.counts),
                                    duration=self.duration, dropped=self.dropped,
-                                   error=self._state.error)
+                                   error=self._state.error, lost=self.lost,
+                                   published=self.published, skipped=dict(self._state.gaps))
         return summary
 
     # -- writer thread -------------------------------------------------------------------
@@ -360,8 +445,19 @@ class RecordingWriter:
 
     def _close(self, bag: BagWriter) -> None:
         state = self._state
+        state.gaps = {}
+        for topic, stamps in state.stamps.items():
+            # the messages lost in transport or the queue leave gaps in the stamps too
+            known = (self._trackers[topic].dropped_ if topic in self._trackers else 0) \
+                + state.backlog_by_topic.get(topic, 0)
+            n = stamp_gaps(stamps) - known
+            if n > 0:
+                state.gaps[topic] = n
         bag.set_metadata(**self._metadata)
         bag.set_metadata(recording={'dropped': self.dropped, 'counts': dict(state.counts),
+                                    'lost': self.lost, 'published': self.published,
+                                    'skipped_by_publisher': dict(state.gaps),
+                                    'rates': stream_rates(state.stamps),
                                     'error': state.error,
                                     'skipped_topics': sorted(state.skipped)})
         try:

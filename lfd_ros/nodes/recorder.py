@@ -1,21 +1,40 @@
 """``recorder``: records the topics of one demonstration to one rosbag2 bag (MCAP) per request.
 
-Subscriptions are raw (``raw=True``): the CDR bytes from DDS go to
-:class:`lfd_ros.io.recording.RecordingWriter`, whose thread writes the bag; the executor only
-queues. The topics are found on the graph (``get_topic_names_and_types``) every
-``discovery_period`` seconds and matched against ``topics`` (a list) or ``topic_regex``; by
-default every topic the sim bridge publishes plus the demonstrator's phase and outcome. The
-subscriptions live as long as the node, so a recording starts without waiting for discovery.
+Subscriptions exist only while recording. ``topics.RECORDER_START`` (lfd_msgs/StartRecording) finds
+the topics on the graph (``get_topic_names_and_types``) that match ``topics`` (a list) or
+``topic_regex`` (by default every topic the sim bridge publishes plus the demonstrator's phase
+and outcome), subscribes to each (raw: CDR bytes), and replies once every one of them is matched
+to all of its publishers and has delivered a message (or stayed silent ``first_message_wait``
+seconds after matching): the bag is complete from the reply on. A topic still unmatched after
+``match_timeout`` seconds fails the request with a message naming it, and nothing is recorded.
+``topics.RECORDER_STOP`` (lfd_msgs/StopRecording) takes what is queued, closes the bag and drops
+the subscriptions. The event topics (``/lfd/demo_phase``, ``/lfd/demo_outcome``) stay subscribed
+(they carry a message per phase, and must not miss the first one).
 
-Services: ``topics.RECORDER_START`` (lfd_msgs/StartRecording), ``topics.RECORDER_STOP``
-(lfd_msgs/StopRecording); status: ``topics.RECORDER_STATUS`` (lfd_msgs/RecorderStatus), published
-every ``status_period`` s and on every start/stop. SIGINT/SIGTERM close an open bag cleanly.
+Taking: the stream subscriptions belong to a helper node that no executor spins; a timer every
+``take_period`` s takes every queued message of every subscription
+(``Subscription.handle.take_message``, what an executor calls) and hands it to
+:class:`lfd_ros.io.recording.RecordingWriter`, whose thread writes the bag. The executor's cost
+per message (wait set, task: ~80 us) is paid once per sweep instead. The subscription queues are
+``depth`` deep (2 s of a 1 kHz topic), so a sweep delayed by a busy machine loses nothing.
 
-Throughput: the callback of any subscription also takes every message already waiting on all
-subscriptions (:meth:`RecorderNode.drain_callback`), which divides the executor's per-message
-cost; ~8 000 messages/s take under half a core (``benchmarks/bench_recorder.py``). Publishers of
-1 kHz topics should keep a history of 100+ samples (reliable): with depth 10, a recorder briefly
-starved of CPU loses samples on the publisher's side (counted as dropped, not recovered).
+Stamps: with ``use_sim_time`` the bag's log times are simulation time: each message's own header
+stamp (the simulation's time of the sample), else the latest ``/clock`` the recording received.
+The node's rclpy clock itself stays on wall time, so an idle recorder does not take ``/clock``
+at the simulation's rate. Without ``use_sim_time``: the DDS receive time.
+
+Losses are counted per topic (:class:`lfd_ros.io.recording.SequenceTracker`: gaps in the
+publishers' DDS sequence numbers, i.e. samples overwritten in a publisher's history or lost in
+transport; messages the writer's queue could not hold; and, at stop, samples a publisher itself
+skipped, from gaps in the stamps), shown on the status (``lost_topics``/``lost_counts``),
+returned by StopRecording and stored in the bag's metadata (``recording``).
+
+Status: ``topics.RECORDER_STATUS`` (lfd_msgs/RecorderStatus), published every ``status_period``
+s and on every start/stop. SIGINT/SIGTERM close an open bag cleanly.
+
+Hook: ``RecorderNode.on_stop`` (a list of callables ``f(writer) -> dict``) is called when a
+recording stops, before the bag is closed; each returned mapping is merged into the bag's
+demonstration metadata (e.g. task parameters perceived from the recorded poses).
 """
 
 from __future__ import annotations
@@ -23,12 +42,16 @@ from __future__ import annotations
 import importlib
 import re
 import signal
+import struct
 import sys
+import time
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -49,7 +72,7 @@ DEFAULT_REGEX = (
         topics.DEMO_PHASE, topics.DEMO_OUTCOME))
     + '|' + re.escape(topics.wrench('')) + r'[^/]+'
     + rf'|/lfd/({_HANDS})_hand/(pose|twist|gripper)' + ')$')
-#: topics subscribed even before they appear on the graph (their types are known)
+#: event topics, subscribed for the node's life (their types are known)
 ALWAYS = {topics.DEMO_PHASE: 'lfd_msgs/msg/DemoPhase',
           topics.DEMO_OUTCOME: 'lfd_msgs/msg/DemoOutcome'}
 
@@ -58,6 +81,32 @@ def import_message(msgtype: str) -> Any:
     """The rclpy message class of ``pkg/msg/Type``."""
     pkg, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def stamp_kind(cls: Any) -> bool:
+    """Whether a message type starts with a stamp (``std_msgs/Header`` or a bare
+    ``builtin_interfaces/Time``, as rosgraph_msgs/Clock): its CDR bytes 4..12 are then
+    ``sec, nanosec`` of that stamp."""
+    fields = list(cls.get_fields_and_field_types().values())
+    return bool(fields) and fields[0] in ('std_msgs/Header', 'builtin_interfaces/Time')
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """The leading stamp of a serialized message (see :func:`stamp_kind`), in ns."""
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class _Stream:
+    """One subscription of a recording: what the take sweep needs about it."""
+
+    __slots__ = ('sub', 'topic', 'msgtype', 'stamped', 'is_clock', 'taken')
+
+    def __init__(self, sub: Any, topic: str, msgtype: str, stamped: bool) -> None:
+        self.sub, self.topic, self.msgtype = sub, topic, msgtype
+        self.stamped = stamped
+        self.is_clock = topic == topics.CLOCK
+        self.taken = 0
 
 
 class RecorderNode(Node):
@@ -72,12 +121,12 @@ class RecorderNode(Node):
         self.declare_parameter('depth', 2000)  # 2 s of a 1 kHz topic
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('status_period', 0.5)
-        self.declare_parameter('discovery_period', 1.0)
+        self.declare_parameter('take_period', 0.02)
+        self.declare_parameter('match_timeout', 5.0)
+        self.declare_parameter('first_message_wait', 0.5)
         self.declare_parameter('min_free_mb', 50)
         self.declare_parameter('robot', '')
-        self.declare_parameter('drain', 200)  # messages taken per callback (0: executor only)
         p = self.get_parameter
-        self.drain = int(p('drain').value)
         listed = [t for t in p('topics').value if t]
         regex = p('topic_regex').value or ('' if listed else DEFAULT_REGEX)
         self.topic_list = set(listed)
@@ -85,29 +134,47 @@ class RecorderNode(Node):
         self.depth = int(p('depth').value)
         self.bag_root = str(p('bag_root').value)
         self.robot = str(p('robot').value)
+        self.match_timeout = float(p('match_timeout').value)
+        self.first_message_wait = float(p('first_message_wait').value)
+        take_period = float(p('take_period').value)
+        if not 0 < take_period <= 0.5 or not self.match_timeout > 0:
+            msg = (f'take_period must be in (0, 0.5] s and match_timeout > 0, got '
+                   f'{take_period} and {self.match_timeout}')
+            raise ValueError(msg)
         self.writer = RecordingWriter(
             compress=bool(p('compress').value), flush_period=float(p('flush_period').value),
             min_free_bytes=int(p('min_free_mb').value) * 2**20)
+        # sim time for the bag's stamps, from the recorded messages; the rclpy clock stays on
+        # wall time (its /clock subscription would cost an executor callback per sim step)
+        self.use_sim = bool(p('use_sim_time').value)
+        if self.use_sim:
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        self._sim_ns = 0
+        self.streams: list[_Stream] = []
+        self.events: dict[str, tuple[Any, str, bool]] = {}
         self.subscribed: dict[str, str] = {}
-        self.raw_subs: list[tuple[Any, str, str]] = []
         self.task = ''
         self.demo_id = ''
         self.last_outcome: DemoOutcome | None = None
         self.last_error = ''
-        self.use_sim = bool(p('use_sim_time').value)
+        #: called at stop, before the bag closes: ``f(writer) -> dict`` merged into the metadata
+        self.on_stop: list[Callable[[RecordingWriter], dict[str, Any]]] = []
+        # the stream subscriptions live on a node that no executor spins (see the module doc)
+        self.stream_node = rclpy.create_node(
+            f'_{self.get_name()}_streams', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
         self.status_pub = self.create_publisher(RecorderStatus, topics.RECORDER_STATUS, 10)
         self.start_srv = self.create_service(StartRecording, topics.RECORDER_START,
                                              self.start_callback)
         self.stop_srv = self.create_service(StopRecording, topics.RECORDER_STOP,
                                             self.stop_callback)
-        self.discovery_timer = self.create_timer(float(p('discovery_period').value),
-                                                 self.discovery_callback)
         self.status_timer = self.create_timer(float(p('status_period').value),
                                               self.status_callback)
+        self.take_timer = self.create_timer(take_period, self.take_callback)
+        self.take_timer.cancel()
         for topic, msgtype in ALWAYS.items():
             if self.wanted(topic):
-                self.subscribe(topic, msgtype)
-        self.discovery_callback()
+                self.subscribe_event(topic, msgtype)
 
     # -- topics --------------------------------------------------------------------------
     def wanted(self, topic: str) -> bool:
@@ -126,58 +193,121 @@ class RecorderNode(Node):
             qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
         return qos
 
-    def subscribe(self, topic: str, msgtype: str) -> None:
+    def _message_class(self, topic: str, msgtype: str) -> Any:
         try:
             cls = import_message(msgtype)
             message_class(msgtype)  # the bag needs its definition too
         except (ImportError, AttributeError, ValueError, BagError):
+            return None
+        return cls
+
+    def subscribe_event(self, topic: str, msgtype: str) -> None:
+        """A low-rate event topic, subscribed for the node's life (executor callbacks)."""
+        cls = self._message_class(topic, msgtype)
+        if cls is None:
             self.get_logger().warning(f'cannot record {topic}: unknown type {msgtype}')
-            self.subscribed[topic] = msgtype  # do not retry
             return
+        stamped = stamp_kind(cls)
 
         def callback(data: bytes, info: dict[str, int]) -> None:
-            self.message_callback(topic, msgtype, data, info)
-            if self.drain:
-                self.drain_callback()
+            self.message_callback(topic, msgtype, data, info, stamped)
+        self.events[topic] = (self.create_subscription(cls, topic, callback, 100, raw=True),
+                              msgtype, stamped)
 
-        sub = self.create_subscription(cls, topic, callback, self.qos_for(topic), raw=True)
-        self.raw_subs.append((sub, topic, msgtype))
-        self.subscribed[topic] = msgtype
-        self.get_logger().info(f'recording {topic} [{msgtype}]')
+    def discover(self) -> dict[str, str]:
+        """The wanted stream topics on the graph now, with their types."""
+        return {t: types[0] for t, types in self.get_topic_names_and_types()
+                if types and t not in self.events and self.wanted(t)}
 
-    def discovery_callback(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscribed or not types or not self.wanted(topic):
+    def subscribe_streams(self) -> list[str]:
+        """Subscribe to every wanted topic now on the graph; returns the problems (an
+        unknown type) as text."""
+        problems = []
+        for topic, msgtype in sorted(self.discover().items()):
+            if any(s.topic == topic for s in self.streams):
                 continue
-            self.subscribe(topic, types[0])
+            cls = self._message_class(topic, msgtype)
+            if cls is None:
+                problems.append(f'{topic}: unknown type {msgtype}')
+                continue
+            sub = self.stream_node.create_subscription(cls, topic, lambda *_: None,
+                                                       self.qos_for(topic), raw=True)
+            self.streams.append(_Stream(sub, topic, msgtype, stamp_kind(cls)))
+        return problems
+
+    def unsubscribe_streams(self) -> None:
+        for s in self.streams:
+            self.stream_node.destroy_subscription(s.sub)
+        self.streams = []
+
+    def wait_matched(self) -> tuple[list[str], list[str]]:
+        """Take (and discard) until every stream is matched to all of its publishers and has
+        delivered a message or been silent ``first_message_wait`` s since it matched; then
+        ``([], silent)``. After ``match_timeout``: ``(unmatched, silent)``."""
+        t0 = time.monotonic()
+        matched_at: dict[str, float] = {}
+        while True:
+            now = time.monotonic()
+            self.subscribe_streams()
+            self.take_all(record=False)
+            pending = []
+            for s in self.streams:
+                publishers = self.count_publishers(s.topic)
+                if publishers and s.sub.get_publisher_count() >= publishers:
+                    matched_at.setdefault(s.topic, now)
+                else:
+                    matched_at.pop(s.topic, None)
+                    pending.append(s.topic)
+            missing = sorted(self.topic_list - {s.topic for s in self.streams}
+                             - set(self.events))
+            silent = [s.topic for s in self.streams if s.topic in matched_at and not s.taken]
+            waiting = [t for t in silent if now - matched_at[t] < self.first_message_wait]
+            if not pending and not missing and not waiting and self.streams:
+                return [], silent
+            if now - t0 > self.match_timeout:
+                unmatched = pending + [f'{t} (no publisher)' for t in missing]
+                if not self.streams:
+                    unmatched.append('no topic on the graph matches '
+                                     f'{sorted(self.topic_list) or self.topic_regex.pattern}')
+                return unmatched, silent
+            time.sleep(0.005)
 
     # -- data ----------------------------------------------------------------------------
-    def message_callback(self, topic: str, msgtype: str, data: bytes,
-                         info: dict[str, int]) -> None:
-        if not self.writer.recording:
-            return
-        stamp = (self.get_clock().now().nanoseconds if self.use_sim
-                 else info['received_timestamp'])
-        self.writer.put(topic, msgtype, stamp, data, info['publication_sequence_number'])
-        if topic == topics.DEMO_OUTCOME:
-            self.last_outcome = deserialize_message(data, DemoOutcome)
-
-    def drain_callback(self) -> None:
-        """Take the messages already waiting on every subscription, bypassing the executor.
-
-        The executor costs ~80 us per message (wait set, task); at 8 000 messages/s that is more
-        than this process gets on a shared machine. Sweeping every subscription's queue when one
-        message arrives divides that cost by the batch size. At most ``drain`` messages per
-        topic per sweep, so services and timers still run. Uses
-        ``Subscription.handle.take_message``, which is what the executor itself calls.
-        """
-        for sub, topic, msgtype in self.raw_subs:
-            for _ in range(self.drain):
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
+    def take_all(self, record: bool = True) -> int:
+        """Take every queued message of every stream (to the bag when ``record``)."""
+        n = 0
+        for s in self.streams:
+            handle, cls = s.sub.handle, s.sub.msg_type
+            while True:
+                with handle:
+                    taken = handle.take_message(cls, True)
                 if taken is None:
                     break
-                self.message_callback(topic, msgtype, taken[0], taken[1])
+                n += 1
+                s.taken += 1
+                if record:
+                    self.message_callback(s.topic, s.msgtype, taken[0], taken[1], s.stamped,
+                                          s.is_clock)
+        return n
+
+    def take_callback(self) -> None:
+        self.take_all()
+
+    def message_callback(self, topic: str, msgtype: str, data: bytes, info: dict[str, int],
+                         stamped: bool = False, is_clock: bool = False) -> None:
+        if not self.writer.recording:
+            return
+        source = cdr_stamp_ns(data) if stamped else None
+        if self.use_sim:
+            if is_clock and source is not None:
+                self._sim_ns = max(self._sim_ns, source)
+            stamp = source or self._sim_ns
+        else:
+            stamp = info['received_timestamp']
+        self.writer.put(topic, msgtype, stamp, data, info['publication_sequence_number'],
+                        source_ns=source)
+        if topic == topics.DEMO_OUTCOME:
+            self.last_outcome = deserialize_message(data, DemoOutcome)
 
     # -- services ------------------------------------------------------------------------
     def start_callback(self, request: StartRecording.Request,
@@ -193,6 +323,18 @@ class RecorderNode(Node):
         try:
             check_name(request.task, 'task name')
             path, demo_id = bag_path_for(self.bag_root, request.task, request.demo_id)
+        except LfdIOError as err:
+            return self._start_failed(response, str(err))
+        problems = self.subscribe_streams()
+        unmatched, silent = self.wait_matched()
+        if unmatched:
+            self.unsubscribe_streams()
+            return self._start_failed(
+                response, f'not recording: {len(unmatched)} topic(s) not matched within '
+                f'{self.match_timeout:g} s: {", ".join(unmatched)}')
+        self.subscribed = {s.topic: s.msgtype for s in self.streams}
+        self.subscribed.update({t: mt for t, (_, mt, _) in self.events.items()})
+        try:
             metadata = {
                 'task': request.task, 'demo_id': demo_id,
                 'robot': request.robot or self.robot, 'notes': request.notes,
@@ -202,17 +344,29 @@ class RecorderNode(Node):
                 'outcome': {}, 'topics': sorted(self.subscribed)}
             self.writer.start(path, metadata=metadata)
         except LfdIOError as err:
-            response.message = str(err)
-            self.last_error = str(err)
-            self.status_callback()
-            return response
+            self.unsubscribe_streams()
+            return self._start_failed(response, str(err))
+        self._sim_ns = 0
+        self.take_timer.reset()
         self.task, self.demo_id = request.task, demo_id
         self.last_outcome = None
         self.last_error = ''
         response.success = True
         response.bag_path = str(path)
         response.message = f'recording {len(self.subscribed)} topics to {path}'
+        if silent:
+            response.message += f'; no message yet on {", ".join(silent)}'
+        if problems:
+            response.message += f'; left out: {"; ".join(problems)}'
         self.get_logger().info(response.message)
+        self.status_callback()
+        return response
+
+    def _start_failed(self, response: StartRecording.Response,
+                      message: str) -> StartRecording.Response:
+        response.message = message
+        self.last_error = message
+        self.get_logger().error(message)
         self.status_callback()
         return response
 
@@ -226,16 +380,25 @@ class RecorderNode(Node):
         given = bool(outcome.demo_id or outcome.message or outcome.success)
         summary = self.finish(outcome if given else self.last_outcome)
         response.success = not summary.error
-        response.message = summary.error or f'stopped; {sum(summary.counts.values())} messages'
+        lost = sum(summary.lost.values())
+        response.message = summary.error or (
+            f'stopped; {sum(summary.counts.values())} messages, {lost} lost'
+            + (f' ({", ".join(f"{t}: {n}" for t, n in sorted(summary.lost.items()) if n)})'
+               if lost else ''))
         response.bag_path = str(summary.path)
         response.topics = sorted(summary.counts)
         response.message_counts = [summary.counts[t] for t in response.topics]
         response.duration = summary.duration
         response.dropped = summary.dropped
+        response.lost_counts = [summary.lost.get(t, 0) for t in response.topics]
+        response.published_counts = [summary.published.get(t, summary.counts[t])
+                                     for t in response.topics]
         return response
 
     def finish(self, outcome: DemoOutcome | None, *, note: str = '') -> Any:
         """Close the current bag with its outcome; return its summary."""
+        self.take_all()
+        self.take_timer.cancel()
         meta: dict[str, Any] = {}
         if outcome is not None:
             meta = {'success': bool(outcome.success), 'message': outcome.message,
@@ -250,11 +413,18 @@ class RecorderNode(Node):
         if note:
             meta['interrupted'] = note
         self.writer.set_metadata(outcome=meta)
+        for hook in self.on_stop:           # e.g. task parameters perceived from the poses
+            try:
+                self.writer.set_metadata(**(hook(self.writer) or {}))
+            except Exception as err:  # noqa: BLE001 - a hook must not lose the bag
+                self.get_logger().error(f'stop hook {hook!r} failed: {err}')
         summary = self.writer.stop()
+        self.unsubscribe_streams()
         self.last_error = summary.error
+        lost = sum(summary.lost.values())
         self.get_logger().info(
             f'closed {summary.path}: {sum(summary.counts.values())} messages, '
-            f'{summary.dropped} dropped{", error: " + summary.error if summary.error else ""}')
+            f'{lost} lost{", error: " + summary.error if summary.error else ""}')
         self.status_callback()
         return summary
 
@@ -269,6 +439,9 @@ class RecorderNode(Node):
         msg.dropped = self.writer.dropped
         msg.duration = self.writer.duration
         msg.error = self.writer.error or self.last_error
+        lost = self.writer.lost
+        msg.lost_topics = sorted(lost)
+        msg.lost_counts = [lost[t] for t in msg.lost_topics]
         self.status_pub.publish(msg)
 
     def shutdown(self, reason: str) -> None:
@@ -296,6 +469,7 @@ def main(args: list[str] | None = None) -> None:
         pass
     finally:
         node.shutdown(stop[0] if stop else 'shutdown')
+        node.stream_node.destroy_node()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

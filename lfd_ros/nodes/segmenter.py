@@ -15,7 +15,24 @@ segmenter (:class:`lfd_ros.core.bocpd.segmentation.OnlineSegmenter`) and publish
 
 The features come from the ``features`` parameter, else from the feature scorer's selection
 (``/lfd/feature_selection``, transient local: a new selection restarts the stream), else every
-feature of the subscribed topics. Services: ``/lfd/segment_bag`` (lfd_msgs/SegmentBag: offline
+feature of the subscribed topics.
+
+Demonstrations: the recorder's status (``/lfd/recorder/status``, lfd_msgs/RecorderStatus) bounds
+them (``follow_recorder``, default true): a recording that starts begins a new stream, one that
+stops ends it (what the sensory filter holds becomes final). The sensor topics are subscribed
+only while a recording runs; with ``follow_recorder:=false`` they are subscribed always and
+the stream runs until a reset. Once the stream's topics are known (the extractor froze them),
+the subscriptions it does not use are dropped.
+
+Rates: the stream subscriptions belong to a helper node that no executor spins; a timer every
+``take_period`` s takes what is queued (raw CDR). A message is deserialized only when the
+``rate`` Hz time base needs it: the last sample before and the first at or after each base
+instant (read from the CDR header stamp), which is exactly what the linear interpolation of the
+extractor uses, so the rows equal those of every message at the source rate. The node's rclpy
+clock stays on wall time (``use_sim_time`` only selects nothing here: the rows' times come from
+the messages' stamps), so no ``/clock`` callback runs at the simulation's rate.
+
+Services: ``/lfd/segment_bag`` (lfd_msgs/SegmentBag: offline
 MAP segmentation of a bag inside ``bag_roots``, with F1 and covering when it holds phases) and
 ``/lfd/segmenter/reset`` (std_srvs/Trigger: a new demonstration).
 
@@ -23,11 +40,13 @@ Parameters: ``features`` ([]), ``detector`` ('bocpdms'), ``model`` ('independent
 'bocpd'), ``preprocess`` ('running' online; the bag service uses 'zscore'), ``diff`` (True),
 ``lam_s`` (1.5), ``rate`` (100.0 Hz), ``min_delay`` (5), ``hands`` (['right', 'left']),
 ``wrench_sensors`` (['right_hand', 'left_hand']), ``bag_roots`` (['bags']),
-``sensory_filter`` (True), ``filter_lag_s`` (1.5 s).
+``sensory_filter`` (True), ``filter_lag_s`` (1.5 s), ``follow_recorder`` (True),
+``take_period`` (0.02 s).
 """
 
 from __future__ import annotations
 
+import struct
 import sys
 from collections import deque
 from pathlib import Path
@@ -37,9 +56,10 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, Segment
+from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, RecorderStatus, Segment
 from lfd_msgs.srv import SegmentBag
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
@@ -118,7 +138,15 @@ class SegmenterNode(Node):
         self.declare_parameter('bag_roots', ['bags'])
         self.declare_parameter('sensory_filter', True)
         self.declare_parameter('filter_lag_s', 1.5)
+        self.declare_parameter('follow_recorder', True)
+        self.declare_parameter('take_period', 0.02)
         p = self.get_parameter
+        if bool(p('use_sim_time').value):    # wall clock: see the module doc
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        self.follow_recorder = bool(p('follow_recorder').value)
+        take_period = float(p('take_period').value)
+        if not 0 < take_period <= 0.5:
+            raise ValueError(f'take_period must be in (0, 0.5] s, got {take_period}')
         self.rate = float(p('rate').value)
         self.config = SegmenterConfig(
             detector=str(p('detector').value), model=str(p('model').value),
@@ -136,20 +164,28 @@ class SegmenterNode(Node):
                            f'duration ({self.config.min_segment_s} s)')
         self.cp_pub = self.create_publisher(ChangepointEvent, topics.CHANGEPOINTS, 10)
         self.seg_pub = self.create_publisher(Segment, topics.SEGMENTS, 10)
-        for topic, cls, msgtype in sensor_topics(list(p('hands').value),
-                                                 list(p('wrench_sensors').value)):
-            # raw: a message on a topic the features do not use is never deserialized
-            self.create_subscription(
-                cls, topic, lambda m, t=topic, c=cls, mt=msgtype: self.raw_callback(m, t, c, mt),
-                200, raw=True)
+        self.sensors = sensor_topics(list(p('hands').value), list(p('wrench_sensors').value))
+        self.stream_node = rclpy.create_node(
+            f'_{self.get_name()}_streams', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
+        self.streams: dict[str, tuple[Any, Any, str]] = {}   # topic -> (sub, cls, msgtype)
+        self._held: dict[str, tuple[bytes, float]] = {}     # topic -> last skipped sample
+        self._fed_t: dict[str, float] = {}                   # topic -> time of the last fed
+        self.recording = False
+        self.recording_id = ''
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,
                                  self.selection_callback, latched)
         self.create_service(SegmentBag, topics.SEGMENT_BAG, self.segment_bag_callback)
         self.create_service(Trigger, topics.SEGMENTER_RESET, self.reset_callback)
+        self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
+                                 10)
         self.n_errors = 0
         self.restart()
+        self.take_timer = self.create_timer(take_period, self.take_callback)
+        if not self.follow_recorder:
+            self.subscribe_streams()
         self.get_logger().info(
             f'segmenter ready: {self.config.detector}, features '
             f'{list(self.features) or "all of the subscribed topics"}')
@@ -170,6 +206,39 @@ class SegmenterNode(Node):
         self.last_final = 0
         self.last_model = ''
         self.received: deque[int] = deque(maxlen=RECEIVE_HISTORY)   # receive time per row
+        self._held, self._fed_t = {}, {}
+        if self.streams or (not self.follow_recorder or self.recording):
+            self.subscribe_streams()    # a new stream may need topics the last one dropped
+
+    # --- stream subscriptions ----------------------------------------------------------------
+    def subscribe_streams(self) -> None:
+        for topic, cls, msgtype in self.sensors:
+            if topic not in self.streams:
+                sub = self.stream_node.create_subscription(cls, self.resolve_topic_name(topic),
+                                                           lambda *_: None, 500,
+                                                           raw=True)
+                self.streams[topic] = (sub, cls, msgtype)
+
+    def unsubscribe_streams(self, keep: tuple[str, ...] | None = None) -> None:
+        for topic in list(self.streams):
+            if keep is None or topic not in keep:
+                self.stream_node.destroy_subscription(self.streams.pop(topic)[0])
+
+    def take_callback(self) -> None:
+        """Take every queued sensor message; feed the ones the time base needs."""
+        for topic, (sub, cls, msgtype) in list(self.streams.items()):
+            handle = sub.handle
+            while True:
+                with handle:
+                    taken = handle.take_message(cls, True)
+                if taken is None:
+                    break
+                self.raw_callback(taken[0], topic, cls, msgtype)
+                if topic not in self.streams:
+                    break
+        required = self.extractor._required
+        if required is not None and len(self.streams) > len(required):
+            self.unsubscribe_streams(keep=required)     # the stream does not use the others
 
     def _start_stream(self, names: tuple[str, ...]) -> None:
         """The first row: which columns feed the detector, which the sensory filter."""
@@ -199,8 +268,53 @@ class SegmenterNode(Node):
         self.restart()
 
     def raw_callback(self, data: bytes, topic: str, cls: Any, msgtype: str) -> None:
-        if self.extractor.wants(topic):
+        """One serialized sensor message; deserialized only when the time base needs it."""
+        ex = self.extractor
+        if not ex.wants(topic):
+            return
+        if ex.t0_ is None:
+            self._fed_t[topic] = _stamp_s(data)
             self.sensor_callback(deserialize_message(data, cls), topic, msgtype)
+            return
+        t = _stamp_s(data)
+        last = self._fed_t.get(topic)
+        held = self._held.get(topic)
+        base = (held[1] if held is not None else last)
+        if base is not None and t > base and \
+                _grid_count(t, ex.t0_, self.rate) == _grid_count(base, ex.t0_, self.rate):
+            self._held[topic] = (data, t)   # no base instant in (base, t]: not needed yet
+            return
+        if held is not None:       # the last sample before a base instant
+            del self._held[topic]
+            self.sensor_callback(deserialize_message(held[0], cls), topic, msgtype)
+        self._fed_t[topic] = t
+        self.sensor_callback(deserialize_message(data, cls), topic, msgtype)
+
+    def recorder_callback(self, msg: RecorderStatus) -> None:
+        """Demonstration boundaries: a recording that starts or stops."""
+        if not self.follow_recorder:
+            return
+        ident = f'{msg.bag_path}|{msg.demo_id}'
+        if msg.recording and (not self.recording or ident != self.recording_id):
+            if self.recording:
+                self.end_stream()
+            self.recording, self.recording_id = True, ident
+            self.restart()
+            self.get_logger().info(f'recording {msg.task}/{msg.demo_id} started: a new stream')
+        elif not msg.recording and self.recording:
+            self.recording = False
+            self.take_callback()
+            n = self.end_stream()
+            self.unsubscribe_streams()
+            self.get_logger().info(f'recording stopped: stream of {n} samples ended')
+
+    def end_stream(self) -> int:
+        """The stream ended: what the live filter holds becomes final; a fresh stream."""
+        n = self.online.n_samples_ if self.online is not None else 0
+        if self.live_filter is not None:
+            self.publish_final(self.live_filter.flush(), self.get_clock().now().nanoseconds)
+        self.restart()
+        return n
 
     def sensor_callback(self, msg: Any, topic: str, msgtype: str) -> None:
         now = self.get_clock().now().nanoseconds
@@ -260,10 +374,7 @@ class SegmenterNode(Node):
 
     def reset_callback(self, request: Trigger.Request,
                        response: Trigger.Response) -> Trigger.Response:
-        n = self.online.n_samples_ if self.online is not None else 0
-        if self.live_filter is not None:            # the stream ended: what is pending is final
-            self.publish_final(self.live_filter.flush(), self.get_clock().now().nanoseconds)
-        self.restart()
+        n = self.end_stream()            # the stream ended: what is pending is final
         response.success = True
         response.message = f'segmenter reset after {n} samples'
         return response
@@ -309,6 +420,17 @@ class SegmenterNode(Node):
             cfg = (cfg.with_(detector='bocpdms') if request.model == 'bocpdms'
                    else cfg.with_(detector='bocpd', model=request.model))
         return segment_demonstration(demo, features=feats, config=cfg)
+
+
+def _stamp_s(data: bytes) -> float:
+    """The header stamp (s) of a serialized stamped message (CDR bytes 4..12)."""
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec + nanosec * 1e-9
+
+
+def _grid_count(t: float, t0: float, rate: float) -> int:
+    """How many base instants ``t0 + k / rate`` (k >= 0) lie at or before ``t``, minus one."""
+    return int(np.floor((t - t0) * rate + 1e-9))
 
 
 def main(args: list[str] | None = None) -> None:

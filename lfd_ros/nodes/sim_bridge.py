@@ -10,9 +10,16 @@ The node steps it at 1 kHz (paced by ``real_time_factor``; 0 = as fast as possib
   ``/lfd/teleop/<hand>_hand/target`` (PoseStamped, by IK), ``/lfd/teleop/<hand>_hand/gripper``;
 - srv: ``/lfd/sim/reset`` (lfd_msgs/ResetSim), ``/lfd/sim/pause`` (std_srvs/SetBool).
 
-The ROS executor spins in a background thread; its callbacks only queue commands that the
-simulation loop applies between steps (services wait for that), so the world is touched by one
-thread only. Simulation time stays monotonic across resets (the world restarts at 0; the node
+The commands (trajectories, teleop targets and gripper commands) are taken by the simulation
+loop itself between steps, from subscriptions on a helper node that no executor spins: a command
+waits at most one step (every applied teleop target is reported on ``/lfd/sim/teleop_applied``,
+sensor_msgs/TimeReference, while someone subscribes to it: its DDS source time and the wall time
+it was applied). The ROS executor spins the services in a background thread; they queue their
+work for the loop and wait for it, so the world is touched by one thread only. A state topic
+nobody subscribes to is neither computed nor published (checked every ``listen_period`` s); the
+state publishers keep ``history_depth`` samples, so a briefly starved subscriber loses nothing.
+``real_time_factor`` can be changed at run time (``ros2 param set`` or any SetParameters call),
+e.g. to run an unattended execution faster than real time. Simulation time stays monotonic across resets (the world restarts at 0; the node
 adds an offset).
 On divergence the node logs the error, resets the world and goes on; it never publishes the bad
 state.
@@ -36,6 +43,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64
@@ -78,6 +86,8 @@ class SimBridgeNode(Node):
         self.declare_parameter('max_velocity', 200.0)   # faster joints: divergence, reset
         self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
         self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
+        self.declare_parameter('history_depth', 1000)   # state publishers' history (samples)
+        self.declare_parameter('listen_period', 0.05)   # s between checks for subscribers
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -88,6 +98,7 @@ class SimBridgeNode(Node):
             msg = f'real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}'
             raise ValueError(msg)
         self.duration = float(gp('duration').value)
+        self.listen_period = float(gp('listen_period').value)
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None,
                            floating=bool(gp('floating').value))
         self.world = SimWorld(robot, scene_config(robot),
@@ -111,32 +122,50 @@ class SimBridgeNode(Node):
         self.paused = False
         self.diverged = 0
 
-        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, 10)
-        self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, 10)
-        self.wrench_pubs = {name: self.create_publisher(WrenchStamped, topics.wrench(name), 10)
+        # state publishers keep ``history_depth`` samples (reliable): a subscriber starved of
+        # CPU for a while still gets every sample (a depth of 10 lost them at 1 kHz)
+        depth = int(gp('history_depth').value)
+        if depth < 1:
+            msg = f'history_depth must be >= 1, got {depth}'
+            raise ValueError(msg)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, depth)
+        self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, depth)
+        self.wrench_pubs = {name: self.create_publisher(WrenchStamped, topics.wrench(name), depth)
                             for name in self.robot.wrench_sensors}
-        self.imu_pub = self.create_publisher(Imu, topics.IMU, 10) if self.robot.imu else None
-        self.pose_pubs = {h: self.create_publisher(PoseStamped, topics.hand_pose(h), 10)
+        self.imu_pub = (self.create_publisher(Imu, topics.IMU, depth) if self.robot.imu
+                        else None)
+        self.pose_pubs = {h: self.create_publisher(PoseStamped, topics.hand_pose(h), depth)
                           for h in self.robot.arms}
-        self.twist_pubs = {h: self.create_publisher(TwistStamped, topics.hand_twist(h), 10)
+        self.twist_pubs = {h: self.create_publisher(TwistStamped, topics.hand_twist(h), depth)
                            for h in self.robot.arms}
-        self.grip_pubs = {h: self.create_publisher(GripperState, topics.gripper_state(h), 10)
+        self.grip_pubs = {h: self.create_publisher(GripperState, topics.gripper_state(h), depth)
                           for h in self.robot.grippers}
-        self.object_pub = self.create_publisher(PoseStamped, topics.OBJECT_POSE, 10)
-        self.goal_pub = self.create_publisher(PoseStamped, topics.GOAL_POSE, 10)
-        self.create_subscription(JointTrajectoryMsg, topics.JOINT_TRAJECTORY,
-                                 self.trajectory_callback, 10)
+        self.object_pub = self.create_publisher(PoseStamped, topics.OBJECT_POSE, depth)
+        self.goal_pub = self.create_publisher(PoseStamped, topics.GOAL_POSE, depth)
         self.applied_pub = self.create_publisher(TimeReference, TELEOP_APPLIED, 100)
+        # commands: taken by the simulation loop itself between steps (a helper node that no
+        # executor spins), so a command waits at most one step, never for the executor thread
+        self.command_node = rclpy.create_node(
+            f'_{self.get_name()}_commands', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
+        cmd = self.command_node.create_subscription
+        res = self.resolve_topic_name
+        self._commands: list[tuple[object, Callable[[object, int], None]]] = [
+            (cmd(JointTrajectoryMsg, res(topics.JOINT_TRAJECTORY), lambda *_: None, 10),
+             lambda m, _t: self._apply_trajectory(m))]   # type: ignore[arg-type]
         for hand in self.robot.arms:
-            self.create_subscription(PoseStamped, topics.teleop_target(hand),
-                                     lambda msg, info, h=hand: self.target_callback(h, msg, info),
-                                     10)
+            self._commands.append(
+                (cmd(PoseStamped, res(topics.teleop_target(hand)), lambda *_: None, 100),
+                 lambda m, t, h=hand: self._apply_target(h, m, t)))   # type: ignore[misc]
         for hand in self.robot.grippers:
-            self.create_subscription(Float64, topics.teleop_gripper(hand),
-                                     lambda msg, h=hand: self.gripper_callback(h, msg), 10)
+            self._commands.append(
+                (cmd(Float64, res(topics.teleop_gripper(hand)), lambda *_: None, 100),
+                 lambda m, _t, h=hand: self._apply_gripper(h, float(m.data))))  # type: ignore
         self.create_service(ResetSim, topics.SIM_RESET, self.reset_callback)
         self.create_service(SetBool, topics.SIM_PAUSE, self.pause_callback)
         self._ik_warned = 0.0
+        self._repace = False
+        self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(
             f'robot {self.robot.name!r}: {len(self.world.joint_names)} joints, '
             f'{len(self.world.actuated)} motors; physics {1 / dt:.0f} Hz, publishing '
@@ -158,6 +187,26 @@ class SimBridgeNode(Node):
         self._reset_args = {'obj': obj, 'goal': goal, 'ready': ready}
 
     # ------------------------------------------------------------- callbacks
+    def _on_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """``real_time_factor`` at run time (>= 0; 0: as fast as possible)."""
+        for prm in params:
+            if prm.name != 'real_time_factor':
+                continue
+            try:
+                value = float(prm.value)
+            except (TypeError, ValueError):
+                return SetParametersResult(successful=False,
+                                           reason=f'real_time_factor must be a number, got '
+                                                  f'{prm.value!r}')
+            if value < 0:
+                return SetParametersResult(successful=False,
+                                           reason=f'real_time_factor must be >= 0 (0 = as fast '
+                                                  f'as possible), got {value}')
+            self.rtf = value
+            self._repace = True
+            self.get_logger().info(f'real-time factor {value:g}')
+        return SetParametersResult(successful=True)
+
     def _call(self, fn: Callable[[], object], timeout: float = 10.0) -> object:
         """Run ``fn`` on the simulation thread and wait for its result (for services)."""
         done = threading.Event()
@@ -177,9 +226,6 @@ class SimBridgeNode(Node):
             raise box[0]
         return box[0]
 
-    def trajectory_callback(self, msg: JointTrajectoryMsg) -> None:
-        self._inbox.append(lambda: self._apply_trajectory(msg))
-
     def _apply_trajectory(self, msg: JointTrajectoryMsg) -> None:
         stamp = conv.stamp_to_sec(msg.header.stamp)
         start = 0.0 if stamp == 0 else max(stamp - self._offset, 1e-9)
@@ -193,10 +239,6 @@ class SimBridgeNode(Node):
             return
         self.get_logger().info(f'trajectory accepted: {len(traj.joint_names)} joints, '
                                f'{len(traj.times)} points, {kind} interpolation')
-
-    def target_callback(self, hand: str, msg: PoseStamped, info: dict[str, int]) -> None:
-        sent_ns = int(info.get('source_timestamp', 0))
-        self._inbox.append(lambda: self._apply_target(hand, msg, sent_ns))
 
     def _apply_target(self, hand: str, msg: PoseStamped, sent_ns: int = 0) -> None:
         pose = conv.pose_to_array(msg.pose)
@@ -218,9 +260,6 @@ class SimBridgeNode(Node):
             self.get_logger().warning(
                 f'{hand} hand target unreachable within the joint limits: tracking it '
                 f'{result.pos_error * 100:.1f} cm / {np.degrees(result.rot_error):.1f} deg away')
-
-    def gripper_callback(self, hand: str, msg: Float64) -> None:
-        self._inbox.append(lambda: self._apply_gripper(hand, float(msg.data)))
 
     def _apply_gripper(self, hand: str, value: float) -> None:
         try:
@@ -266,15 +305,30 @@ class SimBridgeNode(Node):
         self._object_t = cdr.pose_stamped(FRAME)
         self._goal_t = cdr.pose_stamped(FRAME)
         self._sec, self._nanosec = 0, 0
+        self._state_pubs = [self.clock_pub, self.joint_pub, *self.wrench_pubs.values(),
+                            *([self.imu_pub] if self.imu_pub is not None else []),
+                            *self.pose_pubs.values(), *self.twist_pubs.values(),
+                            *self.grip_pubs.values(), self.object_pub, self.goal_pub]
+        self._heard: dict[int, bool] = {}
+        self.refresh_listeners()
 
     def _tick_stamp(self) -> None:
         sec, nanosec = divmod(round(self.sim_time * 1e9), 1_000_000_000)
         self._sec, self._nanosec = int(sec), int(nanosec)
 
+    def refresh_listeners(self) -> None:
+        """Which state publishers have a matched subscriber (read every ``listen_period``):
+        a topic nobody subscribes to is neither computed nor published."""
+        self._heard = {id(p): p.get_subscription_count() > 0 for p in self._state_pubs}
+
+    def _on(self, pub: object) -> bool:
+        return self._heard.get(id(pub), True)
+
     def publish_clock(self) -> None:
         self._tick_stamp()
-        self._clock_t.stamp(self._sec, self._nanosec)
-        self.clock_pub.publish(self._clock_t.data())
+        if self._on(self.clock_pub):
+            self._clock_t.stamp(self._sec, self._nanosec)
+            self.clock_pub.publish(self._clock_t.data())
 
     def _pose(self, t: cdr.Template, pos: np.ndarray, quat_wxyz: np.ndarray) -> bytes:
         t.stamp(self._sec, self._nanosec)
@@ -283,23 +337,28 @@ class SimBridgeNode(Node):
         return t.data()
 
     def publish_state(self) -> None:
-        """Publish every state topic, stamped with the current simulation time."""
+        """Publish every state topic someone subscribes to, stamped with the current
+        simulation time."""
         w = self.world
+        on = self._on
         sec, ns = self._sec, self._nanosec
-        _, q, qd, eff = w.joint_state()
-        js = self._js_t
-        js.stamp(sec, ns)
-        js.floats('position', q)
-        js.floats('velocity', qd)
-        js.floats('effort', eff)
-        self.joint_pub.publish(js.data())
+        if on(self.joint_pub):
+            _, q, qd, eff = w.joint_state()
+            js = self._js_t
+            js.stamp(sec, ns)
+            js.floats('position', q)
+            js.floats('velocity', qd)
+            js.floats('effort', eff)
+            self.joint_pub.publish(js.data())
         for name, pub in self.wrench_pubs.items():
+            if not on(pub):
+                continue
             force, torque = w.wrench(name)
             t = self._wrench_t[name]
             t.stamp(sec, ns)
             t.floats('values', np.concatenate([force, torque]))
             pub.publish(t.data())
-        if self.imu_pub is not None and self._imu_t is not None:
+        if self.imu_pub is not None and self._imu_t is not None and on(self.imu_pub):
             quat, gyro, acc = w.imu()
             t = self._imu_t
             t.stamp(sec, ns)
@@ -308,14 +367,18 @@ class SimBridgeNode(Node):
             t.floats('linear_acceleration', acc)
             self.imu_pub.publish(t.data())
         for hand, pub in self.pose_pubs.items():
-            pos, quat = w.hand_pose(hand)
-            pub.publish(self._pose(self._pose_t[hand], pos, quat))
-            lin, ang = w.hand_twist(hand)
-            t = self._twist_t[hand]
-            t.stamp(sec, ns)
-            t.floats('values', np.concatenate([lin, ang]))
-            self.twist_pubs[hand].publish(t.data())
+            if on(pub):
+                pos, quat = w.hand_pose(hand)
+                pub.publish(self._pose(self._pose_t[hand], pos, quat))
+            if on(self.twist_pubs[hand]):
+                lin, ang = w.hand_twist(hand)
+                t = self._twist_t[hand]
+                t.stamp(sec, ns)
+                t.floats('values', np.concatenate([lin, ang]))
+                self.twist_pubs[hand].publish(t.data())
         for hand, pub in self.grip_pubs.items():
+            if not on(pub):
+                continue
             g = w.gripper(hand)
             t = self._grip_t[hand]
             t.stamp(sec, ns)
@@ -324,15 +387,24 @@ class SimBridgeNode(Node):
             t.flag('in_contact', g.in_contact)
             t.floats('grip_force', [g.grip_force])
             pub.publish(t.data())
-        obj = w.object_pose()
-        self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))
-        goal = w.goal_pose()
-        self.goal_pub.publish(self._pose(self._goal_t, goal[:3], goal[3:]))
+        if on(self.object_pub):
+            obj = w.object_pose()
+            self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))
+        if on(self.goal_pub):
+            goal = w.goal_pose()
+            self.goal_pub.publish(self._pose(self._goal_t, goal[:3], goal[3:]))
 
     # -------------------------------------------------------------------- loop
     def _drain(self) -> None:
         while self._inbox:
             self._inbox.popleft()()
+        for sub, apply in self._commands:
+            while True:
+                with sub.handle:  # type: ignore[attr-defined]
+                    taken = sub.handle.take_message(sub.msg_type, False)  # type: ignore
+                if taken is None:
+                    break
+                apply(taken[0], int(taken[1].get('source_timestamp', 0)))
 
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Step, publish and pace until shutdown (or ``duration``); the executor spins in a
@@ -345,7 +417,11 @@ class SimBridgeNode(Node):
         self.publish_clock()
         self.publish_state()
         last_good = self.sim_time
+        next_listen = time.monotonic()
         while rclpy.ok(context=self.context):
+            if time.monotonic() >= next_listen:
+                self.refresh_listeners()
+                next_listen = time.monotonic() + self.listen_period
             self._drain()
             if self.paused:
                 time.sleep(0.005)
@@ -375,6 +451,9 @@ class SimBridgeNode(Node):
                 self._next_snapshot = self.sim_time + self.snapshot_period
             if self.duration > 0 and self.sim_time >= self.duration:
                 break
+            if self._repace:
+                self._repace = False
+                wall0, sim0 = time.monotonic(), self.sim_time
             if self.rtf > 0:
                 ahead = (self.sim_time - sim0) / self.rtf - (time.monotonic() - wall0)
                 if ahead > 0:

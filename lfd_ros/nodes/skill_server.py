@@ -133,16 +133,22 @@ class SkillServerNode(Node):
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self._joints: dict[str, float] = {}
         # the robot's state streams at up to 1 kHz, and the server reads it only to plan: the
-        # latest serialized message is kept and deserialized when read (no per-message cost)
+        # subscriptions keep the latest sample (depth 1) on a helper node that no executor
+        # spins, and _latest takes it when read (no per-message cost at all: DDS overwrites)
         self._raw: dict[str, bytes] = {}
         self._decoded: dict[str, Any] = {}
+        self._state_lock = threading.Lock()
+        self._state_node = rclpy.create_node(
+            f'_{self.get_name()}_state', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
         group = ReentrantCallbackGroup()
         self.traj_pub = self.create_publisher(JointTrajectory, p['trajectory_topic'], 10)
-        for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
-                                ('object', PoseStamped, topics.OBJECT_POSE),
-                                ('goal', PoseStamped, topics.GOAL_POSE)):
-            self.create_subscription(cls, topic, lambda data, k=key: self._raw.__setitem__(k, data),
-                                     10, callback_group=group, raw=True)
+        self._state_subs = {
+            key: self._state_node.create_subscription(
+                cls, self.resolve_topic_name(topic), lambda *_: None, 1, raw=True)
+            for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
+                                    ('object', PoseStamped, topics.OBJECT_POSE),
+                                    ('goal', PoseStamped, topics.GOAL_POSE))}
         self.create_service(LearnTask, topics.LEARN_TASK, self.learn_callback,
                             callback_group=group)
         self.create_service(ListSkills, topics.LIST_SKILLS, self.list_callback,
@@ -165,6 +171,14 @@ class SkillServerNode(Node):
     # ------------------------------------------------------------------ topics
     def _latest(self, key: str, cls: Any) -> Any:
         """The latest message of stream ``key``, deserialized once (None before the first)."""
+        sub = self._state_subs[key]
+        with self._state_lock:
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self._raw[key] = taken[0]
         data = self._raw.get(key)
         if data is None:
             return None

@@ -8,3 +8,7 @@ uint64 messages                    # messages written in the current recording
 uint64 dropped                     # messages lost (gaps in the publishers' sequences)
 float64 duration                   # seconds recorded
 string error                       # last error (disk full, unwritable path, ...), empty if none
+string[] lost_topics               # topics that lost messages in the current recording
+uint64[] lost_counts               # per topic, same order as lost_topics: sequence gaps
+                                   # (publisher history, transport), the recorder's full queue,
+                                   # and, once stopped, samples the publisher skipped

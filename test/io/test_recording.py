@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from lfd_ros.io import bags
 from lfd_ros.io.errors import BagError, RecordingError
 from lfd_ros.io.recording import (SIDECAR, RecordingWriter, SequenceTracker, bag_path_for,
-                                  check_name)
+                                  check_name, stamp_gaps, stream_rates)
 from lfd_ros.io.repair import repair_bag
 
 from conftest import wait_for
@@ -120,6 +120,49 @@ def test_writer_counts_publisher_gaps(tmp_path: Path) -> None:
     for seq in [1, 2, 3, 7, 8]:
         writer.put('/a', JS, seq, cdr(seq), seq=seq)
     assert writer.stop().dropped == 3
+
+
+def test_losses_are_counted_per_topic_by_cause(tmp_path: Path) -> None:
+    """Sequence gaps (transport, publisher history) and samples the publisher skipped (gaps
+    in a periodic stream's stamps, with consecutive sequence numbers) are both counted, per
+    topic, once each; the metadata holds them with the expected and achieved rates."""
+    writer = RecordingWriter()
+    path = writer.start(tmp_path / 'd', metadata={})
+    ms = 1_000_000
+    seq_lost = set(range(100, 110))               # /a: 10 lost in transport
+    for i in range(1, 501):                        # /a: 1 kHz, seq = index
+        if i not in seq_lost:
+            writer.put('/a', JS, 10**9 + i * ms, cdr(i), seq=i)
+    k = 0
+    for i in range(1, 501):                        # /b: 500 Hz, the publisher skips 5 steps
+        if 200 <= i < 205:
+            continue
+        k += 1
+        writer.put('/b', JS, 10**9 + 2 * i * ms, cdr(i), seq=k)
+    assert writer.lost == {'/a': 10, '/b': 0}   # live: the sequence gaps only
+    summary = writer.stop()
+    assert summary.lost == {'/a': 10, '/b': 5}
+    assert summary.published == {'/a': 500, '/b': 500}
+    assert summary.skipped == {'/b': 5}
+    rec = bags.custom_data(path)['recording']
+    assert rec['lost'] == {'/a': 10, '/b': 5} and rec['skipped_by_publisher'] == {'/b': 5}
+    assert rec['rates']['/a']['expected'] == pytest.approx(1000.0)
+    assert rec['rates']['/b']['expected'] == pytest.approx(500.0)
+    assert rec['rates']['/b']['achieved'] == pytest.approx(494 / 0.998, rel=1e-3)  # (n - 1) / span
+
+
+def test_stamp_gaps_and_rates_of_streams() -> None:
+    ms = 1_000_000
+    regular = [i * 2 * ms for i in range(100)]
+    assert stamp_gaps(regular) == 0
+    holed = [t for i, t in enumerate(regular) if not 40 <= i < 43]
+    assert stamp_gaps(holed) == 3
+    events = [int(x) for x in np.cumsum(np.random.default_rng(0).exponential(1e8, 50))]
+    assert stamp_gaps(events) == 0                 # not periodic: nothing is "missing"
+    assert stamp_gaps(regular[:10]) == 0           # too short to judge
+    rates = stream_rates({'/r': regular, '/e': events})
+    assert rates['/r'] == {'achieved': pytest.approx(500.0), 'expected': pytest.approx(500.0)}
+    assert 'expected' not in rates['/e']
 
 
 def test_writer_backlog_limit_counts_what_it_drops(tmp_path: Path) -> None:

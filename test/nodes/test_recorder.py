@@ -48,9 +48,8 @@ class Client:
         rclpy.spin_once(self.node, timeout_sec=0.02)
 
     def ready(self, timeout: float = 20.0) -> None:
-        wait_for(lambda: self.start_cli.service_is_ready() and self.stop_cli.service_is_ready()
-                 and self.pub.get_subscription_count() > 0, timeout, step=self.spin,
-                 what='the recorder services and its /joint_states subscription')
+        wait_for(lambda: self.start_cli.service_is_ready() and self.stop_cli.service_is_ready(),
+                 timeout, step=self.spin, what='the recorder services')
 
     def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
         future = client.call_async(request)
@@ -233,3 +232,55 @@ def test_sigkill_mid_stream_loses_at_most_a_second(start_node: Callable[..., Any
     # 1 s at 1 kHz may be lost, plus a little for the messages still in flight at the kill
     assert len(got) >= kill_at - 1000 - 100, (len(got), report.truncated)
     assert len(got) <= kill_at
+
+
+def test_subscribes_only_while_recording_and_starts_matched(
+        start_node: Callable[..., Any], client: Client, tmp_path: Path) -> None:
+    """Idle: no subscription on the stream topics. Start replies once /joint_states is
+    matched, so a burst published right after the reply is recorded whole; stop drops the
+    subscription again, and the reply and the status count the messages and the losses."""
+    rec = start_recorder(start_node, tmp_path)
+    client.ready()
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:       # the recorder has had time to subscribe: it must not
+        client.spin()
+    assert client.pub.get_subscription_count() == 0
+    res = client.start('stick')
+    assert res.success, res.message
+    assert client.pub.get_subscription_count() == 1  # matched when the reply came
+    client.burst(300)                                  # no wait: the reply means "matched"
+    client.wait_recorded(300)
+    status = next(s for s in reversed(client.status) if s.recording)
+    assert list(status.lost_counts) == [0] * len(status.lost_topics)
+    res = client.stop()
+    assert res.success, res.message
+    counts = dict(zip(res.topics, res.message_counts))
+    assert counts[topics.JOINT_STATES] == 300
+    lost = dict(zip(res.topics, res.lost_counts))
+    published = dict(zip(res.topics, res.published_counts))
+    assert lost[topics.JOINT_STATES] == 0 and published[topics.JOINT_STATES] == 300
+    assert joint_positions(Path(res.bag_path)) == [float(k) for k in range(300)]
+    meta = custom_data(Path(res.bag_path))['recording']
+    assert meta['lost'][topics.JOINT_STATES] == 0
+    assert meta['published'][topics.JOINT_STATES] == 300
+    assert meta['rates'][topics.JOINT_STATES]['expected'] == pytest.approx(1000.0, rel=0.01)
+    wait_for(lambda: client.pub.get_subscription_count() == 0, 5.0, step=client.spin,
+             what='the recorder dropping its subscription at stop')
+    assert rec.alive()
+
+
+def test_unmatched_listed_topic_fails_the_start_by_name(
+        start_node: Callable[..., Any], client: Client, tmp_path: Path) -> None:
+    rec = start_recorder(start_node, tmp_path, '-p',
+                         f'topics:=["{topics.JOINT_STATES}", "/nobody/publishes/this"]',
+                         '-p', 'match_timeout:=1.0')
+    client.ready()
+    t0 = time.monotonic()
+    res = client.start('stick')
+    assert not res.success
+    assert '/nobody/publishes/this' in res.message and 'not matched' in res.message
+    assert topics.JOINT_STATES not in res.message
+    assert time.monotonic() - t0 < 10.0
+    assert not list(tmp_path.glob('stick/*/metadata.yaml'))     # nothing recorded
+    assert client.pub.get_subscription_count() == 0
+    assert rec.alive()

@@ -44,10 +44,9 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
             topics.hand_pose('right'), topics.hand_twist('right'), topics.gripper_state('right')}
     wait_for(lambda: core <= sim_topics() and start.service_is_ready(), 60.0,
              step=spin, what='the sim bridge topics and the recorder')
+    from lfd_ros.nodes.sim_bridge import TELEOP_APPLIED
     published = {t for t in sim_topics() if not t.startswith('/rosout')
-                 and not t.startswith('/parameter_events')}
-    wait_for(lambda: all(f'recording {t} [' in rec.output() for t in published), 20.0,
-             step=spin, what='the recorder subscribing to every sim bridge topic')
+                 and not t.startswith('/parameter_events') and t != TELEOP_APPLIED}
 
     def call(client: Any, request: Any) -> Any:
         future = client.call_async(request)
@@ -60,6 +59,15 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
     wait_for(lambda: time.monotonic() > t_end, 10.0, step=spin, what='1.5 s of recording')
     res = call(stop, StopRecording.Request())
     assert res.success, res.message
+    # complete: every topic from its first message on, nothing lost, and every topic began
+    # within a few steps of the others (the reply came once all were matched and flowing)
+    assert list(res.lost_counts) == [0] * len(res.topics), res.message
+    assert list(res.published_counts) == list(res.message_counts)
+    firsts = {}
+    for m in read_bag(res.bag_path):
+        firsts.setdefault(m.topic, m.timestamp)
+    streams = [firsts[t] for t in published]
+    assert max(streams) - min(streams) < 0.05e9, firsts
     info = bag_info(res.bag_path)
     recorded = {t for t, (_, n) in info.topics.items() if n > 0}
     pattern = re.compile(DEFAULT_REGEX)

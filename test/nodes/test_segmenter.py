@@ -34,7 +34,7 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
     write_stick_grasp_bag(root / 'stick' / 'demo_0', seed=0)
     proc = start_node('lfd_ros.nodes.segmenter', '--ros-args', '-p', f'features:={FEATURES}',
                       '-p', 'detector:=bocpd', '-p',
-                      f'bag_roots:=["{root}"]')
+                      f'bag_roots:=["{root}"]', '-p', 'follow_recorder:=false')
     node = ros_node
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
     events: list[ChangepointEvent] = []
@@ -112,7 +112,7 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
            '"right_hand/linear_velocity_z", "right_hand/gripper_opening", '
            '"right_hand/grip_force"]')
     proc = start_node('lfd_ros.nodes.segmenter', '--ros-args', '-p', f'features:={sel}',
-                      '-p', 'use_sim_time:=true')
+                      '-p', 'use_sim_time:=true', '-p', 'follow_recorder:=false')
     node = ros_node
     events: list[ChangepointEvent] = []
     node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, events.append, 50)
@@ -168,4 +168,54 @@ def test_segmenter_on_a_replayed_bag_with_sim_time(tmp_path: Path, start_node,
     truth = demo.phase_boundaries()
     near = [c for c in truth if any(abs(i + lost - c) <= 25 for i in expected)]
     assert near, (expected, truth)
+    assert proc.alive(), proc.output()
+
+
+def test_demonstrations_are_bounded_by_the_recorder(start_node, ros_node) -> None:
+    """Default ``follow_recorder``: no sensor subscription until a recording starts (the
+    recorder's status); the stream runs while it records; its stop ends the stream (the
+    pending changepoints become final) and drops the subscriptions."""
+    from lfd_msgs.msg import RecorderStatus
+    proc = start_node('lfd_ros.nodes.segmenter', '--ros-args', '-p', f'features:={FEATURES}',
+                      '-p', 'detector:=bocpd')
+    node = ros_node
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.01)  # noqa: E731
+    events: list[ChangepointEvent] = []
+    node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, events.append, 50)
+    status = node.create_publisher(RecorderStatus, topics.RECORDER_STATUS, 10)
+    pub = node.create_publisher(PoseStamped, topics.hand_pose('right'), 50)
+    wait_for(lambda: status.get_subscription_count() > 0, 30, step=spin,
+             what='the segmenter subscribing to the recorder status')
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        spin()
+    assert pub.get_subscription_count() == 0            # not recording: not listening
+
+    def say(recording: bool) -> None:
+        msg = RecorderStatus(recording=recording, task='stick', demo_id='000',
+                             bag_path='/tmp/x' if recording else '')
+        status.publish(msg)
+    say(True)
+    wait_for(lambda: pub.get_subscription_count() > 0, 30, step=spin,
+             what='the segmenter subscribing when the recording starts')
+    rng = np.random.default_rng(1)
+    change = 200
+    for i in range(400):
+        msg = PoseStamped()
+        t_ns = 20 * 10**9 + i * 10**7
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 10**9)
+        p = np.array([0.3, -0.2, 0.9]) + (0.1 if i >= change else 0.0) + rng.normal(0, 0.002, 3)
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, p)
+        msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+        pace = time.monotonic() + 0.004
+        while time.monotonic() < pace:
+            rclpy.spin_once(node, timeout_sec=0.001)
+    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 90, step=spin,
+             what='a changepoint event near sample 200')
+    say(False)
+    wait_for(lambda: pub.get_subscription_count() == 0, 30, step=spin,
+             what='the segmenter dropping its subscriptions when the recording stops')
+    wait_for(lambda: 'recording stopped: stream of' in proc.output(), 10, step=spin,
+             what='the segmenter logging the end of the stream')
     assert proc.alive(), proc.output()
