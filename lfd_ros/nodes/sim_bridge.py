@@ -18,6 +18,9 @@ it was applied). The ROS executor spins the services in a background thread; the
 work for the loop and wait for it, so the world is touched by one thread only. A state topic
 nobody subscribes to is neither computed nor published (checked every ``listen_period`` s); the
 state publishers keep ``history_depth`` samples, so a briefly starved subscriber loses nothing.
+``/clock`` is published at ``clock_rate`` (100 Hz by default, at most the state rate): every node
+on simulation time takes each /clock message in its executor, and 100 Hz is what they need
+(timers up to 100 Hz, stamps to 10 ms; the state messages carry their own exact stamps).
 ``real_time_factor`` can be changed at run time (``ros2 param set`` or any SetParameters call),
 e.g. to run an unattended execution faster than real time. Simulation time stays monotonic across resets (the world restarts at 0; the node
 adds an offset).
@@ -86,8 +89,9 @@ class SimBridgeNode(Node):
         self.declare_parameter('max_velocity', 200.0)   # faster joints: divergence, reset
         self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
         self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
-        self.declare_parameter('history_depth', 1000)   # state publishers' history (samples)
+        self.declare_parameter('history_depth', 5000)   # state publishers' history (samples)
         self.declare_parameter('listen_period', 0.05)   # s between checks for subscribers
+        self.declare_parameter('clock_rate', 100.0)     # /clock (Hz, at most the state rate)
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -99,6 +103,12 @@ class SimBridgeNode(Node):
             raise ValueError(msg)
         self.duration = float(gp('duration').value)
         self.listen_period = float(gp('listen_period').value)
+        clock_rate = float(gp('clock_rate').value)
+        if not clock_rate > 0:
+            msg = f'clock_rate must be > 0 Hz, got {clock_rate}'
+            raise ValueError(msg)
+        self.clock_period = 1.0 / clock_rate
+        self._next_clock = 0.0
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None,
                            floating=bool(gp('floating').value))
         self.world = SimWorld(robot, scene_config(robot),
@@ -326,6 +336,10 @@ class SimBridgeNode(Node):
 
     def publish_clock(self) -> None:
         self._tick_stamp()
+        t = self.sim_time
+        if t + 1e-9 < self._next_clock and t >= self._next_clock - 2 * self.clock_period:
+            return      # not yet (a reset that moved the time back publishes at once)
+        self._next_clock = t + self.clock_period - 1e-9
         if self._on(self.clock_pub):
             self._clock_t.stamp(self._sec, self._nanosec)
             self.clock_pub.publish(self._clock_t.data())
