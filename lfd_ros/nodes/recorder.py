@@ -7,8 +7,11 @@ and outcome), subscribes to each (raw: CDR bytes), and replies once every one of
 to all of its publishers and has delivered a message (or stayed silent ``first_message_wait``
 seconds after matching): the bag is complete from the reply on. A topic still unmatched after
 ``match_timeout`` seconds fails the request with a message naming it, and nothing is recorded.
-``topics.RECORDER_STOP`` (lfd_msgs/StopRecording) takes what is queued, closes the bag and drops
-the subscriptions. The event topics (``/lfd/demo_phase``, ``/lfd/demo_outcome``) stay subscribed
+``topics.RECORDER_STOP`` (lfd_msgs/StopRecording) takes what is queued, and what is still on its
+way until every stamped stream has reached the latest stamp any of them has (at most
+``stop_timeout`` s: a reliable transport may still be repairing a backlog after a starved
+moment; topics still behind are named in the log and in the metadata, ``incomplete_end``),
+closes the bag and drops the subscriptions. The event topics (``/lfd/demo_phase``, ``/lfd/demo_outcome``) stay subscribed
 (they carry a message per phase, and must not miss the first one).
 
 Taking: the stream subscriptions belong to a helper node that no executor spins; a timer every
@@ -100,13 +103,14 @@ def cdr_stamp_ns(data: bytes) -> int:
 class _Stream:
     """One subscription of a recording: what the take sweep needs about it."""
 
-    __slots__ = ('sub', 'topic', 'msgtype', 'stamped', 'is_clock', 'taken')
+    __slots__ = ('sub', 'topic', 'msgtype', 'stamped', 'is_clock', 'taken', 'last', 'prev')
 
     def __init__(self, sub: Any, topic: str, msgtype: str, stamped: bool) -> None:
         self.sub, self.topic, self.msgtype = sub, topic, msgtype
         self.stamped = stamped
         self.is_clock = topic == topics.CLOCK
         self.taken = 0
+        self.last = self.prev = 0     # the two latest stamps (ns) taken
 
 
 class RecorderNode(Node):
@@ -124,6 +128,7 @@ class RecorderNode(Node):
         self.declare_parameter('take_period', 0.02)
         self.declare_parameter('match_timeout', 5.0)
         self.declare_parameter('first_message_wait', 0.5)
+        self.declare_parameter('stop_timeout', 5.0)
         self.declare_parameter('min_free_mb', 50)
         self.declare_parameter('robot', '')
         p = self.get_parameter
@@ -136,6 +141,7 @@ class RecorderNode(Node):
         self.robot = str(p('robot').value)
         self.match_timeout = float(p('match_timeout').value)
         self.first_message_wait = float(p('first_message_wait').value)
+        self.stop_timeout = float(p('stop_timeout').value)
         take_period = float(p('take_period').value)
         if not 0 < take_period <= 0.5 or not self.match_timeout > 0:
             msg = (f'take_period must be in (0, 0.5] s and match_timeout > 0, got '
@@ -285,6 +291,8 @@ class RecorderNode(Node):
                     break
                 n += 1
                 s.taken += 1
+                if s.stamped:
+                    s.prev, s.last = s.last, cdr_stamp_ns(taken[0])
                 if record:
                     self.message_callback(s.topic, s.msgtype, taken[0], taken[1], s.stamped,
                                           s.is_clock)
@@ -292,6 +300,28 @@ class RecorderNode(Node):
 
     def take_callback(self) -> None:
         self.take_all()
+
+    def catch_up(self) -> list[str]:
+        """Take until every stamped stream has delivered up to the latest stamp any stream has
+        (DDS may still be repairing a backlog: reliable resends after a starved moment), within
+        ``stop_timeout`` s; returns the streams that did not."""
+        self.take_all()
+        streams = [s for s in self.streams if s.stamped and s.last]
+        if not streams:
+            return []
+        target = max(s.last for s in streams)
+        deadline = time.monotonic() + self.stop_timeout
+
+        def behind() -> list[str]:
+            # a stream is done when its next sample would pass the target
+            return [s.topic for s in streams
+                    if s.last + max(s.last - s.prev, 0) + 1_000_000 < target]
+        late = behind()
+        while late and time.monotonic() < deadline:
+            time.sleep(0.005)
+            self.take_all()
+            late = behind()
+        return late
 
     def message_callback(self, topic: str, msgtype: str, data: bytes, info: dict[str, int],
                          stamped: bool = False, is_clock: bool = False) -> None:
@@ -397,8 +427,13 @@ class RecorderNode(Node):
 
     def finish(self, outcome: DemoOutcome | None, *, note: str = '') -> Any:
         """Close the current bag with its outcome; return its summary."""
-        self.take_all()
+        late = self.catch_up()
         self.take_timer.cancel()
+        if late:
+            self.get_logger().warning(
+                f'stopping: {len(late)} topic(s) still behind the others after '
+                f'{self.stop_timeout:g} s: {", ".join(late)}')
+            self.writer.set_metadata(incomplete_end=late)
         meta: dict[str, Any] = {}
         if outcome is not None:
             meta = {'success': bool(outcome.success), 'message': outcome.message,
