@@ -80,3 +80,26 @@ def test_bad_paths(tmp_path: Path) -> None:
     assert out.returncode == 2 and 'no .mcap file' in out.stderr
     out = lfd('bag')
     assert out.returncode == 2 and 'expected an action' in out.stderr
+
+
+def test_info_prints_achieved_against_expected_rates(tmp_path: Path) -> None:
+    """A 1 kHz stream with 5 samples lost in transport: achieved below expected, 5 lost."""
+    js = bags.message_class(JS)
+    writer = RecordingWriter(flush_period=0.05)
+    path = writer.start(tmp_path / 'stick' / 'stick_001_x', metadata={'task': 'stick'})
+    for i in range(200):
+        if 100 <= i < 105:
+            continue
+        msg = js(header=bags.message_class('std_msgs/msg/Header')(
+            stamp=bags.message_class('builtin_interfaces/msg/Time')(sec=1, nanosec=i * 10**6),
+            frame_id=''), name=['a'], position=np.array([float(i)]), velocity=np.zeros(1),
+                 effort=np.zeros(1))
+        writer.put('/joint_states', JS, 10**9 + i * 10**6, bags.serialize(msg, JS), seq=i + 1,
+                   source_ns=10**9 + i * 10**6)
+    writer.stop()
+    out = lfd('bag', 'info', str(path))
+    assert out.returncode == 0, out.stderr
+    line = next(ln for ln in out.stdout.splitlines() if ln.strip().startswith('/joint_states'))
+    count, achieved, expected, lost = line.split()[1:5]
+    assert int(count) == 195 and int(lost) == 5
+    assert float(expected) == 1000.0 and float(achieved) < 1000.0
