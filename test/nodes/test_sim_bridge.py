@@ -254,3 +254,40 @@ def test_pause_stops_the_clock(client: Client) -> None:
     assert client.call(client.pause_client, SetBool.Request(data=False)).success
     client.wait_sim(0.2)
 
+
+
+def test_real_time_factor_changes_at_run_time(client: Client) -> None:
+    """``real_time_factor`` set while running: 0.25 runs at a quarter of the wall clock, a
+    negative value is refused with a reason, 0 (as fast as possible) runs faster than 0.25.
+    (Faster than real time is not asserted: a loaded test machine may not get there.)"""
+    import time
+
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    cli = client.node.create_client(SetParameters, '/sim_bridge/set_parameters')
+
+    def set_rtf(value: float) -> Any:
+        req = SetParameters.Request(parameters=[ParameterMsg(
+            name='real_time_factor', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                          double_value=value))])
+        return client.call(cli, req).results[0]
+
+    def sim_rate(seconds: float) -> float:
+        client.spin()
+        t0, w0 = client.clock, time.monotonic()
+        while time.monotonic() - w0 < seconds:
+            client.spin()
+        return (client.clock - t0) / (time.monotonic() - w0)
+    bad = set_rtf(-1.0)
+    assert not bad.successful and '>= 0' in bad.reason
+    assert set_rtf(0.25).successful
+    sim_rate(0.3)
+    slow = sim_rate(2.0)
+    assert 0.05 < slow < 0.32, slow
+    assert set_rtf(0.0).successful
+    sim_rate(0.3)
+    fast = sim_rate(2.0)
+    assert fast > 1.3 * slow, (fast, slow)
+    assert set_rtf(1.0).successful
