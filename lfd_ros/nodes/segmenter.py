@@ -28,9 +28,9 @@ Rates: the stream subscriptions belong to a helper node that no executor spins; 
 ``take_period`` s takes what is queued (raw CDR). A message is deserialized only when the
 ``rate`` Hz time base needs it: the last sample before and the first at or after each base
 instant (read from the CDR header stamp), which is exactly what the linear interpolation of the
-extractor uses, so the rows equal those of every message at the source rate. The node's rclpy
-clock stays on wall time (``use_sim_time`` only selects nothing here: the rows' times come from
-the messages' stamps), so no ``/clock`` callback runs at the simulation's rate.
+extractor uses, so the rows equal those of every message at the source rate. The rows' times
+come from the messages' stamps, so the node's rclpy clock stays on wall time even with
+``use_sim_time`` (it only times the detection latencies): no ``/clock`` callback runs.
 
 Services: ``/lfd/segment_bag`` (lfd_msgs/SegmentBag: offline
 MAP segmentation of a bag inside ``bag_roots``, with F1 and covering when it holds phases) and
