@@ -150,16 +150,22 @@ class SkillServerNode(Node):
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self._joints: dict[str, float] = {}
         # the robot's state streams at up to 1 kHz, and the server reads it only to plan: the
-        # latest serialized message is kept and deserialized when read (no per-message cost)
+        # subscriptions keep the latest sample (depth 1) on a helper node that no executor
+        # spins, and _latest takes it when read (no per-message cost at all: DDS overwrites)
         self._raw: dict[str, bytes] = {}
         self._decoded: dict[str, Any] = {}
+        self._state_lock = threading.Lock()
+        self._state_node = rclpy.create_node(
+            f'_{self.get_name()}_state', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
         group = ReentrantCallbackGroup()
         self.traj_pub = self.create_publisher(JointTrajectory, p['trajectory_topic'], 10)
-        for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
-                                ('object', PoseStamped, topics.OBJECT_POSE),
-                                ('goal', PoseStamped, topics.GOAL_POSE)):
-            self.create_subscription(cls, topic, lambda data, k=key: self._raw.__setitem__(k, data),
-                                     10, callback_group=group, raw=True)
+        self._state_subs = {
+            key: self._state_node.create_subscription(
+                cls, self.resolve_topic_name(topic), lambda *_: None, 1, raw=True)
+            for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
+                                    ('object', PoseStamped, topics.OBJECT_POSE),
+                                    ('goal', PoseStamped, topics.GOAL_POSE))}
         # the feature selection of each task (transient local: the latest one of the scorer)
         self.selections: dict[str, tuple[str, ...]] = {}
         self.create_subscription(
@@ -188,6 +194,14 @@ class SkillServerNode(Node):
     # ------------------------------------------------------------------ topics
     def _latest(self, key: str, cls: Any) -> Any:
         """The latest message of stream ``key``, deserialized once (None before the first)."""
+        sub = self._state_subs[key]
+        with self._state_lock:
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self._raw[key] = taken[0]
         data = self._raw.get(key)
         if data is None:
             return None
@@ -605,6 +619,11 @@ def main(args: list[str] | None = None) -> None:
         rclpy.try_shutdown()
         sys.exit(1)
     node.stopping = stop
+    # services and the action run concurrently (an execution lasts seconds): a multi-threaded
+    # executor. It costs ~0.7 ms per callback, so the sim clock (/clock, 100 Hz) is taken on a
+    # single-threaded executor of its own instead (a helper node's TimeSource drives the
+    # node's clock: the same sim time, ~1/5 of the CPU)
+    clock_executor = _sim_clock_apart(node)
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:
@@ -615,8 +634,40 @@ def main(args: list[str] | None = None) -> None:
     finally:
         stop.set()
         executor.shutdown(timeout_sec=5.0)
+        if clock_executor is not None:
+            clock_executor.shutdown(timeout_sec=2.0)
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _sim_clock_apart(node: Node) -> Any:
+    """With ``use_sim_time``: the node's clock driven from /clock by a TimeSource on a helper
+    node, spun by its own SingleThreadedExecutor in a daemon thread (returned; None without
+    sim time). The node's own ``use_sim_time`` is set false (its TimeSource would subscribe
+    a second time, through the multi-threaded executor)."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.time_source import TimeSource
+    if not node.get_parameter('use_sim_time').value:
+        return None
+    helper = rclpy.create_node(f'_{node.get_name()}_clock', context=node.context,
+                               use_global_arguments=False, start_parameter_services=False,
+                               enable_rosout=False)
+    node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+    source = TimeSource(node=helper)
+    source.attach_clock(node.get_clock())
+    source.ros_time_is_active = True
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(helper)
+
+    def spin() -> None:
+        try:
+            executor.spin()
+        except Exception:  # noqa: BLE001 - the context went away at shutdown
+            pass
+    threading.Thread(target=spin, name='sim-clock', daemon=True).start()
+    node._sim_clock = (helper, source)   # kept alive with the node
+    return executor
 
 
 if __name__ == '__main__':
