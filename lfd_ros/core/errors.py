@@ -25,3 +25,7 @@ class SegmentationError(CoreError):
 
 class KinematicsError(CoreError):
     """A kinematic model cannot be built or queried (unknown frame or joint, bad vector size...)."""
+
+
+class RobotDescriptionError(KinematicsError):
+    """A robot description (URDF) cannot be parsed, or lacks what is asked of it."""

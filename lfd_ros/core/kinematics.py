@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from lfd_ros.core.errors import KinematicsError
+from lfd_ros.core.limits import JointLimit, parse_urdf_limits, read_urdf
 
 #: Joint speed limit used when the model gives none (rad/s or m/s).
 DEFAULT_VELOCITY_LIMIT = 3.0
@@ -106,6 +107,12 @@ class Kinematics:
         default = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
         vel[~np.isfinite(vel) | (vel <= 0) | (vel > 1e6)] = default
         self.velocity_limit = vel
+        eff = np.array(model.effortLimit, dtype=float)
+        eff[~np.isfinite(eff) | (eff <= 0) | (eff > 1e9)] = np.inf
+        #: joint effort bounds (N m or N); inf where the model gives none
+        self.effort_limit = eff
+        #: where each joint's limits come from ('model' or a description's name)
+        self.limits_source = 'model'
         self._frames: dict[str, int] = {}
         self._chains: dict[str, np.ndarray] = {}
         for hand, frame in ee_frames.items():
@@ -151,6 +158,103 @@ class Kinematics:
         if base_pose is not None and not has_free:
             world = _se3(base_pose)
         return cls(model, ee_frames, velocity_limit=velocity_limit, world=world)
+
+    def with_limits(self, limits: Mapping[str, JointLimit], *, source: str = 'URDF',
+                    kinds: Sequence[str] = ('position', 'velocity', 'effort')) -> Kinematics:
+        """Take position, velocity and effort limits from a description (in place; returns self).
+
+        ``limits`` maps joint names to :class:`~lfd_ros.core.limits.JointLimit` (e.g. from
+        :func:`~lfd_ros.core.limits.parse_urdf_limits`); joints it does not name keep theirs, and
+        an infinite velocity keeps the current (default) bound. Joint names the model lacks are
+        ignored (a URDF may describe joints the model leaves out). ``kinds`` chooses which of
+        ``'position'``, ``'velocity'``, ``'effort'`` are taken.
+        """
+        for i, name in enumerate(self.joint_names):
+            lim = limits.get(name)
+            if lim is None:
+                continue
+            lo, hi = float(lim.lower), float(lim.upper)
+            if lo > hi:
+                msg = f'joint {name!r}: lower limit {lo} is above upper limit {hi}'
+                raise KinematicsError(msg)
+            if 'position' in kinds:
+                self.lower[i], self.upper[i] = lo, hi
+            if 'velocity' in kinds and np.isfinite(lim.velocity) and lim.velocity > 0:
+                self.velocity_limit[i] = float(lim.velocity)
+            if 'effort' in kinds and np.isfinite(lim.effort) and lim.effort > 0:
+                self.effort_limit[i] = float(lim.effort)
+        pin_lo = np.where(np.isfinite(self.lower), self.lower, -1e10)
+        pin_hi = np.where(np.isfinite(self.upper), self.upper, 1e10)
+        self.model.lowerPositionLimit = pin_lo
+        self.model.upperPositionLimit = pin_hi
+        self.limits_source = source
+        return self
+
+    def gravity_torque(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Joint torques that hold ``q`` against gravity (``pinocchio.computeGeneralizedGravity``)."""
+        arr = self._check_q(q)
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, arr))
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        r"""Joint torques :math:`\tau = M(q)\ddot q + C(q, \dot q)\dot q + g(q)` (RNEA, [2]_)."""
+        return np.array(pin.rnea(self.model, self.data, self._check_q(q),
+                                 np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)))
+
+    def reach(self, hand: str, q: Sequence[float] | np.ndarray, *,
+              joints: Sequence[str] | None = None) -> tuple[np.ndarray, float]:
+        """World origin of the first moving joint of ``hand``'s chain and the chain's reach (m).
+
+        Only ``joints`` move (default: the whole chain); the others stay at ``q``. The reach
+        bounds :math:`\\|p_{ee}(q) - p_0\\|` over every configuration of the moving joints: the
+        sum of the distances between successive moving-joint origins and to the end-effector
+        frame (the triangle inequality; each segment is rigid whatever the joint angles).
+        """
+        fid = self._frames[self._frame_hand(hand)]
+        arr = self._check_q(q)
+        chain = [j for j in self.model.supports[self.model.frames[fid].parentJoint] if j > 0]
+        moving = None if joints is None else set(self.joint_indices(list(joints)).tolist())
+        chain = [j for j in chain if moving is None or int(self.model.idx_vs[j]) in moving]
+        if not chain:
+            msg = f'none of the joints {list(joints or [])} moves the {hand} hand'
+            raise KinematicsError(msg)
+        pin.forwardKinematics(self.model, self.data, arr)
+        pin.updateFramePlacements(self.model, self.data)
+        pts = [np.array(self.data.oMi[j].translation) for j in chain]
+        pts.append(np.array(self.data.oMf[fid].translation))
+        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:], strict=True)))
+        origin = self.world.rotation @ pts[0] + self.world.translation
+        return origin, reach
+
+    @classmethod
+    def from_urdf(cls, path_or_xml: str, *, ee_frames: dict[str, str],
+                  base_pose: Sequence[float] | None = None,
+                  extra_frames: Sequence[tuple[str, str, Sequence[float]]] = (),
+                  velocity_limit: float | None = None) -> Kinematics:
+        """Build from a URDF file path or URDF text (e.g. a ``/robot_description``).
+
+        The root link is placed at ``base_pose`` (fixed base). ``extra_frames`` adds frames
+        ``(name, link, [x, y, z])`` fixed to a link (the grasp sites a URDF does not have).
+        Position, velocity and effort limits are the URDF's ``<limit>`` (``<mimic>`` joints are
+        kept as joints of their own).
+        """
+        urdf = read_urdf(path_or_xml)
+        try:
+            model = pin.buildModelFromXML(urdf)
+        except Exception as err:  # pinocchio raises RuntimeError / ValueError
+            msg = f'cannot build a Pinocchio model from the URDF: {err}'
+            raise KinematicsError(msg) from None
+        for name, link, pos in extra_frames:
+            if not model.existFrame(link):
+                msg = f'extra frame {name!r}: the URDF has no link {link!r}'
+                raise KinematicsError(msg)
+            parent = model.getFrameId(link)
+            frame = model.frames[parent]
+            placement = frame.placement * pin.SE3(np.eye(3), np.asarray(pos, dtype=float))
+            model.addFrame(pin.Frame(name, frame.parentJoint, parent, placement,
+                                     pin.FrameType.OP_FRAME))
+        world = _se3(base_pose) if base_pose is not None else None
+        kin = cls(model, ee_frames, velocity_limit=velocity_limit, world=world)
+        return kin.with_limits(parse_urdf_limits(urdf), source='URDF')
 
     # ------------------------------------------------------------------ queries
     @property

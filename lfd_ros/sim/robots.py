@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from lfd_ros.core.limits import JointLimit, override_position_limits, parse_urdf_limits
 from lfd_ros.sim.errors import RobotConfigError
 
 SIM_DIR = Path(__file__).resolve().parent
@@ -108,6 +109,12 @@ class RobotConfig:
     scene: dict[str, Any] = field(default_factory=dict)
     gains_file: Path | None = None
     source_mjcf_path: Path | None = None
+    #: the robot's URDF (its description: published on /robot_description, limits), if any
+    urdf_path: Path | None = None
+    #: which of the URDF's limits apply to the simulated model ('position', 'velocity', 'effort')
+    limit_kinds: tuple[str, ...] = ('position', 'velocity', 'effort')
+    #: joint ranges replacing the URDF's (the config's ``urdf.range_overrides``)
+    range_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def gripper_joint(self) -> dict[str, str]:
@@ -125,6 +132,20 @@ class RobotConfig:
             return self.default_gain
         msg = f'robot {self.name!r} has no PD gains for joint {joint!r}'
         raise RobotConfigError(msg)
+
+    def joint_limits(self) -> dict[str, JointLimit]:
+        """The URDF's joint limits (empty when the robot has no URDF)."""
+        text = self.robot_description()
+        return {} if text is None else parse_urdf_limits(text)
+
+    def robot_description(self) -> str | None:
+        """The URDF text (what ``/robot_description`` carries), or None without a URDF.
+
+        The config's ``range_overrides`` are applied, so that it describes the simulated robot.
+        """
+        if self.urdf_path is None:
+            return None
+        return override_position_limits(self.urdf_path.read_text(), self.range_overrides)
 
     def with_gains_from_model(self, joint_names: list[str]) -> RobotConfig:
         """Resolve a ``gains.file`` (one ``kp kd`` row per joint, model order) on the model."""
@@ -185,15 +206,43 @@ def load_robot(name: str = 'default', *, jvrc1_dir: str | Path | None = None,
 
 def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
            floating: bool | None) -> RobotConfig:
+    urdf_path: Path | None = None
+    overrides: dict[str, tuple[float, float]] = {}
     if raw.get('external'):
         base_dir = Path(ext_dir) if ext_dir is not None else jvrc1_dir()
         if base_dir is None or not (base_dir / raw['mjcf']).is_file():
+            fallback = raw.get('fallback')
+            if fallback and ext_dir is None:
+                # no model directory: the robot built from its description package instead
+                return load_robot(str(fallback), floating=floating)
             msg = (f'robot {raw["name"]!r} needs its model directory: set JVRC1_DIR or the '
                    f'jvrc1_dir parameter (looked for {raw["mjcf"]} in {base_dir})')
             raise RobotConfigError(msg)
+        mjcf = (Path(base_dir) / raw['mjcf']).resolve()
+    elif 'urdf' in raw:
+        from lfd_ros.sim.urdf_model import UrdfSource, build_mjcf
+        src = UrdfSource.from_dict(raw['urdf'], wrench_sensors=raw.get('wrench_sensors', {}),
+                                   imu=raw.get('imu'))
+        urdf_path = src.urdf_path()
+        overrides = dict(src.range_overrides)
+        mjcf = build_mjcf(src, name=str(raw['name']))
+        base_dir = mjcf.parent
     else:
         base_dir = SIM_DIR
-    mjcf = (Path(base_dir) / raw['mjcf']).resolve()
+        mjcf = (Path(base_dir) / raw['mjcf']).resolve()
+    if 'limits' in raw:          # a URDF giving limits to a model that is not built from it
+        from lfd_ros.sim.urdf_model import UrdfSource
+        lim = raw['limits']
+        try:
+            urdf_path = UrdfSource(package=str(lim['package']), urdf=str(lim['urdf']),
+                                   root_link='').urdf_path()
+        except RobotConfigError:
+            urdf_path = None     # the package is optional here: the model's own limits stay
+    kinds = tuple(raw.get('limits', {}).get('kinds', ('position', 'velocity', 'effort')))
+    bad_kinds = sorted(set(kinds) - {'position', 'velocity', 'effort'})
+    if bad_kinds:
+        msg = f'limits.kinds {bad_kinds} unknown; valid: position, velocity, effort'
+        raise ValueError(msg)
     if not mjcf.is_file():
         msg = f'robot {raw["name"]!r}: model file {mjcf} does not exist'
         raise RobotConfigError(msg)
@@ -233,6 +282,9 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         extra_sites=extra,
         scene=dict(raw.get('scene', {})),
         gains_file=gains_file,
+        urdf_path=urdf_path,
+        limit_kinds=kinds,
+        range_overrides=overrides,
     )
     if len(cfg.base_pose) != 7:
         msg = f'base.pose must be [x, y, z, qw, qx, qy, qz], got {list(cfg.base_pose)}'

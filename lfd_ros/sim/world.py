@@ -27,8 +27,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from lfd_ros.core.kinematics import IKResult, Kinematics
+from lfd_ros.core.kinematics import IKResult
 from lfd_ros.sim import scene as scene_mod
+from lfd_ros.sim.description import robot_kinematics
 from lfd_ros.sim.errors import SimError
 from lfd_ros.sim.physics import Physics
 from lfd_ros.sim.robots import RobotConfig, load_robot
@@ -64,8 +65,7 @@ class SimWorld:
         self.scene = scene if scene is not None else scene_mod.scene_config(cfg)
         model = scene_mod.build_model(cfg, self.scene)
         self.physics = Physics(model, max_qvel=max_qvel)
-        self.kin = Kinematics.from_mjcf(scene_mod.robot_xml(cfg), ee_frames=cfg.ee_site,
-                                        base_pose=cfg.base_pose)
+        self.kin = robot_kinematics(cfg)    # the MJCF, with the URDF's limits if any
         self.joint_names = list(self.kin.joint_names)
         self.robot = cfg.with_gains_from_model(self.joint_names)
         m = model

@@ -1,13 +1,29 @@
-r"""Cartesian skill paths to joint trajectories (Pinocchio IK) within joint limits.
+r"""Cartesian skill paths to joint trajectories (Pinocchio IK) within the robot's limits.
 
-Every pose of the path is solved by :meth:`lfd_ros.core.kinematics.Kinematics.ik`, warm-started
-at the previous solution. A pose that IK cannot reach (within ``pos_tolerance`` on the way,
-``goal_tolerance`` at the end; on the way the orientation may give way by up to
-``path_rot_tolerance`` to reach the position), or a joint outside its position limits,
-refuses the plan (:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample and
-joint). Joint velocities above the limits are removed by retiming: the time axis is stretched
-uniformly by the largest ratio :math:`\max_{k,j} |\dot q_{kj}| / \dot q^{max}_j` (times a
-margin), so the path is unchanged and every velocity is within its limit.
+The limits are the kinematic model's (:class:`~lfd_ros.core.kinematics.Kinematics`): position,
+velocity and effort, from the robot's URDF ``<limit>`` when it has one. A plan is refused
+(:class:`~lfd_ros.core.skills.errors.UnreachableError`, naming the sample, the joint and by how
+much) or retimed, in this order:
+
+1. **workspace**, before any IK: a pose farther from the arm's first moving joint than the arm's
+   reach (the sum of its rigid segments, :meth:`Kinematics.reach`) is refused, since IK would
+   only clip it to the joint limits and track the closest pose;
+2. **reachability**: every pose is solved by :meth:`Kinematics.ik`, warm-started at the previous
+   solution; a pose IK cannot reach (within ``pos_tolerance`` on the way, ``goal_tolerance`` at
+   the end; on the way the orientation may give way by up to ``path_rot_tolerance`` to reach the
+   position) is refused, naming the joints left at their position limits;
+3. **velocity**: speeds above the limits are removed by stretching the time axis uniformly by
+   :math:`f_v = \max_{k,j} |\dot q_{kj}| / (m\,\dot q^{max}_j)` (``m`` the margin), so the path
+   is unchanged and every speed is within its limit;
+4. **effort**: the joint torques of the path, by inverse dynamics
+   :math:`\tau = M(q)\ddot q + C(q,\dot q)\dot q + g(q)` (RNEA), scale under a time stretch
+   :math:`f` as :math:`\tau(f) = g + (\tau - g)/f^2` (velocities scale by :math:`1/f`,
+   accelerations by :math:`1/f^2`). A path whose gravity torque :math:`|g_j|` alone exceeds
+   :math:`m\,\tau^{max}_j` is refused (no timing helps); otherwise
+   :math:`f_\tau = \max_{k,j} \sqrt{|\tau_{kj} - g_{kj}| / (m\,\tau^{max}_j - |g_{kj}|)}`.
+
+The plan is retimed by :math:`\max(1, f_{min}, f_v, f_\tau)`; :attr:`JointPlan.note` says which
+limit set the factor.
 """
 
 from __future__ import annotations
@@ -31,6 +47,67 @@ class JointPlan:
     qd: FloatArray
     joint_names: tuple[str, ...]
     retime_factor: float   # >= 1: how much slower than planned
+    note: str = ''         # which limit set ``retime_factor`` (empty: none)
+
+
+def check_workspace(kin: Any, hand: str, poses: FloatArray, q0: FloatArray,
+                    names: list[str], *, slack: float = 1e-3) -> None:
+    """Refuse poses beyond the reach of ``hand``'s moving joints (before IK clips them)."""
+    origin, reach = kin.reach(hand, q0, joints=names)
+    dist = np.linalg.norm(np.asarray(poses)[:, :3] - origin, axis=1)
+    k = int(np.argmax(dist))
+    if dist[k] > reach + slack:
+        msg = (f'pose {k} of {len(poses)} ({np.round(poses[k, :3], 3).tolist()}) is not '
+               f'reachable by the {hand} hand: outside its workspace, {dist[k]:.3f} m from its '
+               f'arm\'s first joint {names[0]}, which reaches {reach:.3f} m '
+               f'({dist[k] - reach:.3f} m too far)')
+        raise UnreachableError(msg)
+
+
+def _at_limits(kin: Any, q: FloatArray, idx: NDArray[np.int_], names: list[str]) -> str:
+    lo, hi = kin.lower[idx], kin.upper[idx]
+    out = []
+    for j, n in enumerate(names):
+        v = q[idx[j]]
+        if v <= lo[j] + 1e-6:
+            out.append(f'{n} at its lower limit {lo[j]:.3f}')
+        elif v >= hi[j] - 1e-6:
+            out.append(f'{n} at its upper limit {hi[j]:.3f}')
+    return f' ({", ".join(out)})' if out else ''
+
+
+def effort_factor(kin: Any, t: FloatArray, q_full: FloatArray, idx: NDArray[np.int_],
+                  names: list[str], margin: float) -> tuple[float, str]:
+    """Smallest time stretch keeping the torques of ``idx`` within ``margin`` x their limits.
+
+    ``q_full`` holds full configurations (n, nq). Raises UnreachableError when gravity alone
+    exceeds a limit.
+    """
+    emax = np.asarray(kin.effort_limit, dtype=float)[idx] * margin
+    if not np.any(np.isfinite(emax)) or len(t) < 3:
+        return 1.0, ''
+    qd = np.gradient(q_full, t, axis=0)
+    qdd = np.gradient(qd, t, axis=0)
+    zero = np.zeros(q_full.shape[1])
+    tau = np.array([kin.inverse_dynamics(q_full[k], qd[k], qdd[k]) for k in range(len(t))])
+    grav = np.array([kin.inverse_dynamics(q_full[k], zero, zero) for k in range(len(t))])
+    tau, grav = tau[:, idx], grav[:, idx]
+    over = np.abs(grav) - emax
+    if np.any(over > 0):
+        k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+        msg = (f'joint {names[j]} needs {abs(grav[k, j]):.1f} N m to hold sample {k} against '
+               f'gravity, above {emax[j]:.1f} N m ({margin:g} x its effort limit '
+               f'{emax[j] / margin:.1f}): no timing of this path is within it')
+        raise UnreachableError(msg)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        need = np.sqrt(np.abs(tau - grav) / (emax - np.abs(grav)))
+    need[~np.isfinite(need)] = 0.0
+    k, j = np.unravel_index(int(np.argmax(need)), need.shape)
+    f = float(need[k, j])
+    if f <= 1.0:
+        return 1.0, ''
+    return f, (f'joint {names[j]} would need {abs(tau[k, j]):.1f} N m at sample {k}, '
+               f'its limit {emax[j] / margin:.1f} N m')
 
 
 def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
@@ -41,7 +118,10 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
     names = list(joints) if joints is not None else kin.chain(hand)
     idx = kin.joint_indices(names)
     q = np.asarray(q0, dtype=float).copy()
+    poses = np.asarray(poses, dtype=float)
+    check_workspace(kin, hand, poses, q, names)
     out = np.empty((poses.shape[0], len(names)))
+    full = np.empty((poses.shape[0], q.shape[0]))
     for k, pose in enumerate(poses):
         res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=max_iterations)
         last = k == poses.shape[0] - 1
@@ -57,21 +137,37 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
                     res = alt
         if not res.success and res.pos_error > tol:
             msg = (f'pose {k} of {poses.shape[0]} ({np.round(pose[:3], 3).tolist()}) is not '
-                   f'reachable by the {hand} hand: {res.pos_error * 1000:.1f} mm off')
+                   f'reachable by the {hand} hand: {res.pos_error * 1000:.1f} mm off'
+                   + _at_limits(kin, res.q, idx, names))
             raise UnreachableError(msg)
         q = res.q
         out[k] = q[idx]
+        full[k] = q
     lower, upper = kin.lower[idx], kin.upper[idx]
     bad = (out < lower - 1e-6) | (out > upper + 1e-6)
     if bad.any():
         k, j = np.argwhere(bad)[0]
+        by = max(lower[j] - out[k, j], out[k, j] - upper[j])
         msg = f'joint {names[j]} leaves its limits [{lower[j]:.3f}, {upper[j]:.3f}] at sample ' \
-              f'{k}: {out[k, j]:.3f}'
+              f'{k}: {out[k, j]:.3f} ({by:.3f} beyond)'
         raise UnreachableError(msg)
+    t = np.asarray(t, dtype=float)
     qd = np.gradient(out, t, axis=0) if len(t) > 2 else np.zeros_like(out)
     vmax = kin.velocity_limit[idx] * margin
-    ratio = float(np.max(np.abs(qd) / vmax)) if qd.size else 0.0
-    factor = max(1.0, min_factor, ratio)
-    t2 = np.asarray(t, dtype=float) * factor
-    return JointPlan(t=t2, q=out, qd=qd / factor, joint_names=tuple(names),
-                     retime_factor=factor)
+    note = ''
+    ratio_v = np.abs(qd) / vmax if qd.size else np.zeros((0, len(names)))
+    f_v = float(np.max(ratio_v)) if ratio_v.size else 0.0
+    if f_v > 1.0:
+        k, j = np.unravel_index(int(np.argmax(ratio_v)), ratio_v.shape)
+        note = (f'joint {names[j]} would move at {abs(qd[k, j]):.2f} at sample {k}, its '
+                f'velocity limit {vmax[j] / margin:.2f}')
+    f_e, note_e = effort_factor(kin, t, full, idx, names, margin)
+    factor = max(1.0, float(min_factor), f_v, f_e)
+    if f_e > max(1.0, f_v, min_factor):
+        note = note_e
+    elif factor == 1.0 or factor == min_factor and min_factor > max(f_v, f_e):
+        note = ''
+    if note:
+        note = f'retimed x{factor:.2f}: {note}'
+    return JointPlan(t=t * factor, q=out, qd=qd / factor, joint_names=tuple(names),
+                     retime_factor=factor, note=note)
