@@ -335,6 +335,9 @@ def _complete(spec: Any, src: UrdfSource, frames: Mapping[str, tuple[str, list[f
             continue
         spec.add_actuator(name=f'{j.name}_motor', target=j.name,
                           trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    for eq in list(spec.equalities):   # MuJoCo's URDF reader may import <mimic>s itself
+        if eq.type == mujoco.mjtEq.mjEQ_JOINT:
+            spec.delete(eq)
     for m in mimics.values():
         if m.joint not in names or m.leader not in names:
             msg = f'{urdf_path.name}: <mimic> of {m.joint!r} names unknown joint {m.leader!r}'
