@@ -108,6 +108,7 @@ class SimBridgeNode(Node):
         self.diverged = 0
 
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, 10)
+        self.description_pub = self._publish_description()
         self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, 10)
         self.wrench_pubs = {name: self.create_publisher(WrenchStamped, topics.wrench(name), 10)
                             for name in self.robot.wrench_sensors}
@@ -140,6 +141,20 @@ class SimBridgeNode(Node):
     @property
     def sim_time(self) -> float:
         return self._offset + self.world.time
+
+    def _publish_description(self) -> object | None:
+        """The robot's URDF on /robot_description, latched (as robot_state_publisher does)."""
+        urdf = self.robot.robot_description()
+        if urdf is None:
+            return None
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        from std_msgs.msg import String
+
+        from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC
+        pub = self.create_publisher(String, ROBOT_DESCRIPTION_TOPIC, QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        pub.publish(String(data=urdf))
+        return pub
 
     def _reset(self, obj: list[float] | None, goal: list[float] | None, ready: bool) -> None:
         self._offset += self.world.time

@@ -118,17 +118,25 @@ class SkillServerNode(Node):
         self.include_gripper = bool(p['include_gripper'])
         self.roots = [Path(r).resolve() for r in p['bag_roots'] if r]
         self.store = SkillStore(p['library'])
-        from lfd_ros.core.kinematics import Kinematics
+        from lfd_ros.sim.description import robot_kinematics
         from lfd_ros.sim.robots import load_robot
         self.robot = load_robot(p['robot'])
         self.hand = p['hand'] or self.robot.grasp_hand
         if self.hand not in self.robot.arms:
             raise ValueError(f'hand {self.hand!r} not in the robot {sorted(self.robot.arms)}')
-        self.kin = Kinematics.from_mjcf(str(self.robot.mjcf_path),
-                                        ee_frames=dict(self.robot.ee_site),
-                                        base_pose=self.robot.base_pose)
+        # model and limits: the robot_description parameter (a URDF), else the robot's model
+        # until a URDF arrives on /robot_description (description_callback)
+        self.declare_parameter('robot_description', '')
+        urdf = str(self.get_parameter('robot_description').value)
+        self.kin = robot_kinematics(self.robot, urdf=urdf or None)
+        self._plan_dt = float(p['dt'])
         self.planner = TaskPlanner(self.kin, hand=self.hand, joints=self.robot.arms[self.hand],
-                                   dt=float(p['dt']))
+                                   dt=self._plan_dt)
+        if urdf:
+            self.get_logger().info(f'model and limits from the robot_description parameter '
+                                   f'({self.kin.nq} joints)')
+        else:
+            self._description_subscription()
         self._lock = threading.Lock()
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self._joints: dict[str, float] = {}
@@ -163,6 +171,28 @@ class SkillServerNode(Node):
                                f'{self.robot.name}, {self.hand} hand')
 
     # ------------------------------------------------------------------ topics
+    def _description_subscription(self) -> None:
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        from std_msgs.msg import String
+
+        from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC
+        self.create_subscription(String, ROBOT_DESCRIPTION_TOPIC, self.description_callback,
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+
+    def description_callback(self, msg: Any) -> None:
+        """A URDF on /robot_description: plan with its model and limits from now on."""
+        from lfd_ros.sim.description import robot_kinematics
+        try:
+            kin = robot_kinematics(self.robot, urdf=msg.data)
+            planner = TaskPlanner(kin, hand=self.hand, joints=self.robot.arms[self.hand],
+                                  dt=self._plan_dt)
+        except (LfdError, ValueError) as err:
+            self.get_logger().error(f'ignoring /robot_description: {err}')
+            return
+        with self._lock:
+            self.kin, self.planner = kin, planner
+        self.get_logger().info(f'model and limits from /robot_description ({kin.nq} joints)')
+
     def _latest(self, key: str, cls: Any) -> Any:
         """The latest message of stream ``key``, deserialized once (None before the first)."""
         data = self._raw.get(key)
