@@ -198,3 +198,14 @@ def test_jvrc1_from_the_package_matches_jvrc_mj_description(
             rot = d_ref.site(s).xmat.reshape(3, 3).T @ d_conv.site(s).xmat.reshape(3, 3)
             assert np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)) < 1e-3, s
     assert worst < 2e-3, f'hands/feet differ by up to {worst * 1000:.2f} mm'
+
+
+def test_the_converted_jvrc1_grasps_and_places_the_stick() -> None:
+    """One scripted demonstration (the grid's centre) on JVRC1 built from the package."""
+    from lfd_ros.sim.runner import run_demo
+    from lfd_ros.sim.task import default_configs
+    from lfd_ros.sim.world import SimWorld
+    world = SimWorld('jvrc1_urdf')
+    run = run_demo(world, default_configs(world.scene, 9)[4])
+    assert run.outcome.success, run.outcome.message
+    assert run.outcome.max_lift >= 0.05
