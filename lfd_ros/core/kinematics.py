@@ -82,8 +82,10 @@ class Kinematics:
     """Kinematic model of a robot read from MJCF, with named end-effector frames.
 
     Use :meth:`from_mjcf`. ``ee_frames`` maps a hand name (``'right'``) to an MJCF site or body
-    name. Attributes: ``joint_names``, ``lower``, ``upper``, ``velocity_limit`` (arrays in
-    ``joint_names`` order), ``hands``.
+    name. Attributes: ``joint_names``, ``lower``, ``upper``, ``velocity_limit``,
+    ``effort_limit`` (arrays in ``joint_names`` order), ``hands``, ``limits_source``. Limits are
+    the model's until :meth:`with_limits` takes a description's (a URDF's ``<limit>``); a
+    velocity the model does not give is :data:`DEFAULT_VELOCITY_LIMIT`, a missing effort inf.
     """
 
     def __init__(self, model: pin.Model, ee_frames: dict[str, str], *,
@@ -191,7 +193,7 @@ class Kinematics:
         return self
 
     def gravity_torque(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Joint torques that hold ``q`` against gravity (``pinocchio.computeGeneralizedGravity``)."""
+        """Joint torques holding ``q`` against gravity (``pinocchio.computeGeneralizedGravity``)."""
         arr = self._check_q(q)
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, arr))
 

@@ -1,6 +1,7 @@
 """A robot's kinematic model and limits, from its URDF (``/robot_description``) or its MJCF.
 
-The simulation and the skill server plan with the same :class:`~lfd_ros.core.kinematics.Kinematics`:
+The simulation and the skill server plan with the same
+:class:`~lfd_ros.core.kinematics.Kinematics`:
 built from the robot's URDF text when one is given (a real robot's ``/robot_description``, as
 ``robot_state_publisher`` publishes it), else from the MJCF the simulation loads; either way the
 joint limits are the URDF's ``<limit>`` when the robot has a URDF (the config says which kinds).

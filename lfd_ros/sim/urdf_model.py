@@ -60,6 +60,8 @@ class UrdfSource:
     range_overrides: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     #: ``<mimic>`` multipliers that replace the URDF's (joint -> multiplier)
     mimic_overrides: Mapping[str, float] = field(default_factory=dict)
+    #: links whose collision geometry is the mesh's oriented bounding box (finger pads)
+    box_collision: tuple[str, ...] = ()
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], *, wrench_sensors: Mapping[str, Any],
@@ -79,6 +81,7 @@ class UrdfSource:
                              for k, v in raw.get('range_overrides', {}).items()},
             mimic_overrides={str(k): float(v)
                              for k, v in raw.get('mimic_overrides', {}).items()},
+            box_collision=tuple(str(b) for b in raw.get('box_collision', [])),
         )
 
     def description(self) -> str:
@@ -158,6 +161,35 @@ def _convert_mesh(src: Path, out_dir: Path, stem: str, scale: Sequence[float]) -
     return vis, col
 
 
+def _box_collision(elem: ET.Element, hull_file: Path) -> None:
+    """Replace a ``<collision>`` mesh by the mesh's minimum-volume oriented bounding box.
+
+    A box gives a finger flat pads: box-box contacts yield several contact points, so a grasp
+    holds where a curved hull touches at one point and the object turns out of the hand.
+    """
+    import trimesh
+    from scipy.spatial.transform import Rotation
+
+    obb = trimesh.load(str(hull_file)).bounding_box_oriented
+    xyz, rpy = _origin(elem.find('origin'))
+    base = np.eye(4)
+    base[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()   # URDF rpy: fixed axes
+    base[:3, 3] = xyz
+    pose = base @ np.asarray(obb.primitive.transform, dtype=float)
+    origin = elem.find('origin')
+    if origin is None:
+        origin = ET.SubElement(elem, 'origin')
+    origin.set('xyz', ' '.join(repr(float(v)) for v in pose[:3, 3]))
+    origin.set('rpy', ' '.join(repr(float(v))
+                               for v in Rotation.from_matrix(pose[:3, :3]).as_euler('xyz')))
+    geometry = elem.find('geometry')
+    assert geometry is not None
+    for child in list(geometry):
+        geometry.remove(child)
+    ET.SubElement(geometry, 'box', size=' '.join(repr(float(v))
+                                                 for v in obb.primitive.extents))
+
+
 def _fingerprint(src: UrdfSource, urdf_path: Path) -> str:
     h = hashlib.sha256()
     h.update(urdf_path.read_bytes())
@@ -196,24 +228,28 @@ def build_mjcf(src: UrdfSource, *, name: str) -> Path:
     return out
 
 
+def _end(joint: ET.Element, tag: str) -> str:
+    """The link named by a joint's ``<parent>`` or ``<child>`` ('' if missing)."""
+    elem = joint.find(tag)
+    return '' if elem is None else str(elem.get('link', ''))
+
+
 def _drop_above_root(robot: ET.Element, root_link: str) -> None:
     """Remove the links above ``root_link`` (a massless ``base_link`` and its fixed joint)."""
     links = {ln.get('name'): ln for ln in robot.findall('link')}
     if root_link not in links:
         msg = f'the URDF has no link {root_link!r} (the config\'s urdf.root_link)'
         raise RobotConfigError(msg)
-    parent_of = {j.find('child').get('link'): j for j in robot.findall('joint')  # type: ignore[union-attr]
-                 if j.find('child') is not None}
+    parent_of = {_end(j, 'child'): j for j in robot.findall('joint')}
     cur = root_link
     while cur in parent_of:
         joint = parent_of[cur]
         if joint.get('type') != 'fixed':
             msg = f'link {root_link!r} is below the moving joint {joint.get("name")!r}'
             raise RobotConfigError(msg)
-        parent = joint.find('parent').get('link')  # type: ignore[union-attr]
+        parent = _end(joint, 'parent')
         robot.remove(joint)
-        siblings = [j for j in robot.findall('joint')
-                    if j.find('parent') is not None and j.find('parent').get('link') == parent]  # type: ignore[union-attr]
+        siblings = [j for j in robot.findall('joint') if _end(j, 'parent') == parent]
         if siblings or links[parent].find('inertial') is not None:
             msg = (f'cannot make {root_link!r} the root: link {parent!r} above it has other '
                    'children or a mass')
@@ -258,12 +294,11 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
     links = {ln.get('name'): ln for ln in robot.findall('link')}
     frames: dict[str, tuple[str, list[float], list[float]]] = {}
     for joint in robot.findall('joint'):
-        child = joint.find('child').get('link')  # type: ignore[union-attr]
-        parent = joint.find('parent').get('link')  # type: ignore[union-attr]
+        child, parent = _end(joint, 'child'), _end(joint, 'parent')
         link = links.get(child)
         if joint.get('type') != 'fixed' or link is None or len(link):
             continue
-        if any(j.find('parent').get('link') == child for j in robot.findall('joint')):  # type: ignore[union-attr]
+        if any(_end(j, 'parent') == child for j in robot.findall('joint')):
             continue
         xyz, rpy = _origin(joint.find('origin'))
         frames[str(child)] = (str(parent), xyz, _rpy_quat(rpy))
@@ -285,6 +320,9 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
                     stem = f'{path.stem}_{len(converted)}'
                     converted[key] = _convert_mesh(path, mesh_dir, stem, scale)
                 vis, col = converted[key]
+                if kind == 'collision' and link.get('name') in src.box_collision:
+                    _box_collision(elem, mesh_dir / col)
+                    continue
                 mesh.set('filename', vis if kind == 'visual' else col)
                 mesh.attrib.pop('scale', None)
                 if kind == 'visual':
@@ -308,8 +346,10 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
     return str(spec.to_xml()).replace(f'meshdir="{mesh_dir}', f'meshdir="{final_dir}')
 
 
-def _complete(spec: Any, src: UrdfSource, frames: Mapping[str, tuple[str, list[float], list[float]]],
-              urdf_path: Path) -> None:
+Frames = Mapping[str, tuple[str, list[float], list[float]]]   # link -> (body, pos, quat)
+
+
+def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> None:
     """Add what the URDF lacks: visual/collision classes, armature, motors, mimics, sensors."""
     import mujoco
 

@@ -209,3 +209,15 @@ def test_the_converted_jvrc1_grasps_and_places_the_stick() -> None:
     run = run_demo(world, default_configs(world.scene, 9)[4])
     assert run.outcome.success, run.outcome.message
     assert run.outcome.max_lift >= 0.05
+
+
+def test_box_collision_gives_a_link_its_oriented_bounding_box(toy_package: UrdfSource) -> None:
+    from dataclasses import replace
+    path = build_mjcf(replace(toy_package, box_collision=('arm',)), name='toy')
+    m = mujoco.MjModel.from_xml_path(str(path))
+    arm = [g for g in range(m.ngeom) if m.geom_contype[g] and m.body(int(m.geom_bodyid[g])).name
+           == 'arm']
+    assert len(arm) == 1 and m.geom_type[arm[0]] == mujoco.mjtGeom.mjGEOM_BOX
+    # the half-scale L (0.1 x 0.025 x 0.125 m with its foot) fits in a box no smaller than it
+    half = np.sort(m.geom_size[arm[0]])
+    assert half[-1] >= 0.05 - 1e-6 and np.prod(2 * half) < 0.1 * 0.025 * 0.125 * 1.5

@@ -78,6 +78,9 @@ urdf:
     L_LINDEX: -3.0
     L_ULITTLE: -1.0
     L_LLITTLE: -3.0
+  box_collision:               # finger pads: each phalanx collides as its mesh's oriented box
+    [R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S,
+     L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
   sites:                       # site -> the URDF's (massless) sensor link it sits at
     imu: gyrometer
     rh_force: rhsensor

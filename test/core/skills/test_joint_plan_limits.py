@@ -102,7 +102,8 @@ def test_gravity_beyond_the_effort_limit_is_refused(kin: Kinematics) -> None:
         kin.effort_limit[idx] = 100.0
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(dx=st.floats(-0.25, 0.45), dy=st.floats(-0.35, 0.3), dz=st.floats(-0.3, 0.45),
        duration=st.floats(0.02, 4.0))
 def test_no_published_plan_breaks_a_limit(kin: Kinematics, dx: float, dy: float, dz: float,
