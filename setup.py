@@ -32,6 +32,7 @@ setup(
             'feature_scorer = lfd_ros.nodes.feature_scorer:main',
             'segmenter = lfd_ros.nodes.segmenter:main',
             'skill_server = lfd_ros.nodes.skill_server:main',
+            'lfd_teleop_device = lfd_ros.nodes.teleop_device:main',
         ],
     },
 )

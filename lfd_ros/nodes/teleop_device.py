@@ -1,0 +1,258 @@
+"""``lfd_teleop_device``: a gamepad, SpaceMouse or any Twist source drives a hand of the robot.
+
+Thin: the mapping, integration, workspace clamping and deadman are
+:mod:`lfd_ros.core.teleop_input`. Inputs (each off when its topic parameter is empty):
+
+- ``joy_topic`` (default ``/joy``): ``sensor_msgs/Joy``, mapped by the YAML file ``mapping``
+  (teleop_twist_joy style: axes, scales, deadman ``enable_button``, gripper/record/discard
+  buttons; empty: the built-in Xbox-pad layout, the same as
+  ``launch_scripts/teleop_gamepad.yaml``);
+- ``twist_topic`` (default ``/spacenav/twist``): ``geometry_msgs/Twist`` in m/s and rad/s;
+- ``twist_stamped_topic`` (default empty; MoveIt Servo's ``~/delta_twist_cmds``):
+  ``geometry_msgs/TwistStamped``.
+
+Output: ``PoseStamped`` targets on ``/lfd/teleop/<hand>_hand/target`` at ``rate`` Hz while the
+device is live (and at once on each device message), ``Float64`` on
+``/lfd/teleop/<hand>_hand/gripper``. The record button calls ``/lfd/recorder/start`` / ``stop``,
+the discard button deletes the last stopped recording. A released deadman or a device silent for
+``timeout`` s stops the hand. The hand pose comes from ``/lfd/<hand>_hand/pose``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from lfd_msgs.srv import StartRecording, StopRecording
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
+
+from lfd_ros import topics
+from lfd_ros.core.teleop_input import (
+    GripperToggle, JoyMapping, TargetIntegrator, VelocityCommand, Workspace, default_workspace,
+    twist_command)
+from lfd_ros.errors import LfdError
+from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes.spin import run_node
+
+
+
+def discard_bag(path: str | Path) -> bool:
+    """Delete a stopped recording's bag directory; False when it is not there."""
+    p = Path(path)
+    if not p.is_dir() or not any(p.glob('*.mcap')) and not (p / 'metadata.yaml').exists():
+        return False
+    shutil.rmtree(p)
+    return True
+
+
+def scene_workspace(robot: str = 'default', jvrc1_dir: str | None = None) -> Workspace:
+    """The default hand workspace: over the scene's table (:func:`default_workspace`)."""
+    from lfd_ros.sim.robots import load_robot
+    from lfd_ros.sim.scene import scene_config
+    scene = scene_config(load_robot(robot, jvrc1_dir=jvrc1_dir))
+    return default_workspace(scene.table_height, scene.table_center, scene.table_half_size)
+
+
+class HandTeleop:
+    """Teleoperation of one hand on ``node``: integrator, target/gripper publishers, recorder.
+
+    Shared by the device node and ``lfd teleop keyboard``. ``clock`` gives the command time
+    (monotonic wall seconds by default)."""
+
+    def __init__(self, node: Node, hand: str, workspace: Workspace, *, rate: float = 100.0,
+                 timeout: float = 0.25, clock: Callable[[], float] = time.monotonic) -> None:
+        if hand not in topics.HANDS:
+            msg = f'hand must be one of {list(topics.HANDS)}, got {hand!r}'
+            raise LfdError(msg)
+        if not rate > 0:
+            msg = f'rate must be > 0 Hz, got {rate}'
+            raise LfdError(msg)
+        self.node = node
+        self.hand = hand
+        self.clock = clock
+        self.integrator = TargetIntegrator(workspace, timeout=timeout)
+        self.gripper = GripperToggle()
+        self.target_pub = node.create_publisher(PoseStamped, topics.teleop_target(hand), 10)
+        self.gripper_pub = node.create_publisher(Float64, topics.teleop_gripper(hand), 10)
+        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose, 10)
+        self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
+        self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)
+        self.pose: np.ndarray | None = None
+        self.recording = False
+        self.last_bag = ''
+        self.last_stop: StopRecording.Response | None = None
+        self.message = ''
+        self.task = 'teleop'
+        self.published = 0
+        self._pending: Future | None = None
+        node.create_timer(1.0 / rate, self.tick)
+
+    # ---------------------------------------------------------------- inputs
+    def _pose(self, msg: PoseStamped) -> None:
+        arr = conv.pose_to_array(msg.pose)
+        self.pose = arr
+        self.integrator.measured(arr[:3], arr[3:])
+
+    def command(self, cmd: VelocityCommand) -> None:
+        """A device sample: applied at once, then integrated at the command rate."""
+        self.integrator.command(cmd, self.clock())
+        self.tick()
+
+    def tick(self) -> None:
+        target = self.integrator.tick(self.clock())
+        if target is None:
+            return
+        msg = PoseStamped()
+        msg.header.frame_id = 'world'
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.pose = conv.array_to_pose(np.concatenate([target.position, target.quat_wxyz]),
+                                      type(msg.pose))
+        self.target_pub.publish(msg)
+        self.published += 1
+
+    def stop(self) -> None:
+        self.integrator.stop()
+        self.tick()
+
+    def toggle_gripper(self) -> float:
+        value = self.gripper.toggle()
+        self.gripper_pub.publish(Float64(data=value))
+        return value
+
+    def set_gripper(self, value: float) -> None:
+        self.gripper.closed = value >= 0.5
+        self.gripper_pub.publish(Float64(data=float(value)))
+
+    # -------------------------------------------------------------- recorder
+    def toggle_recording(self) -> None:
+        """Start or stop the recorder (asynchronously; the answer lands in ``message``)."""
+        if self._pending is not None and not self._pending.done():
+            self.message = 'the recorder has not answered the last request yet'
+            return
+        client = self.stop_client if self.recording else self.start_client
+        if not client.service_is_ready():
+            self.message = f'no recorder serves {client.srv_name}'
+            return
+        if self.recording:
+            fut = client.call_async(StopRecording.Request())
+        else:
+            fut = client.call_async(StartRecording.Request(task=self.task))
+        fut.add_done_callback(self._recorder_answer)
+        self._pending = fut
+
+    def _recorder_answer(self, fut: Future) -> None:
+        res = fut.result()
+        if res is None:
+            self.message = 'recorder call failed'
+            return
+        if not res.success:
+            self.message = f'recorder: {res.message}'
+            return
+        if isinstance(res, StartRecording.Response):
+            self.recording = True
+            self.message = f'recording {res.bag_path}'
+        else:
+            self.recording = False
+            self.last_bag = res.bag_path
+            self.last_stop = res
+            self.message = f'saved {res.bag_path}'
+
+    def discard_last(self) -> None:
+        if self.recording:
+            self.message = 'stop the recording first'
+        elif not self.last_bag:
+            self.message = 'no recording to discard'
+        elif discard_bag(self.last_bag):
+            self.message = f'discarded {self.last_bag}'
+            self.last_bag = ''
+        else:
+            self.message = f'cannot discard {self.last_bag}: not a bag directory'
+
+
+class TeleopDeviceNode(Node):
+    def __init__(self) -> None:
+        super().__init__('teleop_device')
+        self.declare_parameter('hand', 'right')
+        self.declare_parameter('robot', 'default')
+        self.declare_parameter('jvrc1_dir', '')
+        self.declare_parameter('mapping', '')     # YAML; empty: JoyMapping() (Xbox pad)
+        self.declare_parameter('joy_topic', '/joy')
+        self.declare_parameter('twist_topic', '/spacenav/twist')
+        self.declare_parameter('twist_stamped_topic', '')
+        self.declare_parameter('twist_scale_linear', 1.0)
+        self.declare_parameter('twist_scale_angular', 1.0)
+        self.declare_parameter('max_linear', 0.3)      # m/s
+        self.declare_parameter('max_yaw_rate', 1.5)    # rad/s
+        self.declare_parameter('rate', 100.0)
+        self.declare_parameter('timeout', 0.25)        # s of device silence that stops the hand
+        self.declare_parameter('task', 'teleop')
+        self.declare_parameter('workspace_lower', [0.0])
+        self.declare_parameter('workspace_upper', [0.0])
+        gp = self.get_parameter
+        ws = scene_workspace(str(gp('robot').value), str(gp('jvrc1_dir').value) or None)
+        lo = [float(v) for v in gp('workspace_lower').value]
+        hi = [float(v) for v in gp('workspace_upper').value]
+        if len(lo) == 3 or len(hi) == 3:
+            ws = Workspace(tuple(lo) if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
+                           tuple(hi) if len(hi) == 3 else ws.upper)  # type: ignore[arg-type]
+        path = str(gp('mapping').value)
+        self.mapping = JoyMapping.load(path) if path else JoyMapping()
+        self.teleop = HandTeleop(self, str(gp('hand').value), ws, rate=float(gp('rate').value),
+                                 timeout=float(gp('timeout').value))
+        self.teleop.task = str(gp('task').value)
+        self.twist_args = {'scale_linear': float(gp('twist_scale_linear').value),
+                           'scale_angular': float(gp('twist_scale_angular').value),
+                           'max_linear': float(gp('max_linear').value),
+                           'max_yaw_rate': float(gp('max_yaw_rate').value)}
+        inputs = []
+        if gp('joy_topic').value:
+            self.create_subscription(Joy, str(gp('joy_topic').value), self.joy_callback, 10)
+            inputs.append(f'Joy on {gp("joy_topic").value}')
+        if gp('twist_topic').value:
+            self.create_subscription(Twist, str(gp('twist_topic').value),
+                                     lambda m: self.twist_callback(m), 10)
+            inputs.append(f'Twist on {gp("twist_topic").value}')
+        if gp('twist_stamped_topic').value:
+            self.create_subscription(TwistStamped, str(gp('twist_stamped_topic').value),
+                                     lambda m: self.twist_callback(m.twist), 10)
+            inputs.append(f'TwistStamped on {gp("twist_stamped_topic").value}')
+        self.get_logger().info(f'{self.teleop.hand} hand from {", ".join(inputs) or "nothing"}; '
+                               f'workspace {ws.lower} .. {ws.upper}')
+
+    def joy_callback(self, msg: Joy) -> None:
+        cmd, events = self.mapping.map(list(msg.axes), list(msg.buttons))
+        self.teleop.command(cmd)
+        if events.gripper_toggle:
+            self.teleop.toggle_gripper()
+        if events.record_toggle:
+            self.teleop.toggle_recording()
+        if events.discard:
+            self.teleop.discard_last()
+        if events.record_toggle or events.discard:
+            self.get_logger().info(self.teleop.message or 'recorder request sent')
+
+    def twist_callback(self, twist: Twist) -> None:
+        try:
+            cmd = twist_command([twist.linear.x, twist.linear.y, twist.linear.z],
+                                [twist.angular.x, twist.angular.y, twist.angular.z],
+                                **self.twist_args)
+        except LfdError as err:
+            self.get_logger().warning(f'twist ignored: {err}')
+            self.teleop.stop()
+            return
+        self.teleop.command(cmd)
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(TeleopDeviceNode, 'lfd_teleop_device', args)
+
+
+if __name__ == '__main__':
+    main()
