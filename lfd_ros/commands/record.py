@@ -336,7 +336,7 @@ class Recording:
         self.stop_client = n.create_client(StopRecording, topics.RECORDER_STOP)
         self.teleop = None
         if args.input == 'keyboard':
-            self.teleop = HandTeleop(n, args.hand, scene_workspace(args.robot),
+            self.teleop = HandTeleop(n, args.hand, scene_workspace(args.robot, hand=args.hand),
                                      timeout=args.key_hold)
         self.state: dict[str, Any] = {'object': None, 'object_t': -1.0, 'hand': None,
                                       'grip': None, 'status': None}

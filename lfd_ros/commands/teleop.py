@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     from lfd_ros import topics
     from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace
 
-    workspace = scene_workspace(args.robot)
+    workspace = scene_workspace(args.robot, hand=args.hand)
     rclpy.init()
     node = Node('lfd_teleop_keyboard')
     executor = SingleThreadedExecutor()
@@ -198,10 +198,14 @@ def run(args: argparse.Namespace) -> int:
                     status.duration = 0.0
                 else:
                     res = teleop.last_stop
-                    if res is not None:
-                        status.rates = per_topic_rates(list(res.topics),
-                                                       [int(c) for c in res.message_counts],
-                                                       float(res.duration), int(res.dropped))
+                    if res is not None:      # the full per-topic figures on a line of their own
+                        status.rates = (f'{float(res.duration):.1f} s, '
+                                        f'{sum(int(c) for c in res.message_counts)} msgs, '
+                                        f'dropped {int(res.dropped)}')
+                        rates = per_topic_rates(list(res.topics),
+                                                [int(c) for c in res.message_counts],
+                                                float(res.duration), int(res.dropped))
+                        out.write(f'\rrecorded {res.bag_path}: {rates}\x1b[K\n')
                     status.episode += 1
                 was_recording = teleop.recording
             if teleop.message:
@@ -211,8 +215,8 @@ def run(args: argparse.Namespace) -> int:
             status.recording = teleop.recording
             now = time.monotonic()
             if now - last_draw >= 0.2:
-                width = os.get_terminal_size(out.fileno()).columns if out.isatty() else 400
-                out.write('\r' + status.line(now, max(40, width - 1)) + '\x1b[K')
+                width = os.get_terminal_size(out.fileno()).columns if out.isatty() else 0
+                out.write('\r' + status.line(now, width - 1 if width > 20 else 200) + '\x1b[K')
                 out.flush()
                 last_draw = now
     except KeyboardInterrupt:

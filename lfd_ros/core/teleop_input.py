@@ -51,12 +51,14 @@ AXES = ('x', 'y', 'z')
 
 @dataclass(frozen=True)
 class Workspace:
-    """Reachable set of hand targets: ``lower <= p <= upper`` and ``|p - center| <= radius``."""
+    """Reachable set of hand targets: ``lower <= p <= upper``, ``|p - center| <= radius``, and
+    outside the solid ``keep_out`` box (the table: ``(lower, upper)`` corners), if any."""
 
     lower: tuple[float, float, float]
     upper: tuple[float, float, float]
     center: tuple[float, float, float] | None = None
     radius: float = float('inf')
+    keep_out: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.lower, float), np.asarray(self.upper, float)
@@ -72,24 +74,45 @@ class Workspace:
         """Alternating projections onto the box and the ball (convex sets: converges to a point
         of their intersection when it is not empty)."""
         q = np.clip(np.asarray(p, float), self.lower, self.upper)
-        if self.center is None or not np.isfinite(self.radius):
+        if self.center is not None and np.isfinite(self.radius):
+            c = np.asarray(self.center, float)
+            for _ in range(100):
+                d = q - c
+                n = float(np.linalg.norm(d))
+                if n <= self.radius + 1e-9:
+                    break
+                q = np.clip(c + d * (self.radius / n), self.lower, self.upper)
+        return self._out_of_keep_out(q)
+
+    def _out_of_keep_out(self, q: np.ndarray) -> np.ndarray:
+        """Nearest point outside the keep-out box (the face nearest to ``q``), when inside it:
+        the hand stops at the table's edge or top instead of entering it."""
+        if self.keep_out is None:
             return q
-        c = np.asarray(self.center, float)
-        for _ in range(100):
-            d = q - c
-            n = float(np.linalg.norm(d))
-            if n <= self.radius + 1e-9:
-                break
-            q = np.clip(c + d * (self.radius / n), self.lower, self.upper)
-        return q
+        lo, hi = np.asarray(self.keep_out[0], float), np.asarray(self.keep_out[1], float)
+        if not (np.all(q > lo) and np.all(q < hi)):
+            return q
+        best, moved = q, np.inf
+        for axis in range(3):
+            for bound in (lo[axis], hi[axis]):
+                if not self.lower[axis] <= bound <= self.upper[axis]:
+                    continue              # that face is outside the workspace box
+                dist = abs(q[axis] - bound)
+                if dist < moved:
+                    best, moved = q.copy(), dist
+                    best[axis] = bound
+        return best
 
     def contains(self, p: Sequence[float], tol: float = 1e-9) -> bool:
         q = np.asarray(p, float)
-        inside_box = bool(np.all(q >= np.asarray(self.lower) - tol)
-                          and np.all(q <= np.asarray(self.upper) + tol))
-        if self.center is None:
-            return inside_box
-        return inside_box and float(np.linalg.norm(q - self.center)) <= self.radius + tol
+        inside = bool(np.all(q >= np.asarray(self.lower) - tol)
+                      and np.all(q <= np.asarray(self.upper) + tol))
+        if self.center is not None:
+            inside = inside and float(np.linalg.norm(q - self.center)) <= self.radius + tol
+        if self.keep_out is not None:
+            lo, hi = np.asarray(self.keep_out[0]), np.asarray(self.keep_out[1])
+            inside = inside and not (np.all(q > lo + tol) and np.all(q < hi - tol))
+        return inside
 
 
 @dataclass(frozen=True)
@@ -344,15 +367,18 @@ class TargetIntegrator:
 def default_workspace(table_height: float, table_center: Sequence[float],
                       table_half_size: Sequence[float], shoulder: Sequence[float] | None = None,
                       reach: float = float('inf'), *, clearance: float = 0.02,
-                      height: float = 0.6) -> Workspace:
-    """The hand's workspace in the stick-grasp scene: over the table (``clearance`` above its
-    top, up to ``height`` above it), within ``reach`` of the shoulder."""
+                      height: float = 0.6, margin: float = 0.6) -> Workspace:
+    """The hand's workspace in the stick-grasp scene: within ``reach`` of the shoulder, up to
+    ``height`` above the table top, and never inside the table (``clearance`` above its top);
+    ``margin`` beyond the table's edges horizontally and below its top."""
     cx, cy = float(table_center[0]), float(table_center[1])
     hx, hy = float(table_half_size[0]), float(table_half_size[1])
-    lower = (cx - hx - 0.2, cy - hy, table_height + clearance)
-    upper = (cx + hx, cy + hy, table_height + height)
+    lower = (cx - hx - margin, cy - hy - margin, table_height - margin)
+    upper = (cx + hx + margin, cy + hy + margin, table_height + height)
+    keep_out = ((cx - hx - clearance, cy - hy - clearance, -1e3),
+                (cx + hx + clearance, cy + hy + clearance, table_height + clearance))
     center = None if shoulder is None else tuple(float(v) for v in shoulder)
-    return Workspace(lower, upper, center, reach)  # type: ignore[arg-type]
+    return Workspace(lower, upper, center, reach, keep_out)  # type: ignore[arg-type]
 
 
 @dataclass

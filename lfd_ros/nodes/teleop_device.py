@@ -52,12 +52,32 @@ def discard_bag(path: str | Path) -> bool:
     return True
 
 
-def scene_workspace(robot: str = 'default', jvrc1_dir: str | None = None) -> Workspace:
-    """The default hand workspace: over the scene's table (:func:`default_workspace`)."""
+def scene_workspace(robot: str = 'default', jvrc1_dir: str | None = None,
+                    hand: str = 'right') -> Workspace:
+    """The default workspace of ``hand``: around the scene's table, never inside it, within the
+    arm's reach of its shoulder (:func:`default_workspace`). The reach is the length of the arm
+    chain at home: shoulder -> elbow -> wrist -> end-effector site."""
+    import mujoco
+
+    from lfd_ros.sim import scene as scene_mod
     from lfd_ros.sim.robots import load_robot
-    from lfd_ros.sim.scene import scene_config
-    scene = scene_config(load_robot(robot, jvrc1_dir=jvrc1_dir))
-    return default_workspace(scene.table_height, scene.table_center, scene.table_half_size)
+    cfg = load_robot(robot, jvrc1_dir=jvrc1_dir)
+    scene = scene_mod.scene_config(cfg)
+    shoulder, reach = None, float('inf')
+    joints = cfg.arms.get(hand, [])
+    if len(joints) >= 4 and hand in cfg.ee_site:
+        model = scene_mod.build_model(cfg, scene)
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        anchors = [data.xanchor[model.joint(j).id].copy() for j in joints]
+        elbow = next(i for i, j in enumerate(joints) if 'ELBOW' in j.upper()) \
+            if any('ELBOW' in j.upper() for j in joints) else len(joints) // 2
+        chain = [anchors[0], anchors[elbow], anchors[-1],
+                 data.site_xpos[model.site(cfg.ee_site[hand]).id].copy()]
+        shoulder = chain[0]
+        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:])))
+    return default_workspace(scene.table_height, scene.table_center, scene.table_half_size,
+                             shoulder, reach)
 
 
 class HandTeleop:
@@ -196,12 +216,14 @@ class TeleopDeviceNode(Node):
         self.declare_parameter('workspace_lower', [0.0])
         self.declare_parameter('workspace_upper', [0.0])
         gp = self.get_parameter
-        ws = scene_workspace(str(gp('robot').value), str(gp('jvrc1_dir').value) or None)
+        ws = scene_workspace(str(gp('robot').value), str(gp('jvrc1_dir').value) or None,
+                             str(gp('hand').value))
         lo = [float(v) for v in gp('workspace_lower').value]
         hi = [float(v) for v in gp('workspace_upper').value]
         if len(lo) == 3 or len(hi) == 3:
             ws = Workspace(tuple(lo) if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
-                           tuple(hi) if len(hi) == 3 else ws.upper)  # type: ignore[arg-type]
+                           tuple(hi) if len(hi) == 3 else ws.upper,  # type: ignore[arg-type]
+                           ws.center, ws.radius, ws.keep_out)
         path = str(gp('mapping').value)
         self.mapping = JoyMapping.load(path) if path else JoyMapping()
         self.teleop = HandTeleop(self, str(gp('hand').value), ws, rate=float(gp('rate').value),

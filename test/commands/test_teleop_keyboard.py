@@ -4,8 +4,11 @@ status line shows the recorder's rates), Backspace discards, Esc quits."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
+import struct
+import termios
 import subprocess
 import sys
 import threading
@@ -35,6 +38,7 @@ class Pty:
 
     def __init__(self, args: list[str], cwd: Path) -> None:
         master, slave = os.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack('HHHH', 40, 160, 0, 0))
         self.master = master
         self.proc = subprocess.Popen(args, stdin=slave, stdout=slave, stderr=slave, cwd=cwd,
                                      env=dict(os.environ), start_new_session=True)
@@ -165,7 +169,7 @@ def test_keyboard_drives_the_hand_gripper_and_recorder(graph: tuple[Watcher, Pat
         # record: the status line shows the recorder's rate while recording
         pty.type('\r')
         wait_for(lambda: re.search(r'REC .* ([1-9]\d*) msg/s', pty.screen_tail()), 20,
-                 step=w.spin, what='a recording status with a rate')
+                 step=w.spin, what=f'a recording status with a rate: {pty.screen_tail(300)!r}')
         w.spin(1.0)
         pty.type('\r')
         wait_for(lambda: re.search(r'/joint_states [1-9]\d*Hz', pty.screen_tail()), 20,

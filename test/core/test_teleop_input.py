@@ -76,7 +76,7 @@ def test_clamped_to_the_workspace() -> None:
         out = it.tick(t)
         assert out is not None and ws.contains(out.position)
         t += 0.01
-    assert out.position[2] == pytest.approx(1.0)
+    assert out.position[2] == pytest.approx(1.0, abs=0.005)     # pushed down onto the floor
     assert np.linalg.norm(out.position - ws.center) == pytest.approx(0.6, abs=1e-6)
 
 
@@ -168,10 +168,32 @@ def test_workspace_validation_and_default() -> None:
     with pytest.raises(TeleopError, match='lower < upper'):
         Workspace((0, 0, 1), (1, 1, 1))
     ws = default_workspace(1.0, (0.45, -0.05), (0.3, 0.45), (0.0, -0.2, 1.3), 0.7)
-    assert ws.lower[2] > 1.0 and ws.contains([0.4, -0.2, 1.2])
+    assert ws.contains([0.4, -0.2, 1.2]) and ws.contains([0.08, -0.39, 0.77])
     assert not ws.contains([0.4, -0.2, 0.9])
 
 
 def test_gripper_toggle() -> None:
     g = GripperToggle()
     assert g.value == 0.0 and g.toggle() == 1.0 and g.toggle() == 0.0
+
+
+def test_the_table_is_kept_out() -> None:
+    ws = default_workspace(1.0, (0.45, -0.05), (0.3, 0.45))
+    # under the table's near edge, pushed forward: stops at the edge, not inside
+    it = TargetIntegrator(ws)
+    it.measured([0.08, -0.3, 0.8], Q0)
+    t = 0.0
+    for _ in range(100):
+        it.command(VelocityCommand((0.2, 0.0, 0.0)), t)
+        out = it.tick(t)
+        t += 0.01
+    assert out is not None and out.position[0] == pytest.approx(0.13, abs=1e-9)
+    # above the table, pushed down: stops at the clearance over its top
+    it = TargetIntegrator(ws)
+    it.measured([0.4, -0.1, 1.2], Q0)
+    for _ in range(200):
+        it.command(VelocityCommand((0.0, 0.0, -0.2)), t)
+        out = it.tick(t)
+        t += 0.01
+    assert out is not None and out.position[2] == pytest.approx(1.02)
+    assert ws.contains(out.position) and not ws.contains([0.4, -0.1, 0.99])
