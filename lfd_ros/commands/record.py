@@ -325,7 +325,8 @@ class Recording:
         from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace
         self.args = args
         self.conv = conv
-        rclpy.init()
+        from rclpy.signals import SignalHandlerOptions
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)   # Ctrl-C: our cleanup
         self.node = Node('lfd_record', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, args.input == 'scripted')])
         self.executor = SingleThreadedExecutor()

@@ -142,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace
 
     workspace = scene_workspace(args.robot, hand=args.hand)
-    rclpy.init()
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)   # Ctrl-C: our cleanup
     node = Node('lfd_teleop_keyboard')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
