@@ -27,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--robot', help="robot model (default: the bag's)")
     parser.add_argument('--jvrc1-dir', help='jvrc_mj_description checkout (JVRC1 bags)')
     parser.add_argument('--camera', default='', help='a named camera of the model')
+    parser.add_argument('--quality', choices=['fast', 'high'], default='fast',
+                        help='fast: no antialiasing, shadows or reflections (default)')
     parser.add_argument('--lookat', nargs=3, type=float, default=[0.3, -0.1, 1.1],
                         metavar=('X', 'Y', 'Z'))
     parser.add_argument('--distance', type=float, default=1.6)
@@ -45,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     res = render_bag(args.bag, args.out, robot=args.robot, fps=args.fps, width=args.size[0],
                      height=args.size[1], camera=cam,
-                     jvrc1_dir=args.jvrc1_dir or os.environ.get('JVRC1_DIR'))
+                     jvrc1_dir=args.jvrc1_dir or os.environ.get('JVRC1_DIR'),
+                     quality=args.quality)
     print(f'{res.path}: {res.frames} frames {res.width}x{res.height} at {res.fps:g} fps '
           f'({res.duration:.1f} s of demonstration) in {time.perf_counter() - t0:.1f} s')
     return 0

@@ -23,6 +23,9 @@ import numpy as np
 from lfd_ros.sim.errors import SimError
 
 FORMATS = ('.mp4', '.gif', '.webp')
+#: ``fast``: no multisampling, shadows or reflections (about 10x faster on a software GL);
+#: ``high``: MuJoCo's defaults
+QUALITIES = ('fast', 'high')
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,8 @@ class SceneRenderer:
     """Poses the stick-grasp scene of a robot from states and renders frames."""
 
     def __init__(self, robot: str = 'default', *, width: int = 640, height: int = 480,
-                 camera: CameraView | None = None, jvrc1_dir: str | None = None) -> None:
+                 camera: CameraView | None = None, jvrc1_dir: str | None = None,
+                 quality: str = 'fast') -> None:
         from lfd_ros.sim import scene as scene_mod
         from lfd_ros.sim.robots import load_robot
         if width < 16 or height < 16 or width % 2 or height % 2:
@@ -105,6 +109,12 @@ class SceneRenderer:
         self.model = scene_mod.build_model(cfg, scene_mod.scene_config(cfg))
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+        if quality not in QUALITIES:
+            msg = f'render quality must be one of {list(QUALITIES)}, got {quality!r}'
+            raise SimError(msg)
+        self.fast = quality == 'fast'
+        if self.fast:          # software GL: multisampling and shadows cost 10x the frame
+            self.model.vis.quality.offsamples = 0
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._stick = int(m.jnt_qposadr[m.joint(scene_mod.STICK_JOINT).id])
@@ -130,7 +140,8 @@ class SceneRenderer:
             self.camera = c
         self._qadr: dict[str, int] = {}
         for j in range(m.njnt):
-            if m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            if int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                      int(mujoco.mjtJoint.mjJNT_SLIDE)):
                 self._qadr[m.joint(j).name] = int(m.jnt_qposadr[j])
 
     def frame(self, joint_names: Sequence[str], q: Sequence[float],
@@ -148,6 +159,10 @@ class SceneRenderer:
             d.mocap_quat[self._goal] = goal_pose[3:]
         mujoco.mj_kinematics(self.model, d)
         self.renderer.update_scene(d, self.camera)
+        if self.fast:
+            flags = self.renderer.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         return self.renderer.render()
 
     def frames(self, track: StateTrack, fps: float) -> Iterator[np.ndarray]:
@@ -216,7 +231,7 @@ class RenderResult:
 
 def render_bag(bag: str | Path, out: str | Path, *, robot: str | None = None, fps: float = 30.0,
                width: int = 640, height: int = 480, camera: CameraView | None = None,
-               jvrc1_dir: str | None = None) -> RenderResult:
+               jvrc1_dir: str | None = None, quality: str = 'fast') -> RenderResult:
     """Render a recorded demonstration (or execution) bag to a video file."""
     if not fps > 0:
         msg = f'fps must be > 0, got {fps}'
@@ -225,7 +240,8 @@ def render_bag(bag: str | Path, out: str | Path, *, robot: str | None = None, fp
         from lfd_ros.io.bags import custom_data
         robot = str(custom_data(bag).get('robot') or 'default')
     track = track_from_bag(bag)
-    r = SceneRenderer(robot, width=width, height=height, camera=camera, jvrc1_dir=jvrc1_dir)
+    r = SceneRenderer(robot, width=width, height=height, camera=camera, jvrc1_dir=jvrc1_dir,
+                      quality=quality)
     try:
         n = write_video(r.frames(track, fps), out, width=width, height=height, fps=fps)
     finally:
