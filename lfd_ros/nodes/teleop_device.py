@@ -101,7 +101,8 @@ class HandTeleop:
         self.gripper = GripperToggle()
         self.target_pub = node.create_publisher(PoseStamped, topics.teleop_target(hand), 10)
         self.gripper_pub = node.create_publisher(Float64, topics.teleop_gripper(hand), 10)
-        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose, 10)
+        # the latest pose only: a backlog of 500 Hz poses must not delay a device sample
+        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose, 1)
         self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)
         self.pose: np.ndarray | None = None
