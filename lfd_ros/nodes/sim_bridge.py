@@ -51,6 +51,7 @@ from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.snapshots import Snapshotter
 from lfd_ros.sim.trajectory import JointTrajectory
+from lfd_ros.sim.viewer import open_viewer
 from lfd_ros.sim.world import SimWorld
 
 FRAME = 'world'
@@ -74,6 +75,7 @@ class SimBridgeNode(Node):
         self.declare_parameter('max_velocity', 200.0)   # faster joints: divergence, reset
         self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
         self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
+        self.declare_parameter('viewer', False)   # MuJoCo's interactive viewer (needs a display)
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -102,6 +104,7 @@ class SimBridgeNode(Node):
         self._next_snapshot = 0.0
         if str(gp('snapshot_dir').value):
             self.snapshots = Snapshotter(self.world.physics, str(gp('snapshot_dir').value))
+        self.viewer = open_viewer(self.world) if bool(gp('viewer').value) else None
         dt = self.world.physics.timestep
         self.steps_per_publish = max(1, int(round(1.0 / (self.rate * dt))))
         self.paused = False
@@ -199,6 +202,8 @@ class SimBridgeNode(Node):
         except LfdError as err:
             self.get_logger().error(f'{hand} hand target rejected: {err}')
             return
+        if self.viewer is not None:
+            self.viewer.targets[hand] = pose
         now = time.monotonic()
         if not result.success and result.pos_error > 0.005 and now - self._ik_warned > 1.0:
             self._ik_warned = now
@@ -360,6 +365,8 @@ class SimBridgeNode(Node):
             if self.snapshots is not None and self.sim_time >= self._next_snapshot:
                 self.snapshots.save()
                 self._next_snapshot = self.sim_time + self.snapshot_period
+            if self.viewer is not None and not self.viewer.sync():
+                break           # the viewer window was closed
             if self.duration > 0 and self.sim_time >= self.duration:
                 break
             if self.rtf > 0:

@@ -4,7 +4,8 @@
 simulation loop calls :meth:`LiveViewer.sync` between steps (at most ``fps`` times a wall
 second): the viewer then shows the current state, draws each hand's teleop target as a
 translucent sphere with its frame axes, and writes the mouse perturbations (double-click a body,
-Ctrl + drag) into ``data.xfrc_applied``, so that the next physics steps feel them. Closing the
+Ctrl + right drag) into ``data.xfrc_applied`` at every call, so that the next physics steps
+feel them. Closing the
 window ends the loop. Without a display :func:`check_display` raises one clear
 :class:`ViewerError`.
 """
@@ -52,19 +53,28 @@ class LiveViewer:
             msg = f'cannot open the MuJoCo viewer on display {check_display()!r}: {err}'
             raise ViewerError(msg) from None
         self.model, self.data = model, data
+        with self.handle.lock():     # the snapshots' view: the table and the robot, from the front
+            cam = self.handle.cam
+            cam.lookat[:] = (0.3, -0.1, 1.1)
+            cam.distance, cam.azimuth, cam.elevation = 1.8, 200.0, -25.0
         self.period = 1.0 / fps
         self.radius = target_radius
         self._last = 0.0
+        self._perturbing = False
         self.syncs = 0
+        #: hand -> last teleop target ``[x, y, z, qw, qx, qy, qz]`` (world), drawn as markers
+        self.targets: dict[str, np.ndarray] = {}
 
     def running(self) -> bool:
         return bool(self.handle.is_running())
 
-    def sync(self, targets: Mapping[str, np.ndarray]) -> bool:
-        """Show the state and the targets (``hand -> [x, y, z, qw, qx, qy, qz]``) if a frame is
-        due; False once the window was closed."""
+    def sync(self, targets: Mapping[str, np.ndarray] | None = None) -> bool:
+        """Show the state and the targets (``hand -> [x, y, z, qw, qx, qy, qz]``; default
+        :attr:`targets`) if a frame is due; False once the window was closed."""
+        targets = self.targets if targets is None else targets
         if not self.handle.is_running():
             return False
+        self._perturb()
         now = time.monotonic()
         if now - self._last < self.period:
             return True
@@ -97,8 +107,28 @@ class LiveViewer:
         self.syncs += 1
         return True
 
+    def _perturb(self) -> None:
+        """Apply the mouse perturbation (a spring to the dragged point, as MuJoCo's simulate
+        does between steps) to ``xfrc_applied``; cleared when the drag ends."""
+        pert = self.handle.perturb
+        with self.handle.lock():
+            if pert.active and pert.select > 0:
+                self.data.xfrc_applied[:] = 0.0
+                mujoco.mjv_applyPerturbPose(self.model, self.data, pert, 0)  # mocap bodies
+                mujoco.mjv_applyPerturbForce(self.model, self.data, pert)
+                self._perturbing = True
+            elif self._perturbing:
+                self.data.xfrc_applied[:] = 0.0
+                self._perturbing = False
+
     def close(self) -> None:
         try:
             self.handle.close()
         except Exception:  # the window is already gone
             pass
+
+
+def open_viewer(world: object) -> LiveViewer:
+    """A :class:`LiveViewer` on a :class:`lfd_ros.sim.world.SimWorld` (sim_bridge's hook)."""
+    physics = world.physics  # type: ignore[attr-defined]
+    return LiveViewer(physics.model, physics.data)
