@@ -44,6 +44,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import head_camera
 from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
@@ -105,6 +106,7 @@ class SimBridgeNode(Node):
         if str(gp('snapshot_dir').value):
             self.snapshots = Snapshotter(self.world.physics, str(gp('snapshot_dir').value))
         self.viewer = open_viewer(self.world) if bool(gp('viewer').value) else None
+        self.head_camera = head_camera.from_parameters(self, self.world)
         dt = self.world.physics.timestep
         self.steps_per_publish = max(1, int(round(1.0 / (self.rate * dt))))
         self.paused = False
@@ -365,6 +367,8 @@ class SimBridgeNode(Node):
             if self.snapshots is not None and self.sim_time >= self._next_snapshot:
                 self.snapshots.save()
                 self._next_snapshot = self.sim_time + self.snapshot_period
+            if self.head_camera is not None:
+                self.head_camera.tick(self.sim_time)
             if self.viewer is not None and not self.viewer.sync():
                 break           # the viewer window was closed
             if self.duration > 0 and self.sim_time >= self.duration:

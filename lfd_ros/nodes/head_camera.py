@@ -1,0 +1,94 @@
+"""The head camera of ``sim_bridge`` as ROS topics (off by default: ``camera_rate:=0``).
+
+Parameters of sim_bridge (declared here): ``camera_rate`` (Hz of simulation time; 0 = off),
+``camera_width``, ``camera_height``, ``camera_fovy`` (deg), ``camera_jpeg_quality``.
+Publishes, stamped with the simulation time, frame ``head_camera``:
+
+- ``/lfd/head_camera/image_raw``: sensor_msgs/Image, ``rgb8``;
+- ``/lfd/head_camera/image_raw/compressed``: sensor_msgs/CompressedImage, ``jpeg``;
+- ``/lfd/head_camera/camera_info``: sensor_msgs/CameraInfo (plumb_bob, no distortion).
+
+The frame is rendered by :class:`lfd_ros.sim.camera.HeadCamera` in the simulation loop (the one
+thread that touches the world). The recorder does not record these topics by default; name them
+in its ``topics`` list or ``topic_regex``. Feature extraction ignores them (no extractor for
+image types: :func:`lfd_ros.core.features.is_feature_topic`).
+"""
+
+from __future__ import annotations
+
+import array
+import io
+
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+
+from lfd_ros.sim.camera import HeadCamera
+
+FRAME = 'head_camera'
+IMAGE = '/lfd/head_camera/image_raw'
+COMPRESSED = '/lfd/head_camera/image_raw/compressed'
+INFO = '/lfd/head_camera/camera_info'
+
+
+class HeadCameraPublisher:
+    """Renders and publishes the head camera at ``rate`` Hz of simulation time."""
+
+    def __init__(self, node: Node, world: object, *, rate: float, width: int, height: int,
+                 fovy: float, jpeg_quality: int) -> None:
+        self.camera = HeadCamera(world.physics, width=width, height=height,  # type: ignore
+                                 fovy=fovy)
+        self.node = node
+        self.period = 1.0 / rate
+        self.quality = int(jpeg_quality)
+        self.image_pub = node.create_publisher(Image, IMAGE, 5)
+        self.compressed_pub = node.create_publisher(CompressedImage, COMPRESSED, 5)
+        self.info_pub = node.create_publisher(CameraInfo, INFO, 5)
+        k = self.camera.intrinsics()
+        self.info = CameraInfo(width=k.width, height=k.height, distortion_model='plumb_bob',
+                               d=[0.0] * 5, k=k.k, r=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], p=k.p)
+        self.info.header.frame_id = FRAME
+        self._next = 0.0
+        self.frames = 0
+        node.get_logger().info(f'head camera: {width}x{height} at {rate:g} Hz on {IMAGE}')
+
+    def tick(self, sim_time: float) -> None:
+        """Publish a frame when one is due (call from the simulation loop)."""
+        if sim_time < self._next:
+            return
+        self._next = max(self._next + self.period, sim_time)
+        rgb = self.camera.render()
+        sec, nanosec = divmod(round(sim_time * 1e9), 1_000_000_000)
+        stamp = self.info.header.stamp
+        stamp.sec, stamp.nanosec = int(sec), int(nanosec)
+        if self.image_pub.get_subscription_count():
+            img = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8',
+                        is_bigendian=0, step=rgb.shape[1] * 3)
+            img.header.stamp, img.header.frame_id = stamp, FRAME
+            img.data = array.array('B', rgb.tobytes())
+            self.image_pub.publish(img)
+        if self.compressed_pub.get_subscription_count():
+            from PIL import Image as PILImage
+            buf = io.BytesIO()
+            PILImage.fromarray(rgb).save(buf, format='JPEG', quality=self.quality)
+            msg = CompressedImage(format='jpeg')
+            msg.header.stamp, msg.header.frame_id = stamp, FRAME
+            msg.data = array.array('B', buf.getvalue())
+            self.compressed_pub.publish(msg)
+        self.info_pub.publish(self.info)
+        self.frames += 1
+
+
+def from_parameters(node: Node, world: object) -> HeadCameraPublisher | None:
+    """Declare the camera parameters on sim_bridge; the publisher, or None when off."""
+    rate = float(node.declare_parameter('camera_rate', 0.0).value)
+    width = int(node.declare_parameter('camera_width', 320).value)
+    height = int(node.declare_parameter('camera_height', 240).value)
+    fovy = float(node.declare_parameter('camera_fovy', 70.0).value)
+    quality = int(node.declare_parameter('camera_jpeg_quality', 80).value)
+    if rate < 0:
+        msg = f'camera_rate must be >= 0 Hz (0 = off), got {rate}'
+        raise ValueError(msg)
+    if rate == 0:
+        return None
+    return HeadCameraPublisher(node, world, rate=rate, width=width, height=height, fovy=fovy,
+                               jpeg_quality=quality)
