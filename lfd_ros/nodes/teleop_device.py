@@ -113,6 +113,7 @@ class HandTeleop:
         self.task = 'teleop'
         self.published = 0
         self._pending: Future | None = None
+        self.log_answers = False        # log the recorder's answers (the device node does)
         node.create_timer(1.0 / rate, self.tick)
 
     # ---------------------------------------------------------------- inputs
@@ -169,6 +170,11 @@ class HandTeleop:
         self._pending = fut
 
     def _recorder_answer(self, fut: Future) -> None:
+        self._answer(fut)
+        if self.log_answers:
+            self.node.get_logger().info(self.message)
+
+    def _answer(self, fut: Future) -> None:
         res = fut.result()
         if res is None:
             self.message = 'recorder call failed'
@@ -230,6 +236,7 @@ class TeleopDeviceNode(Node):
         self.teleop = HandTeleop(self, str(gp('hand').value), ws, rate=float(gp('rate').value),
                                  timeout=float(gp('timeout').value))
         self.teleop.task = str(gp('task').value)
+        self.teleop.log_answers = True
         self.twist_args = {'scale_linear': float(gp('twist_scale_linear').value),
                            'scale_angular': float(gp('twist_scale_angular').value),
                            'max_linear': float(gp('max_linear').value),
@@ -255,11 +262,13 @@ class TeleopDeviceNode(Node):
         if events.gripper_toggle:
             self.teleop.toggle_gripper()
         if events.record_toggle:
+            self.teleop.message = ''
             self.teleop.toggle_recording()
+            if self.teleop.message:          # refused at once (no recorder, one pending)
+                self.get_logger().warning(self.teleop.message)
         if events.discard:
             self.teleop.discard_last()
-        if events.record_toggle or events.discard:
-            self.get_logger().info(self.teleop.message or 'recorder request sent')
+            self.get_logger().info(self.teleop.message)
 
     def twist_callback(self, twist: Twist) -> None:
         try:

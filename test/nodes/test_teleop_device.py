@@ -15,7 +15,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
-from geometry_msgs.msg import PoseStamped, Twist  # noqa: E402
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped  # noqa: E402
 from lfd_msgs.msg import GripperState  # noqa: E402
 from sensor_msgs.msg import Joy  # noqa: E402
 
@@ -38,6 +38,9 @@ class Pad:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.joy_pub = self.node.create_publisher(Joy, '/joy', 10)
+        self.stamped_pub = self.node.create_publisher(TwistStamped, '/servo/delta_twist_cmds', 10)
+        self.bags = Path()
+        self.device: NodeProcess | None = None
         self.twist_pub = self.node.create_publisher(Twist, '/spacenav/twist', 10)
         self.hand: list[tuple[float, np.ndarray]] = []
         self.grip: GripperState | None = None
@@ -85,8 +88,14 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pad]:
                           '-p', 'rate:=100.0'], d / 'sim_bridge.log')
     device = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.teleop_device', '--ros-args',
                           '-p', f'mapping:={ROOT / "launch_scripts" / "teleop_gamepad.yaml"}',
-                          '-p', 'timeout:=0.2'], d / 'teleop_device.log')
+                          '-p', 'timeout:=0.2', '-p', 'task:=pad_test',
+                          '-p', 'twist_stamped_topic:=/servo/delta_twist_cmds'],
+                         d / 'teleop_device.log')
+    recorder = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.recorder', '--ros-args',
+                            '-p', f'bag_root:={d / "bags"}'], d / 'recorder.log')
     pad = Pad()
+    pad.bags = d / 'bags' / 'pad_test'
+    pad.device = device
     try:
         wait_for(lambda: len(pad.hand) > 10, 90, step=pad.spin, what='the hand pose')
         wait_for(lambda: pad.joy_pub.get_subscription_count() > 0
@@ -95,7 +104,7 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pad]:
         yield pad
     finally:
         pad.close()
-        for proc in (device, bridge):
+        for proc in (device, recorder, bridge):
             code = proc.stop()
             assert code in (0, -2, 130), proc.output()[-3000:]
 
@@ -178,3 +187,39 @@ def test_gripper_button_toggles_the_gripper(graph: Pad) -> None:
     pad.joy(AXES0, [0] * 8, 0.1)
     wait_for(lambda: pad.grip is not None and pad.grip.command < 0.5, 5, step=pad.spin,
              what='gripper open')
+
+
+def test_twist_stamped_moves_the_hand(graph: Pad) -> None:
+    pad = graph
+    pad.spin(0.3)
+    p0 = pad.now()
+    end = time.monotonic() + 0.8
+    while time.monotonic() < end:
+        msg = TwistStamped()
+        msg.twist.linear.y = 0.08
+        pad.stamped_pub.publish(msg)
+        pad.spin(0.02)
+    pad.spin(0.3)
+    d = pad.now() - p0
+    assert d[1] > 0.03 and abs(d[0]) < 0.02 and abs(d[2]) < 0.02, d
+
+
+def test_record_and_discard_buttons(graph: Pad) -> None:
+    pad = graph
+    start = [0, 0, 0, 0, 0, 0, 0, 1]
+    back = [0, 0, 0, 0, 0, 0, 1, 0]
+    from lfd_msgs.srv import StartRecording
+    client = pad.node.create_client(StartRecording, '/lfd/recorder/start')
+    wait_for(client.service_is_ready, 60, step=pad.spin, what='the recorder')
+    pad.spin(1.0)                                   # the device node discovers it too
+    pad.joy(AXES0, start, 0.1)                      # Start: record
+    pad.joy(AXES0, [0] * 8, 1.5)
+    pad.joy(AXES0, start, 0.1)                      # Start again: stop
+    pad.joy(AXES0, [0] * 8, 0.2)
+    wait_for(lambda: len(list(pad.bags.glob('pad_test_*'))) == 1
+             and 'saved' in pad.device.output(), 20, step=pad.spin, what='a saved bag')
+    pad.joy(AXES0, back, 0.1)                       # Back: discard it
+    pad.joy(AXES0, [0] * 8, 0.2)
+    wait_for(lambda: not list(pad.bags.glob('pad_test_*')), 10, step=pad.spin,
+             what='the bag discarded')
+    assert 'discarded' in pad.device.output()
