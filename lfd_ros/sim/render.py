@@ -7,7 +7,8 @@ renders it at a free camera (look-at point, distance, azimuth, elevation) or at 
 model. Frames are encoded as MP4 (H.264 through the ffmpeg binary shipped by ``imageio-ffmpeg``)
 or as an animated GIF / WebP (Pillow), chosen by the output's suffix.
 
-:func:`render_bag` is the entry point (``lfd render`` and the report use it).
+:func:`render_bag` is the entry point (``lfd render``; for the report); :func:`render_track`
+renders states given as arrays (:class:`StateTrack`), e.g. an execution logged without a bag.
 """
 
 from __future__ import annotations
@@ -229,17 +230,14 @@ class RenderResult:
     duration: float       # seconds of demonstration
 
 
-def render_bag(bag: str | Path, out: str | Path, *, robot: str | None = None, fps: float = 30.0,
-               width: int = 640, height: int = 480, camera: CameraView | None = None,
-               jvrc1_dir: str | None = None, quality: str = 'fast') -> RenderResult:
-    """Render a recorded demonstration (or execution) bag to a video file."""
+def render_track(track: StateTrack, out: str | Path, *, robot: str = 'default',
+                 fps: float = 30.0, width: int = 640, height: int = 480,
+                 camera: CameraView | None = None, jvrc1_dir: str | None = None,
+                 quality: str = 'fast') -> RenderResult:
+    """Render recorded states (from a bag, or an execution's own log) to a video file."""
     if not fps > 0:
         msg = f'fps must be > 0, got {fps}'
         raise SimError(msg)
-    if robot is None:
-        from lfd_ros.io.bags import custom_data
-        robot = str(custom_data(bag).get('robot') or 'default')
-    track = track_from_bag(bag)
     r = SceneRenderer(robot, width=width, height=height, camera=camera, jvrc1_dir=jvrc1_dir,
                       quality=quality)
     try:
@@ -247,3 +245,18 @@ def render_bag(bag: str | Path, out: str | Path, *, robot: str | None = None, fp
     finally:
         r.close()
     return RenderResult(Path(out), n, width, height, fps, track.end - track.start)
+
+
+def render_bag(bag: str | Path, out: str | Path, *, robot: str | None = None, fps: float = 30.0,
+               width: int = 640, height: int = 480, camera: CameraView | None = None,
+               jvrc1_dir: str | None = None, quality: str = 'fast') -> RenderResult:
+    """Render a recorded demonstration (or execution) bag to a video file; the robot is the
+    bag's (its metadata) unless given."""
+    if not fps > 0:
+        msg = f'fps must be > 0, got {fps}'
+        raise SimError(msg)
+    if robot is None:
+        from lfd_ros.io.bags import custom_data
+        robot = str(custom_data(bag).get('robot') or 'default')
+    return render_track(track_from_bag(bag), out, robot=robot, fps=fps, width=width,
+                        height=height, camera=camera, jvrc1_dir=jvrc1_dir, quality=quality)

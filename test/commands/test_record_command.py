@@ -152,3 +152,18 @@ def test_session_file_mismatch_and_roundtrip(tmp_path: Path) -> None:
     path.write_text('{')
     with pytest.raises(CommandError, match='unreadable'):
         Session.load(path)
+
+
+def test_device_input_with_a_duration_records_without_a_terminal(graph: Path,
+                                                                 tmp_path: Path) -> None:
+    res = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', 'record', 'rec_d', '--episodes',
+                          '2', '--input', 'device', '--duration', '1.0', '--decide', 'keep',
+                          '--countdown', '0', '--random', '--seed', '3',
+                          '--session', str(tmp_path / 'd.json'), '--wait', '60'],
+                         stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300,
+                         cwd=ROOT)
+    assert res.returncode == 0, res.stdout[-1500:] + res.stderr[-1500:]
+    bags = sorted((graph / 'rec_d').iterdir())
+    assert len(bags) == 2
+    for bag in bags:
+        assert 0.8 <= bag_info(bag).duration_ns / 1e9 <= 3.0

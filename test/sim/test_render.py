@@ -83,3 +83,14 @@ def test_bad_input(tmp_path: Path) -> None:
                           '--out', str(tmp_path / 'x.mp4')], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 2 and 'not a directory' in res.stderr
+
+
+@needs_gl
+def test_render_track_from_arrays(tmp_path: Path) -> None:
+    from lfd_ros.sim.render import StateTrack, render_track
+    t = np.array([0.0, 1.0])
+    q = np.array([[0.0, 0.0], [0.5, -1.0]])
+    track = StateTrack(['R_SHOULDER_P', 'R_ELBOW_P'], t, q, np.array([]), np.zeros((0, 7)),
+                       np.array([]), np.zeros((0, 7)))
+    r = render_track(track, tmp_path / 'x.webp', fps=10, width=64, height=48)
+    assert r.frames == 11 and (tmp_path / 'x.webp').stat().st_size > 0
