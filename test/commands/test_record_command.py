@@ -167,3 +167,27 @@ def test_device_input_with_a_duration_records_without_a_terminal(graph: Path,
     assert len(bags) == 2
     for bag in bags:
         assert 0.8 <= bag_info(bag).duration_ns / 1e9 <= 3.0
+
+
+def test_given_and_seeded_configurations(tmp_path: Path) -> None:
+    import argparse
+
+    from lfd_ros.commands.record import task_configs
+    pose = [0.35, -0.2, 1.1, 1.0, 0.0, 0.0, 0.0]
+    f = tmp_path / 'c.json'
+    f.write_text(json.dumps([{'object_pose': pose, 'goal_pose': pose}] * 2))
+    ns = argparse.Namespace(configs=str(f), episodes=2, robot='default', seed=0, random=False)
+    got = task_configs(ns)
+    assert [c['object_pose'] for c in got] == [pose, pose]
+    ns.episodes = 3
+    with pytest.raises(CommandError, match='at least 3'):
+        task_configs(ns)
+    f.write_text(json.dumps([{'object_pose': pose[:3], 'goal_pose': pose}]))
+    ns.episodes = 1
+    with pytest.raises(CommandError, match='7 numbers'):
+        task_configs(ns)
+    seeded = argparse.Namespace(configs=None, episodes=4, robot='default', seed=5, random=True)
+    a, b = task_configs(seeded), task_configs(seeded)
+    assert a == b and len({tuple(c['object_pose']) for c in a}) == 4
+    seeded.seed = 6
+    assert task_configs(seeded) != a
