@@ -29,6 +29,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from lfd_msgs.srv import StartRecording, StopRecording
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
@@ -101,11 +102,14 @@ class HandTeleop:
         self.gripper = GripperToggle()
         self.target_pub = node.create_publisher(PoseStamped, topics.teleop_target(hand), 10)
         self.gripper_pub = node.create_publisher(Float64, topics.teleop_gripper(hand), 10)
-        # the latest pose only: a backlog of 500 Hz poses must not delay a device sample
-        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose, 1)
+        # the latest pose only, kept serialized (the hand pose comes at up to 1 kHz; it is read
+        # only when a motion starts): a backlog of poses must not delay a device sample
+        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose_callback, 1,
+                                 raw=True)
         self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)
-        self.pose: np.ndarray | None = None
+        self._pose_raw: bytes | None = None
+        self._pose: np.ndarray | None = None
         self.recording = False
         self.last_bag = ''
         self.last_stop: StopRecording.Response | None = None
@@ -117,10 +121,18 @@ class HandTeleop:
         node.create_timer(1.0 / rate, self.tick)
 
     # ---------------------------------------------------------------- inputs
-    def _pose(self, msg: PoseStamped) -> None:
-        arr = conv.pose_to_array(msg.pose)
-        self.pose = arr
-        self.integrator.measured(arr[:3], arr[3:])
+    def _pose_callback(self, data: bytes) -> None:
+        self._pose_raw = data
+
+    @property
+    def pose(self) -> np.ndarray | None:
+        """The latest measured hand pose ``[x, y, z, qw, qx, qy, qz]`` (None before one)."""
+        if self._pose_raw is not None:
+            msg = deserialize_message(self._pose_raw, PoseStamped)
+            self._pose_raw = None
+            self._pose = conv.pose_to_array(msg.pose)
+            self.integrator.measured(self._pose[:3], self._pose[3:])
+        return self._pose
 
     def command(self, cmd: VelocityCommand) -> None:
         """A device sample: applied at once, then integrated at the command rate."""
@@ -128,6 +140,8 @@ class HandTeleop:
         self.tick()
 
     def tick(self) -> None:
+        if not self.integrator.active:
+            _ = self.pose                    # a motion may start: read the latest pose
         target = self.integrator.tick(self.clock())
         if target is None:
             return
