@@ -408,8 +408,9 @@ class Recording:
         res = self.call(self.reset_client, req, self.args.wait, 'sim_bridge')
         if not res.success:
             raise CommandError(f'simulation reset failed: {res.message}')
-        if self.teleop is not None:
+        if self.teleop is not None:          # the reset opened the gripper, moved the hand
             self.teleop.integrator.resync()
+            self.teleop.gripper.closed = False
         self.spin(0.3)
 
     def start(self, cfg: dict[str, Any], index: int) -> str:
