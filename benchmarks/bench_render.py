@@ -4,10 +4,10 @@ in <= 10 s on the 2 cores).
 Renders the first shipped sample demonstration (about 12 s, ``bags/samples/stick_grasp``) to MP4
 at 640 x 480 and 30 fps with ``lfd_ros.sim.render.render_bag``, ``--repeat`` times, in this
 process (imports excluded; the bag reading, scene set-up, rendering and H.264 encoding included),
-at the fast quality (the default) and once at the high quality (MuJoCo's defaults: 4x
-multisampling, shadows, reflections) for reference.
+at the fast quality (the default); with ``--with-high`` also once at the high quality (MuJoCo's
+defaults: 4x multisampling, shadows, reflections; about 10x slower on a software GL).
 
-Run: ``. ./lfd_env.sh && python benchmarks/bench_render.py [--repeat N]``
+Run: ``. ./lfd_env.sh && python benchmarks/bench_render.py [--repeat N] [--with-high]``
 """
 
 from __future__ import annotations
@@ -30,11 +30,13 @@ TARGET_S = 10.0
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeat', type=int, default=3)
+    ap.add_argument('--with-high', action='store_true', help='also the high quality, once')
     ap.add_argument('--bag', default=str(sorted((ROOT / 'bags/samples/stick_grasp').iterdir())[0]))
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'demo.mp4'
-        for quality, repeat in (('fast', args.repeat), ('high', 1)):
+        for quality, repeat in (('fast', args.repeat),) + ((('high', 1),) if args.with_high
+                                                            else ()):
             walls, cpus = [], []
             for _ in range(repeat):
                 t, c = time.perf_counter(), time.process_time()
