@@ -55,6 +55,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import head_camera
 from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
@@ -62,6 +63,7 @@ from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.snapshots import Snapshotter
 from lfd_ros.sim.trajectory import JointTrajectory
+from lfd_ros.sim.viewer import open_viewer
 from lfd_ros.sim.world import SimWorld
 
 FRAME = 'world'
@@ -92,6 +94,7 @@ class SimBridgeNode(Node):
         self.declare_parameter('history_depth', 5000)   # state publishers' history (samples)
         self.declare_parameter('listen_period', 0.05)   # s between checks for subscribers
         self.declare_parameter('clock_rate', 100.0)     # /clock (Hz, at most the state rate)
+        self.declare_parameter('viewer', False)   # MuJoCo's interactive viewer (needs a display)
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -127,6 +130,8 @@ class SimBridgeNode(Node):
         self._next_snapshot = 0.0
         if str(gp('snapshot_dir').value):
             self.snapshots = Snapshotter(self.world.physics, str(gp('snapshot_dir').value))
+        self.viewer = open_viewer(self.world) if bool(gp('viewer').value) else None
+        self.head_camera = head_camera.from_parameters(self, self.world)
         dt = self.world.physics.timestep
         self.steps_per_publish = max(1, int(round(1.0 / (self.rate * dt))))
         self.paused = False
@@ -279,6 +284,8 @@ class SimBridgeNode(Node):
             rep.time_ref = conv.ns_to_stamp(sent_ns, type(rep.time_ref))
             rep.source = hand
             self.applied_pub.publish(rep)
+        if self.viewer is not None:
+            self.viewer.targets[hand] = pose
         now = time.monotonic()
         if not result.success and result.pos_error > 0.005 and now - self._ik_warned > 1.0:
             self._ik_warned = now
@@ -478,6 +485,10 @@ class SimBridgeNode(Node):
             if self.snapshots is not None and self.sim_time >= self._next_snapshot:
                 self.snapshots.save()
                 self._next_snapshot = self.sim_time + self.snapshot_period
+            if self.head_camera is not None:
+                self.head_camera.tick(self.sim_time)
+            if self.viewer is not None and not self.viewer.sync():
+                break           # the viewer window was closed
             if self.duration > 0 and self.sim_time >= self.duration:
                 break
             if self._repace:
