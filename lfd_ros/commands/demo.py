@@ -32,9 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='real-time factor of the simulation (1.0)')
     parser.add_argument('--samples', type=Path, default=Path('bags/samples'),
                         help='sample bags whose selection starts the live segmenter')
-    parser.add_argument('--segmentation', choices=('phases', 'bocpd'), default='phases',
-                        help='cut the skills at the ground-truth phases of the demonstrations '
-                        '(default) or at the BOCPD changepoints')
+    parser.add_argument('--segmentation', choices=('bocpd', 'phases'), default='bocpd',
+                        help="where the skills are cut: 'bocpd', the segmenter's changepoints "
+                        "(default, what a person's recording has), or 'phases', the "
+                        'ground-truth phases of the scripted demonstrations (an evaluation '
+                        'option: privileged information, labelled so in the report)')
     parser.add_argument('--fresh', action='store_true',
                         help='delete OUT first (otherwise OUT must not hold a previous run)')
 
@@ -42,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from lfd_ros.io.bags import find_bags
     from lfd_ros.io.demos import load_task
-    from lfd_ros.nodes.main_job import JobConfig, MainJob, Progress
+    from lfd_ros.job.main_job import JobConfig, MainJob, Progress
     from lfd_ros.viz.job_report import build_job_report, times_section
 
     if args.count < 2:

@@ -2,9 +2,12 @@
 
 ``lfd execute TASK --object X Y YAW --goal X Y [YAW]``: when a ``sim_bridge`` runs, the
 simulation is first reset with the stick and the goal at those poses (``--no-reset`` keeps it as
-it is); then the ``/lfd/execute_task`` action is sent, its feedback printed, and, in the
-simulation, the outcome judged by the demonstrator's criterion from the stick pose and gripper
-topics (lifted >= 5 cm, set down within 3 cm of the goal, released).
+it is); then the ``/lfd/execute_task`` action is sent, its feedback printed, then each skill's
+judged end (the skill server's: hand within tolerance of the planned end, gripper as the skill
+says) and, in the simulation, the task's outcome judged by the episode
+(:mod:`lfd_ros.sim.episode`) from the stick pose and gripper topics alone, whatever the skills
+are named (lifted >= 5 cm while held, set down within 3 cm of the goal, released). Exit 1 when
+either judgement fails.
 """
 
 from __future__ import annotations
@@ -44,6 +47,24 @@ def _wait(node: Any, future: Any, timeout: float, what: str) -> Any:
     return future.result()
 
 
+def skill_lines(result: Any) -> list[str]:
+    """One line per judged skill of an ExecuteTask result: its end error against the tolerance
+    and its gripper state against what the skill says."""
+    import math
+    lines = []
+    for i, name in enumerate(result.skill_names):
+        e_p = result.end_position_errors[i]
+        e_r = result.end_orientation_errors[i]
+        ok = result.end_reached[i] and result.gripper_measured[i] == result.gripper_expected[i]
+        lines.append(f'  {"ok  " if ok else "FAIL"} {name}: end {e_p * 1000:.1f} mm / '
+                     f'{math.degrees(e_r):.1f} deg from the plan (tolerance '
+                     f'{result.position_tolerance * 1000:.0f} mm / '
+                     f'{math.degrees(result.orientation_tolerance):.0f} deg), gripper '
+                     f'{result.gripper_measured[i]} (the skill says '
+                     f'{result.gripper_expected[i]})')
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     import rclpy
     from geometry_msgs.msg import PoseStamped
@@ -54,9 +75,14 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.node import Node
 
     from lfd_ros.nodes import conversions as conv
-    from lfd_ros.sim.task import OutcomeMonitor
+    from lfd_ros.sim.episode import Episode, GripperSample, LatestState
+    from lfd_ros.sim.robots import load_robot
+    from lfd_ros.sim.scene import scene_config
+    from lfd_ros.sim.task import TaskConfig
 
     params = table_parameters(args.robot, args.object, args.goal)
+    robot = load_robot(args.robot)
+    hand = robot.grasp_hand
     rclpy.init()
     node = Node('lfd_execute')
     try:
@@ -77,15 +103,18 @@ def run(args: argparse.Namespace) -> int:
             reply = _wait(node, reset.call_async(req), 30.0, 'the simulation reset')
             if not reply.success:
                 raise CommandError(f'simulation reset failed: {reply.message}')
-        state: dict[str, Any] = {'object': None, 'goal': None, 'contact': 0}
-        node.create_subscription(PoseStamped, topics.OBJECT_POSE, lambda m: state.__setitem__(
-            'object', conv.pose_to_array(m.pose)), 10)
-        node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: state.__setitem__(
-            'goal', conv.pose_to_array(m.pose)), 10)
-        node.create_subscription(GripperState, topics.gripper_state('right'),
-                                 lambda m: state.__setitem__('contact', int(m.in_contact)), 10)
+        world = LatestState()
+        goal_pose: dict[str, Any] = {'pose': None}
+        node.create_subscription(PoseStamped, topics.OBJECT_POSE, lambda m: world.set_object(
+            conv.pose_to_array(m.pose)), 10)
+        node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: goal_pose.__setitem__(
+            'pose', conv.pose_to_array(m.pose)), 10)
+        node.create_subscription(GripperState, topics.gripper_state(hand),
+                                 lambda m: world.set_gripper(hand, GripperSample(
+                                     float(m.opening), bool(m.in_contact),
+                                     float(m.grip_force), float(m.command))), 10)
         deadline = time.monotonic() + 3.0
-        while in_sim and state['object'] is None and time.monotonic() < deadline:
+        while in_sim and not world.has_object() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         goal = ExecuteTask.Goal(task=args.task, duration_scale=args.duration_scale)
         if 'object_pose' in params:
@@ -96,41 +125,44 @@ def run(args: argparse.Namespace) -> int:
         if 'goal_pose' in params:
             goal.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
                                                            type(goal.parameters.goal_pose))
-        monitor = None
-        if in_sim and state['object'] is not None:
-            from lfd_ros.sim.robots import load_robot
-            from lfd_ros.sim.scene import scene_config
-            rest_z = scene_config(load_robot(args.robot)).rest_z
-            monitor = OutcomeMonitor(state['object'], params.get('goal_pose', state['goal']),
-                                     rest_z)
-        phase = {'label': ''}
+        episode = None
+        place = params.get('goal_pose', goal_pose['pose'])
+        if in_sim and world.has_object() and place is not None:
+            episode = Episode(hand=hand, rest_z=scene_config(robot).rest_z)
+            episode.initialize(world, TaskConfig('execute', tuple(world.object_pose()),
+                                                 tuple(place), 0))
+        shown = {'skill': ''}
 
         def feedback(msg: Any) -> None:
             fb = msg.feedback
-            label = fb.current_skill.rsplit('/', 1)[-1]
-            label = label.split('_', 1)[1] if '_' in label else label
-            if label != phase['label']:
+            if fb.current_skill != shown['skill']:
                 print(f'  [{fb.skill_index + 1}/{fb.skill_count}] {fb.current_skill}')
-                phase['label'] = label
-            if monitor is not None and state['object'] is not None:
-                monitor.update(label, state['object'], state['contact'])
+                shown['skill'] = fb.current_skill
 
+        # the episode watches the stick at every message, not only at the feedback
+        if episode is not None:
+            node.create_timer(0.02, lambda: episode.observe(world))
         handle = _wait(node, client.send_goal_async(goal, feedback_callback=feedback), 10.0,
                        'the goal to be accepted')
         if not handle.accepted:
             raise CommandError('the skill server rejected the goal')
         result = _wait(node, handle.get_result_async(), args.timeout, 'the execution').result
-        if not result.success:
+        if not result.success and not result.skill_names:
             raise CommandError(f'execution failed: {result.message}')
-        print(f'executed: {result.message}')
-        if monitor is not None:
+        for line in skill_lines(result):
+            print(line)
+        print(f'executed: {result.message}' if result.success else
+              f'execution failed: {result.message}')
+        code = 0 if result.success else 1
+        if episode is not None:
             end = time.monotonic() + 0.5
             while time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.05)
-            out = monitor.result(state['object'], state['contact'])
+            episode.observe(world)
+            out = episode.outcome()
             print(f'outcome: {"success" if out.success else "failure"}: {out.message}')
-            return 0 if out.success else 1
-        return 0
+            code = code or (0 if out.success else 1)
+        return code
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -155,6 +155,7 @@ class SkillServerNode(Node):
                                     execute_callback=self.execute_callback,
                                     goal_callback=self.goal_callback,
                                     cancel_callback=self.cancel_callback, callback_group=group)
+        self._subscribe_execution_state(group)
         problems = self.store.problems()
         for line in problems:
             self.get_logger().warning(f'skill library: {line}')
@@ -421,6 +422,13 @@ class SkillServerNode(Node):
     def cancel_callback(self, goal_handle: Any) -> CancelResponse:
         return CancelResponse.ACCEPT
 
+    def _subscribe_execution_state(self, group: Any) -> None:
+        """The executing hand's GripperState: the execution judges the gripper from it."""
+        from lfd_msgs.msg import GripperState
+        self.create_subscription(GripperState, topics.gripper_state(self.hand),
+                                 lambda data: self._raw.__setitem__('gripper', data), 10,
+                                 callback_group=group, raw=True)
+
     def hold(self) -> None:
         """Stop the arm where it is (a one-point trajectory at the measured position)."""
         q = self.current_q()
@@ -431,96 +439,116 @@ class SkillServerNode(Node):
         self.traj_pub.publish(msg)
 
     def execute_callback(self, goal_handle: Any) -> ExecuteTask.Result:
+        """Thin wrapper of :class:`lfd_ros.core.skills.execution.TaskExecution`: validates and
+        plans the whole task first (refused goals move nothing), runs it on the measured state
+        and reports each skill's judged end."""
+        from lfd_ros.core.skills.execution import ExecutionConfig, TaskExecution, with_tolerances
         req = goal_handle.request
         result = ExecuteTask.Result()
         try:
             task = self.load_task(req.task)
             if not np.isfinite(req.duration_scale) or req.duration_scale < 0:
                 raise RequestError(f'duration_scale must be >= 0, got {req.duration_scale}')
+            for name in ('position_tolerance', 'orientation_tolerance'):
+                v = getattr(req, name)
+                if not np.isfinite(v) or v < 0:
+                    raise RequestError(f'{name} must be >= 0 (0: the default), got {v}')
             params = self.parameters(req.parameters, use_current=req.use_current_object_pose)
             frames = {s.frame for s in task.skills} - {'world'}
             missing = [f'{f}_pose' for f in sorted(frames) if f'{f}_pose' not in params]
             if missing:
                 raise RequestError(f'no {" and ".join(missing)}: give it or publish it on its '
                                    'topic')
-            q = self.current_q()
-            plans = self.planner.plan_task(task, q, parameters=params,
-                                           duration_scale=req.duration_scale)   # validates all
+            config = with_tolerances(
+                ExecutionConfig(switch_goals=bool(req.use_current_object_pose),
+                                switch_threshold=self.switch_threshold,
+                                duration_scale=float(req.duration_scale)),
+                req.position_tolerance, req.orientation_tolerance)
+            run = TaskExecution(self.planner, task, params, _NodeRobot(self), config,
+                                log=self.get_logger().info)
+            run.plan(self.current_q())     # validates all before anything moves
         except (LfdError, ValueError) as err:
             goal_handle.abort()
             result.success = False
             result.message = str(err)
             return result
-        total = sum(float(p.joints.t[-1]) for p in plans)
-        done = 0.0
-        obj0 = np.asarray(params['object_pose']) if 'object_pose' in params else None
-        for i, plan in enumerate(plans):
-            if i > 0:   # re-plan from the measured state (closed loop between skills)
-                try:
-                    plan = self.planner.plan_skill(plan.skill, self.current_q(),
-                                                   parameters=params,
-                                                   duration=plan.duration
-                                                   / plan.joints.retime_factor)
-                except LfdError:
-                    pass
-            q_start = self.current_q()
-            self.traj_pub.publish(self.trajectory_msg(plan))
-            t0 = self.get_clock().now().nanoseconds
-            offset = 0.0      # time of the running plan's start within the skill
-            end = float(plan.joints.t[-1])
-            while rclpy.ok():
-                if self.stopping.is_set():
-                    self.hold()
-                    goal_handle.abort()
-                    result.success = False
-                    result.message = f'the skill server is shutting down (during ' \
-                                     f'{plan.skill.name!r})'
-                    result.skills_executed = i
-                    return result
-                elapsed = (self.get_clock().now().nanoseconds - t0) / 1e9
-                if goal_handle.is_cancel_requested:
-                    self.hold()
-                    goal_handle.canceled()
-                    result.success = False
-                    result.message = f'cancelled during skill {plan.skill.name!r}'
-                    result.skills_executed = i
-                    return result
-                with self._lock:
-                    obj = None if self._object_pose is None else self._object_pose.copy()
-                if (plan.skill.frame == 'object' and obj is not None and obj0 is not None
-                        and req.use_current_object_pose
-                        and np.linalg.norm(obj[:2] - obj0[:2]) > self.switch_threshold
-                        and elapsed - offset < end - 0.05):
-                    params = dict(params, object_pose=obj.tolist())
-                    obj0 = obj
-                    try:
-                        plan = self.planner.switch_goal(plan, q_start, elapsed - offset, params)
-                        self.traj_pub.publish(self.trajectory_msg(plan))
-                        offset = elapsed
-                        end = float(plan.joints.t[-1])
-                        q_start = self.current_q()
-                        self.get_logger().info(f'object moved: goal switched in '
-                                               f'{plan.skill.name}')
-                    except LfdError as err:
-                        self.get_logger().warning(f'goal switch refused: {err}')
-                local = elapsed - offset
-                fb = ExecuteTask.Feedback(current_skill=plan.skill.name, skill_index=i,
-                                          skill_count=len(plans),
-                                          phase=plan.phase(local + offset),
-                                          progress=min(1.0, (done + min(elapsed, end + offset))
-                                                       / max(total, 1e-9)))
-                goal_handle.publish_feedback(fb)
-                if local >= end:
-                    break
-                time.sleep(0.05)
-            done += end
-        goal_handle.succeed()
-        result.success = True
-        result.skills_executed = len(plans)
-        result.message = f'executed {len(plans)} skills of {task.name!r}'
-        result.outcome.success = True
-        result.outcome.message = result.message
+
+        def stop() -> str | None:
+            if self.stopping.is_set() or not rclpy.ok():
+                return 'the skill server is shutting down'
+            return 'cancel' if goal_handle.is_cancel_requested else None
+
+        def feedback(fb: Any) -> None:
+            goal_handle.publish_feedback(ExecuteTask.Feedback(
+                current_skill=fb.skill, skill_index=fb.index, skill_count=fb.count,
+                phase=fb.phase, progress=fb.progress))
+
+        out = run.run(stop=stop, feedback=feedback)
+        if out.status == 'cancelled':
+            goal_handle.canceled()
+        elif out.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        result.success = out.success
+        result.message = out.message
+        result.skills_executed = out.skills_executed
+        result.outcome.success = out.success
+        result.outcome.message = out.message
+        result.skill_names = [o.name for o in out.skills]
+        result.end_position_errors = [float(o.position_error) for o in out.skills]
+        result.end_orientation_errors = [float(o.orientation_error) for o in out.skills]
+        result.end_reached = [bool(o.reached) for o in out.skills]
+        result.gripper_expected = [o.gripper_expected for o in out.skills]
+        result.gripper_measured = [o.gripper_measured for o in out.skills]
+        result.position_tolerance = config.position_tolerance
+        result.orientation_tolerance = config.orientation_tolerance
+        if not out.success:
+            self.get_logger().info(f'execution of {task.name!r}: {out.message}')
         return result
+
+
+class _NodeRobot:
+    """The skill server's robot for :class:`TaskExecution`: the measured state from the
+    subscriptions, trajectories on ``trajectory_topic``, the node's clock (sim time when
+    ``use_sim_time``)."""
+
+    def __init__(self, node: SkillServerNode) -> None:
+        self.node = node
+
+    def now(self) -> float:
+        return self.node.get_clock().now().nanoseconds / 1e9
+
+    def joint_positions(self) -> np.ndarray | None:
+        q = self.node.current_q()
+        with self.node._lock:
+            measured = bool(self.node._joints)
+        return q if measured else None
+
+    def object_pose(self) -> np.ndarray | None:
+        with self.node._lock:
+            pose = self.node._object_pose
+        return None if pose is None else pose.copy()
+
+    def gripper(self) -> Any:
+        from lfd_msgs.msg import GripperState
+
+        from lfd_ros.core.skills.execution import GripperMeasurement
+        with self.node._lock:
+            msg = self.node._latest('gripper', GripperState)
+        if msg is None:
+            return None
+        return GripperMeasurement(float(msg.opening), bool(msg.in_contact),
+                                  float(msg.grip_force))
+
+    def send(self, plan: SkillPlan) -> None:
+        self.node.traj_pub.publish(self.node.trajectory_msg(plan))
+
+    def hold(self) -> None:
+        self.node.hold()
+
+    def wait(self, seconds: float) -> None:
+        time.sleep(seconds)
 
 
 def main(args: list[str] | None = None) -> None:

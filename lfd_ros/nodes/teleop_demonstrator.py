@@ -1,12 +1,15 @@
 """``teleop_demonstrator``: the scripted teleoperator, performing the stick-grasp task over DDS.
 
-Thin: the FSM is :class:`lfd_ros.sim.demonstrator.StickGraspDemonstrator` and the judgement
-:class:`lfd_ros.sim.task.OutcomeMonitor`. For each configuration (the 3 x 3 grid, or seeded random
+Thin: the FSM is :class:`lfd_ros.sim.demonstrator.StickGraspDemonstrator` and the episode (what
+the teleoperator sees, and the judgement) :class:`lfd_ros.sim.episode.Episode`, fed from the
+stick pose and GripperState topics. For each configuration (the 3 x 3 grid, or seeded random
 ones) the node resets the simulation (``/lfd/sim/reset``), starts the recorder when one serves
 ``/lfd/recorder/start``, drives the hand through the Cartesian teleoperation topics only, publishes
 the ground-truth phase on ``/lfd/demo_phase`` at each change and the outcome on
-``/lfd/demo_outcome``, then stops the recorder with the outcome. It runs on simulation time.
-Each outcome is also printed on stdout as one ``lfd-outcome: {json}`` line.
+``/lfd/demo_outcome`` (transient local, so that a late subscriber still gets every outcome;
+``bag_path`` is not a field of DemoOutcome: the recorder's status names the bag), then stops the
+recorder with the outcome. It runs on simulation time. Each outcome is also printed on stdout as
+one ``lfd-outcome: {json}`` line (for people reading the log; programs read the topic).
 """
 
 from __future__ import annotations
@@ -25,15 +28,17 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
 from std_msgs.msg import Float64
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.sim.demonstrator import Command, Observation, StickGraspDemonstrator, Variation
+from lfd_ros.sim.demonstrator import Command, StickGraspDemonstrator, Variation
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
-from lfd_ros.sim.task import TASK, OutcomeMonitor, TaskConfig, default_configs, random_configs
+from lfd_ros.sim.episode import Episode, GripperSample, LatestState
+from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
 
 
 def _params_msg(config: TaskConfig) -> TaskParameters:
@@ -92,7 +97,8 @@ class TeleopDemonstratorNode(Node):
         self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
         self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)
         self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
-        self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, 10)
+        self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
+            depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
         self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback, 10)
         self.create_subscription(GripperState, topics.gripper_state(self.hand),
@@ -102,10 +108,9 @@ class TeleopDemonstratorNode(Node):
         self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
         self.create_timer(1.0 / rate, self.timer_callback)
 
-        self._object: np.ndarray | None = None
+        self.world = LatestState()
         self._object_t = -1.0
         self._hand: np.ndarray | None = None
-        self._grip: GripperState | None = None
         self.state = 'wait'
         self.index = 0
         self._future: Future | None = None
@@ -114,7 +119,8 @@ class TeleopDemonstratorNode(Node):
         self._wall0 = time.monotonic()
         self._use_recorder = False
         self.demo: StickGraspDemonstrator | None = None
-        self.monitor: OutcomeMonitor | None = None
+        self.episode = Episode(hand=self.hand, rest_z=self.scene.rest_z)
+        self._episode_started = False
         self.outcomes: list[dict[str, Any]] = []
         self.finished = False
         self.get_logger().info(f'{len(self.configs)} demonstrations of {self.task!r} on '
@@ -122,20 +128,16 @@ class TeleopDemonstratorNode(Node):
 
     # ------------------------------------------------------------ observations
     def object_callback(self, msg: PoseStamped) -> None:
-        self._object = conv.pose_to_array(msg.pose)
+        self.world.set_object(conv.pose_to_array(msg.pose))
         self._object_t = conv.stamp_to_sec(msg.header.stamp)
 
     def hand_callback(self, msg: PoseStamped) -> None:
         self._hand = conv.pose_to_array(msg.pose)
 
     def gripper_callback(self, msg: GripperState) -> None:
-        self._grip = msg
-
-    def _observation(self) -> Observation:
-        assert self._object is not None
-        g = self._grip
-        fingers = 0 if g is None or not g.in_contact else (2 if g.grip_force > 0.5 else 1)
-        return Observation(tuple(self._object), fingers, 0.0 if g is None else g.opening)
+        self.world.set_gripper(self.hand, GripperSample(float(msg.opening), bool(msg.in_contact),
+                                                        float(msg.grip_force),
+                                                        float(msg.command)))
 
     # ---------------------------------------------------------------- helpers
     def _now(self) -> float:
@@ -225,18 +227,15 @@ class TeleopDemonstratorNode(Node):
             self.demo = StickGraspDemonstrator(config, rest_z=self.scene.rest_z, hand=self.hand,
                                                variation=self.variation,
                                                rng=np.random.default_rng(config.seed))
-            self.monitor = OutcomeMonitor(config.object_pose, config.goal_pose,
-                                          self.scene.rest_z)
-            cmd = self.demo.start(now, self._hand[:3], self._hand[3:], self._observation())
+            obs = self.episode.initialize(self.world, config)
+            self._episode_started = True
+            cmd = self.demo.start(now, self._hand[:3], self._hand[3:], obs)
             self._send(cmd, now)
-            self._phase = cmd.phase
             self.state = 'running'
         elif self.state == 'running':
-            assert self.demo is not None and self.monitor is not None
-            obs = self._observation()
-            self.monitor.update(self._phase, obs.object_pose, obs.fingers_touching)
+            assert self.demo is not None
+            obs = self.episode.observe(self.world)
             cmd = self.demo.update(now, obs)
-            self._phase = cmd.phase
             self._send(cmd, now)
             if cmd.done:
                 self._deadline = now + self.after
@@ -244,10 +243,8 @@ class TeleopDemonstratorNode(Node):
         elif self.state == 'after':
             if now < self._deadline:
                 return
-            assert self.monitor is not None
-            obs = self._observation()
-            outcome = self.monitor.result(obs.object_pose, obs.fingers_touching)
-            self._finish_demo(outcome.as_dict())
+            self.episode.observe(self.world)
+            self._finish_demo(self.episode.outcome().as_dict())
         elif self.state == 'stopping':
             if not self._future or not self._future.done():
                 return

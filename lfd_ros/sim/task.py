@@ -1,10 +1,13 @@
 """The stick-grasp task: its phases, its configurations (3 x 3 grid or seeded random) and its
 success criterion.
 
-Success (issue 3): the stick was lifted at least 5 cm during transport, then set down within 3 cm
-of the goal and released there, not dropped on the way. "Set down" means standing on the table
-again (its centre within 2 cm of the resting height); "released" means no finger touches it at the
-end; "dropped" means the fingers lost it, or it fell back near the table, between lift and place.
+Success (issues 3 and 11), judged from the stick's own state and the fingers' contact only (never
+from the names of the skills or phases being executed): the stick was lifted at least 5 cm above
+its starting height while held, then set down within 3 cm of the goal and released there, not
+dropped on the way. "Held" means a finger touches it; "set down" means standing on the table
+again (its centre within 2 cm of the resting height); "released" means no finger touches it at
+the end; "dropped" means the fingers lost it while it was above the table (more than
+``drop_height`` above its start), after it had been lifted.
 """
 
 from __future__ import annotations
@@ -147,12 +150,12 @@ class Outcome:
 
 def observed_phase(label: str, *, gripper_closed: bool, lift: float,
                    lift_threshold: float = 0.05) -> str:
-    """The phase an :class:`OutcomeMonitor` needs, during an execution of learned skills.
+    """A phase name for a skill label (kept for old callers; the outcome does not use it).
 
-    A skill named for a phase of the task (ground-truth segmentation) gives it directly; an
-    unlabeled segment (BOCPD: ``segment_3``) gets it from the gripper and the stick: closed and
-    lifted above ``lift_threshold`` is ``transport``, closed below it is ``lift``, else
-    ``approach``.
+    A skill named for a phase of the task gives it directly; an unlabeled segment
+    (``segment_3``) gets it from the gripper and the stick: closed and lifted above
+    ``lift_threshold`` is ``transport``, closed below it is ``lift``, else ``approach``.
+    :class:`OutcomeMonitor` judges from the stick's state alone.
     """
     phase = label.split('_', 1)[1] if '_' in label else label
     if phase in PHASES:
@@ -164,47 +167,51 @@ def observed_phase(label: str, *, gripper_closed: bool, lift: float,
 
 @dataclass
 class OutcomeMonitor:
-    """Watches a demonstration and judges it (module docstring for the criterion)."""
+    """Watches a demonstration or an execution and judges it from the stick's own state
+    (module docstring for the criterion)."""
 
     object_start: Sequence[float]
     goal: Sequence[float]
     rest_z: float
     lift_threshold: float = 0.05
     place_tolerance: float = 0.03
+    drop_height: float = 0.025
     max_lift_: float = 0.0
     lifted_: bool = False
     dropped_: bool = False
     drop_reason_: str = ''
-    _phase_seen: set[str] = field(default_factory=set)
+    _held_before: bool = field(default=False, repr=False)
 
-    def update(self, phase: str, object_pose: Sequence[float], fingers_touching: int) -> None:
-        """Feed one observation: the current phase, the stick pose and how many fingers touch."""
-        self._phase_seen.add(phase)
+    def observe(self, object_pose: Sequence[float], fingers_touching: int) -> None:
+        """Feed one observation: the stick pose and how many fingers touch it."""
         lift = float(object_pose[2]) - float(self.object_start[2])
-        if phase in ('lift', 'transport'):
+        held = fingers_touching > 0
+        if held:
             self.max_lift_ = max(self.max_lift_, lift)
-        if phase == 'transport':
             if lift >= self.lift_threshold:
                 self.lifted_ = True
-            if not self.dropped_ and (fingers_touching == 0 or
-                                      (self.max_lift_ > 0.02 and lift < 0.01)):
-                self.dropped_ = True
-                self.drop_reason_ = ('the fingers lost the stick during transport'
-                                     if fingers_touching == 0 else
-                                     'the stick fell back during transport')
+        elif (self._held_before and self.lifted_ and not self.dropped_
+              and lift > self.drop_height):
+            self.dropped_ = True
+            self.drop_reason_ = (f'the fingers lost the stick {lift * 100:.1f} cm above the '
+                                 'table, before it was set down')
+        self._held_before = held
+
+    def update(self, phase: str, object_pose: Sequence[float], fingers_touching: int) -> None:
+        """:meth:`observe` with the old signature: ``phase`` is ignored."""
+        del phase
+        self.observe(object_pose, fingers_touching)
 
     def result(self, object_pose: Sequence[float], fingers_touching: int) -> Outcome:
         """Judge the demonstration (or execution) from the final stick pose and finger contacts."""
         pose = tuple(float(v) for v in object_pose)
         err = math.dist(pose[:2], tuple(self.goal[:2]))
         standing = abs(pose[2] - self.rest_z) < 0.02
-        if 'transport' not in self._phase_seen:
-            ok, msg = False, 'the transport phase was never reached'
-        elif self.dropped_:
+        if self.dropped_:
             ok, msg = False, self.drop_reason_
         elif not self.lifted_:
-            ok, msg = False, (f'the stick was lifted only {self.max_lift_ * 100:.1f} cm during '
-                              f'transport (needs {self.lift_threshold * 100:.0f} cm)')
+            ok, msg = False, (f'the stick was lifted only {self.max_lift_ * 100:.1f} cm while '
+                              f'held (needs {self.lift_threshold * 100:.0f} cm)')
         elif not standing:
             ok, msg = False, (f'the stick is not standing on the table at the end (centre at '
                               f'{pose[2]:.3f} m, resting height {self.rest_z:.3f} m)')

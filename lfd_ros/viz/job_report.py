@@ -145,11 +145,14 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
                    reproductions: dict[str, np.ndarray], hand: str) -> None:
     learning = results.get('learning', {})
     sec = report.section('Learned skills')
-    seg = results.get('config', {}).get('segmentation', 'phases')
+    seg = results.get('config', {}).get('segmentation', 'bocpd')
     sec.paragraphs.append(
-        'Skills cut at the ' + ('ground-truth phases of the demonstrations (the BOCPD '
-                                'segmentation above is scored, not used for learning)'
-                                if seg == 'phases' else 'BOCPD changepoints (the segmenter)')
+        'Skills cut at the ' + ('ground-truth phases of the demonstrations -- EVALUATION '
+                                'OPTION (--segmentation phases): privileged information that '
+                                "a person's recording does not have; the BOCPD segmentation "
+                                'above is scored, not used for learning'
+                                if seg == 'phases' else 'BOCPD changepoints (the segmenter; '
+                                'the ground-truth phases are read only to score it)')
         + '; one Cartesian DMP per skill, learned from every successful demonstration.')
     sec.tables.append((['skill', 'space', 'task frame', 'duration (s)', 'gripper start',
                         'gripper end', 'demonstrations'],

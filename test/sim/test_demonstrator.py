@@ -65,19 +65,22 @@ def test_min_jerk_profile() -> None:
 def test_monitor_detects_a_drop_and_a_miss() -> None:
     start, goal = (0.3, -0.2, 1.1, 1, 0, 0, 0), (0.3, -0.05, 1.1, 1, 0, 0, 0)
     m = OutcomeMonitor(start, goal, 1.1)
-    m.update('lift', (0.3, -0.2, 1.2, 1, 0, 0, 0), 2)
-    m.update('transport', (0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
-    m.update('transport', (0.3, -0.12, 1.1, 1, 0, 0, 0), 0)       # lost
+    m.observe((0.3, -0.2, 1.2, 1, 0, 0, 0), 2)
+    m.observe((0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
+    m.observe((0.3, -0.12, 1.19, 1, 0, 0, 0), 0)       # lost above the table
     out = m.result((0.3, -0.12, 1.1, 1, 0, 0, 0), 0)
     assert not out.success and out.dropped
     m = OutcomeMonitor(start, goal, 1.1)
-    m.update('transport', (0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
+    m.observe((0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
     out = m.result((0.3, -0.01, 1.1, 1, 0, 0, 0), 0)                # 4 cm off
     assert not out.success and '4.0 cm' in out.message
     m = OutcomeMonitor(start, goal, 1.1)
-    m.update('transport', (0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
+    m.observe((0.3, -0.15, 1.2, 1, 0, 0, 0), 2)
     assert m.result((0.3, -0.06, 1.1, 1, 0, 0, 0), 0).success
     assert not m.result((0.3, -0.06, 1.1, 1, 0, 0, 0), 2).success  # not released
+    m = OutcomeMonitor(start, goal, 1.1)
+    m.observe((0.3, -0.15, 1.2, 1, 0, 0, 0), 0)                    # lifted, but not held
+    assert 'lifted only 0.0 cm' in m.result((0.3, -0.06, 1.1, 1, 0, 0, 0), 0).message
 
 
 def test_outside_configs_lie_beyond_the_ranges() -> None:

@@ -7,22 +7,29 @@ Stages (each timed; progress on the terminal):
    shipped sample demonstrations so the live segmenter has a feature selection to start with.
 2. **demonstrations** — the scripted teleoperator (``teleop_demonstrator``) performs the task in
    its configurations, the recorder writes one bag each, and the segmenter runs live on the
-   sensor topics (reset at each new demonstration); its changepoints are collected here.
+   sensor topics; a demonstration's boundaries come from the recorder (``/lfd/recorder/status``
+   start and stop: the segmenter is reset there), never from the ground-truth phases. The
+   outcomes come from ``/lfd/demo_outcome`` (lfd_msgs/DemoOutcome), each bag's path from the
+   recorder's status; the live changepoints are collected here.
 3. **features** — ``/lfd/score_features`` on the new bags (the selection is published to the
    segmenter and the skill server).
 4. **segmentation** — ``/lfd/segment_bag`` on every bag (offline MAP segmentation, F1 and covering
-   against the ground-truth phases), and the live detections scored the same way;
-   **learning** — ``/lfd/learn_task`` on the folder.
+   against the ground-truth phases, which are read for this scoring only), and the live
+   detections scored the same way;
+   **learning** — ``/lfd/learn_task`` on the successful bags, the skills cut by the segmentation
+   (``segmentation='bocpd'``, the default); ``'phases'`` cuts them at the ground-truth phases, an
+   evaluation option that the report labels as such.
 5. **execution** — for new seeded stick and goal poses (inside the demonstrated range, and
-   outside by up to 10 cm), reset the simulation, send ``/lfd/execute_task`` and judge the outcome
-   by the demonstrator's criterion from the stick pose and gripper topics.
+   outside by up to 10 cm: the evaluator's poses, :mod:`lfd_ros.sim.task`), reset the simulation,
+   send ``/lfd/execute_task`` (the skill server judges each skill's end) and judge the task's
+   outcome by the episode (:mod:`lfd_ros.sim.episode`) from the stick pose and gripper topics,
+   whatever the skills are named.
 6. **report** — ``out/report/index.html`` and ``out/report/metrics.json``
-   (:mod:`lfd_ros.nodes.main_job_report`).
+   (:mod:`lfd_ros.viz.job_report`).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import subprocess
@@ -38,7 +45,8 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from lfd_msgs.action import ExecuteTask
-from lfd_msgs.msg import ChangepointEvent, DemoPhase, FeatureSelection, GripperState
+from lfd_msgs.msg import (ChangepointEvent, DemoOutcome, DemoPhase, FeatureSelection,
+                          GripperState, RecorderStatus)
 from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
 from rclpy.action import ActionClient
 from rclpy.node import Node
@@ -50,6 +58,7 @@ from lfd_ros.errors import LfdError
 from lfd_ros.launcher import (Graph, LaunchDescription, NodeSpec, find_description,
                               load_description)
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 
 TASK = 'stick_grasp'
 
@@ -72,10 +81,14 @@ class JobConfig:
     rtf: float = 1.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
-    # where skills are cut: 'phases' (the demonstrations' ground-truth phases: the skills carry
-    # the phase names); 'bocpd' for the segmenter's changepoints (the offline segmentation is
-    # scored in the report either way)
-    segmentation: str = 'phases'
+    # where skills are cut: 'bocpd' (the segmenter's changepoints, what a person's recording
+    # has); 'phases' cuts them at the demonstrations' ground-truth phases -- an evaluation
+    # option (privileged information), labelled as such in the report. The segmentation is
+    # scored against the ground truth in the report either way.
+    segmentation: str = 'bocpd'
+    # reset the live segmenter at the recorder's start and stop (a segmenter that resets
+    # itself on /lfd/recorder/status makes this redundant, and harmless)
+    reset_segmenter: bool = True
 
 
 @dataclass
@@ -137,14 +150,18 @@ class MainJob:
             'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf,
             'segmentation': config.segmentation}}
         self.node: Node | None = None
+        self.episode: Episode | None = None
         self.graph: Graph | None = None
         self.live_events: list[dict[str, Any]] = []
         self.truth_live: dict[str, list[tuple[float, int, str]]] = {}
         self._current_demo = ''
+        self._recording = False
+        self.demo_outcomes: dict[str, dict[str, Any]] = {}
+        self.bag_paths: dict[str, str] = {}
+        self.world = LatestState()
+        self.object_path: list[np.ndarray] = []
         self.reproductions: dict[str, np.ndarray] = {}
         self.good_bags: list[str] = []
-        self._state: dict[str, Any] = {'object': None, 'goal': None, 'contact': 0,
-                                       'object_path': []}
 
     # -- plumbing ------------------------------------------------------------------------------
     def _spin_until(self, predicate: Callable[[], Any], timeout: float, what: str) -> Any:
@@ -231,7 +248,13 @@ class MainJob:
         node = self.node
         node.create_subscription(ChangepointEvent, topics.CHANGEPOINTS, self.changepoint_callback,
                                  100)
+        # the ground-truth phases: read to score the live segmentation, nothing else
         node.create_subscription(DemoPhase, topics.DEMO_PHASE, self.phase_callback, 100)
+        node.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
+                                 self.recorder_callback, 100)
+        node.create_subscription(DemoOutcome, topics.DEMO_OUTCOME, self.outcome_callback,
+                                 QoSProfile(depth=100,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
 
     def _subscribe_state(self) -> None:
@@ -241,19 +264,41 @@ class MainJob:
         recorder (a starved teleoperator makes the hand stutter)."""
         node = self.node
         node.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
-        node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: self._state.__setitem__(
-            'goal', conv.pose_to_array(m.pose)), 10)
         node.create_subscription(GripperState, topics.gripper_state(self.cfg.hand),
                                  self.gripper_callback, 10)
 
     def gripper_callback(self, msg: GripperState) -> None:
-        self._state['contact'] = int(msg.in_contact)
-        self._state['closed'] = bool(msg.in_contact) or msg.command >= 0.5
+        self.world.set_gripper(self.cfg.hand, GripperSample(
+            float(msg.opening), bool(msg.in_contact), float(msg.grip_force), float(msg.command)))
+        if self.episode is not None and self.world.has_object():
+            self.episode.observe(self.world)
 
     def object_callback(self, msg: PoseStamped) -> None:
         pose = conv.pose_to_array(msg.pose)
-        self._state['object'] = pose
-        self._state['object_path'].append(pose[:3])
+        self.world.set_object(pose)
+        self.object_path.append(pose[:3])
+        if self.episode is not None:
+            self.episode.observe(self.world)
+
+    def recorder_callback(self, msg: RecorderStatus) -> None:
+        """A demonstration's boundaries: the recorder starting and stopping. The live segmenter
+        is reset at both (what is pending becomes final at the stop; what streamed between two
+        demonstrations is dropped at the start)."""
+        if msg.recording and msg.demo_id and msg.bag_path:
+            self.bag_paths[msg.demo_id] = msg.bag_path
+        if bool(msg.recording) != self._recording:
+            self._recording = bool(msg.recording)
+            if msg.recording:
+                self._current_demo = msg.demo_id
+            if self.cfg.reset_segmenter and self._reset_segmenter.service_is_ready():
+                self._reset_segmenter.call_async(Trigger.Request())
+
+    def outcome_callback(self, msg: DemoOutcome) -> None:
+        self.demo_outcomes[msg.demo_id] = {
+            'demo_id': msg.demo_id, 'success': bool(msg.success), 'message': msg.message,
+            'max_lift': float(msg.max_lift), 'place_error': float(msg.place_error),
+            'object_pose': conv.pose_to_array(msg.parameters.object_pose).tolist(),
+            'goal_pose': conv.pose_to_array(msg.parameters.goal_pose).tolist()}
 
     def changepoint_callback(self, msg: ChangepointEvent) -> None:
         # kept by time: the filter's last changepoints of a demonstration come at the reset,
@@ -264,10 +309,7 @@ class MainJob:
             'latency': conv.stamp_to_sec(msg.detection_latency), 'model': msg.model})
 
     def phase_callback(self, msg: DemoPhase) -> None:
-        if msg.demo_id != self._current_demo:
-            self._current_demo = msg.demo_id
-            if self._reset_segmenter.service_is_ready():
-                self._reset_segmenter.call_async(Trigger.Request())
+        """Ground truth, for scoring the live segmentation only."""
         self.truth_live.setdefault(msg.demo_id, []).append(
             (conv.stamp_to_sec(msg.header.stamp), int(msg.index), msg.phase))
 
@@ -302,7 +344,7 @@ class MainJob:
         with log.open('wb') as fh:
             proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
                                     env=dict(os.environ, PYTHONUNBUFFERED='1'))
-        outcomes: list[dict[str, Any]] = []
+        shown = 0
         timeout = 120.0 * self.cfg.count / max(self.cfg.rtf, 0.25) + 60
         deadline = time.monotonic() + timeout
         try:
@@ -311,39 +353,45 @@ class MainJob:
                     msg = f'the demonstrations took over {timeout:.0f} s; log: {log}'
                     raise JobError(msg)
                 self._spin_for(0.2)
-                new = read_outcomes(log)
-                for rec in new[len(outcomes):]:
-                    mark = 'ok  ' if rec.get('success') else 'FAIL'
-                    self.progress.line(f'   {mark} demonstration {rec["demo_id"]}: '
-                                       f'{rec["message"]}')
-                outcomes = new
+                shown = self._show_outcomes(shown)
                 self.progress.status(f'demonstration {self._current_demo or "-"}: '
-                                     f'{len(outcomes)}/{self.cfg.count} done, '
+                                     f'{len(self.demo_outcomes)}/{self.cfg.count} done, '
                                      f'{len(self.live_events)} live changepoints')
         finally:
             if proc.poll() is None:
                 proc.terminate()
                 proc.wait(10)
-        outcomes = read_outcomes(log)
+        # the outcomes (transient local) and the bags' paths may still be on their way
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and not (
+                len(self.demo_outcomes) >= self.cfg.count
+                and all(d in self.bag_paths for d in self.demo_outcomes)):
+            self._spin_for(0.1)
+        self._show_outcomes(shown)
+        outcomes = [{**o, 'bag_path': self.bag_paths.get(d, '')}
+                    for d, o in self.demo_outcomes.items()]
         if len(outcomes) < self.cfg.count:
             msg = (f'teleop_demonstrator exited (code {proc.returncode}) after {len(outcomes)} '
-                   f'of {self.cfg.count} demonstrations; log: {log}')
+                   f'of {self.cfg.count} demonstration outcomes on {topics.DEMO_OUTCOME}; '
+                   f'log: {log}')
             raise JobError(msg)
-        # the last demonstration is over: its pending changepoints become final at the reset
-        if self._reset_segmenter.service_is_ready():
-            done = self._reset_segmenter.call_async(Trigger.Request())
-            deadline = time.monotonic() + 10.0
-            while not done.done() and time.monotonic() < deadline:
-                self._spin_for(0.1)
-        self._spin_for(1.0)  # the last live changepoints of the segmenter
+        self._spin_for(1.0)  # the last live changepoints of the segmenter (reset at the stop)
         self.results['demonstrations'] = outcomes
         # skills are learned from the demonstrations that achieved the task
         self.good_bags = [str(o['bag_path']) for o in outcomes
                           if o.get('success') and o.get('bag_path')]
         if len(self.good_bags) < 2:
-            msg = (f'only {len(self.good_bags)} of {len(outcomes)} demonstrations succeeded; '
-                   'scoring and learning need at least 2')
+            msg = (f'only {len(self.good_bags)} of {len(outcomes)} demonstrations succeeded '
+                   'with a recorded bag; scoring and learning need at least 2')
             raise JobError(msg)
+
+    def _show_outcomes(self, shown: int) -> int:
+        """Print the demonstration outcomes received since the first ``shown``."""
+        records = list(self.demo_outcomes.values())
+        for rec in records[shown:]:
+            mark = 'ok  ' if rec['success'] else 'FAIL'
+            self.progress.line(f'   {mark} demonstration {rec["demo_id"]}: {rec["message"]}')
+        return len(records)
 
     def score(self) -> None:
         reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
@@ -510,7 +558,7 @@ class MainJob:
     def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
         from lfd_ros.sim.robots import load_robot
         from lfd_ros.sim.scene import scene_config
-        from lfd_ros.sim.task import OutcomeMonitor, observed_phase
+        from lfd_ros.sim.task import TaskConfig
 
         req = ResetSim.Request(ready=True)
         req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
@@ -520,31 +568,22 @@ class MainJob:
         reply = self._call(ResetSim, topics.SIM_RESET, req, 60.0)
         if not reply.success:
             return {'success': False, 'message': f'reset failed: {reply.message}'}
-        self._state['object'] = None
-        self._spin_until(lambda: self._state['object'] is not None, 10, 'the stick pose')
-        self._state['object_path'] = []
+        self.episode = None
+        self.world.clear_object()
+        self._spin_until(self.world.has_object, 10, 'the stick pose')
+        self.object_path = []
         rest_z = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
                                          or None)).rest_z
-        monitor = OutcomeMonitor(self._state['object'], params['goal_pose'], rest_z)
+        episode = Episode(hand=self.cfg.hand, rest_z=rest_z)
+        episode.initialize(self.world, TaskConfig('execution', tuple(params['object_pose']),
+                                                  tuple(params['goal_pose']), 0))
+        self.episode = episode          # the stick and gripper callbacks feed it from here
         goal = ExecuteTask.Goal(task=TASK, duration_scale=1.0)
         goal.parameters = req.parameters
         client = ActionClient(self.node, ExecuteTask, topics.EXECUTE_TASK)
         try:
             self._spin_until(client.server_is_ready, 30, 'the execute action')
-
-            start_z = float(self._state['object'][2])
-
-            def feedback(msg: Any) -> None:
-                obj = self._state['object']
-                if obj is None:
-                    return
-                phase = observed_phase(msg.feedback.current_skill.rsplit('/', 1)[-1],
-                                       gripper_closed=bool(self._state.get('closed')),
-                                       lift=float(obj[2]) - start_z,
-                                       lift_threshold=monitor.lift_threshold)
-                monitor.update(phase, obj, self._state['contact'])
-
-            handle_future = client.send_goal_async(goal, feedback_callback=feedback)
+            handle_future = client.send_goal_async(goal)
             self._spin_until(handle_future.done, 30, 'the goal to be accepted')
             handle = handle_future.result()
             if not handle.accepted:
@@ -554,13 +593,27 @@ class MainJob:
             result = result_future.result().result
         finally:
             client.destroy()
-        if not result.success:
-            return {'success': False, 'message': f'execution failed: {result.message}',
-                    'object_path': np.array(self._state['object_path']).tolist()}
         self._spin_for(0.5)
-        out = monitor.result(self._state['object'], self._state['contact'])
-        return {**out.as_dict(), 'object_path': np.array(self._state['object_path'])[::10]
-                .tolist()}
+        self.episode = None
+        out = episode.outcome()
+        skills = [{'name': n, 'end_error_m': float(result.end_position_errors[k]),
+                   'end_error_rad': float(result.end_orientation_errors[k]),
+                   'reached': bool(result.end_reached[k]),
+                   'gripper_expected': result.gripper_expected[k],
+                   'gripper_measured': result.gripper_measured[k]}
+                  for k, n in enumerate(result.skill_names)]
+        execution = {'success': bool(result.success), 'message': result.message,
+                     'skills_executed': int(result.skills_executed), 'skills': skills,
+                     'position_tolerance_m': float(result.position_tolerance),
+                     'orientation_tolerance_rad': float(result.orientation_tolerance)}
+        record = {**out.as_dict(), 'execution': execution,
+                  'object_path': np.array(self.object_path)[::10].tolist()}
+        if not result.success:
+            # the skill server's judgement: a skill missed its planned end or its gripper
+            # state (or nothing moved: refused); the task's outcome is reported beside it
+            record['success'] = False
+            record['message'] = f'execution failed: {result.message}; the stick: {out.message}'
+        return record
 
 
 def path_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -572,12 +625,3 @@ def path_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 def rate(values: list[bool]) -> float:
     return float(np.mean(values)) if values else float('nan')
-
-
-def read_outcomes(log: Path) -> list[dict[str, Any]]:
-    """The outcome records the teleop_demonstrator prints (``lfd-outcome: {json}`` lines)."""
-    if not log.exists():
-        return []
-    prefix = 'lfd-outcome: '
-    return [json.loads(line[len(prefix):]) for line in log.read_text(errors='replace')
-            .splitlines() if line.startswith(prefix)]
