@@ -226,14 +226,21 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     goal.parameters.goal_pose = planar_pose(p[0] + 0.13, p[1] + 0.17)
     feedback: list = []
     out = run(goal, feedback)
-    assert out.result.success, out.result.message
-    assert out.result.skills_executed == 4
-    wait_for(lambda: len(received) >= 4, 10, step=spin, what='4 trajectories')
-    assert [f.skill_index for f in feedback] == sorted(f.skill_index for f in feedback)
-    assert {f.current_skill for f in feedback} == {s.name for s in task.skills}
-    assert feedback[-1].progress > 0.9 and all(0 < f.phase <= 1 for f in feedback)
-    gripper = [tr.points[-1].positions[-1] for tr in received[:4]]
-    assert received[0].joint_names[-1] == 'R_GRIPPER' and gripper[1] > gripper[0]
+    # no robot here (no joint states, no gripper state): the first skill's end cannot be
+    # measured, so the execution is judged failed there -- running out of time is not success
+    # (test_skill_server_sim executes with the simulation and succeeds)
+    assert not out.result.success, out.result.message
+    assert 'not measured' in out.result.message, out.result.message
+    assert out.result.skills_executed == 1
+    assert list(out.result.skill_names) == [task.skills[0].name]
+    assert list(out.result.end_reached) == [False]
+    assert list(out.result.gripper_measured) == ['unmeasured']
+    assert out.result.position_tolerance > 0 and out.result.orientation_tolerance > 0
+    wait_for(lambda: len(received) >= 2, 10, step=spin, what='the trajectory and the hold')
+    assert {f.current_skill for f in feedback} == {task.skills[0].name}
+    assert feedback[-1].progress > 0.1 and all(0 < f.phase <= 1 for f in feedback)
+    assert received[0].joint_names[-1] == 'R_GRIPPER' and len(received[0].points) > 10
+    assert len(received[-1].points) == 1                 # the arm told to hold
 
     # goal switching: the object pose topic moves during the first (object-frame) skill
     from geometry_msgs.msg import PoseStamped
@@ -257,9 +264,9 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
         spin()
     res = future.result().get_result_async()
     wait_for(res.done, 90, step=spin, what='the result')
-    assert res.result().result.success, res.result().result.message
+    assert not res.result().result.success                # judged: nothing measured
     assert 'goal switched in stick_grasp/00_approach' in proc.output()
-    assert len(received) >= 5                            # the re-planned rest was sent
+    assert len(received) >= 2                            # the re-planned rest was sent
 
     received.clear()
     feedback = []

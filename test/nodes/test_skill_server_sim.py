@@ -1,10 +1,12 @@
 """Execution over DDS in the simulation: skill_server drives the real sim_bridge (MuJoCo).
 
-Three scripted demonstrations are recorded in-process (the demonstrator FSM of lfd_ros.sim),
-learned into a library file, and the skill_server (its own process, on sim time) executes the
-task for a stick pose between them through the ExecuteTask action; the sim_bridge (its own
-process) runs the trajectories. Success is checked on the stick pose topic: set down near the
-goal, standing.
+Five scripted demonstrations are recorded in-process (the demonstrator FSM of lfd_ros.sim),
+learned into a library file with the skills cut by the segmentation (no ground-truth phases:
+the skills are named ``segment_N``), and the skill_server (its own process, on sim time) executes
+the task for a stick pose between them through the ExecuteTask action; the sim_bridge (its own
+process) runs the trajectories. The server's judgement (each skill at its planned end, the
+gripper as it says) is checked, and the task's success on the stick pose topic: lifted, set down
+near the goal, standing.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ def test_execute_task_in_simulation_over_dds(start_node: Callable[..., Any], ros
     world = SimWorld('default')
     configs = default_configs(world.scene, 9, seed=0)
     demos = [record_demo(world, configs[i])[0] for i in (0, 4, 8, 2, 6)]
-    task = learn_task(demos, n_basis=25)
+    task = learn_task(demos, n_basis=25, segmentation='bocpd')
     library = tmp_path / 'lib.db'
     SkillStore(library).save_task(task)
     # a new pose between the demonstrated ones
@@ -88,8 +90,17 @@ def test_execute_task_in_simulation_over_dds(start_node: Callable[..., Any], ros
     wait_for(res.done, 240, step=spin, what='the execution')
     result = res.result().result
     assert result.success, result.message
-    assert result.skills_executed == len(task.skills) == 8
+    assert result.skills_executed == len(task.skills) >= 4
     assert {f.current_skill for f in feedback} == {s.name for s in task.skills}
+    # judged per skill: measured hand within the tolerance of each planned end, the gripper
+    # state as each skill's channel ends
+    assert list(result.skill_names) == [s.name for s in task.skills]
+    assert all(result.end_reached)
+    assert max(result.end_position_errors) <= result.position_tolerance
+    assert list(result.gripper_measured) == list(result.gripper_expected)
+    assert list(result.gripper_expected) == ['closed' if s.gripper_end >= 0.5 else 'open'
+                                             for s in task.skills]
+    assert {'open', 'closed'} <= set(result.gripper_measured)
     max_z = max(p[2] for p in stick)
     n = len(stick)
     wait_for(lambda: len(stick) > n + 20, 30, step=spin, what='the stick settling')

@@ -217,6 +217,7 @@ class TaskExecution:
         self.cfg = config or ExecutionConfig()
         self.log = log or (lambda text: None)
         self.plans: list[SkillPlan] = []
+        self._q0: FloatArray | None = None
 
     # ------------------------------------------------------------------ helpers
     def _q(self, fallback: FloatArray | None = None) -> FloatArray:
@@ -232,6 +233,7 @@ class TaskExecution:
         """Plan the whole task from ``q_start`` (default: measured) -- refuses (SkillError)
         an unreachable or invalid task before anything moves."""
         q = self._q() if q_start is None else np.asarray(q_start, dtype=float)
+        self._q0 = q
         self.plans = self.planner.plan_task(self.task, q, parameters=self.params,
                                             duration_scale=self.cfg.duration_scale)
         return self.plans
@@ -280,6 +282,7 @@ class TaskExecution:
         switched: list[str] = []
         obj0 = (np.asarray(self.params['object_pose'], dtype=float)
                 if 'object_pose' in self.params else None)
+        q_prev = self._q0 if self._q0 is not None else self._q()
         for i, planned in enumerate(plans):
             plan = planned
             if i > 0:   # re-plan from the measured state (closed loop between skills)
@@ -291,7 +294,7 @@ class TaskExecution:
                     self.log(f're-planning {planned.skill.name} from the measured state '
                              f'failed ({err}); running the plan made at the start')
                     plan = planned
-            q_start = self._q()
+            q_start = self._q(fallback=q_prev)
             self.robot.send(plan)
             t0 = self.robot.now()
             offset = 0.0          # time of the running plan's start within the skill
@@ -316,7 +319,7 @@ class TaskExecution:
                         self.robot.send(plan)
                         offset = elapsed
                         end = float(plan.joints.t[-1])
-                        q_start = self._q()
+                        q_start = self._q(fallback=q_start)
                         switches += 1
                         switched.append(plan.skill.name)
                         self.log(f'object moved: goal switched in {plan.skill.name}')
@@ -330,6 +333,7 @@ class TaskExecution:
                     break
                 self.robot.wait(self.cfg.poll)
             done += end + offset
+            q_prev = plan.q_end
             judged = self._settle(plan, i, switches, stop)
             if isinstance(judged, str):
                 return self._stopped(judged, plan, i, outcomes, switched)
