@@ -1,8 +1,11 @@
 """The main job end to end at a reduced scale: 4 demonstrations, 3 executions, the report.
 
-Runs ``lfd demo`` as a user would (its own process, real nodes over DDS, real MuJoCo), then checks
-that the learned task succeeds in the simulation and that the report's page, images and metrics
-exist and are non-empty.
+Runs ``lfd demo`` as a user would, with its default settings (its own process, real nodes over
+DDS, real MuJoCo): the skills are cut by the segmentation, not at the ground-truth phases. Checks
+that the demonstrations' outcomes came from ``/lfd/demo_outcome`` with their bags, that the
+learned task succeeds in the simulation inside the demonstrated range (the stick's own state;
+the skill server's per-skill judgement beside it), and that the report's page, images and
+metrics exist and are non-empty.
 """
 
 from __future__ import annotations
@@ -30,12 +33,23 @@ def test_main_job_reduced(tmp_path: Path) -> None:
     demos = metrics['demonstrations']
     # the scripted teleoperator is judged like a person: most of its demonstrations succeed
     assert len(demos) == 4 and sum(d['success'] for d in demos) >= 2, demos
+    assert all(d['bag_path'] for d in demos), demos          # from the recorder's status
+    # learned without ground truth: the default is the segmentation
+    assert metrics['config']['segmentation'] == 'bocpd'
     assert len(metrics['learning']['skills']) >= 2
     runs = metrics['execution']['runs']
     inside = [r for r in runs if r['kind'] == 'inside']
     assert len(inside) == 2 and len(runs) == 3
-    # the learned task succeeds in the simulation, by the demonstrator's criterion
-    assert sum(r['success'] for r in inside) >= 1, inside
+    # the success rate inside the demonstrated range (the issue's target: >= 95 %): both
+    # executions succeed, judged from the stick's state and by the skill server per skill
+    assert metrics['execution']['success_inside'] == 1.0, [
+        (r['message'], r.get('execution', {}).get('message')) for r in inside]
+    for r in inside:
+        ex = r['execution']
+        assert ex['success'] and ex['skills_executed'] == len(metrics['learning']['skills'])
+        assert all(s['reached'] and s['end_error_m'] <= ex['position_tolerance_m']
+                   for s in ex['skills'])
+        assert all(s['gripper_measured'] == s['gripper_expected'] for s in ex['skills'])
     assert metrics['features']['selected']
     assert len(metrics['segmentation']['offline']) == 4
     assert set(metrics['stage_seconds']) >= {'graph', 'demonstrations', 'features',
