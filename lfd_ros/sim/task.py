@@ -6,8 +6,10 @@ from the names of the skills or phases being executed): the stick was lifted at 
 its starting height while held, then set down within 3 cm of the goal and released there, not
 dropped on the way. "Held" means a finger touches it; "set down" means standing on the table
 again (its centre within 2 cm of the resting height); "released" means no finger touches it at
-the end; "dropped" means the fingers lost it while it was above the table (more than
-``drop_height`` above its start), after it had been lifted.
+the end; "dropped" means the fingers lost it while it was carried (at least ``drop_height``,
+by default the lift threshold, above its start -- what the phase-based judge called the
+transport), after it had been lifted. A stick let go lower than that and standing at the goal
+has been set down.
 """
 
 from __future__ import annotations
@@ -175,7 +177,7 @@ class OutcomeMonitor:
     rest_z: float
     lift_threshold: float = 0.05
     place_tolerance: float = 0.03
-    drop_height: float = 0.025
+    drop_height: float = 0.05
     max_lift_: float = 0.0
     lifted_: bool = False
     dropped_: bool = False

@@ -78,8 +78,12 @@ def test_execute_through_the_skill_server(tmp_path: Path, start_node,  # type: i
     code, out, err = lfd_here(capsys, 'execute', 'stick_grasp', '--object', f'{p[0] + 0.09}',
                               f'{p[1] + 0.07}', '0', '--goal', f'{p[0] + 0.13}',
                               f'{p[1] + 0.17}', '--duration-scale', '0.5', '--wait', '60')
-    assert code == 0, out + err
-    assert '[4/4] stick_grasp/03_retreat' in out and 'executed 4 skills' in out
+    # no robot and no simulation here: the first skill's end is not measured, so the
+    # execution is judged failed (exit 1) with that skill's line, not assumed done
+    assert code == 1, out + err
+    assert '[1/4] stick_grasp/00_approach' in out and '[2/4]' not in out
+    assert 'FAIL stick_grasp/00_approach' in out and 'execution failed' in out
+    assert 'not measured' in out
     code, _, err = lfd_here(capsys, 'execute', 'nope', '--object', '0.3', '0', '0', '--goal',
                             '0.3', '0.1')
     assert code == 2 and "unknown task 'nope'" in err

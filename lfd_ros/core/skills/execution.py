@@ -7,7 +7,8 @@ the other on a :class:`Robot` (the skill server's ROS wrapper, or a simulation i
   configuration when it starts (the task was first planned whole, so an unreachable pose is
   refused before anything moves);
 - **goal switching**: while a skill in the ``object`` frame runs and the object's measured pose
-  moves by more than ``switch_threshold`` (when ``switch_goals``), the rest of the skill is
+  moves by more than ``switch_threshold`` (when ``switch_goals``) while the gripper does not hold
+  it (a held object moves with the hand), the rest of the skill is
   re-planned with its goal moving by Eq. (10) of the paper
   (:meth:`~lfd_ros.core.skills.planner.TaskPlanner.switch_goal`);
 - **the gripper channel** rides in each skill's trajectory (the robot sends it);
@@ -306,6 +307,8 @@ class TaskExecution:
                     return self._stopped(reason, plan, i, outcomes, switched)
                 elapsed = self.robot.now() - t0
                 obj = self.robot.object_pose() if self.cfg.switch_goals else None
+                if obj is not None and gripper_state(self.robot.gripper(), self.cfg) == 'closed':
+                    obj0, obj = np.asarray(obj, dtype=float), None   # held: it moves with us
                 if (plan.skill.frame == 'object' and obj is not None and obj0 is not None
                         and np.linalg.norm(np.asarray(obj)[:2] - obj0[:2])
                         > self.cfg.switch_threshold
