@@ -550,10 +550,15 @@ class MainJob:
             runs.append({**params, **outcome})
             mark = 'ok  ' if outcome['success'] else 'FAIL'
             self.progress.line(f'   {mark} execution {i} ({params["kind"]}): {outcome["message"]}')
+        # success: the stick's outcome and the skill server's judgement both; each beside it
         self.results['execution'] = {
             'runs': runs,
             'success_inside': rate([r['success'] for r in runs if r['kind'] == 'inside']),
-            'success_outside': rate([r['success'] for r in runs if r['kind'] == 'outside'])}
+            'success_outside': rate([r['success'] for r in runs if r['kind'] == 'outside']),
+            'judged_inside': rate([r.get('execution', {}).get('success', False)
+                                   for r in runs if r['kind'] == 'inside']),
+            'judged_outside': rate([r.get('execution', {}).get('success', False)
+                                    for r in runs if r['kind'] == 'outside'])}
 
     def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
         from lfd_ros.sim.robots import load_robot

@@ -120,7 +120,6 @@ class TeleopDemonstratorNode(Node):
         self._use_recorder = False
         self.demo: StickGraspDemonstrator | None = None
         self.episode = Episode(hand=self.hand, rest_z=self.scene.rest_z)
-        self._episode_started = False
         self.outcomes: list[dict[str, Any]] = []
         self.finished = False
         self.get_logger().info(f'{len(self.configs)} demonstrations of {self.task!r} on '
@@ -228,7 +227,6 @@ class TeleopDemonstratorNode(Node):
                                                variation=self.variation,
                                                rng=np.random.default_rng(config.seed))
             obs = self.episode.initialize(self.world, config)
-            self._episode_started = True
             cmd = self.demo.start(now, self._hand[:3], self._hand[3:], obs)
             self._send(cmd, now)
             self.state = 'running'
