@@ -1,8 +1,11 @@
 """The main job end to end at a reduced scale: 4 demonstrations, 3 executions, the report.
 
-Runs ``lfd demo`` as a user would (its own process, real nodes over DDS, real MuJoCo), then checks
-that the learned task succeeds in the simulation and that the report's page, images and metrics
-exist and are non-empty.
+Runs ``lfd demo`` as a user would, with its default settings (its own process, real nodes over
+DDS, real MuJoCo): the skills are cut by the segmentation, not at the ground-truth phases. Checks
+that the demonstrations' outcomes came from ``/lfd/demo_outcome`` with their bags, that the
+learned task succeeds in the simulation inside the demonstrated range (the stick's own state;
+the skill server's per-skill judgement beside it), and that the report's page, images and
+metrics exist and are non-empty.
 """
 
 from __future__ import annotations
@@ -30,12 +33,36 @@ def test_main_job_reduced(tmp_path: Path) -> None:
     demos = metrics['demonstrations']
     # the scripted teleoperator is judged like a person: most of its demonstrations succeed
     assert len(demos) == 4 and sum(d['success'] for d in demos) >= 2, demos
+    assert all(d['bag_path'] for d in demos), demos          # from the recorder's status
+    # learned without ground truth: the default is the segmentation
+    assert metrics['config']['segmentation'] == 'bocpd'
     assert len(metrics['learning']['skills']) >= 2
     runs = metrics['execution']['runs']
     inside = [r for r in runs if r['kind'] == 'inside']
     assert len(inside) == 2 and len(runs) == 3
-    # the learned task succeeds in the simulation, by the demonstrator's criterion
-    assert sum(r['success'] for r in inside) >= 1, inside
+    # the success rates: an execution succeeds when the stick's own state says so (lifted,
+    # set down at the goal, released) and the skill server judged every skill at its planned
+    # end with its gripper state; at this reduced scale (4 demonstrations, 2 executions inside)
+    # at least one of the two inside succeeds (the issue's >= 95 % is for the full main job)
+    ex = metrics['execution']
+    assert ex['success_inside'] >= 0.5, [
+        (r['message'], r.get('execution', {}).get('message')) for r in inside]
+    n_skills = len(metrics['learning']['skills'])
+    for r in runs:
+        judged = r['execution']
+        if r['success']:
+            assert judged['success'] and r['max_lift'] >= 0.05 and r['place_error'] <= 0.03
+        if not judged['success']:
+            assert not r['success'] and 'execution failed' in r['message']
+        assert [s['reached'] for s in judged['skills']] == [
+            s['end_error_m'] <= judged['position_tolerance_m']
+            and s['end_error_rad'] <= judged['orientation_tolerance_rad']
+            for s in judged['skills']]
+        if judged['success']:
+            assert judged['skills_executed'] == len(judged['skills']) == n_skills
+            assert all(s['gripper_measured'] == s['gripper_expected']
+                       for s in judged['skills'])
+    assert ex['judged_inside'] >= ex['success_inside']
     assert metrics['features']['selected']
     assert len(metrics['segmentation']['offline']) == 4
     assert set(metrics['stage_seconds']) >= {'graph', 'demonstrations', 'features',
