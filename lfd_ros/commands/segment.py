@@ -4,9 +4,14 @@
 segments it (:func:`lfd_ros.core.bocpd.segmentation.segment_demonstration`, the MAP
 segmentation then the sensory filter) and prints the changepoints, the segments with their
 most probable model and, when the bag holds ground-truth phases, F1 (0.25 s margin) and
-covering. ``lfd segment --series FILE.csv|FILE.npy`` runs the same detector on a plain series
-(one column per feature; a CSV with or without a header row) and prints the changepoint indices
-as JSON.
+covering. ``lfd segment --series FILE.csv|FILE.npy`` segments a plain series (one column per
+feature, several columns = multivariate; a CSV with or without a header row, comma, semicolon,
+tab or space separated, empty or ``nan`` cells skipped) and prints the changepoint indices as
+JSON. A plain series has no rate and no typical phase length, so by default its priors come from
+the series itself (:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the
+length, robust noise prior, mean / AR(1) / linear-trend universe, outliers and too-short
+segments removed); ``--lam`` (with ``--rate``), ``--detector`` or ``--model`` select the
+demonstration detector instead, with those settings.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import numpy as np
 
 from lfd_ros.commands import CommandError
 from lfd_ros.core.bocpd.models import MODELS
+from lfd_ros.core.bocpd.series import segment_series
 from lfd_ros.core.bocpd.segmentation import (DETECTORS, SegmenterConfig, segment_demonstration,
                                              segment_signal)
 
@@ -34,10 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'or .npy, one column per feature; prints the changepoints as JSON')
     parser.add_argument('--features', nargs='+', default=None,
                         help='features of the bag to use (default: all)')
-    parser.add_argument('--detector', choices=DETECTORS, default='bocpdms',
-                        help='BOCPDMS over AR(1..3) (default) or BOCPD with --model')
-    parser.add_argument('--model', choices=sorted(MODELS), default='independent',
-                        help='observation model of --detector bocpd')
+    parser.add_argument('--detector', choices=DETECTORS, default=None,
+                        help='BOCPDMS over AR(1..3) (default for bags) or BOCPD with --model')
+    parser.add_argument('--model', choices=sorted(MODELS), default=None,
+                        help='observation model of --detector bocpd (default independent)')
     parser.add_argument('--raw', action='store_true', help='no preprocessing (no z-score, '
                         'no differencing)')
     parser.add_argument('--no-sensory', action='store_true',
@@ -45,15 +51,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-motion', action='store_true',
                         help='filter with gripper and contact events only, not with where '
                         'the hands start, stop and pause')
-    parser.add_argument('--lam', type=float, default=1.5,
-                        help='expected segment duration in seconds (1.5)')
+    parser.add_argument('--lam', type=float, default=None,
+                        help='expected segment duration in seconds (bags: 1.5; series: '
+                        'from the series length unless given)')
     parser.add_argument('--rate', type=float, default=100.0,
                         help='time base of the bag, or sampling rate of the series (100 Hz)')
     parser.add_argument('--json', action='store_true', help='print the bag result as JSON')
 
 
+def _cells(line: str) -> list[str]:
+    for sep in (',', ';', '\t'):
+        if sep in line:
+            return [c.strip() for c in line.split(sep)]
+    return line.split()
+
+
+def _number(cell: str) -> float:
+    """A cell's value; empty, ``nan``, ``NA`` and ``null`` cells are missing (NaN)."""
+    if cell.strip().strip('"').lower() in ('', 'nan', 'na', 'null', 'none'):
+        return float('nan')
+    return float(cell.strip().strip('"'))
+
+
 def load_series(path: Path) -> np.ndarray:
-    """A ``(n_samples, n_features)`` array from a .npy or .csv file (header row optional)."""
+    """A ``(n_samples, n_features)`` array from a .npy or .csv/.txt file (header row optional)."""
     if not path.exists():
         raise CommandError(f'{path} does not exist')
     if path.suffix == '.npy':
@@ -61,21 +82,29 @@ def load_series(path: Path) -> np.ndarray:
             x = np.load(path, allow_pickle=False)
         except (ValueError, OSError) as err:
             raise CommandError(f'{path}: not a numeric .npy array ({err})') from None
-    elif path.suffix == '.csv':
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    elif path.suffix in ('.csv', '.txt', '.tsv'):
+        try:
+            lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+        except UnicodeDecodeError:
+            raise CommandError(f'{path}: not a text file') from None
         if not lines:
             raise CommandError(f'{path} is empty')
-        try:
-            [float(c) for c in lines[0].split(',')]
-            skip = 0
-        except ValueError:
-            skip = 1                                    # a header row
-        try:
-            x = np.loadtxt(path, delimiter=',', skiprows=skip, ndmin=2)
-        except ValueError as err:
-            raise CommandError(f'{path}: not a numeric CSV ({err})') from None
+        rows: list[list[float]] = []
+        for i, line in enumerate(lines):
+            try:
+                rows.append([_number(c) for c in _cells(line)])
+            except ValueError:
+                if i == 0:
+                    continue                            # a header row
+                raise CommandError(f'{path}:{i + 1}: not a number in {line.strip()!r}') from None
+        if not rows:
+            raise CommandError(f'{path}: no numeric row (only a header?)')
+        widths = sorted({len(r) for r in rows})
+        if len(widths) != 1:
+            raise CommandError(f'{path}: rows have different numbers of columns ({widths})')
+        x = np.array(rows, dtype=float)
     else:
-        raise CommandError(f'{path}: expected a .csv or .npy file')
+        raise CommandError(f'{path}: expected a .csv, .txt or .npy file')
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
@@ -87,9 +116,20 @@ def load_series(path: Path) -> np.ndarray:
 def run(args: argparse.Namespace) -> int:
     if (args.bag is None) == (args.series is None):
         raise CommandError('give either a BAG or --series FILE')
-    if args.lam <= 0 or args.rate <= 0:
+    if (args.lam is not None and args.lam <= 0) or args.rate <= 0:
         raise CommandError('--lam and --rate must be positive')
-    cfg = SegmenterConfig(detector=args.detector, model=args.model, lam_s=args.lam,
+    if args.series is not None and args.lam is None and args.detector is None \
+            and args.model is None:
+        x = load_series(args.series)
+        if not np.isfinite(x).any():
+            raise CommandError(f'{args.series}: no finite value')
+        res = segment_series(x)
+        if res.n_skipped:
+            print(f'lfd segment: skipped {res.n_skipped} non-finite sample(s)', file=sys.stderr)
+        print(json.dumps(res.changepoints))
+        return 0
+    cfg = SegmenterConfig(detector=args.detector or 'bocpdms', model=args.model or 'independent',
+                          lam_s=1.5 if args.lam is None else args.lam,
                           preprocess='raw' if args.raw else 'zscore',
                           sensory=not args.no_sensory,
                           **(dict(motion=False, confirm=False, add_motion=False)

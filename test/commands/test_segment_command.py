@@ -58,7 +58,34 @@ def test_segment_series_csv_npy(tmp_path: Path) -> None:
     assert results[0] == results[1] == results[2]
     assert len(results[0]) == 2 and abs(results[0][0] - 150) <= 3 and abs(results[0][1] - 300) <= 3
     (tmp_path / 'w.csv').write_text('a,b\n1,x\n')
-    for args, what in ((['--series', str(tmp_path / 'w.csv')], 'not a numeric CSV'),
+    for args, what in ((['--series', str(tmp_path / 'w.csv')], 'not a number'),
                        ([], 'give either')):
         out = lfd('segment', *args)
         assert out.returncode == 2 and what in out.stderr, out.stderr
+
+
+def test_segment_series_defaults_short_series_and_formats(tmp_path: Path) -> None:
+    """A short series with one clear change, written with and without a header, ``;`` and
+    tab separated, with an empty cell: the same single changepoint each time."""
+    rng = np.random.default_rng(4)
+    y = np.r_[rng.normal(10, 1, 14), rng.normal(20, 1, 12)]
+    y2 = np.c_[y, y[::-1] * 0 + rng.normal(0, 1, len(y))]
+    (tmp_path / 'a.csv').write_text('\n'.join(f'{v:.4f}' for v in y))
+    (tmp_path / 'b.csv').write_text('value\n' + '\n'.join(f'{v:.4f}' for v in y))
+    (tmp_path / 'c.csv').write_text('x;y\n' + '\n'.join(f'{a:.4f};{b:.4f}' for a, b in y2))
+    rows = [f'{a:.4f}\t{b:.4f}' for a, b in y2]
+    rows[3] = f'{y2[3, 0]:.4f}\t'
+    (tmp_path / 'd.txt').write_text('\n'.join(rows))
+    for f in ('a.csv', 'b.csv', 'c.csv', 'd.txt'):
+        out = lfd('segment', '--series', str(tmp_path / f))
+        assert out.returncode == 0, out.stderr
+        assert json.loads(out.stdout) == [14], (f, out.stdout)
+    (tmp_path / 'r.csv').write_text('1,2\n3\n')
+    out = lfd('segment', '--series', str(tmp_path / 'r.csv'))
+    assert out.returncode == 2 and 'different numbers of columns' in out.stderr
+    (tmp_path / 'e.csv').write_text('a,b\n')
+    out = lfd('segment', '--series', str(tmp_path / 'e.csv'))
+    assert out.returncode == 2 and 'no numeric row' in out.stderr
+    # --lam selects the demonstration detector with that hazard
+    out = lfd('segment', '--series', str(tmp_path / 'a.csv'), '--lam', '0.1', '--rate', '100')
+    assert out.returncode == 0 and isinstance(json.loads(out.stdout), list)

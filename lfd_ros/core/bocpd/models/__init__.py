@@ -9,12 +9,14 @@ from lfd_ros.core.bocpd.models.base import ObservationModel
 from lfd_ros.core.bocpd.models.niw import NormalInverseWishart
 from lfd_ros.core.bocpd.models.normal import IndependentNormalGamma, NormalGamma
 from lfd_ros.core.bocpd.models.regression import BayesianVAR
+from lfd_ros.core.bocpd.models.trend import LinearTrend
 
 MODELS: dict[str, type[ObservationModel]] = {
     'normal': NormalGamma,
     'independent': IndependentNormalGamma,
     'niw': NormalInverseWishart,
     'bvar': BayesianVAR,
+    'trend': LinearTrend,
 }
 
 
@@ -35,5 +37,5 @@ def make_model(name: str, **hyperparameters: Any) -> ObservationModel:
         raise HyperparameterError(msg) from None
 
 
-__all__ = ['MODELS', 'BayesianVAR', 'IndependentNormalGamma', 'NormalGamma',
+__all__ = ['MODELS', 'BayesianVAR', 'IndependentNormalGamma', 'LinearTrend', 'NormalGamma',
            'NormalInverseWishart', 'ObservationModel', 'make_model']
