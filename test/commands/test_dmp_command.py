@@ -49,3 +49,33 @@ def test_bad_input_is_one_readable_line(tmp_path: Path) -> None:
     assert len(r.stderr.strip().splitlines()) == 1
     r = lfd('dmp', str(tmp_path / 'missing.csv'), '--out', str(tmp_path / 'o.csv'))
     assert r.returncode == 2 and 'no such file' in r.stderr
+
+
+def test_npy_in_and_out_and_conditional_follows_the_start(tmp_path: Path) -> None:
+    """Demonstrations whose shape depends on their start: the conditional DMP (default) rolled
+    out from a new start is closer to the matching demonstration than the joint fit."""
+    t = np.linspace(0, 1.0, 300)
+    s = 10 * t ** 3 - 15 * t ** 4 + 6 * t ** 5
+    files = []
+    for k, a in enumerate((-1.0, -0.5, 0.0, 0.5, 1.0)):
+        y = np.column_stack([a * (1 - s), a * np.sin(np.pi * s) + s])
+        np.save(tmp_path / f'd{k}.npy', np.column_stack([t, y]))
+        files.append(str(tmp_path / f'd{k}.npy'))
+    a = 0.75
+    truth = np.column_stack([a * (1 - s), a * np.sin(np.pi * s) + s])
+    err = {}
+    for method in ('conditional', 'joint'):
+        out = tmp_path / f'{method}.npy'
+        r = lfd('dmp', *files, '--out', str(out), '--method', method, '--start',
+                str(truth[0, 0]), str(truth[0, 1]), '--goal', str(truth[-1, 0]),
+                str(truth[-1, 1]))
+        assert r.returncode == 0, r.stderr
+        data = np.load(out)
+        assert data.shape == (300, 3) and not (tmp_path / f'{method}.npy.part').exists()
+        np.testing.assert_allclose(data[0, 1:], truth[0], atol=1e-9)
+        err[method] = float(np.max(np.abs(data[:, 1:] - truth)))
+    assert err['conditional'] < 0.05 < err['joint'], err
+    np.save(tmp_path / 'bad.npy', np.arange(5.0))
+    r = lfd('dmp', str(tmp_path / 'bad.npy'), '--out', str(tmp_path / 'o.csv'))
+    assert r.returncode == 2 and 'time column' in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
