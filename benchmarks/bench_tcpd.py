@@ -103,6 +103,22 @@ def synthetic_sets() -> dict[str, list[tuple[np.ndarray, list[int]]]]:
     return sets
 
 
+def cost_per_sample() -> None:
+    """Time per sample of :func:`segment_series` (whole offline run / T), d = 1 and 6."""
+    rng = np.random.default_rng(0)
+    for d in (1, 6):
+        line = f'segment_series cost, d = {d}:'
+        for n in (1000, 5000):
+            x, _ = synthetic_series('multi' if d > 1 else 'mean', rng, n, d=d)
+            best = np.inf
+            for _ in range(2):
+                t0 = time.perf_counter()
+                segment_series(x)
+                best = min(best, time.perf_counter() - t0)
+            line += f'  T = {n}: {best / n * 1e6:.1f} us/sample'
+        print(line)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument('--real', action='store_true', help='real series only')
@@ -145,6 +161,7 @@ def main() -> None:
         print(f'target univariate F1 >= 0.75: {"met" if f1 >= 0.75 else "NOT met"} ({f1:.3f}); '
               f'covering >= 0.71: {"met" if cov >= 0.71 else "NOT met"} ({cov:.3f}); '
               f'vs binseg (published default) F1 {f1 / 0.744:.2f}x, covering {cov / 0.706:.2f}x')
+    cost_per_sample()
     if args.real:
         return
     print('\nsynthetic families (8 series each, one annotator = the truth): F1 / covering')

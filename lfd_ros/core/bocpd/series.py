@@ -16,8 +16,13 @@ from the series itself:
   (so a smooth trend does not make every small wiggle a change), with ``a0`` pseudo-observations
   (:math:`b_0 = a_0 \hat\sigma^2`): the predictive is a Student-t with :math:`2 a_0` degrees of
   freedom, robust to outliers;
-* **model universe**: BOCPDMS over a constant mean and AR(1) (BVAR-NIG, each feature its own
-  regression), so trends and random walks are one regime of AR(1) and need no changepoint;
+* **counters differenced**: a feature that moves in one direction in at least 98% of its steps
+  (a cumulative total) is replaced by its increments, whose changes are the regime changes;
+* **model universe**: BOCPDMS over a constant mean, AR(1) (BVAR-NIG, each feature its own
+  regression) and a linear trend (:class:`~lfd_ros.core.bocpd.models.trend.LinearTrend`: level
+  and slope per segment), so a steady trend or a random walk is one regime and a change of
+  level or slope is a changepoint; the coefficient priors are unit-information ones
+  (:math:`N(0, 1)` in standardized units whatever the noise level);
 * **burn-in and minimum segment**: the MAP segmentation (Fearnhead & Liu's Viterbi recursion)
   is then cleaned of segments shorter than ``min_segment`` samples (a one-sample outlier makes
   two changepoints; the first samples, before the models have data, make spurious ones):
@@ -63,6 +68,9 @@ class SeriesConfig:
         min_segment: shortest segment kept (samples); 0 or 1 keeps everything.
         outlier_k: Hampel identifier threshold (robust standard deviations of the residual
             from the 5-sample running median; 0: off).
+        counter_fraction: a feature that moves in one direction in at least this fraction of
+            its steps is a counter (a cumulative total, an odometer): its rate, the first
+            difference, is segmented instead (> 1: never).
         max_hypotheses, threshold: pruning of the run-length distribution.
     """
 
@@ -77,6 +85,7 @@ class SeriesConfig:
     prior_precision: float | None = None
     min_segment: int = 3
     outlier_k: float = 5.0
+    counter_fraction: float = 0.98
     max_hypotheses: int | None = 200
     threshold: float | None = 1e-6
 
@@ -164,6 +173,25 @@ def hampel(z: np.ndarray, k: float, half: int = 2) -> np.ndarray:
     return np.where(out, med, z)
 
 
+def difference_counters(x: np.ndarray, fraction: float) -> np.ndarray:
+    """Features that move in one direction in at least ``fraction`` of their steps
+    (counters, cumulative totals) replaced by their first differences (their rate), the first
+    sample repeating the second."""
+    if fraction > 1 or len(x) < 4:
+        return x
+    out = x.copy()
+    d = np.diff(x, axis=0)
+    for j in range(x.shape[1]):
+        dj = d[np.isfinite(d[:, j]), j]
+        if len(dj) < 3:
+            continue
+        up, down = np.mean(dj > 0), np.mean(dj < 0)
+        if max(up, down) >= fraction:
+            out[1:, j] = d[:, j]
+            out[0, j] = d[0, j]
+    return out
+
+
 def merge_short(cps: list[int], z: np.ndarray, min_segment: int, *,
                 same_t: float = 4.0) -> list[int]:
     """Remove changepoints that leave a segment shorter than ``min_segment`` samples.
@@ -218,7 +246,9 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
         msg = f'series must be a non-empty (n_samples, n_features) array, got {sig.shape}'
         raise InputShapeError(msg)
     n = sig.shape[0]
-    z = hampel(standardize(np.where(np.isfinite(sig), sig, np.nan)), cfg.outlier_k)
+    sig = np.where(np.isfinite(sig), sig, np.nan)
+    sig = difference_counters(sig, cfg.counter_fraction)
+    z = hampel(standardize(sig), cfg.outlier_k)
     lam = cfg.hazard_lam(n)
     if n < 3:
         return SeriesResult([], [], n, int((~np.isfinite(sig).all(axis=1)).sum()), lam)

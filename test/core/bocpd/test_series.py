@@ -111,3 +111,15 @@ def test_missing_values_and_shapes() -> None:
             SeriesConfig(**bad)
     assert SeriesConfig().hazard_lam(300) == pytest.approx(100.0)
     assert SeriesConfig(lam=42.0).hazard_lam(300) == 42.0
+
+
+def test_a_cumulative_counter_is_segmented_by_its_rate() -> None:
+    """An odometer-like feature beside a rate: the counter's slope changes are the changes."""
+    from lfd_ros.core.bocpd.series import difference_counters
+    rng = np.random.default_rng(2)
+    rate = np.r_[np.full(80, 3.0), np.full(60, 8.0), np.full(80, 3.0)] + rng.normal(0, 0.3, 220)
+    x = np.c_[rate, np.cumsum(np.abs(rate))]
+    d = difference_counters(x, 0.98)
+    assert np.allclose(d[1:, 1], np.diff(x[:, 1])) and np.array_equal(d[:, 0], x[:, 0])
+    assert np.array_equal(difference_counters(x, 1.5), x)
+    assert near(segment_series(x).changepoints, [80, 140], tol=3)
