@@ -23,11 +23,14 @@ from the series itself:
   and slope per segment), so a steady trend or a random walk is one regime and a change of
   level or slope is a changepoint; the coefficient priors are unit-information ones
   (:math:`N(0, 1)` in standardized units whatever the noise level);
+* **isolated outliers** (one or two samples far from their 5-sample running median, Hampel's
+  identifier, :func:`hampel`) are replaced by that median before the detector sees them;
 * **burn-in and minimum segment**: the MAP segmentation (Fearnhead & Liu's Viterbi recursion)
-  is then cleaned of segments shorter than ``min_segment`` samples (a one-sample outlier makes
-  two changepoints; the first samples, before the models have data, make spurious ones):
-  each such changepoint is removed, the shortest segment first, merging it into the neighbour
-  it differs least from (smaller change of mean).
+  is then cleaned of segments shorter than ``min_segment`` samples (the first samples, before
+  the models have data, make spurious ones; so does an excursion): the shortest first, the
+  first and last segments merge inward, an interior one whose neighbours do not differ is an
+  excursion and both its changepoints go, otherwise it merges into the closer neighbour
+  (:func:`merge_short`).
 
 References
 ----------
@@ -273,5 +276,5 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
                         n_skipped=det.n_skipped_, lam=lam)
 
 
-__all__ = ['SeriesConfig', 'SeriesResult', 'merge_short', 'noise_variance', 'segment_series',
-           'standardize']
+__all__ = ['SeriesConfig', 'SeriesResult', 'difference_counters', 'hampel', 'merge_short',
+           'noise_variance', 'segment_series', 'standardize']
