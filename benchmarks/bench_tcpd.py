@@ -12,11 +12,11 @@ multivariate ones (d = 3 and 6).
 Methods: ``zero`` (no changepoint at all, TCPDBench's baseline), ``lfd_ros`` (what ``lfd segment
 --series FILE`` does with its default settings: :func:`lfd_ros.core.bocpd.series.segment_series`),
 ``old`` (the settings ``--series`` used before, :class:`SegmenterConfig` at 100 Hz with a 1.5 s
-hazard), and ``binseg`` (ruptures' binary segmentation, normal mean-and-variance cost, BIC-like
-penalty ``3 d log T`` per changepoint (MBIC-like) and minimum size 2: an approximation of TCPDBench's default
-binseg, which is R ``changepoint``'s BinSeg with the MBIC penalty, not a reproduction of it).
-The published figures the issue names (TCPDBench "default" experiment, 30+ series): zero
-F1 0.669 / cover 0.583; binseg 0.744 / 0.706; BOCPD 0.690 / 0.636.
+hazard), and ``binseg`` (ruptures' binary segmentation, normal mean-and-variance cost, penalty
+``3 d log T`` per changepoint (MBIC-like) and minimum size 2: an approximation of TCPDBench's
+default binseg, which is R ``changepoint``'s BinSeg with the MBIC penalty, not a reproduction of
+it). The reference figures (issue 17's table, TCPDBench defaults on 30 real series): zero
+F1 0.669 / cover 0.583; binseg 0.744 / 0.706 (the best default); BOCPD 0.690 / 0.636.
 
 Run: ``python benchmarks/bench_tcpd.py`` (``--real`` only the real series, ``--method NAME``
 one method besides ``zero``).

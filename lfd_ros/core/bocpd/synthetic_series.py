@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfd_ros.core.bocpd.errors import HyperparameterError
+
 FAMILIES = ('mean', 'variance', 'trend', 'ar', 'outliers', 'seasonal', 'none')
 
 
@@ -47,10 +49,10 @@ def synthetic_series(family: str, rng: np.random.Generator, n: int, *,
     """
     if family not in (*FAMILIES, 'multi'):
         msg = f'unknown family {family!r}; valid: {[*FAMILIES, "multi"]}'
-        raise ValueError(msg)
+        raise HyperparameterError(msg)
     if n < 10:
         msg = f'n must be >= 10, got {n}'
-        raise ValueError(msg)
+        raise HyperparameterError(msg)
     if n_changes is None:
         n_changes = 0 if family == 'none' else (1 if n < 100 else int(rng.integers(2, 6)))
     cps = _changepoints(rng, n, n_changes)
@@ -95,7 +97,8 @@ def synthetic_series(family: str, rng: np.random.Generator, n: int, *,
             x[a:b, 0] = level + scale * rng.normal(0, 1, b - a)
             level += rng.choice([-1, 1]) * rng.uniform(2.0, 4.0) * scale
         spikes = rng.random(n) < 0.03
-        x[spikes, 0] += rng.choice([-1, 1], spikes.sum()) * rng.uniform(6, 10, spikes.sum()) * scale
+        k = int(spikes.sum())
+        x[spikes, 0] += rng.choice([-1, 1], k) * rng.uniform(6, 10, k) * scale
     elif family == 'seasonal':
         period = float(rng.uniform(7, 24))
         amp = rng.uniform(1.0, 3.0) * scale

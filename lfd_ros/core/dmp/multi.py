@@ -254,7 +254,8 @@ class ConditionalDMP:
         w = self.weights_for(start, goal)
         self.dmp.weights_ = w
         try:
-            return self.dmp.rollout(start, goal, duration=duration, dt=dt, **kw)  # type: ignore[arg-type]
+            return self.dmp.rollout(start, goal, duration=duration, dt=dt,
+                                    **kw)  # type: ignore[arg-type]
         finally:
             self.dmp.weights_ = self.w_mean_.reshape(self.dmp.n_basis, self.n_dims_)
 
