@@ -6,8 +6,8 @@ segmentation then the sensory filter) and prints the changepoints, the segments 
 most probable model and, when the bag holds ground-truth phases, F1 (0.25 s margin) and
 covering. ``lfd segment --series FILE.csv|FILE.npy`` segments a plain series (one column per
 feature, several columns = multivariate; a CSV with or without a header row, comma, semicolon,
-tab or space separated, empty or ``nan`` cells skipped) and prints the changepoint indices as
-JSON. A plain series has no rate and no typical phase length, so by default its priors come from
+tab or space separated, empty or ``nan`` cells skipped, columns without any number such as dates
+left out) and prints the changepoint indices as JSON. A plain series has no rate and no typical phase length, so by default its priors come from
 the series itself (:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the
 length, robust noise prior, mean / AR(1) / linear-trend universe, outliers and too-short
 segments removed); ``--lam`` (with ``--rate``), ``--detector`` or ``--model`` select the
@@ -89,19 +89,37 @@ def load_series(path: Path) -> np.ndarray:
             raise CommandError(f'{path}: not a text file') from None
         if not lines:
             raise CommandError(f'{path} is empty')
-        rows: list[list[float]] = []
-        for i, line in enumerate(lines):
-            try:
-                rows.append([_number(c) for c in _cells(line)])
-            except ValueError:
-                if i == 0:
-                    continue                            # a header row
-                raise CommandError(f'{path}:{i + 1}: not a number in {line.strip()!r}') from None
-        if not rows:
-            raise CommandError(f'{path}: no numeric row (only a header?)')
-        widths = sorted({len(r) for r in rows})
+        table = [_cells(line) for line in lines]
+        widths = sorted({len(r) for r in table})
         if len(widths) != 1:
             raise CommandError(f'{path}: rows have different numbers of columns ({widths})')
+
+        def numeric(cell: str) -> bool:
+            try:
+                _number(cell)
+            except ValueError:
+                return False
+            return True
+
+        header = not all(numeric(c) for c in table[0])
+        body = table[1:] if header else table
+        if not body:
+            raise CommandError(f'{path}: no numeric row (only a header?)')
+        # a column with no number at all (dates, labels) is not a feature: left out
+        keep = [j for j in range(widths[0]) if any(numeric(r[j]) and r[j].strip() for r in body)]
+        if not keep:
+            raise CommandError(f'{path}: no numeric column')
+        rows: list[list[float]] = []
+        for i, r in enumerate(body):
+            try:
+                rows.append([_number(r[j]) for j in keep])
+            except ValueError:
+                line = lines[i + int(header)].strip()
+                raise CommandError(f'{path}:{i + 1 + int(header)}: not a number in '
+                                   f'{line!r}') from None
+        if len(keep) < widths[0]:
+            dropped = [j for j in range(widths[0]) if j not in keep]
+            print(f'lfd segment: left out non-numeric column(s) {dropped}', file=sys.stderr)
         x = np.array(rows, dtype=float)
     else:
         raise CommandError(f'{path}: expected a .csv, .txt or .npy file')

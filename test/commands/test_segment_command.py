@@ -57,7 +57,7 @@ def test_segment_series_csv_npy(tmp_path: Path) -> None:
         results.append(json.loads(out.stdout))
     assert results[0] == results[1] == results[2]
     assert len(results[0]) == 2 and abs(results[0][0] - 150) <= 3 and abs(results[0][1] - 300) <= 3
-    (tmp_path / 'w.csv').write_text('a,b\n1,x\n')
+    (tmp_path / 'w.csv').write_text('a,b\n1,2\n3,x\n')
     for args, what in ((['--series', str(tmp_path / 'w.csv')], 'not a number'),
                        ([], 'give either')):
         out = lfd('segment', *args)
@@ -86,6 +86,12 @@ def test_segment_series_defaults_short_series_and_formats(tmp_path: Path) -> Non
     (tmp_path / 'e.csv').write_text('a,b\n')
     out = lfd('segment', '--series', str(tmp_path / 'e.csv'))
     assert out.returncode == 2 and 'no numeric row' in out.stderr
+    # a date column is not a feature: left out, with a note
+    dated = '\n'.join(f'20{i:02d}-01,{v:.4f}' for i, v in enumerate(y))
+    (tmp_path / 'dated.csv').write_text('month,value\n' + dated)
+    out = lfd('segment', '--series', str(tmp_path / 'dated.csv'))
+    assert out.returncode == 0 and json.loads(out.stdout) == [14], out.stderr
+    assert 'left out non-numeric column(s) [0]' in out.stderr
     # --lam selects the demonstration detector with that hazard
     out = lfd('segment', '--series', str(tmp_path / 'a.csv'), '--lam', '0.1', '--rate', '100')
     assert out.returncode == 0 and isinstance(json.loads(out.stdout), list)
