@@ -36,8 +36,10 @@ HELP = 'segment a demonstration bag, or a plain series, with BOCPD/BOCPDMS'
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag', nargs='?', help='a demonstration bag directory')
     parser.add_argument('--series', type=Path, default=None,
-                        help='segment a plain series instead: .csv (a header row optional) '
-                             'or .npy, one column per feature; prints the changepoints as JSON')
+                        help='segment a plain series instead: .csv/.txt (a header row '
+                             'optional) or .npy, one column per feature (several: '
+                             'multivariate); priors from the series itself unless --lam, '
+                             '--detector or --model is given; prints the changepoints as JSON')
     parser.add_argument('--features', nargs='+', default=None,
                         help='features of the bag to use (default: all)')
     parser.add_argument('--detector', choices=DETECTORS, default=None,
