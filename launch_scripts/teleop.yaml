@@ -1,7 +1,7 @@
 # The whole lfd_ros graph (as graph.yaml) with a teleoperation device node: a gamepad on /joy
-# (the ROS joy driver; mapping: launch_scripts/teleop_gamepad.yaml, deadman LB) or a SpaceMouse
+# (the ROS joy driver; mapping: config/teleop_gamepad.yaml, deadman LB) or a SpaceMouse
 # on /spacenav/twist drives the right hand; the record button (Start) calls the recorder.
-#   lfd launch launch_scripts/teleop.yaml [--set teleop_device.mapping=launch_scripts/teleop_spacenav_joy.yaml]
+#   lfd launch launch_scripts/teleop.yaml [--set teleop_device.mapping=config/teleop_spacenav_joy.yaml]
 name: teleop
 nodes:
   - name: lfd_monitor

@@ -535,11 +535,12 @@ class SkillServerNode(Node):
         return CancelResponse.ACCEPT
 
     def _subscribe_execution_state(self, group: Any) -> None:
-        """The executing hand's GripperState: the execution judges the gripper from it."""
+        """The executing hand's GripperState: the execution judges the gripper from it (a
+        depth-1 subscription taken when read, as the other state streams)."""
         from lfd_msgs.msg import GripperState
-        self.create_subscription(GripperState, topics.gripper_state(self.hand),
-                                 lambda data: self._raw.__setitem__('gripper', data), 10,
-                                 callback_group=group, raw=True)
+        self._state_subs['gripper'] = self._state_node.create_subscription(
+            GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
+            lambda *_: None, 1, raw=True)
 
     def hold(self) -> None:
         """Stop the arm where it is (a one-point trajectory at the measured position)."""

@@ -6,7 +6,7 @@ Thin: the mapping, integration, workspace clamping and deadman are
 - ``joy_topic`` (default ``/joy``): ``sensor_msgs/Joy``, mapped by the YAML file ``mapping``
   (teleop_twist_joy style: axes, scales, deadman ``enable_button``, gripper/record/discard
   buttons; empty: the built-in Xbox-pad layout, the same as
-  ``launch_scripts/teleop_gamepad.yaml``);
+  ``config/teleop_gamepad.yaml``);
 - ``twist_topic`` (default ``/spacenav/twist``): ``geometry_msgs/Twist`` in m/s and rad/s;
 - ``twist_stamped_topic`` (default empty; MoveIt Servo's ``~/delta_twist_cmds``):
   ``geometry_msgs/TwistStamped``.

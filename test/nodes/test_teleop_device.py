@@ -87,7 +87,7 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pad]:
                           '-p', 'robot:=default', '-p', 'real_time_factor:=1.0',
                           '-p', 'rate:=100.0'], d / 'sim_bridge.log')
     device = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.teleop_device', '--ros-args',
-                          '-p', f'mapping:={ROOT / "launch_scripts" / "teleop_gamepad.yaml"}',
+                          '-p', f'mapping:={ROOT / "config" / "teleop_gamepad.yaml"}',
                           '-p', 'timeout:=0.2', '-p', 'task:=pad_test',
                           '-p', 'twist_stamped_topic:=/servo/delta_twist_cmds'],
                          d / 'teleop_device.log')

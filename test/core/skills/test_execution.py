@@ -79,9 +79,13 @@ def test_a_missed_tolerance_fails_and_names_the_error(learned) -> None:  # type:
                         execution=ExecutionConfig(position_tolerance=1e-5, settle_timeout=0.2))
     ex = run.execution
     assert ex is not None and not ex.success and ex.status == 'failed'
-    assert ex.skills_executed == 1 and len(ex.skills) == 1   # stopped at the first skill
-    assert 'tolerance 0 mm' in ex.message and task.skills[0].name in ex.message
-    assert ex.skills[0].position_error > 1e-5
+    # stopped at the first skill that missed its end (a skill that ends where it starts can
+    # meet even this tolerance): every earlier one met it, nothing after it ran
+    k = ex.skills_executed
+    assert 1 <= k < len(task.skills) and len(ex.skills) == k
+    assert all(o.position_error <= 1e-5 for o in ex.skills[:-1])
+    assert ex.skills[-1].position_error > 1e-5
+    assert 'tolerance 0 mm' in ex.message and task.skills[k - 1].name in ex.message
 
 
 class NoGripper(SimRobot):
