@@ -1,0 +1,241 @@
+"""Learning from a person's teleoperation (issue 11): two operator styles, no privileged input.
+
+For each operator style -- ``scripted`` (the FSM of lfd_ros.sim.demonstrator, with its task
+parameters and phases stripped) and ``continuous`` (lfd_ros.sim.continuous_operator: one
+continuous movement, overshoot and correction, the gripper closing while the hand settles, lift
+and transport in one arc, hesitations, ~3 mm tremor) --
+
+1. ``--demos`` (9) demonstrations are performed headless in MuJoCo at seeded random poses inside
+   the demonstrated range (lfd_ros.sim.task.random_configs) and recorded as a bag would record
+   them (lfd_ros.sim.person_demo: every sensor feature incl. ``object/*``; no task parameters,
+   no phases, no outcome). The configurations, phases and outcomes are held aside for scoring.
+2. The task is learned with the default learning without ground truth
+   (``learn_task(..., segmentation='bocpd')``); the task parameters come from perception (see
+   ADAPTER below).
+3. It is executed for ``--inside`` (20) new poses inside the demonstrated range and
+   ``--outside`` (10) outside it by up to 10 cm (lfd_ros.sim.task.outside_configs), in MuJoCo,
+   as joint trajectories, and judged by the simulation's outcome only: the stick lifted >= 5 cm
+   while held, set down standing within 3 cm of the goal, released (lfd_ros.sim.task.
+   OutcomeMonitor, fed with "transport" whenever the gripper is commanded closed with the stick
+   lifted -- never with a skill's name).
+4. Segmentation F1 (0.25 s margin, lfd_ros.core.metrics.f_measure) of the changepoints the
+   learning cut at, against the operator's phases held aside.
+
+Targets (issue 11): inside >= 19/20 and outside >= 8/10 for each style. The reference figures
+are the targets; each line prints the ratio against them.
+
+Run: ``python benchmarks/bench_person.py [--styles scripted,continuous] [--demos 9]
+[--inside 20] [--outside 10] [--seed 0]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from lfd_ros.core.demo import Demonstration
+from lfd_ros.core.metrics import f_measure
+from lfd_ros.core.skills import SkillError
+from lfd_ros.core.skills.learning import POSE_FEATURES, bocpd_changepoints, learn_task
+from lfd_ros.core.skills.planner import TaskPlanner
+from lfd_ros.core.skills.task import Task
+from lfd_ros.sim.person_demo import PersonDemo, record_person_demo
+from lfd_ros.sim.runner import observe, prepare
+from lfd_ros.sim.task import (ConfigRanges, OutcomeMonitor, TaskConfig, observed_phase,
+                              outside_configs, random_configs)
+from lfd_ros.sim.trajectory import JointTrajectory
+from lfd_ros.sim.world import SimWorld
+
+TARGETS = {'inside': 19 / 20, 'outside': 8 / 10}
+
+
+# ------------------------------------------------------------------------------------ ADAPTER
+# Task parameters from perception (issue 11, item 1). Today's learner (main 4f72f74) reads the
+# object and goal poses from Demonstration.parameters; the learner branch derives them from the
+# recorded pose topics. Until that is merged, this adapter does the same from the sensor
+# features: the object's pose before it is grasped (when the gripper closes) and when it is
+# released (when the gripper opens). Swap it for the learner's function at the merge.
+def perceived_parameters(demo: Demonstration, hand: str) -> dict[str, list[float]]:
+    """``object_pose`` / ``goal_pose`` of ``demo`` from its ``object/*`` and gripper features."""
+    names = [f'object/{f}' for f in POSE_FEATURES]
+    grip_name = f'{hand}_hand/gripper_opening'
+    missing = [n for n in [*names, grip_name] if not demo.has(n)]
+    if missing:
+        msg = f'demonstration {demo.name!r} has no {missing} (no object pose topic recorded?)'
+        raise SkillError(msg)
+    opening = demo.column(grip_name)
+    mid = 0.5 * (float(opening.max()) + float(opening.min()))
+    closed = opening < mid
+    if float(opening.max() - opening.min()) < 1e-3 or not closed.any():
+        msg = f'demonstration {demo.name!r}: the gripper never closed, no object was grasped'
+        raise SkillError(msg)
+    i_close = int(np.argmax(closed))
+    after = np.flatnonzero(~closed[i_close:])
+    if after.size == 0:
+        msg = f'demonstration {demo.name!r}: the gripper never opened again after the grasp'
+        raise SkillError(msg)
+    i_open = i_close + int(after[0])
+    poses = np.column_stack([demo.column(n) for n in names])
+    moved = float(np.linalg.norm(poses[i_open, :2] - poses[i_close, :2]))
+    if moved < 0.01:
+        msg = f'demonstration {demo.name!r}: the object moved only {moved * 100:.1f} cm'
+        raise SkillError(msg)
+    return {'object_pose': poses[i_close].tolist(), 'goal_pose': poses[i_open].tolist()}
+# ------------------------------------------------------------------------------ end ADAPTER
+
+
+def with_parameters(demo: Demonstration, hand: str) -> Demonstration:
+    return replace(demo, parameters=perceived_parameters(demo, hand))
+
+
+def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfig,
+            *, after: float = 0.5) -> tuple[bool, str]:
+    """Execute ``task`` for ``config``; (success, message) from the simulation's outcome."""
+    hand = planner.hand
+    prepare(world, config)
+    # perception: the stick where it stands now; the goal is the user's request
+    params = {'object_pose': [float(v) for v in world.object_pose()],
+              'goal_pose': list(config.goal_pose)}
+    monitor = OutcomeMonitor(params['object_pose'], config.goal_pose, world.scene.rest_z)
+    grip = world.robot.grippers[hand]
+    try:   # plan everything first: an unreachable plan is refused before anything moves
+        planner.plan_task(task, world.joint_state()[1], parameters=params)
+    except SkillError as err:
+        return False, f'refused: {err}'
+    dt = world.physics.timestep
+    for skill in task.skills:
+        try:
+            plan = planner.plan_skill(skill, world.joint_state()[1], parameters=params)
+        except SkillError as err:
+            return False, f'refused during {skill.name}: {err}'
+        value = grip.open + (grip.closed - grip.open) * plan.gripper
+        names = (*plan.joints.joint_names, grip.joint)
+        pos = np.column_stack([plan.joints.q, value])
+        vel = np.column_stack([plan.joints.qd, np.gradient(value, plan.joints.t)])
+        world.set_trajectory(JointTrajectory(
+            joint_names=names, times=tuple(float(v) for v in plan.joints.t[1:]),
+            positions=tuple(tuple(r) for r in pos[1:]),
+            velocities=tuple(tuple(r) for r in vel[1:])))
+        start = world.time
+        end = start + float(plan.joints.t[-1])
+        while world.time < end - 1e-9:
+            world.step(int(round(0.01 / dt)))
+            obs = observe(world, hand)
+            closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
+            phase = observed_phase('unnamed', gripper_closed=bool(closed),
+                                   lift=obs.object_pose[2] - params['object_pose'][2],
+                                   lift_threshold=monitor.lift_threshold)
+            monitor.update(phase, obs.object_pose, obs.fingers_touching)
+    world.step(int(round(after / dt)))
+    obs = observe(world, hand)
+    out = monitor.result(obs.object_pose, obs.fingers_touching)
+    if out.message == 'the transport phase was never reached':
+        return False, (f'the stick was never lifted {monitor.lift_threshold * 100:.0f} cm while '
+                       f'held (at most {monitor.max_lift_ * 100:.1f} cm)')
+    return out.success, out.message
+
+
+def segmentation_f1(runs: Sequence[PersonDemo], changepoints: Sequence[Sequence[int]],
+                    margin_s: float = 0.25) -> list[float]:
+    return [f_measure({0: r.truth_changepoints()}, cps,
+                      margin=int(round(margin_s * (r.demo.rate or 100.0))))
+            for r, cps in zip(runs, changepoints)]
+
+
+def run_style(world: SimWorld, style: str, args: argparse.Namespace) -> dict[str, object]:
+    hand = world.robot.grasp_hand
+    ranges = ConfigRanges()
+    t0 = time.perf_counter()
+    runs = []
+    for cfg in random_configs(world.scene, args.demos, ranges=ranges, seed=args.seed):
+        run = record_person_demo(world, cfg, style=style,
+                                 rng=np.random.default_rng([args.seed, cfg.seed]))
+        runs.append(run)
+        print(f'  [{style}] demonstration {cfg.demo_id}: '
+              f'{"ok  " if run.outcome.success else "FAIL"} {run.outcome.message}', flush=True)
+    t_rec = time.perf_counter() - t0
+    # the learner reads only what a person's recording has: sensors (no phases, no parameters)
+    assert all(r.demo.phases is None and not r.demo.parameters for r in runs)
+    kept = [r for r in runs if r.outcome.success or args.all]
+    t1 = time.perf_counter()
+    feats = [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    if args.ground_truth:     # evaluation control only: the truth held aside is used
+        demos = [replace(r.demo, parameters=r.config.parameters()) for r in kept]
+        cps = [r.truth_changepoints() for r in kept]
+        names = [p for p, _ in kept[0].timeline]
+        if any([p for p, _ in r.timeline] != names for r in kept):
+            raise SystemExit('the demonstrations went through different phases')
+        task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps,
+                          phase_names=names)
+    else:
+        demos = [with_parameters(r.demo, hand) for r in kept]
+        cps = bocpd_changepoints(demos, feats)  # what learn_task(segmentation='bocpd') cuts at
+        task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps)
+    t_learn = time.perf_counter() - t1
+    f1 = segmentation_f1(kept, cps)
+    print(f'  [{style}] learned {len(task.skills)} skills from {len(demos)} demonstrations in '
+          f'{t_learn:.1f} s: ' + ', '.join(f'{s.name.split("/")[1]}[{s.frame}]'
+                                           for s in task.skills), flush=True)
+    planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
+    result: dict[str, object] = {'style': style, 'f1': float(np.mean(f1)), 'record_s': t_rec,
+                                 'learn_s': t_learn, 'skills': len(task.skills),
+                                 'demos_ok': sum(r.outcome.success for r in runs)}
+    sets = [('inside', random_configs(world.scene, args.inside, ranges=ranges,
+                                      seed=args.seed + 100)),
+            ('outside', outside_configs(world.scene, args.outside, ranges,
+                                        seed=args.seed + 101))]
+    for label, configs in sets:
+        ok = 0
+        for cfg in configs:
+            success, message = execute(world, planner, task, cfg)
+            ok += success
+            o = cfg.object_pose
+            print(f'  [{style}] {label} {cfg.demo_id}: stick ({o[0]:.3f}, {o[1]:.3f}) '
+                  f'{"ok  " if success else "FAIL"} {message}', flush=True)
+        result[label] = (ok, len(configs))
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--styles', default='scripted,continuous')
+    parser.add_argument('--robot', default='default')
+    parser.add_argument('--demos', type=int, default=9)
+    parser.add_argument('--inside', type=int, default=20)
+    parser.add_argument('--outside', type=int, default=10)
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--basis', type=int, default=30)
+    parser.add_argument('--ground-truth', action='store_true',
+                        help='EVALUATION CONTROL: learn from the held-aside phases and '
+                        'configured poses instead (not a person\'s recording)')
+    parser.add_argument('--all', action='store_true',
+                        help='learn from failed demonstrations too (default: successful only)')
+    args = parser.parse_args()
+    world = SimWorld(args.robot)
+    results = []
+    for style in args.styles.split(','):
+        t0 = time.perf_counter()
+        results.append(run_style(world, style.strip(), args))
+        results[-1]['total_s'] = time.perf_counter() - t0
+    how = ('GROUND-TRUTH CONTROL (phases and configured poses)' if args.ground_truth
+           else 'no ground truth: bocpd segmentation, parameters from perception')
+    print(f'\nbench_person: robot {args.robot}, {args.demos} demonstrations per style, '
+          f'seed {args.seed}, {how}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores')
+    for r in results:
+        inside, outside = r['inside'], r['outside']
+        ri = inside[0] / max(inside[1], 1) / TARGETS['inside']    # type: ignore[index]
+        ro = outside[0] / max(outside[1], 1) / TARGETS['outside']  # type: ignore[index]
+        print(f"{r['style']:>10}: demonstrations ok {r['demos_ok']}/{args.demos}, "
+              f"{r['skills']} skills; inside {inside[0]}/{inside[1]} "    # type: ignore[index]
+              f"(x{ri:.2f} of the target 19/20), outside {outside[0]}/{outside[1]} "  # type: ignore[index]
+              f"(x{ro:.2f} of the target 8/10); segmentation F1 {r['f1']:.2f} (0.25 s, target "
+              f"0.9); {r['total_s']:.0f} s")
+
+
+if __name__ == '__main__':
+    main()
