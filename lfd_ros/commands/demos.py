@@ -6,6 +6,14 @@ perform ``--count`` demonstrations, prints each outcome, and stops the nodes. Wi
 ``--out bags/<task>/`` receives one bag per demonstration (the recorder's layout
 ``<root>/<task>/<task>_<demo_id>_<time>/``, with ``root`` = the parent of ``--out`` and ``task`` =
 its name); without one, only the outcomes are reported.
+
+``--style`` picks the operator: ``scripted`` (the phase-by-phase FSM) or ``continuous`` (a
+person-like style: lfd_ros.sim.continuous_operator). ``--as-person`` records as a person at a
+teleoperation device would: the StartRecording request carries no task parameters, the bag
+holds neither ``/lfd/demo_phase`` nor ``/lfd/demo_outcome`` nor ``/lfd/goal/pose``, and the
+recorder gets no outcome. The ground truth (the configuration, the operator's phases in
+simulation time, the outcome) goes to a side file next to each bag,
+``<bag>.truth.json``, for scoring only; nothing that loads bags reads it.
 """
 
 from __future__ import annotations
@@ -14,18 +22,37 @@ import argparse
 import importlib.util
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from lfd_ros import topics
 from lfd_ros.commands import CommandError
+from lfd_ros.sim.continuous_operator import STYLES
 from lfd_ros.sim.errors import RobotConfigError
 from lfd_ros.sim.robots import available_robots, load_robot
 
 NAME = 'demos'
 HELP = 'perform scripted stick-grasp demonstrations in simulation (one bag each with a recorder)'
+
+
+#: what a person's recording holds: the robot's sensors and the perceived object pose (no goal
+#: marker, no ground-truth phases, no outcome)
+PERSON_TOPICS = (
+    '^(' + '|'.join(re.escape(t) for t in (topics.CLOCK, topics.JOINT_STATES, topics.IMU,
+                                            topics.OBJECT_POSE))
+    + '|' + re.escape(topics.wrench('')) + r'[^/]+'
+    + '|/lfd/(' + '|'.join(topics.HANDS) + r')_hand/(pose|twist|gripper)' + ')$')
+TRUTH_SUFFIX = '.truth.json'
+
+
+def truth_path(bag_path: str | Path) -> Path:
+    """The ground-truth side file of a bag recorded with ``--as-person``."""
+    p = Path(bag_path)
+    return p.with_name(p.name + TRUTH_SUFFIX)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +72,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--compress', action='store_true',
                         help='zstd-compress the bags\' MCAP chunks')
     parser.add_argument('--no-recorder', action='store_true', help='do not start a recorder')
+    parser.add_argument('--style', choices=STYLES, default='scripted',
+                        help='operator style: scripted (phase by phase) or continuous '
+                        '(person-like); default scripted')
+    parser.add_argument('--as-person', action='store_true',
+                        help='record as a person would: no task parameters, no phases, no '
+                        'outcome in the bag (the ground truth goes to <bag>.truth.json)')
     parser.add_argument('--snapshots', type=Path, default=None,
                         help='save PNG frames of the run there (10 per simulated second)')
     parser.add_argument('--timeout', type=float, default=0.0,
@@ -76,6 +109,17 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(5)
+
+
+def _write_truth(record: dict[str, object], style: str) -> None:
+    """The ground truth of one demonstration, beside its bag (written whole or not at all)."""
+    path = truth_path(str(record['bag_path']))
+    truth = {'note': 'ground truth for scoring only; not part of the recording',
+             'style': style, 'time_base': 'simulation time, s (the bag\'s message stamps)',
+             **{k: v for k, v in record.items() if k != 'bag_path'}}
+    tmp = path.with_name(path.name + '.tmp')
+    tmp.write_text(json.dumps(truth, indent=1, default=float))
+    tmp.replace(path)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -112,15 +156,16 @@ def run(args: argparse.Namespace) -> int:
                             else ''},
                            log_dir / 'sim_bridge.log'))
         if have_recorder:
-            procs.append(_node('lfd_ros.nodes.recorder', {'bag_root': str(out.parent),
-                                                          'robot': args.robot,
-                                                          'compress': args.compress,
-                                                          'use_sim_time': True},
-                               log_dir / 'recorder.log'))
+            rec = {'bag_root': str(out.parent), 'robot': args.robot, 'compress': args.compress,
+                   'use_sim_time': True}
+            if args.as_person:
+                rec['topic_regex'] = PERSON_TOPICS
+            procs.append(_node('lfd_ros.nodes.recorder', rec, log_dir / 'recorder.log'))
         demo_log = log_dir / 'teleop_demonstrator.log'
         demo = _node('lfd_ros.nodes.teleop_demonstrator',
                      {**common, 'count': args.count, 'seed': args.seed, 'random': args.random,
-                      'task': task, 'recorder': 'auto' if have_recorder else 'never'}, demo_log)
+                      'task': task, 'recorder': 'auto' if have_recorder else 'never',
+                      'style': args.style, 'as_person': args.as_person}, demo_log)
         procs.append(demo)
         timeout = args.timeout or 60.0 * args.count + 30.0
         deadline = time.monotonic() + timeout
@@ -132,6 +177,8 @@ def run(args: argparse.Namespace) -> int:
             for line in lines[seen:]:
                 rec = json.loads(line[len('lfd-outcome: '):])
                 outcomes.append(rec)
+                if args.as_person and rec.get('bag_path'):
+                    _write_truth(rec, args.style)
                 mark = 'ok  ' if rec.get('success') else 'FAIL'
                 bag = f'  {rec["bag_path"]}' if rec.get('bag_path') else ''
                 print(f'{mark} {rec["demo_id"]}: {rec["message"]}{bag}', flush=True)

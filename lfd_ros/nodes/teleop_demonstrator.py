@@ -30,7 +30,9 @@ from std_msgs.msg import Float64
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.sim.demonstrator import Command, Observation, StickGraspDemonstrator, Variation
+from lfd_ros.sim.continuous_operator import STYLES
+from lfd_ros.sim.demonstrator import Command, Observation, Variation
+from lfd_ros.sim.person_demo import Operator, make_operator
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.task import TASK, OutcomeMonitor, TaskConfig, default_configs, random_configs
@@ -62,6 +64,10 @@ class TeleopDemonstratorNode(Node):
         self.declare_parameter('after', 0.5)
         self.declare_parameter('notes', '')
         self.declare_parameter('variation', True)
+        self.declare_parameter('style', 'scripted')   # scripted | continuous (person-like)
+        # as a person records: no task parameters to the recorder, no /lfd/demo_phase, an empty
+        # outcome to the recorder; the phases go to the lfd-outcome line only (for scoring)
+        self.declare_parameter('as_person', False)
         gp = self.get_parameter
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None)
         self.robot = robot
@@ -88,6 +94,11 @@ class TeleopDemonstratorNode(Node):
         self.after = float(gp('after').value)
         self.notes = str(gp('notes').value)
         self.variation = Variation() if bool(gp('variation').value) else Variation.none()
+        self.style = str(gp('style').value)
+        if self.style not in STYLES:
+            msg = f'style must be one of {list(STYLES)}, got {self.style!r}'
+            raise ValueError(msg)
+        self.as_person = bool(gp('as_person').value)
 
         self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
         self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)
@@ -113,7 +124,7 @@ class TeleopDemonstratorNode(Node):
         self._reset_t = 0.0
         self._wall0 = time.monotonic()
         self._use_recorder = False
-        self.demo: StickGraspDemonstrator | None = None
+        self.demo: Operator | None = None
         self.monitor: OutcomeMonitor | None = None
         self.outcomes: list[dict[str, Any]] = []
         self.finished = False
@@ -148,7 +159,7 @@ class TeleopDemonstratorNode(Node):
         msg.pose = conv.array_to_pose([*cmd.position, *cmd.quat_wxyz], Pose)
         self.target_pub.publish(msg)
         self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
-        if cmd.phase_changed:
+        if cmd.phase_changed and not self.as_person:
             ph = DemoPhase()
             ph.header.stamp = msg.header.stamp
             ph.demo_id = self.configs[self.index].demo_id
@@ -205,7 +216,8 @@ class TeleopDemonstratorNode(Node):
                 req.task = self.task
                 req.demo_id = config.demo_id
                 req.notes = self.notes
-                req.parameters = _params_msg(config)
+                if not self.as_person:
+                    req.parameters = _params_msg(config)
                 req.robot = self.robot.name
                 self._future = self.start_client.call_async(req)
                 self.state = 'starting'
@@ -222,9 +234,9 @@ class TeleopDemonstratorNode(Node):
             self.state = 'begin'
         elif self.state == 'begin':
             assert config is not None and self._hand is not None
-            self.demo = StickGraspDemonstrator(config, rest_z=self.scene.rest_z, hand=self.hand,
-                                               variation=self.variation,
-                                               rng=np.random.default_rng(config.seed))
+            self.demo = make_operator(self.style, config, rest_z=self.scene.rest_z,
+                                      hand=self.hand, variation=self.variation,
+                                      rng=np.random.default_rng(config.seed))
             self.monitor = OutcomeMonitor(config.object_pose, config.goal_pose,
                                           self.scene.rest_z)
             cmd = self.demo.start(now, self._hand[:3], self._hand[3:], self._observation())
@@ -271,12 +283,15 @@ class TeleopDemonstratorNode(Node):
         msg.place_error = float(outcome['place_error'])
         self.outcome_pub.publish(msg)
         record = {'demo_id': config.demo_id, **outcome, **config.parameters()}
+        if self.demo is not None:
+            record['phases'] = [[p, t] for p, t in self.demo.timeline]
         self.outcomes.append(record)
         self.get_logger().info(f'{config.demo_id}: {"success" if msg.success else "FAILED"} - '
                                f'{msg.message}')
         if self._use_recorder and self.state in ('after', 'running', 'begin'):
             req = StopRecording.Request()
-            req.outcome = msg
+            if not self.as_person:
+                req.outcome = msg
             self._future = self.stop_client.call_async(req)
             self.state = 'stopping'
             return
