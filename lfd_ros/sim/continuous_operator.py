@@ -297,7 +297,9 @@ class ContinuousOperator:
         cur = self._pose.copy()
         stick = np.asarray(obs.object_pose[:3], dtype=float)
         goal = np.asarray(self.config.goal_pose, dtype=float)
-        gyaw = grasp_yaw(quat_yaw(goal[3:7]), cur[3])
+        # the stick is set down aligned with the goal marker (as the scripted operator does;
+        # the square stick looks the same turned by 90 deg, but its recorded yaw would not)
+        gyaw = grasp_yaw(quat_yaw(goal[3:7]), 0.0)
         lift = float(self.rng.uniform(*self.style.lift))
         down = self.rest_z - 0.003          # aim a little into the table: press it down
         d = np.array([*(goal[:2] - stick[:2]), 0.0]) + self._jit(0.3) * [1, 1, 0]
