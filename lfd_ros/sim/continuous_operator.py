@@ -37,9 +37,10 @@ The carry is three such sub-movements of the stick, lift, transport (with a slig
 turn to the goal's face) and lowering, each starting while the previous one is still under way
 (at 35-60 % and 55-80 % of it), so that together they make one arc; the hand follows the
 stick's path at the offset it holds it with (measured when the grip settled, turned with the
-hand's yaw). The stick is down when the person sees it standing on the table (its centre within
-1 mm of the resting height; the path aims 3 mm into the table), and let go after a reaction
-time; the hand withdraws once the fingers are off it.
+hand's yaw). The lowering aims 12 mm above the table; from 80 % of it on, the hand goes on down
+slowly (3 cm/s, a guarded approach) until the person sees the stick standing on the table (its
+centre within 1 mm of the resting height), stops there and lets go after a reaction time; the
+hand withdraws once the fingers are off it.
 
 Every variation comes from the ``np.random.Generator`` passed in. The ground-truth phases
 (:data:`lfd_ros.sim.task.PHASES`) are tracked in :attr:`ContinuousOperator.timeline` for scoring
@@ -115,7 +116,7 @@ class _Carry:
     transport_at: float           # fraction of the lift at which the transport starts
     lower_at: float               # fraction of the transport at which the lowering starts
     strokes: dict[str, _Stroke] = field(default_factory=dict)
-    t_end: float | None = None    # when the movement ended with the stick not yet down
+    t_end: float | None = None    # when the slow final descent began
     t_down: float | None = None   # when to let go (the stick was seen standing)
 
 
@@ -301,7 +302,7 @@ class ContinuousOperator:
         # the square stick looks the same turned by 90 deg, but its recorded yaw would not)
         gyaw = grasp_yaw(quat_yaw(goal[3:7]), 0.0)
         lift = float(self.rng.uniform(*self.style.lift))
-        down = self.rest_z - 0.003          # aim a little into the table: press it down
+        down = self.rest_z + 0.012          # a little above the table: then feel for it
         d = np.array([*(goal[:2] - stick[:2]), 0.0]) + self._jit(0.3) * [1, 1, 0]
         arch = float(self.rng.uniform(0.0, 0.03))
         self._carry = _Carry(
@@ -452,24 +453,29 @@ class ContinuousOperator:
         target = self._hand_from_stick(self._stick_target())
         lower = c.strokes.get('lower')
         finished = lower is not None and all(s.finished for s in c.strokes.values())
-        # down is when the person sees the stick standing on the table (it may hang tilted in
-        # the grip: pressing on lowers it until it stands); let go after a reaction time
-        stands = self.phase == 'place' and float(obs.object_pose[2]) <= self.rest_z + 0.001
-        if stands and c.t_down is None:
-            c.t_down = t + float(self.rng.uniform(*self.style.reaction))
-        if finished and c.t_down is None:
-            # not down yet at the end of the arc: lower on, slowly (at most 2 cm more)
+        # the last centimetre is felt for: from late in the lowering on, the hand goes on down
+        # slowly (3 cm/s, at most 4 cm) until the person sees the stick standing on the table
+        # (its centre within 1 mm of the resting height); it stops there, and lets go after a
+        # reaction time
+        if c.t_down is not None:
+            self._let_go_when_due(t)
+            return
+        if lower is not None and lower.tau >= 0.8 * lower.duration:
             if c.t_end is None:
                 c.t_end = t
-            extra = min(0.02, 0.02 * (t - c.t_end))
-            target[2] -= extra
-            if extra >= 0.02:
-                c.t_down = t
-        if c.t_down is not None and t >= c.t_down:
+            target[2] -= min(0.04, 0.03 * (t - c.t_end))
+        stands = self.phase == 'place' and float(obs.object_pose[2]) <= self.rest_z + 0.001
+        if stands or (finished and c.t_end is not None and t - c.t_end > 0.04 / 0.03):
+            c.t_down = t + float(self.rng.uniform(*self.style.reaction))
+            return
+        self._pose = target
+
+    def _let_go_when_due(self, t: float) -> None:
+        c = self._carry
+        assert c is not None and c.t_down is not None
+        if t >= c.t_down:
             self._gripper = 0.0
             self._t_event = t
             self._contact_since = None
             self.stage = 'let_go'
             self._set_phase('release', t)
-            return
-        self._pose = target
