@@ -29,9 +29,9 @@ def test_demos_recorded_as_a_person(tmp_path: Path) -> None:
     assert len(bags) == 1, proc.stdout
     bag = bags[0]
     recorded = set(bag_info(bag).topics)
-    assert topics.OBJECT_POSE in recorded and topics.hand_pose('right') in recorded
+    assert topics.OBJECT_POSE in recorded and topics.hand_pose('right') in recorded, recorded
     for hidden in (topics.DEMO_PHASE, topics.DEMO_OUTCOME, topics.GOAL_POSE):
-        assert hidden not in recorded, hidden
+        assert hidden not in recorded, (hidden, proc.stdout)
     meta = custom_data(bag)
     zero = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
     assert all(meta['parameters'][k] in (zero, [0.0] * 7) for k in ('object_pose', 'goal_pose'))
@@ -39,7 +39,9 @@ def test_demos_recorded_as_a_person(tmp_path: Path) -> None:
     demo = load_demonstration(bag)
     assert demo.phases is None
     assert demo.has('object/position_x') and demo.has('right_hand/gripper_opening')
+    log = proc.stdout + proc.stderr
+    assert truth_path(bag).exists(), log
     truth = json.loads(truth_path(bag).read_text())
     assert truth['style'] == 'continuous'
-    assert [p for p, _ in truth['phases']] == list(PHASES)
+    assert [p for p, _ in truth['phases']] == list(PHASES), (truth, log)
     assert len(truth['object_pose']) == 7 and 'success' in truth
