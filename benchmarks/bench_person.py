@@ -10,14 +10,14 @@ and transport in one arc, hesitations, ~3 mm tremor) --
    them (lfd_ros.sim.person_demo: every sensor feature incl. ``object/*``; no task parameters,
    no phases, no outcome). The configurations, phases and outcomes are held aside for scoring.
 2. The task is learned with the default learning without ground truth
-   (``learn_task(..., segmentation='bocpd')``); the task parameters come from perception (see
-   ADAPTER below).
+   (``learn_task(..., segmentation='bocpd')``); the task parameters come from perception
+   (lfd_ros.core.skills.task_parameters: the object's pose when grasped and when released).
 3. It is executed for ``--inside`` (20) new poses inside the demonstrated range and
    ``--outside`` (10) outside it by up to 10 cm (lfd_ros.sim.task.outside_configs), in MuJoCo,
-   as joint trajectories, and judged by the simulation's outcome only: the stick lifted >= 5 cm
-   while held, set down standing within 3 cm of the goal, released (lfd_ros.sim.task.
-   OutcomeMonitor, fed with "transport" whenever the gripper is commanded closed with the stick
-   lifted -- never with a skill's name).
+   as joint trajectories through the skill server's execution logic (lfd_ros.sim.runner.
+   run_execution), and judged by the simulation's outcome only: the stick lifted >= 5 cm while
+   held, set down standing within 3 cm of the goal, released (lfd_ros.sim.task.OutcomeMonitor,
+   from the stick's own state -- never from a skill's name).
 4. Segmentation F1 (0.25 s margin, lfd_ros.core.metrics.f_measure) of the changepoints the
    learning cut at, against the operator's phases held aside.
 
@@ -38,106 +38,27 @@ from dataclasses import replace
 
 import numpy as np
 
-from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import f_measure
-from lfd_ros.core.skills import SkillError
 from lfd_ros.core.skills.learning import POSE_FEATURES, bocpd_changepoints, learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.core.skills.task import Task
 from lfd_ros.sim.person_demo import PersonDemo, record_person_demo
-from lfd_ros.sim.runner import observe, prepare
-from lfd_ros.sim.task import (ConfigRanges, OutcomeMonitor, TaskConfig, observed_phase,
-                              outside_configs, random_configs)
-from lfd_ros.sim.trajectory import JointTrajectory
+from lfd_ros.sim.runner import run_execution
+from lfd_ros.sim.task import ConfigRanges, TaskConfig, outside_configs, random_configs
 from lfd_ros.sim.world import SimWorld
 
 TARGETS = {'inside': 19 / 20, 'outside': 8 / 10}
 
 
-# ------------------------------------------------------------------------------------ ADAPTER
-# Task parameters from perception (issue 11, item 1). Today's learner (main 4f72f74) reads the
-# object and goal poses from Demonstration.parameters; the learner branch derives them from the
-# recorded pose topics. Until that is merged, this adapter does the same from the sensor
-# features: the object's pose before it is grasped (when the gripper closes) and when it is
-# released (when the gripper opens). Swap it for the learner's function at the merge.
-def perceived_parameters(demo: Demonstration, hand: str) -> dict[str, list[float]]:
-    """``object_pose`` / ``goal_pose`` of ``demo`` from its ``object/*`` and gripper features."""
-    names = [f'object/{f}' for f in POSE_FEATURES]
-    grip_name = f'{hand}_hand/gripper_opening'
-    missing = [n for n in [*names, grip_name] if not demo.has(n)]
-    if missing:
-        msg = f'demonstration {demo.name!r} has no {missing} (no object pose topic recorded?)'
-        raise SkillError(msg)
-    opening = demo.column(grip_name)
-    mid = 0.5 * (float(opening.max()) + float(opening.min()))
-    closed = opening < mid
-    if float(opening.max() - opening.min()) < 1e-3 or not closed.any():
-        msg = f'demonstration {demo.name!r}: the gripper never closed, no object was grasped'
-        raise SkillError(msg)
-    i_close = int(np.argmax(closed))
-    after = np.flatnonzero(~closed[i_close:])
-    if after.size == 0:
-        msg = f'demonstration {demo.name!r}: the gripper never opened again after the grasp'
-        raise SkillError(msg)
-    i_open = i_close + int(after[0])
-    poses = np.column_stack([demo.column(n) for n in names])
-    moved = float(np.linalg.norm(poses[i_open, :2] - poses[i_close, :2]))
-    if moved < 0.01:
-        msg = f'demonstration {demo.name!r}: the object moved only {moved * 100:.1f} cm'
-        raise SkillError(msg)
-    return {'object_pose': poses[i_close].tolist(), 'goal_pose': poses[i_open].tolist()}
-# ------------------------------------------------------------------------------ end ADAPTER
-
-
-def with_parameters(demo: Demonstration, hand: str) -> Demonstration:
-    return replace(demo, parameters=perceived_parameters(demo, hand))
-
-
-def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfig,
-            *, after: float = 0.5) -> tuple[bool, str]:
-    """Execute ``task`` for ``config``; (success, message) from the simulation's outcome."""
-    hand = planner.hand
-    prepare(world, config)
-    # perception: the stick where it stands now; the goal is the user's request
-    params = {'object_pose': [float(v) for v in world.object_pose()],
-              'goal_pose': list(config.goal_pose)}
-    monitor = OutcomeMonitor(params['object_pose'], config.goal_pose, world.scene.rest_z)
-    grip = world.robot.grippers[hand]
-    try:   # plan everything first: an unreachable plan is refused before anything moves
-        planner.plan_task(task, world.joint_state()[1], parameters=params)
-    except SkillError as err:
-        return False, f'refused: {err}'
-    dt = world.physics.timestep
-    for skill in task.skills:
-        try:
-            plan = planner.plan_skill(skill, world.joint_state()[1], parameters=params)
-        except SkillError as err:
-            return False, f'refused during {skill.name}: {err}'
-        value = grip.open + (grip.closed - grip.open) * plan.gripper
-        names = (*plan.joints.joint_names, grip.joint)
-        pos = np.column_stack([plan.joints.q, value])
-        vel = np.column_stack([plan.joints.qd, np.gradient(value, plan.joints.t)])
-        world.set_trajectory(JointTrajectory(
-            joint_names=names, times=tuple(float(v) for v in plan.joints.t[1:]),
-            positions=tuple(tuple(r) for r in pos[1:]),
-            velocities=tuple(tuple(r) for r in vel[1:])))
-        start = world.time
-        end = start + float(plan.joints.t[-1])
-        while world.time < end - 1e-9:
-            world.step(int(round(0.01 / dt)))
-            obs = observe(world, hand)
-            closed = np.interp(world.time - start, plan.joints.t, plan.gripper) >= 0.5
-            phase = observed_phase('unnamed', gripper_closed=bool(closed),
-                                   lift=obs.object_pose[2] - params['object_pose'][2],
-                                   lift_threshold=monitor.lift_threshold)
-            monitor.update(phase, obs.object_pose, obs.fingers_touching)
-    world.step(int(round(after / dt)))
-    obs = observe(world, hand)
-    out = monitor.result(obs.object_pose, obs.fingers_touching)
-    if out.message == 'the transport phase was never reached':
-        return False, (f'the stick was never lifted {monitor.lift_threshold * 100:.0f} cm while '
-                       f'held (at most {monitor.max_lift_ * 100:.1f} cm)')
-    return out.success, out.message
+def execute(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfig
+            ) -> tuple[bool, str]:
+    """Execute ``task`` for ``config`` as the skill server does (lfd_ros.sim.runner.
+    run_execution: closed loop between skills, each skill's end judged); (success, message)
+    from the simulation's outcome of the task (the stick's own state)."""
+    run = run_execution(world, planner, task, config)
+    if run.execution is None:
+        return False, run.message
+    return run.outcome.success, run.outcome.message
 
 
 def segmentation_f1(runs: Sequence[PersonDemo], changepoints: Sequence[Sequence[int]],
@@ -170,10 +91,11 @@ def run_style(world: SimWorld, style: str, args: argparse.Namespace) -> dict[str
         names = [p for p, _ in kept[0].timeline]
         if any([p for p, _ in r.timeline] != names for r in kept):
             raise SystemExit('the demonstrations went through different phases')
-        task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps,
-                          phase_names=names)
+        task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps)
     else:
-        demos = [with_parameters(r.demo, hand) for r in kept]
+        # sensors only: learn_task perceives the object and goal poses from the object's pose
+        # features (lfd_ros.core.skills.task_parameters)
+        demos = [r.demo for r in kept]
         cps = bocpd_changepoints(demos, feats)  # what learn_task(segmentation='bocpd') cuts at
         task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps)
     t_learn = time.perf_counter() - t1

@@ -94,8 +94,8 @@ def test_execute_through_the_skill_server(tmp_path: Path, start_node,  # type: i
     # no robot and no simulation here: the first skill's end is not measured, so the
     # execution is judged failed (exit 1) with that skill's line, not assumed done
     assert code == 1, out + err
-    assert '[1/4] stick_grasp/00_approach' in out and '[2/4]' not in out
-    assert 'FAIL stick_grasp/00_approach' in out and 'execution failed' in out
+    assert f'[1/4] {task.skills[0].name}' in out and '[2/4]' not in out
+    assert f'FAIL {task.skills[0].name}' in out and 'execution failed' in out
     assert 'not measured' in out
     code, _, err = lfd_here(capsys, 'execute', 'nope', '--object', '0.3', '0', '0', '--goal',
                             '0.3', '0.1')

@@ -118,11 +118,7 @@ def _bench():  # type: ignore[no-untyped-def]
     return module
 
 
-# The learner of main 4f72f74 (bocpd cut, frames chosen with the parameters) does not yet learn a
-# working task from this style (issue 11; bench_person.py has the figures). strict: when the
-# learner branch is merged and this passes, pytest reports XPASS as a failure: drop the marker.
-@pytest.mark.xfail(strict=True, reason='issue 11: the learner of main 4f72f74 does not yet '
-                   'learn the continuous style (remove after merging the learner branch)')
+# issue 11: a person's demonstrations (sensors only) are learned and the task then succeeds
 def test_learned_from_person_demonstrations_succeeds_at_new_poses(world: SimWorld) -> None:
     from lfd_ros.core.skills.learning import learn_task
     from lfd_ros.core.skills.planner import TaskPlanner
@@ -132,8 +128,10 @@ def test_learned_from_person_demonstrations_succeeds_at_new_poses(world: SimWorl
     runs = [record_person_demo(world, cfg, style='continuous')
             for cfg in random_configs(world.scene, 5, ranges=ranges, seed=21)]
     assert all(r.outcome.success for r in runs), [r.outcome.message for r in runs]
-    # what the learner reads: sensors only, task parameters from perception
-    demos = [bench.with_parameters(r.demo, hand) for r in runs]
+    # what the learner reads: sensors only (no parameters, no phases); learn_task perceives
+    # the task parameters from the object's pose features
+    demos = [r.demo for r in runs]
+    assert all(d.phases is None and not d.parameters for d in demos)
     task = learn_task(demos, hand=hand, segmentation='bocpd')
     planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
     outcomes = [bench.execute(world, planner, task, cfg)
