@@ -276,6 +276,27 @@ def custom_data(path: str | Path) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
+def update_custom_data(path: str | Path, **items: Any) -> None:
+    """Merge ``items`` into a closed bag's demonstration metadata (``custom_data['lfd']``).
+
+    metadata.yaml is rewritten through a temporary file and an atomic rename, so a reader sees
+    the old or the new metadata, never a half-written file.
+
+    Raises:
+        BagError: the bag does not exist or its metadata.yaml is not rosbag2 metadata.
+    """
+    path = Path(path)
+    data = {**custom_data(path), **items}
+    meta = path / 'metadata.yaml'
+    doc = yaml.safe_load(meta.read_text())
+    info = doc['rosbag2_bagfile_information']
+    info['custom_data'] = {**(info.get('custom_data') or {}),
+                           CUSTOM_DATA_KEY: json.dumps(data, sort_keys=True)}
+    tmp = meta.with_name(f'.{meta.name}.tmp')
+    tmp.write_text(yaml.safe_dump(doc, sort_keys=False))
+    tmp.replace(meta)
+
+
 def bag_info(path: str | Path) -> BagInfo:
     """Summary of a bag: storage, duration, topics with types and counts, metadata."""
     reader = _open_reader(path)

@@ -86,9 +86,9 @@ class JobConfig:
     # option (privileged information), labelled as such in the report. The segmentation is
     # scored against the ground truth in the report either way.
     segmentation: str = 'bocpd'
-    # reset the live segmenter at the recorder's start and stop (a segmenter that resets
-    # itself on /lfd/recorder/status makes this redundant, and harmless)
-    reset_segmenter: bool = True
+    # also reset the live segmenter at the recorder's start and stop; off: the segmenter
+    # follows /lfd/recorder/status itself (its follow_recorder parameter, on by default)
+    reset_segmenter: bool = False
 
 
 @dataclass

@@ -43,9 +43,11 @@ demonstration metadata (e.g. task parameters perceived from the recorded poses).
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import signal
 import struct
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -131,6 +133,11 @@ class RecorderNode(Node):
         self.declare_parameter('stop_timeout', 5.0)
         self.declare_parameter('min_free_mb', 50)
         self.declare_parameter('robot', '')
+        # after each stop, a separate process stores the task parameters perceived from these
+        # PoseStamped topics in the bag's metadata, beside the request's annotations, with a
+        # warning where they differ by more than 1 cm (lfd_ros.io.task_parameters)
+        self.declare_parameter('perceive_parameters', True)
+        self.declare_parameter('object_topics', ['/lfd/object/pose'])
         p = self.get_parameter
         listed = [t for t in p('topics').value if t]
         regex = p('topic_regex').value or ('' if listed else DEFAULT_REGEX)
@@ -139,6 +146,8 @@ class RecorderNode(Node):
         self.depth = int(p('depth').value)
         self.bag_root = str(p('bag_root').value)
         self.robot = str(p('robot').value)
+        self.perceive = bool(p('perceive_parameters').value)
+        self.object_topics = [t for t in p('object_topics').value if t]
         self.match_timeout = float(p('match_timeout').value)
         self.first_message_wait = float(p('first_message_wait').value)
         self.stop_timeout = float(p('stop_timeout').value)
@@ -461,7 +470,20 @@ class RecorderNode(Node):
             f'closed {summary.path}: {sum(summary.counts.values())} messages, '
             f'{lost} lost{", error: " + summary.error if summary.error else ""}')
         self.status_callback()
+        if self.perceive and not summary.error and summary.path is not None:
+            self.perceive_later(summary.path)
         return summary
+
+    def perceive_later(self, bag: Any) -> None:
+        """Perceive the bag's task parameters in a child process (nice'd: no GIL or CPU taken
+        from the next recording); its warnings go to this node's log output."""
+        args = [sys.executable, '-m', 'lfd_ros.io.task_parameters', str(bag)]
+        for t in self.object_topics:
+            args += ['--object-topic', t]
+        try:
+            subprocess.Popen(args, preexec_fn=lambda: os.nice(10))  # noqa: S603
+        except OSError as err:
+            self.get_logger().warning(f'cannot perceive the task parameters of {bag}: {err}')
 
     def status_callback(self) -> None:
         msg = RecorderStatus()

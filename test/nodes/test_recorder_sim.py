@@ -76,4 +76,11 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
     assert info.topics[topics.JOINT_STATES][1] > 50
     first = next(read_bag(res.bag_path, topics=[topics.JOINT_STATES]))
     assert len(first.data.name) == len(first.data.position) > 0
+    # after the stop the recorder perceives the task parameters in a child process: nothing
+    # moved the stick here, so the bag says that nothing could be perceived (and still reads)
+    from lfd_ros.io.bags import custom_data
+    meta = wait_for(lambda: custom_data(res.bag_path).get('perception_error'), 60.0,
+                    what='the perceived task parameters in the bag')
+    assert 'object' in str(meta), meta
+    assert sum(1 for _ in read_bag(res.bag_path, topics=[topics.JOINT_STATES])) > 50
     assert sim.alive() and rec.alive()
