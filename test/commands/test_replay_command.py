@@ -26,8 +26,10 @@ def test_replay_republishes_with_clock(tmp_path: Path, ros_node) -> None:
     node.create_subscription(GripperState, '/lfd/right_hand/gripper', grips.append, 2000)
     node.create_subscription(Clock, '/clock', clocks.append, 2000)
     t0 = time.monotonic()
+    # --delay: discovery time before the first message (under a loaded suite 2 s was seen to
+    # lose the start of the stream to discovery)
     proc = subprocess.Popen([sys.executable, '-m', 'lfd_ros.cli', 'replay', str(bag), '--rate',
-                             '10', '--delay', '2'], stdout=subprocess.PIPE,
+                             '10', '--delay', '5'], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
         wait_for(lambda: proc.poll() is not None and len(poses) >= demo.n_samples * 0.9, 90,

@@ -149,7 +149,7 @@ def test_joy_mapping_errors(tmp_path: Path) -> None:
 
 
 def test_shipped_mappings_load() -> None:
-    root = Path(__file__).resolve().parents[2] / 'launch_scripts'
+    root = Path(__file__).resolve().parents[2] / 'config'
     found = sorted(root.glob('teleop_*.yaml'))
     assert found
     for path in found:
