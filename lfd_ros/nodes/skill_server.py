@@ -174,6 +174,17 @@ class SkillServerNode(Node):
             for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
                                     ('object', PoseStamped, topics.OBJECT_POSE),
                                     ('goal', PoseStamped, topics.GOAL_POSE))}
+        # sim time, read on demand: with use_sim_time the latest /clock is taken when the time
+        # is read (a depth-1 subscription like the state's) instead of a TimeSource handling
+        # every /clock message (100 Hz: ~9 % of a core idle); the node's own clock stays wall
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        if self.sim_time:
+            from rclpy.parameter import Parameter
+            from rosgraph_msgs.msg import Clock
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+            self._clock_type = Clock
+            self._state_subs['clock'] = self._state_node.create_subscription(
+                Clock, self.resolve_topic_name(topics.CLOCK), lambda *_: None, 1, raw=True)
         # the feature selection of each task (transient local: the latest one of the scorer)
         self.selections: dict[str, tuple[str, ...]] = {}
         self.create_subscription(
@@ -263,6 +274,18 @@ class SkillServerNode(Node):
         return None if msg is None else conv.pose_to_array(msg.pose)
 
     # ------------------------------------------------------------------ helpers
+    def now_ns(self) -> int:
+        """The time (ns): the latest /clock with ``use_sim_time`` (0 before the first, as ROS
+        time before any /clock), else the node's wall clock."""
+        if not self.sim_time:
+            return int(self.get_clock().now().nanoseconds)
+        msg = self._latest('clock', self._clock_type)
+        return 0 if msg is None else int(msg.clock.sec) * 10**9 + int(msg.clock.nanosec)
+
+    def now_msg(self) -> Time:
+        ns = self.now_ns()
+        return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+
     def current_q(self) -> np.ndarray:
         """Measured configuration; the robot's home for joints not (yet) measured."""
         q = np.zeros(len(self.kin.joint_names))
@@ -324,7 +347,7 @@ class SkillServerNode(Node):
             poses.append(pl.poses)
             times.append(pl.joints.t + offset)
             offset += float(pl.joints.t[-1])
-        now = self.get_clock().now().nanoseconds
+        now = self.now_ns()
         return conv.poses_to_path(np.vstack(poses), np.concatenate(times), now, 'world',
                                   PathMsg, PoseStamped, Pose, Time)
 
@@ -375,7 +398,7 @@ class SkillServerNode(Node):
                               features=features, object_topics=self.object_topics,
                               tolerance=self.annotation_tolerance)
             self.store.save_task(task)
-            response.task_description = task_description(task, self.get_clock().now().to_msg())
+            response.task_description = task_description(task, self.now_msg())
             if hasattr(response, 'warnings'):
                 response.warnings = list(task.warnings)
             cut = ('at the ground-truth phases (an evaluation option)'
@@ -403,7 +426,7 @@ class SkillServerNode(Node):
     def list_callback(self, request: ListSkills.Request,
                       response: ListSkills.Response) -> ListSkills.Response:
         try:
-            stamp = self.get_clock().now().to_msg()
+            stamp = self.now_msg()
             tasks = self.store.list_tasks(request.task)
             if request.task and not tasks:
                 raise RequestError(f'unknown task {request.task!r}; the library has '
@@ -630,7 +653,7 @@ class _NodeRobot:
         self.node = node
 
     def now(self) -> float:
-        return self.node.get_clock().now().nanoseconds / 1e9
+        return self.node.now_ns() / 1e9
 
     def joint_positions(self) -> np.ndarray | None:
         q = self.node.current_q()
@@ -679,10 +702,7 @@ def main(args: list[str] | None = None) -> None:
         sys.exit(1)
     node.stopping = stop
     # services and the action run concurrently (an execution lasts seconds): a multi-threaded
-    # executor. It costs ~0.7 ms per callback, so the sim clock (/clock, 100 Hz) is taken on a
-    # single-threaded executor of its own instead (a helper node's TimeSource drives the
-    # node's clock: the same sim time, ~1/5 of the CPU)
-    clock_executor = _sim_clock_apart(node)
+    # executor; nothing streams through it (state and /clock are taken when read)
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:
@@ -693,40 +713,8 @@ def main(args: list[str] | None = None) -> None:
     finally:
         stop.set()
         executor.shutdown(timeout_sec=5.0)
-        if clock_executor is not None:
-            clock_executor.shutdown(timeout_sec=2.0)
         node.destroy_node()
         rclpy.try_shutdown()
-
-
-def _sim_clock_apart(node: Node) -> Any:
-    """With ``use_sim_time``: the node's clock driven from /clock by a TimeSource on a helper
-    node, spun by its own SingleThreadedExecutor in a daemon thread (returned; None without
-    sim time). The node's own ``use_sim_time`` is set false (its TimeSource would subscribe
-    a second time, through the multi-threaded executor)."""
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-    from rclpy.time_source import TimeSource
-    if not node.get_parameter('use_sim_time').value:
-        return None
-    helper = rclpy.create_node(f'_{node.get_name()}_clock', context=node.context,
-                               use_global_arguments=False, start_parameter_services=False,
-                               enable_rosout=False)
-    node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
-    source = TimeSource(node=helper)
-    source.attach_clock(node.get_clock())
-    source.ros_time_is_active = True
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(helper)
-
-    def spin() -> None:
-        try:
-            executor.spin()
-        except Exception:  # noqa: BLE001 - the context went away at shutdown
-            pass
-    threading.Thread(target=spin, name='sim-clock', daemon=True).start()
-    node._sim_clock = (helper, source)   # kept alive with the node
-    return executor
 
 
 if __name__ == '__main__':
