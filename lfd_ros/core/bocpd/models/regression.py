@@ -49,6 +49,26 @@ from lfd_ros.core.bocpd.models.normal import _positive
 _sum = np.add.reduce
 
 
+def student_t_logpdf(a: np.ndarray, b: np.ndarray, one_s: np.ndarray, e: np.ndarray,
+                     n_features: int) -> np.ndarray:
+    r"""Log predictive density of the normal-inverse-gamma regression, summed over features.
+
+    Per feature, a Student-t with :math:`2a` degrees of freedom, scale
+    :math:`b (1 + s) / a` and residual :math:`e`:
+
+    .. math::
+
+        \log p = \log\Gamma(a + \tfrac12) - \log\Gamma(a) - \tfrac12 \log(2\pi b (1 + s))
+                 - (a + \tfrac12) \log\left(1 + \frac{e^2}{2 b (1 + s)}\right)
+
+    ``a`` (n,), ``b``, ``one_s`` (= 1 + s) and ``e`` (n, d); returns (n,).
+    """
+    q = 2.0 * b * one_s
+    return (n_features * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
+            - 0.5 * _sum(np.log(q), axis=1)
+            - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
+
+
 class BayesianVAR(ObservationModel):
     r"""AR(p)/VAR(p) regression per output, NIG prior (BVAR-NIG of [1]_).
 
@@ -129,11 +149,7 @@ class BayesianVAR(ObservationModel):
             s = np.einsum('rdi,di->rd', vz, z)                   # (n, d)
             e = x - np.einsum('rdi,di->rd', r['m'][:n], z)       # (n, d)
             one_s = 1.0 + s
-        a = r['a'][:n]
-        q = 2.0 * r['b'][:n] * one_s
-        lp = (self.n_features_ * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
-              - 0.5 * _sum(np.log(q), axis=1)
-              - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
+        lp = student_t_logpdf(r['a'][:n], r['b'][:n], one_s, e, self.n_features_)
         self._cache = (vz, one_s, e)
         return lp
 

@@ -16,16 +16,12 @@ steadily is one segment, and a series whose growth stops is two.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy.special import gammaln
 
 from lfd_ros.core.bocpd.errors import HyperparameterError
 from lfd_ros.core.bocpd.models.base import ObservationModel
 from lfd_ros.core.bocpd.models.normal import _positive
-
-_sum = np.add.reduce
+from lfd_ros.core.bocpd.models.regression import student_t_logpdf
 
 
 class LinearTrend(ObservationModel):
@@ -71,11 +67,7 @@ class LinearTrend(ObservationModel):
         m = r['m'][:n]
         e = x - (m[..., 0] + m[..., 1] * tt[:, None])            # (n, d)
         one_s = 1.0 + s
-        a = r['a'][:n]
-        q = 2.0 * r['b'][:n] * one_s
-        lp = (self.n_features_ * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
-              - 0.5 * _sum(np.log(q), axis=1)
-              - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
+        lp = student_t_logpdf(r['a'][:n], r['b'][:n], one_s, e, self.n_features_)
         self._cache = (vz, one_s, e)
         return lp
 
