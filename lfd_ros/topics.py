@@ -25,6 +25,7 @@ the config (``right_hand``, ``left_hand``, ``right_foot``, ``left_foot`` on JVRC
 | ``/lfd/changepoints`` | lfd_msgs/ChangepointEvent | segmenter |
 | ``/lfd/segments`` | lfd_msgs/Segment | segmenter |
 | ``/lfd/graph_status`` | lfd_msgs/GraphStatus | lfd_monitor |
+| ``/diagnostics`` | diagnostic_msgs/DiagnosticArray (nodes, sensor rates, recorder) | lfd_monitor |
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ FEATURE_SELECTION = '/lfd/feature_selection'
 CHANGEPOINTS = '/lfd/changepoints'
 SEGMENTS = '/lfd/segments'
 GRAPH_STATUS = '/lfd/graph_status'
+DIAGNOSTICS = '/diagnostics'
 
 # services and actions
 HEALTH = '/lfd/health'

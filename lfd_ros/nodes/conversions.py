@@ -105,3 +105,26 @@ def poses_to_path(poses: Any, t: Any, start_ns: int, frame_id: str, cls: Any,
         ps.pose = array_to_pose(pose, pose_cls)
         msg.poses.append(ps)
     return msg
+
+
+def diagnostic_status(name: str, level: int, message: str, values: dict[str, Any],
+                      cls: Any, key_value_cls: Any, hardware_id: str = 'lfd_ros') -> Any:
+    """One ``diagnostic_msgs/DiagnosticStatus`` (levels in :mod:`lfd_ros.health`); the values
+    become its ``KeyValue`` list, as strings."""
+    return cls(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
+               values=[key_value_cls(key=str(k), value=str(v)) for k, v in values.items()])
+
+
+def import_message(msgtype: str) -> Any:
+    """The message class of ``pkg/msg/Type`` (as the graph names types), imported by name.
+
+    Raises:
+        ValueError: ``msgtype`` is not ``pkg/kind/Type``.
+        ModuleNotFoundError, AttributeError: no such interface package or type.
+    """
+    import importlib
+    parts = msgtype.split('/')
+    if len(parts) != 3:
+        msg = f'message type {msgtype!r}: expected "pkg/msg/Type"'
+        raise ValueError(msg)
+    return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])

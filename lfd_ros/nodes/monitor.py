@@ -4,24 +4,37 @@ Nodes report their state with the ``/lfd/report_status`` service (lfd_msgs/Repor
 monitor also watches the ROS graph for the lfd_ros nodes it expects. It answers ``/lfd/health``
 (lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and on
 every report, so launchers and other robot software can wait for the graph and see what failed.
+
+For operators' tools (rqt_robot_monitor, Foxglove) it also publishes ``/diagnostics``
+(diagnostic_msgs/DiagnosticArray) every period: one status per node (``lfd_ros/nodes/<name>``:
+its heartbeat in the graph and its last report), one per sensor topic of the ``rate_topics``
+parameter (``lfd_ros/topics/<topic>``: the achieved rate against the expected one, measured from
+the publisher's sequence numbers of a depth-1 subscription that no executor spins, so a 500 Hz
+topic costs no per-message callback; see :mod:`lfd_ros.health`) and one for the recorder
+(``lfd_ros/recorder``: recording or idle, messages, losses per topic, last error).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 import rclpy
-from lfd_msgs.msg import GraphStatus, NodeStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
 from lfd_msgs.srv import GetHealth, ReportStatus
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
 import lfd_ros
-from lfd_ros import topics
+from lfd_ros import health, topics
+from lfd_ros.nodes.conversions import diagnostic_status, import_message
 from lfd_ros.nodes.spin import run_node
 
 STATES = ('ok', 'warn', 'error')
+# the simulated robot's sensor streams (sim_bridge defaults); set ``rate_topics`` for a real one
+DEFAULT_RATE_TOPICS = (f'{topics.JOINT_STATES}=500', f'{topics.CLOCK}=100')
 
 
 class MonitorNode(Node):
@@ -31,10 +44,12 @@ class MonitorNode(Node):
         super().__init__('lfd_monitor')
         self.declare_parameter('expected_nodes', [''])
         self.declare_parameter('period', 1.0)
+        self.declare_parameter('rate_topics', list(DEFAULT_RATE_TOPICS))
         period = float(self.get_parameter('period').value)
         if not period > 0:
             msg = f'period must be > 0 s, got {period}'
             raise ValueError(msg)
+        rates = health.parse_rate_topics(list(self.get_parameter('rate_topics').value))
         expected = [n for n in self.get_parameter('expected_nodes').value if n]
         self._expected: list[str] = expected
         self._reports: dict[str, NodeStatus] = {}
@@ -43,6 +58,17 @@ class MonitorNode(Node):
         self._status_pub = self.create_publisher(GraphStatus, topics.GRAPH_STATUS, qos)
         self.create_service(GetHealth, topics.HEALTH, self.health_callback)
         self.create_service(ReportStatus, topics.REPORT_STATUS, self.report_callback)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._recorder: RecorderStatus | None = None
+        self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        # sensor rates from depth-1 subscriptions on a helper node that no executor spins: the
+        # timer takes the latest sample's sequence number and stamp once per period
+        self._rate_node = rclpy.create_node(
+            f'_{self.get_name()}_rates', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
+        self._meters = {topic: health.RateMeter(hz) for topic, hz in rates.items()}
+        self._rate_subs: dict[str, Any] = {}
         self.create_timer(period, self.timer_callback)
         self._publish()
 
@@ -95,8 +121,77 @@ class MonitorNode(Node):
         response.message = f'recorded {status.node}: {status.state}'
         return response
 
+    def recorder_callback(self, msg: RecorderStatus) -> None:
+        self._recorder = msg
+
+    def _subscribe_rates(self) -> None:
+        """Subscribe each rate topic once its type is known from the graph."""
+        types = dict(self.get_topic_names_and_types())
+        for topic in self._meters:
+            if topic in self._rate_subs or topic not in types or not types[topic]:
+                continue
+            try:
+                cls = import_message(types[topic][0])
+            except (AttributeError, ModuleNotFoundError, ValueError) as err:
+                self.get_logger().warning(f'cannot measure {topic}: {err}')
+                self._rate_subs[topic] = None
+                continue
+            self._rate_subs[topic] = self._rate_node.create_subscription(
+                cls, topic, lambda *_: None, qos_profile_sensor_data, raw=True)
+
+    def _latest_sample(self, topic: str) -> tuple[int, int] | None:
+        """(publication sequence number, source stamp) of the topic's latest message, if any."""
+        sub = self._rate_subs.get(topic)
+        if sub is None:
+            return None
+        latest = None
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                latest = taken[1]
+        if latest is None:
+            return self._meters[topic]._last
+        return (int(latest.get('publication_sequence_number', 0)),
+                int(latest.get('source_timestamp', 0)))
+
+    def diagnostics(self, status: GraphStatus) -> DiagnosticArray:
+        """The /diagnostics array of one period: nodes, sensor topic rates, the recorder."""
+        out = DiagnosticArray()
+        out.header.stamp = status.header.stamp
+        for node in status.nodes:
+            out.status.append(diagnostic_status(
+                f'lfd_ros/nodes/{node.node}', health.LEVEL_OF_STATE.get(node.state, health.ERROR),
+                node.message, {'state': node.state, 'version': node.version},
+                DiagnosticStatus, KeyValue))
+        self._subscribe_rates()
+        for topic, meter in self._meters.items():
+            meter.update(self._latest_sample(topic))
+            level, message = meter.level()
+            out.status.append(diagnostic_status(
+                f'lfd_ros/topics{topic}', level, message,
+                {'expected_hz': meter.expected,
+                 'achieved_hz': '' if meter.rate is None else round(meter.rate, 2)},
+                DiagnosticStatus, KeyValue))
+        rec = self._recorder
+        if rec is not None:
+            level, message = health.recorder_level(rec.recording, int(rec.dropped), rec.error)
+            values: dict[str, Any] = {'recording': rec.recording, 'bag': rec.bag_path,
+                                      'messages': rec.messages, 'dropped': rec.dropped,
+                                      'duration_s': round(rec.duration, 3)}
+            values.update({f'lost {t}': n for t, n in zip(rec.lost_topics, rec.lost_counts,
+                                                         strict=False)})
+            out.status.append(diagnostic_status('lfd_ros/recorder', level, message, values,
+                                                DiagnosticStatus, KeyValue))
+        return out
+
     def timer_callback(self) -> None:
-        self._publish()
+        status = self._status()
+        self._status_pub.publish(status)
+        try:
+            diagnostics = self.diagnostics(status)
+        except Exception as err:  # noqa: BLE001 - the health service must outlive any of it
+            self.get_logger().error(f'/diagnostics not published: {type(err).__name__}: {err}')
+            return
+        self._diag_pub.publish(diagnostics)
 
 
 def main(args: list[str] | None = None) -> None:

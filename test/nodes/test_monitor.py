@@ -61,3 +61,59 @@ def test_health_and_status_over_dds(start_node, ros_node) -> None:
     assert monitor.alive(), monitor.output()
     code = monitor.stop(signal.SIGTERM)
     assert code == 0, (code, monitor.output())
+
+
+def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> None:
+    """/diagnostics: each node, each sensor topic's achieved rate against its expected rate
+    (a 50 Hz topic expected at 50 Hz is OK, expected at 200 Hz a warning, one never published
+    stale) and the recorder's losses."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from lfd_msgs.msg import RecorderStatus
+    from std_msgs.msg import Float64
+
+    monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'period:=0.5', '-p',
+                         'expected_nodes:=["lfd_monitor"]', '-p',
+                         'rate_topics:=["/t/fifty=50", "/t/slow=200", "/t/never=10"]')
+    node = ros_node
+    arrays: list[DiagnosticArray] = []
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, arrays.append, 10)
+    fifty = node.create_publisher(Float64, '/t/fifty', 10)
+    slow = node.create_publisher(Float64, '/t/slow', 10)
+    rec = node.create_publisher(RecorderStatus, topics.RECORDER_STATUS, QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    rec.publish(RecorderStatus(recording=True, messages=900, dropped=3,
+                               lost_topics=['/joint_states'], lost_counts=[3]))
+    node.create_timer(0.02, lambda: (fifty.publish(Float64()), slow.publish(Float64())))
+
+    def latest() -> dict[str, DiagnosticStatus]:
+        rclpy.spin_once(node, timeout_sec=0.02)
+        return {s.name: s for s in arrays[-1].status} if arrays else {}
+
+    def settled() -> dict[str, DiagnosticStatus] | None:
+        got = latest()
+        fast = got.get('lfd_ros/topics/t/fifty')
+        if fast is None or fast.level != DiagnosticStatus.OK or 'lfd_ros/recorder' not in got:
+            return None
+        return got
+
+    got = wait_for(settled, 20, what='an OK rate for /t/fifty on /diagnostics')
+    fast = got['lfd_ros/topics/t/fifty']
+    achieved = float({kv.key: kv.value for kv in fast.values}['achieved_hz'])
+    assert 40 < achieved < 60, fast
+    assert got['lfd_ros/topics/t/slow'].level == DiagnosticStatus.WARN, got['lfd_ros/topics/t/slow']
+    assert 'below the expected 200 Hz' in got['lfd_ros/topics/t/slow'].message
+    assert got['lfd_ros/topics/t/never'].level == DiagnosticStatus.STALE
+    assert got['lfd_ros/nodes/lfd_monitor'].level == DiagnosticStatus.OK
+    recorder = got['lfd_ros/recorder']
+    assert recorder.level == DiagnosticStatus.WARN and '3 message(s) lost' in recorder.message
+    assert {kv.key: kv.value for kv in recorder.values}['lost /joint_states'] == '3'
+    assert monitor.alive(), monitor.output()
+    assert monitor.stop(signal.SIGTERM) == 0, monitor.output()
+
+
+def test_bad_rate_topic_is_refused_with_its_name(start_node) -> None:
+    monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p',
+                         'rate_topics:=["/joint_states"]')
+    code = monitor.proc.wait(20)
+    assert code not in (0, None), monitor.output()
+    assert "rate topic '/joint_states'" in monitor.output()
