@@ -18,6 +18,10 @@
   <depend>trajectory_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>rosgraph_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>launch_yaml</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -1,6 +1,6 @@
 """CPU, rate and latency budgets of the live graph (issue 12), measured as users run it.
 
-Starts the graph with ``lfd launch launch_scripts/graph.yaml`` (in a scratch directory: its bags,
+Starts the graph with ``lfd launch launch/graph.launch.yaml`` (in a scratch directory: its bags,
 library and logs go there), finds each node's process among the launcher's children and samples
 its CPU time from ``/proc/<pid>/stat`` (utime + stime + cutime + cstime: children included), in
 % of one core over each window. Printed, per node and in total:
@@ -146,7 +146,7 @@ def row(label: str, cpu: dict[str, float], extra: str = '') -> str:
 
 
 def header() -> str:
-    return ('| ' + 'graph from launch_scripts/graph.yaml'.ljust(38) + ' | '
+    return ('| ' + 'graph from launch/graph.launch.yaml'.ljust(38) + ' | '
             + ' | '.join(NODES) + ' | total (of 200 %) |\n|' + '---|' * (len(NODES) + 2))
 
 
@@ -282,7 +282,7 @@ def main() -> int:
                     help='passed to lfd launch')
     ap.add_argument('--keep', action='store_true', help='keep the scratch directory')
     args = ap.parse_args()
-    description = ROOT / 'launch_scripts' / 'graph.yaml'
+    description = ROOT / 'launch' / 'graph.launch.yaml'
     work = Path(tempfile.mkdtemp(prefix='bench_graph_'))
     roots = f'["bags", "{ROOT / "bags" / "samples"}"]'    # as the main job: the samples too
     sets = [f'sim_bridge.rate={float(args.rate)!r}', f'feature_scorer.bag_roots={roots}',

@@ -1,7 +1,7 @@
 """Teleoperation latency with the graph running (issue 15's target: command to applied target
 <= 20 ms at p99).
 
-Starts the whole graph with the device node (``lfd launch launch_scripts/teleop.yaml``: monitor,
+Starts the whole graph with the device node (``lfd launch launch/teleop.launch.yaml``: monitor,
 sim_bridge at real time, recorder, segmenter, feature_scorer, skill_server, lfd_teleop_device),
 starts a recording (the recorder writes every sim topic meanwhile), and then, ``--trials`` times,
 with the hand at rest, publishes a ``sensor_msgs/Joy`` sample (deadman held, left stick pushed,
@@ -49,7 +49,7 @@ def main() -> None:
 
     tmp = Path(tempfile.mkdtemp(prefix='bench_teleop_'))
     graph = subprocess.Popen(
-        [sys.executable, '-m', 'lfd_ros.cli', 'launch', 'launch_scripts/teleop.yaml',
+        [sys.executable, '-m', 'lfd_ros.cli', 'launch', 'launch/teleop.launch.yaml',
          '--log-dir', str(tmp / 'logs'), '--set', f'recorder.bag_root={tmp / "bags"}',
          '--set', f'segmenter.bag_roots=[{tmp / "bags"}]',
          '--set', f'feature_scorer.bag_roots=[{tmp / "bags"}]',

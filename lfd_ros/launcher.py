@@ -1,7 +1,10 @@
-"""Start a part of the lfd_ros graph from a description, as processes with their logs.
+"""Start a part of the lfd_ros graph from a launch file, as processes with their logs.
 
-ROS ``launch`` is not installable from PyPI, so this is the project's own launcher. A description
-(YAML, see ``launch_scripts/``) names the nodes, their parameters and remappings::
+ROS ``launch`` is not installable from PyPI, so this is the project's own launcher. It reads the
+ROS 2 YAML launch format (``launch/*.launch.yaml``, see :mod:`lfd_ros.launch_yaml`), so the same
+files run with ``ros2 launch lfd_ros graph.launch.yaml`` on a native Jazzy install. It also reads
+the project's earlier description format (``nodes:``), which names the nodes, their parameters
+and remappings::
 
     name: graph
     nodes:
@@ -10,11 +13,13 @@ ROS ``launch`` is not installable from PyPI, so this is the project's own launch
         parameters: {period: 1.0}
         remappings: {/joint_states: /robot/joint_states}
         required: true                 # default: its death stops the graph
+        respawn: false                 # true: restarted when it dies (respawn_delay seconds)
 
 Each node runs as ``python -m MODULE --ros-args -r __node:=NAME -p k:=v ...`` with its output in
 ``LOG_DIR/NAME.log``. SIGINT/SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL after a
-grace period). A required node that exits stops the graph and the launcher exits non-zero, naming
-the node, its exit status and the tail of its log.
+grace period). A node with ``respawn`` is restarted when it exits (its log continues, the launcher
+says so), unless it exited with status 2 (a bad parameter: restarting cannot help); any other required node that exits stops the graph and the launcher exits non-zero,
+naming the node, its exit status and the tail of its log.
 
 No rclpy here: the launcher only manages processes.
 """
@@ -35,6 +40,12 @@ from typing import Any
 import yaml
 
 from lfd_ros.errors import LfdError
+from lfd_ros.launch_yaml import LaunchFileError, is_ros2_launch, to_description
+
+
+#: a node's exit status for a bad parameter or configuration: restarting it cannot help, so a
+#: ``respawn`` node that exits with it stops the graph like any required node
+CONFIG_ERROR_EXIT = 2
 
 
 class LaunchError(LfdError):
@@ -51,9 +62,14 @@ class NodeSpec:
     remappings: dict[str, str] = field(default_factory=dict)
     required: bool = True
     env: dict[str, str] = field(default_factory=dict)
+    namespace: str = ''
+    respawn: bool = False
+    respawn_delay: float = 0.0
 
     def argv(self) -> list[str]:
         args = [*self.command, '--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace:
+            args += ['-r', f'__ns:={self.namespace}']
         for key, value in self.parameters.items():
             args += ['-p', f'{key}:={param_text(value)}']
         for src, dst in self.remappings.items():
@@ -76,12 +92,27 @@ def param_text(value: Any) -> str:
     return json.dumps(value)
 
 
-NODE_KEYS = {'name', 'module', 'executable', 'parameters', 'remappings', 'required', 'env'}
+NODE_KEYS = {'name', 'module', 'executable', 'parameters', 'remappings', 'required', 'env',
+             'namespace', 'respawn', 'respawn_delay'}
 
 
 def parse_description(data: Any, *, source: str = 'description',
-                      overrides: dict[str, dict[str, Any]] | None = None) -> LaunchDescription:
-    """Validate a description mapping; ``overrides`` maps node name -> extra parameters."""
+                      overrides: dict[str, dict[str, Any]] | None = None,
+                      launch_args: dict[str, str] | None = None) -> LaunchDescription:
+    """Validate a description mapping (a ROS 2 YAML launch file, or the ``nodes:`` format);
+    ``overrides`` maps node name -> extra parameters, ``launch_args`` the launch arguments.
+
+    Raises:
+        LaunchError: the description is invalid.
+    """
+    if is_ros2_launch(data):
+        try:
+            data = to_description(data, source, launch_args=launch_args)
+        except LaunchFileError as err:
+            raise LaunchError(str(err)) from None
+    elif launch_args:
+        msg = f'{source}: launch arguments given, but it is not a ROS 2 launch file'
+        raise LaunchError(msg)
     if not isinstance(data, dict) or not isinstance(data.get('nodes'), list) or not data['nodes']:
         msg = f'{source}: expected a mapping with a non-empty list "nodes"'
         raise LaunchError(msg)
@@ -107,7 +138,10 @@ def parse_description(data: Any, *, source: str = 'description',
                               remappings={str(k): str(v) for k, v in
                                           (raw.get('remappings') or {}).items()},
                               required=bool(raw.get('required', True)),
-                              env={str(k): str(v) for k, v in (raw.get('env') or {}).items()}))
+                              env={str(k): str(v) for k, v in (raw.get('env') or {}).items()},
+                              namespace=str(raw.get('namespace') or ''),
+                              respawn=bool(raw.get('respawn', False)),
+                              respawn_delay=float(raw.get('respawn_delay', 0.0))))
     names = [n.name for n in nodes]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -120,8 +154,13 @@ def parse_description(data: Any, *, source: str = 'description',
     return LaunchDescription(name=str(data.get('name', Path(source).stem)), nodes=tuple(nodes))
 
 
-def load_description(path: str | Path, *,
-                     overrides: dict[str, dict[str, Any]] | None = None) -> LaunchDescription:
+def load_description(path: str | Path, *, overrides: dict[str, dict[str, Any]] | None = None,
+                     launch_args: dict[str, str] | None = None) -> LaunchDescription:
+    """Read and validate a launch file.
+
+    Raises:
+        LaunchError: unreadable, not YAML, or invalid.
+    """
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
@@ -131,14 +170,19 @@ def load_description(path: str | Path, *,
     except yaml.YAMLError as err:
         msg = f'{path} is not valid YAML: {err}'
         raise LaunchError(msg) from None
-    return parse_description(data, source=str(path), overrides=overrides)
+    return parse_description(data, source=str(path), overrides=overrides,
+                             launch_args=launch_args)
 
 
 def find_description(name: str) -> Path:
-    """A shipped launch description by file name: the source tree's ``launch_scripts/``, or the
-    installed ``share/lfd_ros/launch_scripts/``."""
-    candidates = [Path(__file__).resolve().parents[1] / 'launch_scripts' / name,
-                  Path(sys.prefix) / 'share' / 'lfd_ros' / 'launch_scripts' / name]
+    """A shipped launch file by file name: the source tree's ``launch/``, or the installed
+    ``share/lfd_ros/launch/``.
+
+    Raises:
+        LaunchError: not found.
+    """
+    candidates = [Path(__file__).resolve().parents[1] / 'launch' / name,
+                  Path(sys.prefix) / 'share' / 'lfd_ros' / 'launch' / name]
     for path in candidates:
         if path.exists():
             return path
@@ -163,31 +207,57 @@ class Graph:
         self.say = say
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.logs: dict[str, Path] = {}
+        self.restarts: dict[str, int] = {}
+        self._dead_since: dict[str, float] = {}
 
     def start(self) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.description.nodes:
-            log = self.log_dir / f'{spec.name}.log'
-            env = dict(os.environ, PYTHONUNBUFFERED='1', **spec.env)
-            with log.open('wb') as fh:
-                try:
-                    proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
-                                            env=env, start_new_session=True)
-                except OSError as err:
-                    self.stop()
-                    msg = f'cannot start node {spec.name} ({spec.command[0]}): {err.strerror}'
-                    raise LaunchError(msg) from None
-            self.procs[spec.name] = proc
-            self.logs[spec.name] = log
-            self.say(f'[launch] started {spec.name} (pid {proc.pid}), log {log}')
+            self._start_node(spec, append=False)
+
+    def _start_node(self, spec: NodeSpec, *, append: bool) -> None:
+        log = self.log_dir / f'{spec.name}.log'
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **spec.env)
+        with log.open('ab' if append else 'wb') as fh:
+            try:
+                proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
+                                        env=env, start_new_session=True)
+            except OSError as err:
+                self.stop()
+                msg = f'cannot start node {spec.name} ({spec.command[0]}): {err.strerror}'
+                raise LaunchError(msg) from None
+        self.procs[spec.name] = proc
+        self.logs[spec.name] = log
+        self.say(f'[launch] {"restarted" if append else "started"} {spec.name} '
+                 f'(pid {proc.pid}), log {log}')
 
     def failed(self) -> tuple[str, int] | None:
-        """The first required node that has exited, with its exit status."""
+        """The first required node without ``respawn`` that has exited, with its status."""
         for spec in self.description.nodes:
             code = self.procs[spec.name].poll()
-            if code is not None and spec.required:
+            if code is not None and spec.required and (not spec.respawn
+                                                        or code == CONFIG_ERROR_EXIT):
                 return spec.name, code
         return None
+
+    def respawn(self) -> list[str]:
+        """Restart each ``respawn`` node that has exited (after its ``respawn_delay``);
+        returns the names restarted."""
+        restarted = []
+        now = time.monotonic()
+        for spec in self.description.nodes:
+            code = self.procs[spec.name].poll()
+            if code is None or not spec.respawn or code == CONFIG_ERROR_EXIT:
+                continue
+            since = self._dead_since.setdefault(spec.name, now)
+            if now - since < spec.respawn_delay:
+                continue
+            self.say(f'[launch] node {spec.name} died with exit status {code}; restarting it')
+            del self._dead_since[spec.name]
+            self._start_node(spec, append=True)
+            self.restarts[spec.name] = self.restarts.get(spec.name, 0) + 1
+            restarted.append(spec.name)
+        return restarted
 
     def stop(self, grace: float = 10.0) -> dict[str, int]:
         """Stop every node: SIGINT, then SIGTERM, then SIGKILL. Returns exit statuses."""
@@ -226,6 +296,7 @@ class Graph:
                              f'graph. Last lines of {self.logs[name]}:\n{log_tail(self.logs[name])}')
                     self.stop()
                     return 1
+                self.respawn()
                 time.sleep(poll)
         finally:
             for sig, handler in previous.items():

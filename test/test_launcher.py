@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -24,9 +25,28 @@ def write(tmp_path: Path, data: object) -> Path:
     return path
 
 
+LAUNCHED: list[subprocess.Popen[str]] = []
+
+
 def launch(*args: str, log: Path) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, '-m', 'lfd_ros.cli', 'launch', *args],
+    proc = subprocess.Popen([sys.executable, '-m', 'lfd_ros.cli', 'launch', *args],
                             stdout=log.open('w'), stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    LAUNCHED.append(proc)
+    return proc
+
+
+@pytest.fixture(autouse=True)
+def _stop_launchers() -> Iterator[None]:
+    """A failed test leaves no graph behind: its launchers get SIGTERM (which stops the nodes)."""
+    yield
+    while LAUNCHED:
+        proc = LAUNCHED.pop()
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
 
 
 def test_description_errors_name_the_problem() -> None:
@@ -52,12 +72,39 @@ def test_arguments_of_a_node() -> None:
         '-p', 'expected_nodes:=["a", "b"]', '-p', 'flag:=true', '-r', '/x:=/y']
 
 
-def test_ctrl_c_stops_every_node_cleanly(tmp_path: Path) -> None:
+def in_graph(ros_node: object, name: str) -> Callable[[], bool]:
+    """A predicate: the node ``name`` is in the ROS graph (it has finished starting)."""
+    import rclpy
+
+    def check() -> bool:
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+        return name in ros_node.get_node_names()  # type: ignore[attr-defined]
+    return check
+
+
+def publishing(ros_node: object) -> Callable[[], bool]:
+    """A predicate: a running monitor has published /lfd/graph_status to this test (a live
+    process, not a participant of an earlier one still in DDS discovery)."""
+    import rclpy
+    from lfd_msgs.msg import GraphStatus
+
+    from lfd_ros import topics
+    got: list[GraphStatus] = []
+    ros_node.create_subscription(GraphStatus, topics.GRAPH_STATUS,  # type: ignore[attr-defined]
+                                 got.append, 10)
+
+    def check() -> bool:
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+        return bool(got)
+    return check
+
+
+def test_ctrl_c_stops_every_node_cleanly(tmp_path: Path, ros_node: object) -> None:
     out = tmp_path / 'launch.out'
-    proc = launch(str(ROOT / 'launch_scripts' / 'monitor.yaml'), '--log-dir',
+    proc = launch(str(ROOT / 'launch' / 'monitor.launch.yaml'), '--log-dir',
                   str(tmp_path / 'logs'), log=out)
     wait_for(lambda: 'started lfd_monitor' in out.read_text(), 30, what='the node to start')
-    time.sleep(1.0)  # let the node finish initializing before the interrupt
+    wait_for(publishing(ros_node), 30, what='the monitor publishing its graph status')
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0, out.read_text()
     text = out.read_text()
@@ -83,8 +130,89 @@ def test_a_dying_node_is_reported_and_the_launcher_fails(tmp_path: Path) -> None
 def test_shipped_descriptions_are_valid() -> None:
     from lfd_ros.launcher import load_description
 
-    for path in sorted((ROOT / 'launch_scripts').glob('*.yaml')):
+    paths = sorted((ROOT / 'launch').glob('*.launch.yaml'))
+    assert len(paths) >= 3
+    for path in paths:
+        assert yaml.safe_load(path.read_text()).keys() == {'launch'}   # the ROS 2 format
         desc = load_description(path)
         for node in desc.nodes:
             module = node.command[-1]
             assert (ROOT / (module.replace('.', '/') + '.py')).exists(), (path, module)
+
+
+def test_ros2_yaml_launch_format() -> None:
+    """The ROS 2 YAML launch format: arg/var substitution (typed), param, remap, namespace,
+    env, respawn; an lfd_ros executable runs as its console script's module."""
+    data = {'launch': [
+        {'arg': {'name': 'robot', 'default': 'default'}},
+        {'arg': {'name': 'rate', 'default': '2.5'}},
+        {'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor', 'name': 'mon', 'namespace': '/r',
+                  'respawn': 'true', 'respawn_delay': 0.5,
+                  'param': [{'name': 'period', 'value': '$(var rate)'},
+                            {'name': 'label', 'value': 'robot-$(var robot)'},
+                            {'name': 'expected_nodes', 'value': ['a', '$(var robot)']}],
+                  'remap': [{'from': '/x', 'to': '/y'}],
+                  'env': [{'name': 'LFD_X', 'value': '$(var robot)'}]}}]}
+    desc = parse_description(data, source='t.launch.yaml', launch_args={'robot': 'jvrc1'})
+    node = desc.nodes[0]
+    assert desc.name == 't' and node.name == 'mon' and node.respawn and node.respawn_delay == 0.5
+    assert node.command[-1] == 'lfd_ros.nodes.monitor'
+    assert node.parameters == {'period': 2.5, 'label': 'robot-jvrc1',
+                               'expected_nodes': ['a', 'jvrc1']}
+    assert node.env == {'LFD_X': 'jvrc1'}
+    assert node.argv()[node.argv().index('--ros-args'):] == [
+        '--ros-args', '-r', '__node:=mon', '-r', '__ns:=/r', '-p', 'period:=2.5',
+        '-p', 'label:=robot-jvrc1', '-p', 'expected_nodes:=["a", "jvrc1"]', '-r', '/x:=/y']
+
+
+@pytest.mark.parametrize(('data', 'args', 'message'), [
+    ({'launch': []}, None, 'non-empty list'),
+    ({'launch': [{'group': {}}]}, None, "unsupported entry 'group'"),
+    ({'launch': [{'node': {'pkg': 'lfd_ros'}}]}, None, 'needs "pkg" and "exec"'),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'nope'}}]}, None, "no executable 'nope'"),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor', 'args': '-x'}}]}, None,
+     "unknown node keys \\['args'\\]"),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor',
+                           'param': [{'name': 'p', 'value': '$(var x)'}]}}]}, None,
+     '\\$\\(var x\\) names no launch argument'),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor',
+                           'param': [{'from': 'params.yaml'}]}}]}, None, 'parameter files'),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor', 'respawn': 'maybe'}}]},
+     None, 'expected true or false'),
+    ({'launch': [{'node': {'pkg': 'lfd_ros', 'exec': 'lfd_monitor'}}]}, {'robot': 'x'},
+     "launch arguments \\['robot'\\] are not declared"),
+])
+def test_ros2_launch_errors_name_the_entry(data: object, args: dict[str, str] | None,
+                                           message: str) -> None:
+    with pytest.raises(LaunchError, match=message):
+        parse_description(data, source='bad.launch.yaml', launch_args=args)
+
+
+def test_a_node_killed_is_respawned(tmp_path: Path, ros_node: object) -> None:
+    """respawn: a node killed with SIGKILL is started again within 5 s and the graph runs on."""
+    import os
+
+    path = tmp_path / 'respawn.launch.yaml'
+    path.write_text(yaml.safe_dump({'launch': [{'node': {
+        'pkg': 'lfd_ros', 'exec': 'lfd_monitor', 'name': 'mon', 'respawn': 'true'}}]}))
+    out = tmp_path / 'launch.out'
+    proc = launch(str(path), '--log-dir', str(tmp_path / 'logs'), log=out)
+    pid_line = wait_for(lambda: [ln for ln in out.read_text().splitlines()
+                                 if 'started mon (pid' in ln], 30, what='the node to start')
+    pid = int(pid_line[0].split('(pid ')[1].split(')')[0])
+    ready = publishing(ros_node)
+    wait_for(ready, 30, what='the node publishing')
+    killed = time.monotonic()
+    os.kill(pid, signal.SIGKILL)
+    wait_for(lambda: 'restarted mon' in out.read_text(), 5, what='the node to be restarted')
+    assert time.monotonic() - killed < 5
+    assert proc.poll() is None, out.read_text()
+    # back in the graph: a new process (discovery of the new participant; load may slow it)
+    new_pid = int(out.read_text().split('restarted mon (pid ')[1].split(')')[0])
+    assert new_pid != pid
+    wait_for(lambda: 'mon' in ros_node.get_node_names() and proc.poll() is None  # type: ignore
+             and os.path.exists(f'/proc/{new_pid}'), 30, what='the restarted node')
+    time.sleep(2.0)   # let the restarted node finish starting before the interrupt
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(30) == 0, out.read_text()
+    assert 'stopped: mon=0' in out.read_text(), out.read_text()

@@ -13,11 +13,14 @@ from lfd_ros.commands import CommandError
 from lfd_ros.launcher import Graph, load_description
 
 NAME = 'launch'
-HELP = 'start nodes from a launch description (launch_scripts/*.yaml); Ctrl-C stops them'
+HELP = 'start nodes from a ROS 2 YAML launch file (launch/*.launch.yaml); Ctrl-C stops them'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('description', type=Path, help='launch description (YAML)')
+    parser.add_argument('description', type=Path,
+                        help='launch file (ROS 2 YAML launch format, e.g. launch/graph.launch.yaml)')
+    parser.add_argument('launch_args', nargs='*', metavar='NAME:=VALUE',
+                        help="launch arguments, as for ros2 launch (e.g. robot:=jvrc1)")
     parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                         help='override a node parameter (repeatable); VALUE is YAML')
     parser.add_argument('--log-dir', type=Path, default=None,
@@ -38,8 +41,25 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     return overrides
 
 
+def parse_launch_args(items: list[str]) -> dict[str, str]:
+    """``['robot:=jvrc1']`` -> ``{'robot': 'jvrc1'}``.
+
+    Raises:
+        CommandError: an item is not NAME:=VALUE.
+    """
+    out = {}
+    for item in items:
+        name, sep, value = item.partition(':=')
+        if not sep or not name:
+            msg = f'launch argument {item!r}: expected NAME:=VALUE (e.g. robot:=jvrc1)'
+            raise CommandError(msg)
+        out[name] = value
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    description = load_description(args.description, overrides=parse_overrides(args.set))
+    description = load_description(args.description, overrides=parse_overrides(args.set),
+                                   launch_args=parse_launch_args(args.launch_args) or None)
     log_dir = args.log_dir or Path('log') / f'{description.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     graph = Graph(description, log_dir)
     graph.start()

@@ -391,7 +391,7 @@ class Recording:
                 if time.monotonic() > end:
                     raise CommandError(f'no {what} serves {client.srv_name} after '
                                        f'{self.args.wait:.0f} s (start the graph: lfd launch '
-                                       'launch_scripts/graph.yaml)')
+                                       'launch/graph.launch.yaml)')
                 self.spin(0.05)
 
     def _params(self, cfg: dict[str, Any]) -> Any:

@@ -195,12 +195,12 @@ class MainJob:
             self.node.destroy_client(client)
 
     def description(self) -> LaunchDescription:
-        """``launch_scripts/graph.yaml`` with this job's robot, folders and library."""
+        """``launch/graph.launch.yaml`` with this job's robot, folders and library."""
         robot = {'robot': self.cfg.robot}
         if self.cfg.jvrc1_dir:
             robot['jvrc1_dir'] = self.cfg.jvrc1_dir
         roots = [str(self.bag_root), str(self.cfg.samples.resolve())]
-        return load_description(find_description('graph.yaml'), overrides={
+        return load_description(find_description('graph.launch.yaml'), overrides={
             'sim_bridge': {**robot, 'real_time_factor': self.cfg.rtf},
             'recorder': {'bag_root': str(self.bag_root), 'robot': self.cfg.robot},
             'segmenter': {'bag_roots': roots},
