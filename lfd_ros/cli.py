@@ -13,11 +13,19 @@ import lfd_ros.commands as commands
 from lfd_ros.commands import CommandError
 
 
-def discover() -> dict[str, ModuleType]:
-    """Import every subcommand module, keyed by its ``NAME``."""
+def discover(only: str | None = None) -> dict[str, ModuleType]:
+    """Import the subcommand modules, keyed by their ``NAME`` (which is the module's name).
+
+    With ``only`` (the subcommand on the command line), just that module is imported: a command
+    does not pay for the imports of all the others (scipy, MuJoCo, ...); ``lfd --help`` and an
+    unknown command import them all.
+    """
     found: dict[str, ModuleType] = {}
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        module = importlib.import_module(f'{commands.__name__}.{info.name}')
+    names = sorted(info.name for info in pkgutil.iter_modules(commands.__path__))
+    if only in names:
+        names = [only]
+    for modname in names:
+        module = importlib.import_module(f'{commands.__name__}.{modname}')
         name = getattr(module, 'NAME', None)
         if name:
             found[name] = module
@@ -36,7 +44,9 @@ def build_parser(subcommands: dict[str, ModuleType]) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    subcommands = discover()
+    words = sys.argv[1:] if argv is None else argv
+    first = next((w for w in words if not w.startswith('-')), None)
+    subcommands = discover(first)
     parser = build_parser(subcommands)
     args = parser.parse_args(argv)
     if not args.command:
