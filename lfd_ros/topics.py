@@ -26,6 +26,7 @@ the config (``right_hand``, ``left_hand``, ``right_foot``, ``left_foot`` on JVRC
 | ``/lfd/segments`` | lfd_msgs/Segment | segmenter |
 | ``/lfd/graph_status`` | lfd_msgs/GraphStatus | lfd_monitor |
 | ``/diagnostics`` | diagnostic_msgs/DiagnosticArray (nodes, sensor rates, recorder) | lfd_monitor |
+| ``/lfd/heartbeat/<node>`` | std_msgs/Empty, never published: DDS liveliness of each node | every node |
 """
 
 from __future__ import annotations
@@ -87,3 +88,8 @@ def teleop_target(hand: str) -> str:
 
 def teleop_gripper(hand: str) -> str:
     return f'/lfd/teleop/{hand}_hand/gripper'
+
+
+def heartbeat(node: str) -> str:
+    """Liveliness topic of one node (nothing is published on it; see nodes/heartbeat.py)."""
+    return f'/lfd/heartbeat/{node}'

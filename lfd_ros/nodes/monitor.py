@@ -5,6 +5,11 @@ monitor also watches the ROS graph for the lfd_ros nodes it expects. It answers 
 (lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and on
 every report, so launchers and other robot software can wait for the graph and see what failed.
 
+A node that dies is seen within about half a second, even when killed: every node started by
+the node runtime has a DDS heartbeat (:mod:`lfd_ros.nodes.heartbeat`), and the monitor publishes
+the change as soon as the heartbeat's lease runs out (discovery alone would keep a killed node
+in the graph for tens of seconds).
+
 For operators' tools (rqt_robot_monitor, Foxglove) it also publishes ``/diagnostics``
 (diagnostic_msgs/DiagnosticArray) every period: one status per node (``lfd_ros/nodes/<name>``:
 its heartbeat in the graph and its last report), one per sensor topic of the ``rate_topics``
@@ -24,11 +29,14 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
 from lfd_msgs.srv import GetHealth, ReportStatus
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from std_msgs.msg import Empty
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
 import lfd_ros
 from lfd_ros import health, topics
+from lfd_ros.nodes import heartbeat
 from lfd_ros.nodes.conversions import diagnostic_status, import_message
 from lfd_ros.nodes.spin import run_node
 
@@ -54,6 +62,9 @@ class MonitorNode(Node):
         self._expected: list[str] = expected
         self._reports: dict[str, NodeStatus] = {}
         self._seen: set[str] = set()  # nodes once discovered in the graph
+        # liveliness of each node's heartbeat (nodes/heartbeat.py): True alive, False lost
+        self._alive: dict[str, bool] = {}
+        self._heartbeats: dict[str, Any] = {}
         qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(GraphStatus, topics.GRAPH_STATUS, qos)
         self.create_service(GetHealth, topics.HEALTH, self.health_callback)
@@ -82,6 +93,11 @@ class MonitorNode(Node):
         self._seen |= running
         names = sorted(set(self._expected) | set(self._reports))
         for name in names:
+            self._watch(name)
+        # a heartbeat decides over discovery, which keeps a killed node for tens of seconds
+        running = ({n for n in running if self._alive.get(n, True)}
+                   | {n for n, alive in self._alive.items() if alive})
+        for name in names:
             status = self._reports.get(name)
             if status is None:
                 status = NodeStatus(node=name, state='ok' if name in running else 'error',
@@ -91,6 +107,23 @@ class MonitorNode(Node):
                                     message=f'not running (last report: {status.message})')
             msg.nodes.append(status)
         return msg
+
+    def _watch(self, name: str) -> None:
+        """Subscribe to the heartbeat of node ``name`` (once)."""
+        if name in self._heartbeats or name == self.get_name():
+            return
+
+        def changed(event: Any, name: str = name) -> None:
+            alive = event.alive_count > 0
+            if self._alive.get(name) != alive:
+                self._alive[name] = alive
+                if not alive:
+                    self.get_logger().warning(f'node {name} lost its heartbeat: not running')
+                self.timer_callback()       # report the change now, not at the next period
+
+        self._heartbeats[name] = self.create_subscription(
+            Empty, topics.heartbeat(name), lambda _msg: None, heartbeat.QOS,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=changed))
 
     def _publish(self) -> None:
         self._status_pub.publish(self._status())

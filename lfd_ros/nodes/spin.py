@@ -22,6 +22,8 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         print(f'{name}: invalid parameter: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(1)
+    from lfd_ros.nodes import heartbeat
+    node._lfd_heartbeat = heartbeat.announce(node)  # type: ignore[attr-defined]
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -117,3 +117,34 @@ def test_bad_rate_topic_is_refused_with_its_name(start_node) -> None:
     code = monitor.proc.wait(20)
     assert code not in (0, None), monitor.output()
     assert "rate topic '/joint_states'" in monitor.output()
+
+
+def test_a_killed_node_is_reported_within_a_second(start_node, ros_node) -> None:
+    """SIGKILL of a node: its heartbeat's lease runs out and /lfd/graph_status says so within
+    1 s (DDS discovery alone keeps a killed participant for tens of seconds)."""
+    import time
+
+    start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'expected_nodes:=["victim"]')
+    victim = start_node('lfd_ros.nodes.monitor', '--ros-args', '-r', '__node:=victim', '-p',
+                        'rate_topics:=[""]')
+    node = ros_node
+    statuses: list[tuple[float, GraphStatus]] = []
+    qos = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(GraphStatus, topics.GRAPH_STATUS,
+                             lambda m: statuses.append((time.monotonic(), m)), qos)
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.02)  # noqa: E731
+
+    def victim_state() -> str | None:
+        if not statuses:
+            return None
+        states = {n.node: n.state for n in statuses[-1][1].nodes}
+        return states.get('victim')
+
+    wait_for(lambda: victim_state() == 'ok', 30, step=spin, what='the victim running')
+    time.sleep(1.0)
+    killed = time.monotonic()
+    victim.proc.kill()
+    wait_for(lambda: victim_state() == 'error', 5, step=spin, what='the death reported')
+    seen = next(t for t, m in statuses if t > killed
+                and {n.node: n.state for n in m.nodes}.get('victim') == 'error')
+    assert seen - killed < 1.0, seen - killed
