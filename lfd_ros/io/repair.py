@@ -172,3 +172,42 @@ def repair_bag(path: str | Path, *, force: bool = False,
     if sidecar.exists():
         sidecar.unlink()
     return RepairReport(path, True, n, counts, skipped, reason)
+
+
+def interrupted_bags(root: str | Path) -> list[Path]:
+    """Bag directories under ``root`` (``<root>/<task>/<bag>/``) whose recording never closed:
+    the recorder's ``recording.json`` sidecar is still there (it is removed on a clean close)."""
+    root = Path(root)
+    if not root.is_dir():
+        return []
+    return sorted(p.parent for p in root.glob(f'*/*/{SIDECAR}') if p.parent.is_dir())
+
+
+def repair_interrupted(bags: list[Path], *, quiet_s: float = 2.0, now: float | None = None,
+                       ) -> tuple[list[RepairReport], list[Path], list[tuple[Path, str]]]:
+    """Repair each interrupted bag of ``bags`` (from :func:`interrupted_bags`) whose files have
+    not changed for ``quiet_s`` seconds (a live recorder flushes at least every second, so a bag that is still being
+    written is left alone). Returns the reports, the bags left for later (still changing) and
+    the bags that could not be repaired, with the reason; it raises nothing for one bad bag.
+    """
+    import time as _time
+    now = _time.time() if now is None else now
+    reports: list[RepairReport] = []
+    later: list[Path] = []
+    failed: list[tuple[Path, str]] = []
+    for bag in bags:
+        if not (bag / SIDECAR).exists():
+            continue                    # closed or repaired meanwhile
+        try:
+            changed = max(f.stat().st_mtime for f in bag.iterdir() if f.is_file())
+        except (OSError, ValueError):
+            later.append(bag)
+            continue
+        if now - changed < quiet_s:
+            later.append(bag)
+            continue
+        try:
+            reports.append(repair_bag(bag, force=True))
+        except BagError as err:
+            failed.append((bag, str(err)))
+    return reports, later, failed

@@ -49,6 +49,7 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -190,6 +191,36 @@ class RecorderNode(Node):
         for topic, msgtype in ALWAYS.items():
             if self.wanted(topic):
                 self.subscribe_event(topic, msgtype)
+        # bags of a recorder that was killed (recording.json still there): repaired in the
+        # background once their files stop changing, so a restarted recorder is ready at once
+        # (only those there before this recorder started: never a bag it is writing itself)
+        from lfd_ros.io.repair import interrupted_bags
+        self.repaired: list[str] = []
+        found = interrupted_bags(self.bag_root)
+        if found:
+            threading.Thread(target=self._repair_interrupted, args=(found,), name='repair',
+                             daemon=True).start()
+
+    def _repair_interrupted(self, bags: list[Any]) -> None:
+        from lfd_ros.io.repair import repair_interrupted
+        for _ in range(30):
+            try:
+                reports, later, failed = repair_interrupted(bags)
+            except OSError as err:
+                self.get_logger().error(f'cannot repair interrupted bags: {err}')
+                return
+            bags = later
+            for report in reports:
+                self.repaired.append(str(report.path))
+                self.get_logger().warning(
+                    f'repaired the interrupted recording {report.path}: {report.messages} '
+                    f'messages kept{"; " + report.truncated if report.truncated else ""}')
+            for bag, reason in failed:
+                self.get_logger().error(f'cannot repair the interrupted recording {bag}: '
+                                        f'{reason}')
+            if not later:
+                return
+            time.sleep(1.0)
 
     # -- topics --------------------------------------------------------------------------
     def wanted(self, topic: str) -> bool:

@@ -284,3 +284,38 @@ def test_unmatched_listed_topic_fails_the_start_by_name(
     assert not list(tmp_path.glob('stick/*/metadata.yaml'))     # nothing recorded
     assert client.pub.get_subscription_count() == 0
     assert rec.alive()
+
+
+def test_a_restarted_recorder_repairs_the_killed_recording(start_node: Callable[..., Any],
+                                                            client: Client,
+                                                            tmp_path: Path) -> None:
+    """SIGKILL mid-recording, then a new recorder on the same folder (what respawn does): it
+    repairs the bag by itself (at most a second lost) and records again."""
+    rec = start_recorder(start_node, tmp_path)
+    client.ready()
+    res = client.start('stick', demo_id='k3')
+    assert res.success, res.message
+    bag = Path(res.bag_path)
+    client.burst(N_BURST)
+    client.wait_recorded(N_BURST)
+    time.sleep(1.0)
+    rec.stop(signal.SIGKILL)
+    assert not (bag / 'metadata.yaml').exists()
+    again = start_recorder(start_node, tmp_path)
+    # the killed recorder's services stay in discovery for a while: wait for the new one's
+    # status (any status after the kill is the new process's) before calling it
+    n_status = len(client.status)
+    wait_for(lambda: len(client.status) > n_status + 2, 30, step=client.spin,
+             what="the new recorder's status")
+    wait_for(lambda: (bag / 'metadata.yaml').exists(), 20, what='the killed bag repaired')
+    time.sleep(1.0)   # the new recorder's services matched by this client (the old ones linger)
+    res2 = client.start('stick', demo_id='k4')
+    assert res2.success, res2.message
+    got = joint_positions(bag)
+    assert got == [float(k) for k in range(len(got))] and len(got) >= N_BURST - 1000
+    assert custom_data(bag)['recording']['repaired'] is True
+    assert 'repaired the interrupted recording' in again.output()
+    client.burst(200)
+    client.wait_recorded(200)
+    assert client.stop().success
+    assert joint_positions(Path(res2.bag_path)) == [float(k) for k in range(200)]
