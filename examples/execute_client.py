@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 
 import rclpy
 from geometry_msgs.msg import Pose
@@ -27,6 +26,7 @@ from rclpy.action import ActionClient
 from rclpy.node import Node
 
 from lfd_ros import topics
+from lfd_ros.client import ClientTimeoutError, call, goal_result, send_goal
 
 
 def planar_pose(x: float, y: float, yaw: float = 0.0, z: float = 0.0) -> Pose:
@@ -38,13 +38,6 @@ def planar_pose(x: float, y: float, yaw: float = 0.0, z: float = 0.0) -> Pose:
     return pose
 
 
-def wait(node: Node, future: rclpy.task.Future, timeout: float) -> object:
-    deadline = time.monotonic() + timeout
-    while not future.done():
-        if time.monotonic() > deadline:
-            raise TimeoutError('no answer from the skill server')
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return future.result()
 
 
 def main() -> int:
@@ -59,10 +52,11 @@ def main() -> int:
     node = Node('lfd_example_client')
     try:
         lister = node.create_client(ListSkills, topics.LIST_SKILLS)
-        if not lister.wait_for_service(timeout_sec=10.0):
-            print('the skill server is not running', file=sys.stderr)
+        try:
+            listing = call(node, lister, ListSkills.Request(), 10.0)
+        except ClientTimeoutError as err:
+            print(f'the skill server is not running: {err}', file=sys.stderr)
             return 1
-        listing = wait(node, lister.call_async(ListSkills.Request()), 10.0)
         for task in listing.tasks:
             print(f'task {task.name} ({task.robot}, {task.n_demonstrations} demonstrations), '
                   f'features: {", ".join(task.features[:4])}')
@@ -81,20 +75,21 @@ def main() -> int:
         if args.goal:
             goal.parameters.goal_pose = planar_pose(*args.goal)
         client = ActionClient(node, ExecuteTask, topics.EXECUTE_TASK)
-        if not client.wait_for_server(timeout_sec=10.0):
-            print('the execute action is not available', file=sys.stderr)
-            return 1
 
         def feedback(msg: ExecuteTask.Impl.FeedbackMessage) -> None:
             fb = msg.feedback
             print(f'  [{fb.skill_index + 1}/{fb.skill_count}] {fb.current_skill:30s} '
                   f'phase {fb.phase:5.3f} progress {100 * fb.progress:5.1f} %')
 
-        handle = wait(node, client.send_goal_async(goal, feedback_callback=feedback), 10.0)
-        if not handle.accepted:
-            print('goal rejected', file=sys.stderr)
+        try:
+            handle = send_goal(node, client, goal, accept_timeout=10.0, feedback=feedback)
+            if not handle.accepted:
+                print('goal rejected', file=sys.stderr)
+                return 1
+            result = goal_result(node, handle, args.timeout).result
+        except ClientTimeoutError as err:
+            print(err, file=sys.stderr)
             return 1
-        result = wait(node, handle.get_result_async(), args.timeout).result
         print(f'{"success" if result.success else "failure"}: {result.message} '
               f'({result.skills_executed} skills executed)')
         return 0 if result.success else 1

@@ -38,12 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _wait(node: Any, future: Any, timeout: float, what: str) -> Any:
-    import rclpy
-    deadline = time.monotonic() + timeout
-    while not future.done():
-        if time.monotonic() > deadline:
-            raise CommandError(f'timed out after {timeout:.0f} s waiting for {what}')
-        rclpy.spin_once(node, timeout_sec=0.05)
+    """The result of ``future``, spinning ``node`` (ClientTimeoutError after ``timeout``)."""
+    from lfd_ros.client import wait_for
+    wait_for(future.done, timeout, spinner=node, what=what)
     return future.result()
 
 

@@ -368,20 +368,13 @@ class Recording:
                 return
 
     def call(self, client: Any, request: Any, timeout: float, what: str) -> Any:
-        if not client.service_is_ready():
-            end = time.monotonic() + timeout
-            while not client.service_is_ready():
-                if time.monotonic() > end:
-                    raise CommandError(f'no {what} serves {client.srv_name} after '
-                                       f'{timeout:.0f} s')
-                self.spin(0.05)
-        fut = client.call_async(request)
-        end = time.monotonic() + 30.0
-        while not fut.done():
-            if time.monotonic() > end:
-                raise CommandError(f'{client.srv_name} did not answer in 30 s')
-            self.executor.spin_once(timeout_sec=0.01)
-        return fut.result()
+        """Call a service of the graph (``what`` serves it), spinning this command's executor."""
+        from lfd_ros.client import ClientTimeoutError, call
+        try:
+            return call(None, client, request, 30.0, spinner=self.executor,
+                        ready_timeout=timeout)
+        except ClientTimeoutError as err:
+            raise CommandError(f'{err} (is the {what} running?)') from None
 
     def wait_ready(self) -> None:
         end = time.monotonic() + self.args.wait

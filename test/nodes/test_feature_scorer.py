@@ -12,13 +12,9 @@ from synthetic_demos import write_demo_bag
 
 from conftest import wait_for
 from lfd_ros import topics
+from lfd_ros.client import call
 
 
-def call(node, client, request, timeout: float = 60.0):
-    future = client.call_async(request)
-    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
-             what=f'a reply from {client.srv_name}')
-    return future.result()
 
 
 def make_bags(root: Path) -> None:

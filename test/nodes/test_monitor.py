@@ -11,15 +11,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 
 import lfd_ros
 from lfd_ros import topics
+from lfd_ros.client import call
 
 from conftest import wait_for
 
 
-def call(node, client, request, timeout: float = 10.0):
-    future = client.call_async(request)
-    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
-             what=f'a reply from {client.srv_name}')
-    return future.result()
 
 
 def test_health_and_status_over_dds(start_node, ros_node) -> None:

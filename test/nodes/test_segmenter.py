@@ -16,17 +16,13 @@ from std_srvs.srv import Trigger
 
 from conftest import wait_for
 from lfd_ros import topics
+from lfd_ros.client import call
 from lfd_ros.core.bocpd.segmentation import OnlineSegmenter, SegmenterConfig
 from lfd_ros.core.metrics import f_measure
 
 FEATURES = '["right_hand/position_x", "right_hand/position_y", "right_hand/position_z"]'
 
 
-def call(node, client, request, timeout: float = 60.0):
-    future = client.call_async(request)
-    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
-             what=f'a reply from {client.srv_name}')
-    return future.result()
 
 
 def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node) -> None:

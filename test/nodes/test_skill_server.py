@@ -19,6 +19,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from conftest import wait_for
 from lfd_ros import topics
+from lfd_ros.client import call
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'core' / 'skills'))
 from synthetic_task import demo, grid_demos, write_bag  # noqa: E402
@@ -26,11 +27,6 @@ from synthetic_task import demo, grid_demos, write_bag  # noqa: E402
 TRAJ_TOPIC = '/test_skills/joint_trajectory'
 
 
-def call(node, client, request, timeout: float = 60.0):  # type: ignore[no-untyped-def]
-    future = client.call_async(request)
-    wait_for(future.done, timeout, step=lambda: rclpy.spin_once(node, timeout_sec=0.05),
-             what=f'a reply from {client.srv_name}')
-    return future.result()
 
 
 def planar_pose(x: float, y: float, yaw: float = 0.0, z: float = 0.0) -> Pose:
