@@ -43,6 +43,7 @@ def rtf_bridge(robot: str, seconds: float, rate: float) -> tuple[float, float]:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from lfd_ros.nodes.runtime import Spinner, StopRequest
     from lfd_ros.nodes.sim_bridge import SimBridgeNode
 
     os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
@@ -52,12 +53,17 @@ def rtf_bridge(robot: str, seconds: float, rate: float) -> tuple[float, float]:
     node = SimBridgeNode()
     ex = SingleThreadedExecutor()
     ex.add_node(node)
+    stop = StopRequest()
+    spinner = Spinner(ex, stop)
+    spinner.start()
     t, c = time.perf_counter(), time.process_time()
-    node.run(ex)
+    node.run(stop)
     elapsed, cpu = time.perf_counter() - t, time.process_time() - c
     sim = node.world.time
-    ex.shutdown(timeout_sec=2.0)
-    node.spinner.join(timeout=5.0)
+    stop.request('done')
+    spinner.join()
+    ex.shutdown(timeout_sec=0)
+    node.command_node.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()
     return sim / elapsed, sim / cpu

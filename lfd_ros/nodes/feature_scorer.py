@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_ros import topics
-from lfd_ros.nodes.spin import run_node
+from lfd_ros.nodes import runtime
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
 from lfd_ros.io.errors import PathError
@@ -154,7 +154,7 @@ class FeatureScorerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(FeatureScorerNode, 'feature_scorer', args)
+    sys.exit(runtime.run(FeatureScorerNode, 'feature_scorer', args))
 
 
 if __name__ == '__main__':

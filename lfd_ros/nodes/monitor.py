@@ -19,7 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 
 import lfd_ros
 from lfd_ros import topics
-from lfd_ros.nodes.spin import run_node
+from lfd_ros.nodes import runtime
 
 STATES = ('ok', 'warn', 'error')
 
@@ -100,7 +100,7 @@ class MonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(MonitorNode, 'lfd_monitor', args)
+    sys.exit(runtime.run(MonitorNode, 'lfd_monitor', args))
 
 
 if __name__ == '__main__':

@@ -45,7 +45,6 @@ from __future__ import annotations
 import importlib
 import os
 import re
-import signal
 import struct
 import subprocess
 import sys
@@ -54,12 +53,10 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 
 from lfd_msgs.msg import DemoOutcome, RecorderStatus
 from lfd_msgs.srv import StartRecording, StopRecording
@@ -68,6 +65,7 @@ from lfd_ros import topics
 from lfd_ros.io.bags import message_class
 from lfd_ros.io.errors import BagError, LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
+from lfd_ros.nodes import runtime
 from lfd_ros.nodes.conversions import pose_to_array
 
 _HANDS = '|'.join(topics.HANDS)
@@ -508,28 +506,10 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = RecorderNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop: list[str] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop.append(signal.Signals(signum).name)
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    try:
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except ExternalShutdownException:
-        pass
-    finally:
-        node.shutdown(stop[0] if stop else 'shutdown')
-        node.stream_node.destroy_node()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    """Run the recorder; a stop (SIGINT/SIGTERM) closes an open recording first."""
+    sys.exit(runtime.run(RecorderNode, 'recorder', args,
+                         on_stop=lambda node, reason: node.shutdown(reason or 'shutdown'),
+                         helper_nodes=lambda node: [node.stream_node]))
 
 
 if __name__ == '__main__':

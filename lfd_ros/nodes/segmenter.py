@@ -66,7 +66,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lfd_ros import topics
-from lfd_ros.nodes.spin import run_node
+from lfd_ros.nodes import runtime
 from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
 from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult,
@@ -434,7 +434,7 @@ def _grid_count(t: float, t0: float, rate: float) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(SegmenterNode, 'segmenter', args)
+    sys.exit(runtime.run(SegmenterNode, 'segmenter', args))
 
 
 if __name__ == '__main__':

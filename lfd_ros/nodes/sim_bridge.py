@@ -30,7 +30,6 @@ state.
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
 import time
@@ -42,8 +41,6 @@ import rclpy
 from geometry_msgs.msg import Pose, PoseStamped, TwistStamped, WrenchStamped
 from lfd_msgs.msg import GripperState
 from lfd_msgs.srv import ResetSim
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -56,7 +53,9 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import head_camera
+from lfd_ros.nodes import runtime
 from lfd_ros.nodes import sim_bridge_cdr as cdr
+from lfd_ros.nodes.runtime import StopRequest
 from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
@@ -442,19 +441,16 @@ class SimBridgeNode(Node):
                     break
                 apply(taken[0], int(taken[1].get('source_timestamp', 0)))
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
-        """Step, publish and pace until shutdown (or ``duration``); the executor spins in a
-        background thread meanwhile."""
+    def run(self, stop: StopRequest) -> None:
+        """Step, publish and pace until ``stop`` (or ``duration``); the runtime spins the
+        executor in a background thread meanwhile."""
         self._make_messages()
-        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spinner.start()
-        self.spinner = spinner
         wall0, sim0 = time.monotonic(), self.sim_time
         self.publish_clock()
         self.publish_state()
         last_good = self.sim_time
         next_listen = time.monotonic()
-        while rclpy.ok(context=self.context):
+        while not stop.is_set():
             if time.monotonic() >= next_listen:
                 self.refresh_listeners()
                 next_listen = time.monotonic() + self.listen_period
@@ -502,42 +498,9 @@ class SimBridgeNode(Node):
                     wall0, sim0 = time.monotonic(), self.sim_time
 
 
-def _spin(executor: SingleThreadedExecutor) -> None:
-    try:
-        executor.spin()
-    except (ExternalShutdownException, KeyboardInterrupt):
-        pass
-    except Exception:  # the context went away while a callback ran: the loop ends too
-        pass
-
-
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = SimBridgeNode()
-    except (LfdError, ValueError, InvalidParameterTypeException) as err:
-        print(f'sim_bridge: error: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        spinner = getattr(node, 'spinner', None)
-        if spinner is not None:
-            spinner.join(timeout=5.0)
-        if spinner is None or not spinner.is_alive():
-            node.destroy_node()     # never under a spinner that is still in its wait set
-        rclpy.try_shutdown()
-    # a clean stop: leave without interpreter finalization, which can crash (SIGSEGV seen
-    # once in a CI run) while the DDS and MuJoCo extensions tear down under a daemon thread
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)
+    sys.exit(runtime.run(SimBridgeNode, 'sim_bridge', args, loop=SimBridgeNode.run,
+                         helper_nodes=lambda node: [node.command_node]))
 
 
 if __name__ == '__main__':

@@ -29,7 +29,6 @@ window is compared on each task's own features).
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import time
@@ -46,12 +45,9 @@ from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 from nav_msgs.msg import Path as PathMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -64,6 +60,7 @@ from lfd_ros.errors import LfdError
 from lfd_ros.io.paths import resolve_in_roots
 from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import runtime
 
 
 class RequestError(LfdError):
@@ -689,32 +686,13 @@ class _NodeRobot:
 
 def main(args: list[str] | None = None) -> None:
     """Run the node; SIGINT/SIGTERM stop it cleanly (a running execution is aborted, the arm
-    told to hold, then the executor and the context are shut down in order)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        node = SkillServerNode()
-    except (InvalidParameterTypeException, ValueError, LfdError) as err:
-        print(f'skill_server: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    node.stopping = stop
+    told to hold and the action answered while the executor drains, then the nodes and the
+    context are shut down in order)."""
     # services and the action run concurrently (an execution lasts seconds): a multi-threaded
     # executor; nothing streams through it (state and /clock are taken when read)
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        stop.set()
-        executor.shutdown(timeout_sec=5.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    sys.exit(runtime.run(SkillServerNode, 'skill_server', args, threads=4,
+                         on_start=lambda node, stop: setattr(node, 'stopping', stop),
+                         drain_timeout=10.0))
 
 
 if __name__ == '__main__':

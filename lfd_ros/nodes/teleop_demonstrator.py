@@ -24,8 +24,6 @@ import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
 from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
 from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -34,6 +32,7 @@ from std_msgs.msg import Float64
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import runtime
 from lfd_ros.sim.continuous_operator import STYLES
 from lfd_ros.sim.demonstrator import Command, Variation
 from lfd_ros.sim.person_demo import Operator, make_operator
@@ -302,25 +301,18 @@ class TeleopDemonstratorNode(Node):
             self.state = 'wait'
 
 
+def _until_finished(node: TeleopDemonstratorNode, stop: runtime.StopRequest) -> int:
+    """Wait for the last demonstration (or a stop): 0, or 3 when one failed its task."""
+    while not stop.is_set() and not node.finished:
+        time.sleep(0.05)
+    if stop.is_set() or all(o.get('success') for o in node.outcomes):
+        return runtime.EXIT_OK
+    return runtime.EXIT_FAILED
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = TeleopDemonstratorNode()
-    except (LfdError, ValueError, InvalidParameterTypeException) as err:
-        print(f'teleop_demonstrator: error: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
-    code = 0
-    try:
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        code = 0 if all(o.get('success') for o in node.outcomes) else 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    sys.exit(runtime.run(TeleopDemonstratorNode, 'teleop_demonstrator', args,
+                         loop=_until_finished))
 
 
 if __name__ == '__main__':

@@ -21,6 +21,7 @@ the discard button deletes the last stopped recording. A released deadman or a d
 from __future__ import annotations
 
 import shutil
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -40,7 +41,7 @@ from lfd_ros.core.teleop_input import (
     twist_command)
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes.spin import run_node
+from lfd_ros.nodes import runtime
 
 
 
@@ -297,7 +298,7 @@ class TeleopDeviceNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(TeleopDeviceNode, 'lfd_teleop_device', args)
+    sys.exit(runtime.run(TeleopDeviceNode, 'lfd_teleop_device', args))
 
 
 if __name__ == '__main__':

@@ -114,7 +114,7 @@ def bridge(tmp_path_factory: pytest.TempPathFactory) -> Iterator[NodeProcess]:
                         '-p', 'robot:=default', '-p', 'real_time_factor:=1.0'], log)
     yield proc
     code = proc.stop()
-    assert code in (0, -2, 130), log.read_text()
+    assert code == 0, log.read_text()        # the runtime: 0 on SIGINT, always
 
 
 @pytest.fixture(scope='module')

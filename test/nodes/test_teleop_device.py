@@ -106,7 +106,7 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pad]:
         pad.close()
         for proc in (device, recorder, bridge):
             code = proc.stop()
-            assert code in (0, -2, 130), proc.output()[-3000:]
+            assert code == 0, proc.output()[-3000:]
 
 
 AXES0 = [0.0] * 8
