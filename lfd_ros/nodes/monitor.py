@@ -36,9 +36,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
 import lfd_ros
 from lfd_ros import health, topics
-from lfd_ros.nodes import heartbeat
+from lfd_ros.nodes import heartbeat, runtime
 from lfd_ros.nodes.conversions import diagnostic_status, import_message
-from lfd_ros.nodes.spin import run_node
 
 STATES = ('ok', 'warn', 'error')
 # the simulated robot's sensor streams (sim_bridge defaults); set ``rate_topics`` for a real one
@@ -228,7 +227,8 @@ class MonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(MonitorNode, 'lfd_monitor', args)
+    sys.exit(runtime.run(MonitorNode, 'lfd_monitor', args,
+                         helper_nodes=lambda node: [node._rate_node]))
 
 
 if __name__ == '__main__':
