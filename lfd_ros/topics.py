@@ -58,6 +58,8 @@ LIST_SKILLS = '/lfd/list_skills'
 PLAN_SKILL = '/lfd/plan_skill'
 RECOGNIZE_TASK = '/lfd/recognize_task'
 EXECUTE_TASK = '/lfd/execute_task'
+#: emergency stop (std_msgs/Bool, reliable, transient local): true halts every execution
+ESTOP = '/lfd/estop'
 
 HANDS = ('right', 'left')
 

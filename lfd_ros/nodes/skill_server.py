@@ -56,6 +56,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from lfd_ros import topics
+from lfd_ros.core import validation as val
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import SkillPlan, TaskPlanner
 from lfd_ros.core.skills.recognition import TaskRecognizer
@@ -66,8 +67,8 @@ from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
 from lfd_ros.nodes import conversions as conv
 
 
-class RequestError(LfdError):
-    """A request the skill server refuses (the message says why)."""
+RequestError = val.RequestError     # a request the skill server refuses (the message says why)
+_log_error = lambda node: node.get_logger().error  # noqa: E731 - unexpected errors, logged
 
 
 def pose_is_set(pose: Pose) -> bool:
@@ -112,6 +113,11 @@ class SkillServerNode(Node):
         self.declare_parameter('segmentation', 'bocpd')
         self.declare_parameter('object_topics', [topics.OBJECT_POSE])
         self.declare_parameter('annotation_tolerance', 0.01)
+        # 'auto' (default): executions allowed only while a sim_bridge is in the graph (a
+        # simulation); true/false: an operator's decision (settable at run time)
+        from rcl_interfaces.msg import ParameterDescriptor
+        self.declare_parameter('execution_enabled', 'auto',
+                               ParameterDescriptor(dynamic_typing=True))
         p = {n: self.get_parameter(n).value for n in (
             'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
             'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation',
@@ -138,6 +144,8 @@ class SkillServerNode(Node):
         from lfd_ros.sim.description import robot_kinematics
         from lfd_ros.sim.robots import load_robot
         self.robot = load_robot(p['robot'])
+        from lfd_ros.core.safety import SafetyLimits
+        self.safety = SafetyLimits.from_config(self.robot.safety)
         self.hand = p['hand'] or self.robot.grasp_hand
         if self.hand not in self.robot.arms:
             raise ValueError(f'hand {self.hand!r} not in the robot {sorted(self.robot.arms)}')
@@ -298,6 +306,7 @@ class SkillServerNode(Node):
     def start_q(self, start: JointState) -> np.ndarray:
         if not start.name and not start.position:
             return self.current_q()
+        val.check_count(len(start.name), 'start_state names', val.TRAJECTORY_JOINTS_MAX)
         if len(start.name) != len(start.position):
             raise RequestError(f'start_state has {len(start.name)} names but '
                                f'{len(start.position)} positions')
@@ -376,22 +385,35 @@ class SkillServerNode(Node):
             return sel, f'{topics.FEATURE_SELECTION} of {task!r}'
         return (), 'no feature selection: the hand position'
 
+    @val.answer_errors(_log_error)
     def learn_callback(self, request: LearnTask.Request,
                        response: LearnTask.Response) -> LearnTask.Response:
         try:
+            from lfd_ros.core.skills.learning import SEGMENTATIONS
             from lfd_ros.io.demos import load_task
-            if request.bag_paths:
-                paths: Any = [resolve_in_roots(p, self.roots) for p in request.bag_paths]
+            # the limits of LearnTask.srv, checked before anything is read or allocated
+            val.check_name(request.task, 'task', allow_empty=True)
+            bag_paths = val.check_paths(list(request.bag_paths))
+            val.check_path(request.folder, 'folder')
+            val.check_features(list(request.features))
+            n_basis = int(request.n_basis) or self.n_basis
+            val.check_count(n_basis, 'n_basis', val.N_BASIS_MAX, min_count=2)
+            segmentation = str(getattr(request, 'segmentation', '') or self.segmentation)
+            val.check_choice(segmentation, 'segmentation', SEGMENTATIONS)
+            if bag_paths and request.folder:
+                raise RequestError('give bag_paths or a folder, not both')
+            if bag_paths:
+                paths: Any = [resolve_in_roots(p, self.roots) for p in bag_paths]
             elif request.folder:
                 paths = resolve_in_roots(request.folder, self.roots)
             else:
                 raise RequestError('give bag_paths or a folder of demonstration bags')
-            n_basis = int(request.n_basis) or self.n_basis
-            if n_basis < 2:
-                raise RequestError(f'n_basis must be >= 2, got {n_basis}')
-            segmentation = str(getattr(request, 'segmentation', '') or self.segmentation)
             demos = load_task(paths, rate=self.rate)
-            name = request.task or demos[0].task
+            name = request.task or val.check_name(demos[0].task, "the bags' task name")
+            if not request.task and name in self.store.task_names():
+                raise RequestError(
+                    f'no task name given and the library already has the bags\' task {name!r}: '
+                    f'name the task (task={name!r} replaces it)')
             features, source = self.learning_features(request, name)
             task = learn_task(demos, task=request.task or None, n_basis=n_basis,
                               hand=self.learn_hand, segmentation=segmentation,
@@ -423,9 +445,11 @@ class SkillServerNode(Node):
             response.message = str(err)
         return response
 
+    @val.answer_errors(_log_error)
     def list_callback(self, request: ListSkills.Request,
                       response: ListSkills.Response) -> ListSkills.Response:
         try:
+            val.check_name(request.task, 'task', allow_empty=True)
             stamp = self.now_msg()
             tasks = self.store.list_tasks(request.task)
             if request.task and not tasks:
@@ -441,14 +465,27 @@ class SkillServerNode(Node):
             response.message = str(err)
         return response
 
+    def _check_plan_size(self, durations: list[float], dt: float, what: str) -> None:
+        """Refuse a plan of more than SAMPLES_MAX samples before it is computed."""
+        settle = float(getattr(self.planner, 'settle', 0.0) or 0.0)
+        val.check_samples(sum(d + settle for d in durations), dt, what)
+
+    @val.answer_errors(_log_error)
     def plan_callback(self, request: PlanSkill.Request,
                       response: PlanSkill.Response) -> PlanSkill.Response:
         try:
             if bool(request.skill) == bool(request.task):
                 raise RequestError('give exactly one of skill or task')
-            for name, v in (('duration', request.duration), ('dt', request.dt)):
-                if not np.isfinite(v) or v < 0:
-                    raise RequestError(f'{name} must be a finite number >= 0, got {v}')
+            # the limits of PlanSkill.srv, checked before anything is planned
+            if request.task:
+                val.check_name(request.task, 'task')
+            else:
+                val.check_skill_name(request.skill)
+            val.check_number(request.duration, 'duration (s)', lo=0.0, hi=val.DURATION_MAX)
+            val.check_number(request.dt, 'dt (s)', lo=val.DT_MIN, hi=val.DT_MAX, zero_ok=True)
+            val.check_count(int(request.seg_length), 'seg_length', val.SAMPLES_MAX)
+            val.check_count(len(request.goal), 'goal values', val.GOAL_VALUES_MAX)
+            val.check_finite(request.goal, 'goal')
             q0 = self.start_q(request.start_state)
             goal = list(request.goal) or None
             params = self.parameters(request.parameters) if request.use_parameters else None
@@ -459,6 +496,8 @@ class SkillServerNode(Node):
                 task = self.load_task(request.task)
                 if goal is not None:
                     raise RequestError('an explicit goal applies to one skill, not a task')
+                self._check_plan_size([float(s.duration) for s in task.skills],
+                                      self._plan_dt, f'task {task.name!r}')
                 plans = self.planner.plan_task(task, q0, parameters=params)
             else:
                 skill = self.store.find_skill(request.skill)
@@ -466,9 +505,13 @@ class SkillServerNode(Node):
                     raise RequestError(f'goal has {len(goal)} values, skill '
                                        f'{skill.name!r} has {len(skill.dimensions)} '
                                        f'({" ".join(skill.dimensions)})')
+                self._check_plan_size([float(request.duration or skill.duration)],
+                                      float(request.dt or self._plan_dt),
+                                      f'skill {skill.name!r}')
                 plans = [self.planner.plan_skill(
                     skill, q0, parameters=params, goal=goal, duration=request.duration,
                     dt=request.dt, max_samples=int(request.seg_length))]
+            self.check_safety(plans)
             merged = self.merge(plans)
             response.trajectory = self.trajectory_msg(merged)
             response.cartesian_path = self.path_msg(plans)
@@ -502,9 +545,17 @@ class SkillServerNode(Node):
         return replace(plans[0], t=joints.t, poses=np.vstack(poses), joints=joints,
                        gripper=np.concatenate(grips), q_end=plans[-1].q_end)
 
+    @val.answer_errors(_log_error)
     def recognize_callback(self, request: RecognizeTask.Request,
                            response: RecognizeTask.Response) -> RecognizeTask.Response:
         try:
+            # the limits of RecognizeTask.srv
+            val.check_path(request.bag_path, 'bag_path')
+            val.check_number(request.threshold, 'threshold', lo=0.0, hi=1.0)
+            val.check_features(list(request.feature_names), 'feature_names')
+            val.check_count(len(request.window), 'window values', val.WINDOW_VALUES_MAX)
+            if len(request.window):
+                val.check_finite(request.window, 'window')
             threshold = request.threshold or self.threshold
             tasks = {n: self.store.load_task(n) for n in self.store.task_names()
                      if not any(p.startswith(f'{n}:') for p in self.store.problems())}
@@ -554,13 +605,51 @@ class SkillServerNode(Node):
     def goal_callback(self, goal: ExecuteTask.Goal) -> GoalResponse:
         return GoalResponse.ACCEPT   # validated in execute_callback, with a message
 
+    def estopped(self) -> bool:
+        """The latest /lfd/estop (std_msgs/Bool, transient local) is true."""
+        from std_msgs.msg import Bool
+        if 'estop' not in self._state_subs:
+            return False
+        msg = self._latest('estop', Bool)
+        return bool(msg is not None and msg.data)
+
+    def execution_allowed(self) -> str | None:
+        """None when an execution may move the robot, else why not."""
+        if self.estopped():
+            return (f'the emergency stop is engaged ({topics.ESTOP} is true): no execution '
+                    'until it is cleared')
+        value = self.get_parameter('execution_enabled').value
+        if isinstance(value, str) and value.lower() in ('auto', ''):
+            names = {n for n, _ns in self.get_node_names_and_namespaces()}
+            if 'sim_bridge' in names:
+                return None
+            return ('execution is disabled: execution_enabled is auto and no sim_bridge is '
+                    'in the graph (a real robot); an operator sets execution_enabled:=true')
+        if value is True or (isinstance(value, str) and value.lower() == 'true'):
+            return None
+        if value is False or (isinstance(value, str) and value.lower() == 'false'):
+            return 'execution is disabled (execution_enabled is false)'
+        return f'execution_enabled must be true, false or auto, got {value!r}'
+
+    def check_safety(self, plans: list[SkillPlan]) -> None:
+        """The robot config's workspace box and max hand speed, on every plan."""
+        from lfd_ros.core.safety import check_plan
+        for pl in plans:
+            check_plan(pl.t, pl.poses, self.safety, f'skill {pl.skill.name!r}')
+
     def cancel_callback(self, goal_handle: Any) -> CancelResponse:
         return CancelResponse.ACCEPT
 
     def _subscribe_execution_state(self, group: Any) -> None:
         """The executing hand's GripperState: the execution judges the gripper from it (a
-        depth-1 subscription taken when read, as the other state streams)."""
+        depth-1 subscription taken when read, as the other state streams); the e-stop
+        (transient local, taken when read: every poll of an execution)."""
         from lfd_msgs.msg import GripperState
+        from std_msgs.msg import Bool
+        self._state_subs['estop'] = self._state_node.create_subscription(
+            Bool, self.resolve_topic_name(topics.ESTOP), lambda *_: None,
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                       reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self._state_subs['gripper'] = self._state_node.create_subscription(
             GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
             lambda *_: None, 1, raw=True)
@@ -582,13 +671,21 @@ class SkillServerNode(Node):
         req = goal_handle.request
         result = ExecuteTask.Result()
         try:
+            # the limits of ExecuteTask.action, checked before anything is planned
+            val.check_name(req.task, 'task')
+            val.check_number(req.duration_scale, 'duration_scale', lo=0.0,
+                             hi=val.DURATION_SCALE_MAX)
+            val.check_number(req.position_tolerance, 'position_tolerance (m)', lo=0.0,
+                             hi=val.POSITION_TOLERANCE_MAX)
+            val.check_number(req.orientation_tolerance, 'orientation_tolerance (rad)', lo=0.0,
+                             hi=val.ORIENTATION_TOLERANCE_MAX)
+            refused = self.execution_allowed()
+            if refused:
+                raise RequestError(refused)
             task = self.load_task(req.task)
-            if not np.isfinite(req.duration_scale) or req.duration_scale < 0:
-                raise RequestError(f'duration_scale must be >= 0, got {req.duration_scale}')
-            for name in ('position_tolerance', 'orientation_tolerance'):
-                v = getattr(req, name)
-                if not np.isfinite(v) or v < 0:
-                    raise RequestError(f'{name} must be >= 0 (0: the default), got {v}')
+            scale = float(req.duration_scale) or 1.0
+            self._check_plan_size([float(s.duration) * scale for s in task.skills],
+                                  self._plan_dt, f'task {task.name!r}')
             params = self.parameters(req.parameters, use_current=req.use_current_object_pose)
             frames = {s.frame for s in task.skills} - {'world'}
             missing = [f'{f}_pose' for f in sorted(frames) if f'{f}_pose' not in params]
@@ -602,24 +699,64 @@ class SkillServerNode(Node):
                 req.position_tolerance, req.orientation_tolerance)
             run = TaskExecution(self.planner, task, params, _NodeRobot(self), config,
                                 log=self.get_logger().info)
-            run.plan(self.current_q())     # validates all before anything moves
-        except (LfdError, ValueError) as err:
+        except Exception as err:  # noqa: BLE001 - refused, with a message; the node lives
             goal_handle.abort()
             result.success = False
-            result.message = str(err)
+            result.message = val.error_message(err)
             return result
 
         def stop() -> str | None:
             if self.stopping.is_set() or not rclpy.ok():
                 return 'the skill server is shutting down'
+            if self.estopped():
+                return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
+
+        # plan the whole task first (validates all before anything moves), in a thread so a
+        # cancel (or the e-stop) is honoured while planning too (polled every 50 ms)
+        box: dict[str, Any] = {}
+        q_now = self.current_q()
+
+        def planning() -> None:
+            try:
+                box['plans'] = run.plan(q_now)
+                self.check_safety(box['plans'])
+            except BaseException as err:  # noqa: BLE001 - handed to the action thread
+                box['error'] = err
+        worker = threading.Thread(target=planning, name='plan_task', daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.05)
+            reason = stop()
+            if reason:
+                result.success = False
+                result.message = ('cancelled while planning' if reason == 'cancel' else
+                                  f'{reason} while planning')
+                if reason == 'cancel':
+                    goal_handle.canceled()
+                else:
+                    goal_handle.abort()
+                return result
+        if 'error' in box:
+            goal_handle.abort()
+            result.success = False
+            result.message = val.error_message(box['error'])
+            return result
 
         def feedback(fb: Any) -> None:
             goal_handle.publish_feedback(ExecuteTask.Feedback(
                 current_skill=fb.skill, skill_index=fb.index, skill_count=fb.count,
                 phase=fb.phase, progress=fb.progress))
 
-        out = run.run(stop=stop, feedback=feedback)
+        try:
+            out = run.run(stop=stop, feedback=feedback)
+        except Exception as err:  # noqa: BLE001 - e.g. a re-plan refused by the safety check
+            self.hold()
+            goal_handle.abort()
+            result.success = False
+            result.message = f'execution of {task.name!r} stopped: {val.error_message(err)}'
+            self.get_logger().error(result.message)
+            return result
         if out.status == 'cancelled':
             goal_handle.canceled()
         elif out.success:
@@ -678,10 +815,16 @@ class _NodeRobot:
                                   float(msg.grip_force))
 
     def send(self, plan: SkillPlan) -> None:
+        self.node.check_safety([plan])      # every plan, re-plans and goal switches too
+        if self.node.estopped():
+            from lfd_ros.core.safety import SafetyError
+            msg = f'emergency stop ({topics.ESTOP}): {plan.skill.name!r} not sent'
+            raise SafetyError(msg)
         self.node.traj_pub.publish(self.node.trajectory_msg(plan))
 
     def hold(self) -> None:
-        self.node.hold()
+        if not self.node.estopped():        # under the e-stop the controller holds already
+            self.node.hold()
 
     def wait(self, seconds: float) -> None:
         time.sleep(seconds)

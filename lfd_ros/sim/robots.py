@@ -115,6 +115,8 @@ class RobotConfig:
     limit_kinds: tuple[str, ...] = ('position', 'velocity', 'effort')
     #: joint ranges replacing the URDF's (the config's ``urdf.range_overrides``)
     range_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: the config's ``safety`` section (workspace box, max hand speed: lfd_ros.core.safety)
+    safety: dict[str, Any] = field(default_factory=dict)
 
     @property
     def gripper_joint(self) -> dict[str, str]:
@@ -285,6 +287,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         urdf_path=urdf_path,
         limit_kinds=kinds,
         range_overrides=overrides,
+        safety=dict(raw.get('safety') or {}),
     )
     if len(cfg.base_pose) != 7:
         msg = f'base.pose must be [x, y, z, qw, qx, qy, qz], got {list(cfg.base_pose)}'

@@ -87,7 +87,8 @@ def test_execute_through_the_skill_server(tmp_path: Path, start_node,  # type: i
     code, _, err = lfd_here(capsys, 'execute', 'stick_grasp', '--object', '0.3', '0', '0',
                             '--wait', '1')
     assert code == 2 and 'skill server is not running' in err
-    start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p', f'library:={lib}')
+    start_node('lfd_ros.nodes.skill_server', '--ros-args', '-p', f'library:={lib}', '-p',
+               'execution_enabled:=true')     # no sim_bridge here: allowed explicitly
     code, out, err = lfd_here(capsys, 'execute', 'stick_grasp', '--object', f'{p[0] + 0.09}',
                               f'{p[1] + 0.07}', '0', '--goal', f'{p[0] + 0.13}',
                               f'{p[1] + 0.17}', '--duration-scale', '0.5', '--wait', '60')

@@ -85,7 +85,8 @@ def server(tmp_path_factory):  # type: ignore[no-untyped-def]
         write_bag(bags / 'objects' / f'demo_{i}', d, parameters=given or {})
     proc = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.skill_server', '--ros-args', '-p',
                         f'library:={library}', '-p', f'bag_roots:=["{bags}"]', '-p',
-                        f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02'],
+                        f'trajectory_topic:={TRAJ_TOPIC}', '-p', 'dt:=0.02',
+                        '-p', 'execution_enabled:=true'],  # no sim_bridge: allowed
                        tmp_path / 'skill_server.log')
     rclpy.init()
     node = Node('test_skill_server_client')
@@ -170,7 +171,11 @@ def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[n
     assert skills[0].frame == 'object' and skills[-1].frame == 'goal'
     assert len(reply.warnings) == 1 and 'object_pose is 3.0 cm' in reply.warnings[0]
     assert 'demo_2' in reply.warnings[0] and '1 warning(s)' in reply.message
+    # no task name and the library has the bags' task: refused, not silently overwritten
     reply = call(node, clients['learn'], LearnTask.Request(folder='synthetic'), timeout=120)
+    assert not reply.success and "already has the bags' task 'synth'" in reply.message
+    reply = call(node, clients['learn'], LearnTask.Request(folder='synthetic', task='synth2'),
+                 timeout=120)
     assert not reply.success and 'no object pose' in reply.message
     assert 'synthetic/demo_0' in reply.message                      # names the bag
     gt = call(node, clients['learn'], LearnTask.Request(folder='objects', task='synth_gt',

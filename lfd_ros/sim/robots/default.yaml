@@ -59,3 +59,6 @@ home:                    # initial joint positions (others 0)
   L_ELBOW_P: -0.6
 scene:                   # table, stick and place target (lfd_ros.sim.scene.SceneConfig fields)
   table_height: 1.0
+safety:                  # enforced on every plan before it is sent (lfd_ros.core.safety)
+  workspace: {min: [-0.4, -1.0, 0.5], max: [1.0, 1.0, 1.8]}   # m, world frame: the hand stays inside
+  max_hand_speed: 1.5    # m/s, the hand's Cartesian speed

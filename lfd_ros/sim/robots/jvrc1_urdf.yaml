@@ -179,3 +179,6 @@ home:
   L_ELBOW_P: -0.6
 scene:
   table_height: 1.0
+safety:                  # enforced on every plan before it is sent (lfd_ros.core.safety)
+  workspace: {min: [-0.4, -1.0, 0.5], max: [1.0, 1.0, 1.8]}   # m, world frame: the hand stays inside
+  max_hand_speed: 1.5    # m/s, the hand's Cartesian speed
