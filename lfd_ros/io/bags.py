@@ -253,6 +253,9 @@ def _bag_metadata(path: Path) -> dict[str, Any]:
         info = yaml.safe_load(meta.read_text()).get('rosbag2_bagfile_information')
     except (OSError, AttributeError, yaml.YAMLError):
         info = None
+    except UnicodeDecodeError as err:     # garbage bytes: name the file
+        msg = f'cannot read bag {path}: {meta} is not text (byte {err.start}: {err.reason})'
+        raise BagError(msg) from None
     if not isinstance(info, dict):
         msg = f'cannot read bag {path}: {meta} is missing or not rosbag2 metadata'
         raise BagError(msg)

@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_ros import topics
+from lfd_ros.core import validation as val
 from lfd_ros.nodes.spin import run_node
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
@@ -124,18 +125,22 @@ class FeatureScorerNode(Node):
                        response: ScoreFeatures.Response) -> ScoreFeatures.Response:
         method = request.method or self.method
         try:
-            if method not in SELECTIONS:
-                raise PathError(f'method {method!r} unknown; valid: {list(SELECTIONS)}')
-            result, task = self.score(list(request.bag_paths), request.task_folder, method,
+            # the limits of ScoreFeatures.srv, checked before any bag is read: the paths
+            # de-duplicated (5000 copies of one path are one path) and bounded
+            bag_paths = val.check_paths(list(request.bag_paths))
+            val.check_path(request.task_folder, 'task_folder')
+            val.check_choice(method, 'method', SELECTIONS)
+            val.check_number(request.threshold, 'threshold', lo=0.0, hi=1.0)
+            result, task = self.score(bag_paths, request.task_folder, method,
                                       float(request.threshold))
         except (LfdError, ValueError) as err:
             response.success = False
-            response.message = str(err)
-            self.get_logger().warning(f'score request refused: {err}')
+            response.message = val.error_message(err)
+            self.get_logger().warning(f'score request refused: {response.message}')
             return response
         except Exception as err:  # never crash the node on one request
             response.success = False
-            response.message = f'internal error: {type(err).__name__}: {err}'
+            response = ScoreFeatures.Response(success=False, message=val.error_message(err))
             self.get_logger().error(response.message)
             return response
         response.success = True

@@ -19,6 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 
 import lfd_ros
 from lfd_ros import topics
+from lfd_ros.core import validation as val
 from lfd_ros.nodes.spin import run_node
 
 STATES = ('ok', 'warn', 'error')
@@ -84,10 +85,31 @@ class MonitorNode(Node):
             response.success = False
             response.message = 'status.node is empty: name the reporting node'
             return response
+        try:   # the limits of ReportStatus.srv: nothing unbounded is kept
+            val.check_text(status.node, 'status.node', val.NODE_NAME_MAX)
+            if not val.NODE_NAME_PATTERN.fullmatch(status.node):
+                raise val.RequestError(f'status.node {status.node[:60]!r} is not a ROS node name')
+            val.check_text(status.version, 'status.version', val.VERSION_MAX)
+            val.check_text(status.message, 'status.message', val.STATUS_MESSAGE_MAX)
+            val.check_text(status.header.frame_id, 'status.header.frame_id', val.NODE_NAME_MAX)
+        except val.RequestError as err:
+            response.success = False
+            response.message = str(err)
+            return response
         if status.state not in STATES:
             response.success = False
-            response.message = f'status.state is {status.state!r}; expected one of {STATES}'
+            response.message = f'status.state is {status.state[:20]!r}; expected one of {STATES}'
             return response
+        if status.node not in self._reports and len(self._reports) >= val.STATUS_NODES_MAX:
+            # full: forget the oldest report of a node that is neither expected nor running
+            running = {name for name, _ns in self.get_node_names_and_namespaces()}
+            stale = [n for n in self._reports if n not in self._expected and n not in running]
+            if not stale:
+                response.success = False
+                response.message = (f'the monitor keeps at most {val.STATUS_NODES_MAX} nodes\' '
+                                    'reports and all are expected or running')
+                return response
+            del self._reports[stale[0]]
         status.header.stamp = self.get_clock().now().to_msg()
         self._reports[status.node] = status
         self._publish()

@@ -65,6 +65,7 @@ from lfd_msgs.msg import DemoOutcome, RecorderStatus
 from lfd_msgs.srv import StartRecording, StopRecording
 
 from lfd_ros import topics
+from lfd_ros.core import validation as val
 from lfd_ros.io.bags import message_class
 from lfd_ros.io.errors import BagError, LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
@@ -349,6 +350,30 @@ class RecorderNode(Node):
             self.last_outcome = deserialize_message(data, DemoOutcome)
 
     # -- services ------------------------------------------------------------------------
+    def check_start(self, request: StartRecording.Request) -> None:
+        """The limits of StartRecording.srv (RequestError), before anything is subscribed."""
+        from lfd_ros.sim.robots import available_robots
+        val.check_name(request.task, 'task name')
+        val.check_name(request.demo_id, 'demo_id', allow_empty=True)
+        val.check_text(request.notes, 'notes')
+        if request.robot:
+            val.check_choice(request.robot, 'robot', available_robots())
+        for key in ('object_pose', 'goal_pose'):
+            val.check_finite(pose_to_array(getattr(request.parameters, key)),
+                             f'parameters.{key}')
+
+    @staticmethod
+    def check_outcome(outcome: DemoOutcome) -> None:
+        """The limits of StopRecording.srv's outcome (RequestError)."""
+        val.check_name(outcome.demo_id, 'outcome.demo_id', allow_empty=True)
+        val.check_text(outcome.message, 'outcome.message')
+        val.check_finite([outcome.max_lift, outcome.place_error],
+                         'outcome.max_lift / place_error')
+        for key in ('object_pose', 'goal_pose'):
+            val.check_finite(pose_to_array(getattr(outcome.parameters, key)),
+                             f'outcome.parameters.{key}')
+
+    @val.answer_errors(lambda node: node.get_logger().error)
     def start_callback(self, request: StartRecording.Request,
                        response: StartRecording.Response) -> StartRecording.Response:
         response.success = False
@@ -360,9 +385,10 @@ class RecorderNode(Node):
                 response.message = f'already recording {self.writer.path}; stop it first'
             return response
         try:
+            self.check_start(request)
             check_name(request.task, 'task name')
             path, demo_id = bag_path_for(self.bag_root, request.task, request.demo_id)
-        except LfdIOError as err:
+        except (LfdIOError, val.RequestError) as err:
             return self._start_failed(response, str(err))
         problems = self.subscribe_streams()
         unmatched, silent = self.wait_matched()
@@ -409,6 +435,7 @@ class RecorderNode(Node):
         self.status_callback()
         return response
 
+    @val.answer_errors(lambda node: node.get_logger().error)
     def stop_callback(self, request: StopRecording.Request,
                       response: StopRecording.Response) -> StopRecording.Response:
         response.success = False
@@ -416,6 +443,11 @@ class RecorderNode(Node):
             response.message = 'not recording (no recording was started)'
             return response
         outcome = request.outcome
+        try:
+            self.check_outcome(outcome)
+        except val.RequestError as err:
+            response.message = f'{err} (still recording: stop again with a valid outcome)'
+            return response
         given = bool(outcome.demo_id or outcome.message or outcome.success)
         summary = self.finish(outcome if given else self.last_outcome)
         response.success = not summary.error

@@ -381,11 +381,19 @@ class SegmenterNode(Node):
 
     def segment_bag_callback(self, request: SegmentBag.Request,
                              response: SegmentBag.Response) -> SegmentBag.Response:
+        from lfd_ros.core import validation as val
         try:
+            # the limits of SegmentBag.srv, checked before the bag is read
+            val.check_path(request.bag_path, 'bag_path')
+            if not request.bag_path:
+                raise val.RequestError('bag_path is empty: give a bag')
+            val.check_features(list(request.features))
+            val.check_text(request.model, 'model', 64)
             result = self.segment_bag(request)
-        except (LfdError, ValueError, KeyError) as err:
-            response.success = False
-            response.message = str(err).strip("'\"")
+        except Exception as err:  # noqa: BLE001 - every error answered, the node lives
+            response = SegmentBag.Response(success=False, message=val.error_message(err))
+            if response.message.startswith('internal error'):
+                self.get_logger().error(f'segment_bag: {response.message}')
             return response
         response.success = True
         response.message = (f'{len(result.changepoints)} changepoint(s) on '

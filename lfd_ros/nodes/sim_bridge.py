@@ -54,6 +54,7 @@ from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from lfd_ros import LfdError, topics
+from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import head_camera
 from lfd_ros.nodes import sim_bridge_cdr as cdr
@@ -71,6 +72,12 @@ FRAME = 'world'
 #: ``time_ref`` = the command's DDS source timestamp, ``header.stamp`` = wall time when applied,
 #: ``source`` = the hand)
 TELEOP_APPLIED = '/lfd/sim/teleop_applied'
+#: every e-stop change applied (sensor_msgs/TimeReference: ``header.stamp`` = sim time from which
+#: the halt holds, ``time_ref`` = the sim time of the previous command check, i.e. the earliest
+#: the message can have been taken; ``source`` = 'engaged' or 'cleared')
+ESTOP_APPLIED = '/lfd/sim/estop_applied'
+#: how each finished JointTrajectory ended (lfd_msgs/TrajectoryOutcome)
+TRAJECTORY_OUTCOME = '/lfd/joint_trajectory/outcome'
 
 
 class SimBridgeNode(Node):
@@ -95,6 +102,7 @@ class SimBridgeNode(Node):
         self.declare_parameter('listen_period', 0.05)   # s between checks for subscribers
         self.declare_parameter('clock_rate', 100.0)     # /clock (Hz, at most the state rate)
         self.declare_parameter('viewer', False)   # MuJoCo's interactive viewer (needs a display)
+        self.declare_parameter('limit_policy', 'refuse')  # trajectory targets beyond the limits
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -119,6 +127,9 @@ class SimBridgeNode(Node):
         self.robot = self.world.robot
         obj = [float(v) for v in gp('object_pose').value]
         goal = [float(v) for v in gp('goal_pose').value]
+        for what, v in (('object_pose', obj), ('goal_pose', goal)):
+            if v != [0.0]:      # the default [0.0]: the scene's
+                val.check_pose7(v, f'parameter {what}')
         self._default_obj = obj if len(obj) == 7 else None
         self._default_goal = goal if len(goal) == 7 else None
         self._offset = 0.0
@@ -177,6 +188,20 @@ class SimBridgeNode(Node):
             self._commands.append(
                 (cmd(Float64, res(topics.teleop_gripper(hand)), lambda *_: None, 100),
                  lambda m, _t, h=hand: self._apply_gripper(h, float(m.data))))  # type: ignore
+        # the e-stop: taken first in every loop iteration (before any trajectory), latched
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Bool
+        self.estopped = False
+        self._last_check = 0.0
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self._commands.insert(0, (cmd(Bool, res(topics.ESTOP), lambda *_: None, latched),
+                                  lambda m, _t: self._apply_estop(bool(m.data))))
+        self.estop_pub = self.create_publisher(TimeReference, ESTOP_APPLIED, latched)
+        from lfd_msgs.msg import TrajectoryOutcome
+        self._outcome_cls = TrajectoryOutcome
+        self.outcome_pub = self.create_publisher(TrajectoryOutcome, TRAJECTORY_OUTCOME, 10)
+        self._configure_trajectories()
         self.create_service(ResetSim, topics.SIM_RESET, self.reset_callback)
         self.create_service(SetBool, topics.SIM_PAUSE, self.pause_callback)
         self._ik_warned = 0.0
@@ -207,14 +232,71 @@ class SimBridgeNode(Node):
         return pub
 
     def _reset(self, obj: list[float] | None, goal: list[float] | None, ready: bool) -> None:
-        self._offset += self.world.time
+        """Reset the world; the clock offset moves only when the reset is done (a refused
+        reset changes nothing)."""
+        elapsed = self.world.time
         q = None
         if ready:
             hand = self.world.robot.grasp_hand
             q = ready_configuration(self.world.kin, self.world.home(), hand,
                                     self.world.robot.arms[hand])
         self.world.reset(object_pose=obj, goal_pose=goal, q=q)
+        self._offset += elapsed
         self._reset_args = {'obj': obj, 'goal': goal, 'ready': ready}
+
+    def _configure_trajectories(self) -> None:
+        """Joint limits (the model's, with its URDF's), ``limit_policy`` and JTC's goal
+        constraints as parameters: ``constraints.goal_time`` (s) and
+        ``constraints.<joint>.goal`` (rad or m, 0: not checked) per controlled joint."""
+        kin = self.world.kin
+        limits = {n: (float(kin.lower[i]), float(kin.upper[i]))
+                  for i, n in enumerate(kin.joint_names)
+                  if np.isfinite(kin.lower[i]) or np.isfinite(kin.upper[i])}
+        goal_time = float(self.declare_parameter('constraints.goal_time', 0.0).value)
+        tol = {n: float(self.declare_parameter(f'constraints.{n}.goal', 0.0).value)
+               for n in self.world.actuated}
+        policy = str(self.get_parameter('limit_policy').value)
+        try:
+            self.world.trajectory.configure(limits=limits, limit_policy=policy,
+                                            goal_tolerance=tol, goal_time=goal_time)
+        except LfdError as err:
+            raise ValueError(str(err)) from None
+
+    def _apply_estop(self, engaged: bool) -> None:
+        """Engaged: halt now (the trajectory dropped, every joint held where it is measured,
+        teleop ramps stopped) and refuse commands until cleared."""
+        if engaged:
+            self.world.halt()
+        changed = engaged != self.estopped
+        self.estopped = engaged
+        if changed:
+            rep = TimeReference()
+            rep.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9),
+                                                type(rep.header.stamp))
+            rep.time_ref = conv.ns_to_stamp(round(self._last_check * 1e9), type(rep.time_ref))
+            rep.source = 'engaged' if engaged else 'cleared'
+            self.estop_pub.publish(rep)
+            log = self.get_logger().warning if engaged else self.get_logger().info
+            log(f'emergency stop {rep.source} at t={self.sim_time:.3f} s'
+                + (': trajectories, teleop and gripper commands refused until cleared'
+                   if engaged else ''))
+
+    def _check_outcome(self) -> None:
+        """Publish how a finished trajectory ended (JTC's goal constraints), once."""
+        w = self.world
+        out = w.trajectory.check(w.time, w.actuated_positions())
+        if out is None:
+            return
+        msg = self._outcome_cls(arrived=out.arrived, message=out.message,
+                                end_time=out.end_time + self._offset,
+                                joint_names=list(out.joint_names),
+                                position_errors=list(out.errors),
+                                goal_tolerances=list(out.tolerances))
+        msg.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9), type(msg.header.stamp))
+        msg.header.frame_id = FRAME
+        self.outcome_pub.publish(msg)
+        if not out.arrived:
+            self.get_logger().warning(f'trajectory: {out.message}')
 
     # ------------------------------------------------------------- callbacks
     def _on_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -257,26 +339,37 @@ class SimBridgeNode(Node):
         return box[0]
 
     def _apply_trajectory(self, msg: JointTrajectoryMsg) -> None:
-        stamp = conv.stamp_to_sec(msg.header.stamp)
-        start = 0.0 if stamp == 0 else max(stamp - self._offset, 1e-9)
-        names, times, pos, vel, acc = conv.joint_trajectory_points(msg)
-        traj = JointTrajectory(tuple(names), tuple(times), tuple(map(tuple, pos)),
-                               tuple(map(tuple, vel)), tuple(map(tuple, acc)), start)
         try:
+            if self.estopped:
+                raise val.RequestError(f'the emergency stop is engaged ({topics.ESTOP})')
+            val.check_count(len(msg.points), 'trajectory points', val.TRAJECTORY_POINTS_MAX)
+            val.check_count(len(msg.joint_names), 'trajectory joints',
+                            val.TRAJECTORY_JOINTS_MAX)
+            stamp = conv.stamp_to_sec(msg.header.stamp)
+            start = 0.0 if stamp == 0 else max(stamp - self._offset, 1e-9)
+            names, times, pos, vel, acc = conv.joint_trajectory_points(msg)
+            traj = JointTrajectory(tuple(names), tuple(times), tuple(map(tuple, pos)),
+                                   tuple(map(tuple, vel)), tuple(map(tuple, acc)), start)
             kind = self.world.set_trajectory(traj)
-        except SimError as err:
-            self.get_logger().error(f'trajectory rejected: {err}')
+        except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
+            self.get_logger().error(f'trajectory rejected: {val.error_message(err)}')
             return
+        clipped = self.world.trajectory.clipped
         self.get_logger().info(f'trajectory accepted: {len(traj.joint_names)} joints, '
-                               f'{len(traj.times)} points, {kind} interpolation')
+                               f'{len(traj.times)} points, {kind} interpolation'
+                               + (f'; clipped to the joint limits: {", ".join(clipped)}'
+                                  if clipped else ''))
 
     def _apply_target(self, hand: str, msg: PoseStamped, sent_ns: int = 0) -> None:
         pose = conv.pose_to_array(msg.pose)
-        quat = pose[3:] if np.linalg.norm(pose[3:]) > 1e-6 else None
         try:
+            if self.estopped:
+                raise val.RequestError(f'the emergency stop is engaged ({topics.ESTOP})')
+            val.check_finite(pose, f'{hand} hand target pose')
+            quat = pose[3:] if np.linalg.norm(pose[3:]) > 1e-6 else None
             result = self.world.set_hand_target(hand, pose[:3], quat)
-        except LfdError as err:
-            self.get_logger().error(f'{hand} hand target rejected: {err}')
+        except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
+            self._log_rejected(f'{hand} hand target rejected: {val.error_message(err)}')
             return
         if self.applied_pub.get_subscription_count():
             rep = TimeReference()
@@ -295,17 +388,33 @@ class SimBridgeNode(Node):
 
     def _apply_gripper(self, hand: str, value: float) -> None:
         try:
+            if self.estopped:
+                raise val.RequestError(f'the emergency stop is engaged ({topics.ESTOP})')
             self.world.set_gripper(hand, value)
-        except LfdError as err:
-            self.get_logger().error(f'{hand} gripper command rejected: {err}')
+        except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
+            self._log_rejected(f'{hand} gripper command rejected: {val.error_message(err)}')
 
+    def _log_rejected(self, text: str) -> None:
+        """Log a rejected streaming command, at most once a second per kind (teleop streams
+        at up to 1 kHz)."""
+        kind = text.split(':', 1)[0]
+        now = time.monotonic()
+        last = getattr(self, '_rejected_at', {})
+        if now - last.get(kind, -1e9) >= 1.0:
+            last[kind] = now
+            self._rejected_at = last
+            self.get_logger().error(text)
+
+    @val.answer_errors(lambda node: node.get_logger().error)
     def reset_callback(self, request: ResetSim.Request,
                        response: ResetSim.Response) -> ResetSim.Response:
-        def pose(p: Pose, default: list[float] | None) -> list[float] | None:
+        def pose(p: Pose, default: list[float] | None, what: str) -> list[float] | None:
             arr = conv.pose_to_array(p)   # position (0, 0, 0): the default pose
-            return default if not np.any(arr[:3]) else arr.tolist()
-        obj = pose(request.parameters.object_pose, self._default_obj)
-        goal = pose(request.parameters.goal_pose, self._default_goal)
+            if not np.any(arr[:3]):
+                return default
+            return val.check_pose7(arr.tolist(), what)
+        obj = pose(request.parameters.object_pose, self._default_obj, 'object_pose')
+        goal = pose(request.parameters.goal_pose, self._default_goal, 'goal_pose')
         try:
             self._call(lambda: self._reset(obj, goal, bool(request.ready)))
         except LfdError as err:
@@ -441,6 +550,8 @@ class SimBridgeNode(Node):
                 if taken is None:
                     break
                 apply(taken[0], int(taken[1].get('source_timestamp', 0)))
+        self._last_check = self.sim_time
+        self._check_outcome()
 
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Step, publish and pace until shutdown (or ``duration``); the executor spins in a

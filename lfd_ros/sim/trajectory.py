@@ -7,7 +7,16 @@ r"""Joint trajectories with the semantics of ros2_controllers' JointTrajectoryCo
   interpolation between points; from the current commanded state to the first point likewise;
 - a new trajectory replaces the running one;
 - an invalid trajectory is rejected whole (:class:`TrajectoryError` naming the reason) and never
-  half-executed.
+  half-executed; so is one whose end lies in the past (a non-zero start time plus the last
+  ``time_from_start`` before now), as JTC rejects it;
+- targets beyond a joint's position limits are **refused** (``limit_policy='refuse'``, the
+  default: the error names the joint, the point, the value and the range) or **clipped** to the
+  range (``limit_policy='clip'``: :attr:`TrajectoryController.clipped` says which joints were);
+- goal tolerances and goal time, as JTC's ``constraints.<joint>.goal`` and
+  ``constraints.goal_time`` parameters: when the trajectory's time is over, each joint with a
+  tolerance > 0 must be within it of its last point by ``goal_time`` s later (0: at the end
+  time itself); :meth:`TrajectoryController.check` reports once, per trajectory, whether it
+  *arrived* (:class:`TrajectoryOutcome`, with each joint's error).
 
 Each segment of duration :math:`T` between states :math:`(p_0, v_0, a_0)` and
 :math:`(p_1, v_1, a_1)` is the polynomial of [1]_ (Eq. 2.5 for the cubic, 2.6 for the quintic):
@@ -58,6 +67,20 @@ class _Plan:
     coefs: np.ndarray        # (m, n, 6) polynomial coefficients per segment and joint
     final: np.ndarray        # (n,) last position
     kind: str
+
+
+@dataclass(frozen=True)
+class TrajectoryOutcome:
+    """Whether a finished trajectory arrived: every joint with a goal tolerance within it of
+    its last point by ``end_time + goal_time`` (JTC's goal constraints)."""
+
+    arrived: bool
+    end_time: float                      # the trajectory's end (sim s)
+    checked_at: float                    # when judged (sim s)
+    joint_names: tuple[str, ...]
+    errors: tuple[float, ...]            # |measured - last point| per joint
+    tolerances: tuple[float, ...]        # 0: not checked
+    message: str
 
 
 def _uniform(rows: Sequence[Sequence[float]], n_points: int, n_joints: int,
@@ -162,12 +185,56 @@ def evaluate(coefs: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.
     return coefs @ t, coefs @ dt, coefs @ ddt
 
 
-class TrajectoryController:
-    """Holds at most one active trajectory over a fixed list of controlled joints."""
+LIMIT_POLICIES = ('refuse', 'clip')
 
-    def __init__(self, joints: Sequence[str]) -> None:
+
+class TrajectoryController:
+    """Holds at most one active trajectory over a fixed list of controlled joints.
+
+    ``limits`` maps a joint to its position range ``(lower, upper)`` (joints not named are
+    unbounded); ``limit_policy`` is 'refuse' or 'clip' (module docstring); ``goal_tolerance``
+    maps a joint to its goal tolerance (rad or m, 0: not checked) and ``goal_time`` is the time
+    (s) after the end a trajectory has to get within them.
+    """
+
+    def __init__(self, joints: Sequence[str], *,
+                 limits: dict[str, tuple[float, float]] | None = None,
+                 limit_policy: str = 'refuse',
+                 goal_tolerance: dict[str, float] | None = None,
+                 goal_time: float = 0.0) -> None:
         self.joints = list(joints)
         self._plan: _Plan | None = None
+        self.configure(limits=limits, limit_policy=limit_policy,
+                       goal_tolerance=goal_tolerance, goal_time=goal_time)
+        self.clipped: tuple[str, ...] = ()       # joints clipped in the last accepted trajectory
+        self._goal: tuple[_Plan, float] | None = None   # finished plan awaiting its judgement
+
+    def configure(self, *, limits: dict[str, tuple[float, float]] | None = None,
+                  limit_policy: str = 'refuse', goal_tolerance: dict[str, float] | None = None,
+                  goal_time: float = 0.0) -> None:
+        """Set the joint limits, the limit policy and JTC's goal constraints."""
+        if limit_policy not in LIMIT_POLICIES:
+            msg = f'limit_policy {limit_policy!r} unknown; valid: {list(LIMIT_POLICIES)}'
+            raise TrajectoryError(msg)
+        if not (np.isfinite(goal_time) and goal_time >= 0):
+            msg = f'goal_time must be a finite number >= 0 s, got {goal_time}'
+            raise TrajectoryError(msg)
+        unknown = sorted(set(goal_tolerance or {}) - set(self.joints))
+        if unknown:
+            msg = f'goal tolerances name joints the controller lacks: {unknown}'
+            raise TrajectoryError(msg)
+        self.lower = np.full(len(self.joints), -np.inf)
+        self.upper = np.full(len(self.joints), np.inf)
+        for i, n in enumerate(self.joints):
+            if limits and n in limits:
+                self.lower[i], self.upper[i] = (float(v) for v in limits[n])
+        self.tolerance = np.array([float((goal_tolerance or {}).get(n, 0.0))
+                                   for n in self.joints])
+        if np.any(~np.isfinite(self.tolerance)) or np.any(self.tolerance < 0):
+            msg = 'goal tolerances must be finite numbers >= 0'
+            raise TrajectoryError(msg)
+        self.limit_policy = limit_policy
+        self.goal_time = float(goal_time)
 
     @property
     def active(self) -> bool:
@@ -179,6 +246,23 @@ class TrajectoryController:
 
     def cancel(self) -> None:
         self._plan = None
+        self._goal = None
+
+    def _limit(self, index: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """Positions within the joint limits: refused (TrajectoryError) or clipped."""
+        lo, hi = self.lower[index], self.upper[index]
+        out = (pos < lo) | (pos > hi)
+        if not np.any(out):
+            self.clipped = ()
+            return pos
+        names = [self.joints[i] for i in index]
+        if self.limit_policy == 'refuse':
+            k, j = (int(v[0]) for v in np.nonzero(out))
+            msg = (f'point {k} puts {names[j]} at {pos[k, j]:.4g}, outside its limits '
+                   f'[{lo[j]:.4g}, {hi[j]:.4g}] (limit_policy refuse)')
+            raise TrajectoryError(msg)
+        self.clipped = tuple(names[j] for j in sorted(set(np.nonzero(out)[1].tolist())))
+        return np.clip(pos, lo, hi)
 
     def set(self, traj: JointTrajectory, now: float, q_cmd: np.ndarray,
             qd_cmd: np.ndarray) -> str:
@@ -191,6 +275,11 @@ class TrajectoryController:
         index, times, pos, vel, acc = validate(traj, self.joints)
         kind = 'quintic' if acc is not None else 'cubic' if vel is not None else 'linear'
         start = now if traj.start_time == 0 else float(traj.start_time)
+        if start + times[-1] < now:
+            msg = (f'the trajectory ends in the past: it starts at {start:.3f} s and ends at '
+                   f'{start + times[-1]:.3f} s, now is {now:.3f} s')
+            raise TrajectoryError(msg)
+        pos = self._limit(index, pos)
         n = len(index)
         p_all = np.vstack([q_cmd[index][None, :], pos])
         zeros = np.zeros((len(times) + 1, n))
@@ -219,8 +308,36 @@ class TrajectoryController:
             return None
         if now >= plan.knots[-1]:
             self._plan = None
+            self._goal = (plan, float(plan.knots[-1]))
             return plan.index, plan.final, np.zeros_like(plan.final), True
         seg = int(np.searchsorted(plan.knots, now, side='right')) - 1
         seg = min(max(seg, 0), len(plan.coefs) - 1)
         p, v, _ = evaluate(plan.coefs[seg], now - plan.knots[seg])
         return plan.index, p, v, False
+
+    def check(self, now: float, q_measured: np.ndarray) -> TrajectoryOutcome | None:
+        """Judge the last finished trajectory against its goal tolerances (once): an outcome
+        when it arrived, or when ``goal_time`` after its end is over; None meanwhile (or when
+        nothing awaits a judgement). ``q_measured``: positions of all controlled joints."""
+        if self._goal is None:
+            return None
+        plan, end = self._goal
+        err = np.abs(np.asarray(q_measured, dtype=float)[plan.index] - plan.final)
+        tol = self.tolerance[plan.index]
+        checked = tol > 0
+        arrived = bool(np.all(err[checked] <= tol[checked]))
+        if not arrived and now < end + self.goal_time:
+            return None
+        self._goal = None
+        names = tuple(self.joints[i] for i in plan.index)
+        if arrived:
+            text = (f'arrived: {int(checked.sum())} joint(s) within their goal tolerance '
+                    f'{now - end:.3f} s after the end' if checked.any() else
+                    'finished (no goal tolerance set)')
+        else:
+            bad = [f'{names[j]} {err[j]:.4g} > {tol[j]:.4g}' for j in np.nonzero(
+                checked & (err > tol))[0]]
+            text = (f'goal tolerance violated {self.goal_time:g} s after the end: '
+                    + ', '.join(bad))
+        return TrajectoryOutcome(arrived, end, float(now), names, tuple(map(float, err)),
+                                 tuple(map(float, tol)), text)

@@ -203,6 +203,24 @@ class SimWorld:
                 self._grip_goal[hand] = self._grip_cmd[hand] = float('nan')
         return kind
 
+    def halt(self) -> None:
+        """Stop every motion from the next control step (the emergency stop): the running
+        trajectory and teleop ramps dropped, each actuated joint held at its measured position
+        with zero velocity, the grippers where they are."""
+        self.trajectory.cancel()
+        self.teleop.reset()
+        self.q_cmd[self._act] = self.physics.data.qpos[self._act_qadr]
+        self.qd_cmd[:] = 0.0
+        for hand, g in self.robot.grippers.items():
+            cmd = self._grip_cmd[hand]
+            if cmd == cmd:          # ramping: stop where it is (NaN: held by q_cmd)
+                self._grip_goal[hand] = cmd
+                self.q_cmd[self._grip_idx[hand]] = g.target(cmd)
+
+    def actuated_positions(self) -> np.ndarray:
+        """Measured positions of the actuated joints (``actuated`` order)."""
+        return self.physics.data.qpos[self._act_qadr].copy()
+
     def set_joint_targets(self, targets: dict[str, float]) -> None:
         """Hold the named joints at fixed targets (a step command)."""
         for name, value in targets.items():

@@ -97,3 +97,50 @@ def test_future_start_time_holds_until_then() -> None:
     assert c.sample(4.9) is None
     _, p, _, _ = c.sample(5.5)
     assert p[0] == pytest.approx(0.5)
+
+
+# -- issue 14 item 6: as JTC takes them -------------------------------------------------------
+def test_a_trajectory_ending_in_the_past_is_rejected_and_the_running_one_kept() -> None:
+    c = ctl()
+    c.set(JointTrajectory(('a',), (5.0,), ((1.0,),)), 0.0, np.zeros(3), np.zeros(3))
+    with pytest.raises(TrajectoryError, match='ends in the past'):
+        # stamped to start at 1 s, ends at 3 s; now is 10 s (JTC rejects it)
+        c.set(JointTrajectory(('a',), (2.0,), ((1.0,),), start_time=1.0), 10.0,
+              np.zeros(3), np.zeros(3))
+    assert c.active
+    # a future start, or one still running, is accepted
+    c.set(JointTrajectory(('a',), (2.0,), ((1.0,),), start_time=9.0), 10.0, np.zeros(3),
+          np.zeros(3))
+
+
+def test_targets_beyond_the_limits_are_refused_or_clipped_as_configured() -> None:
+    limits = {'a': (-1.0, 1.0), 'b': (0.0, 0.5)}
+    c = TrajectoryController(JOINTS, limits=limits)
+    bad = JointTrajectory(('a', 'b'), (1.0, 2.0), ((0.5, 0.2), (1.2, 0.2)))
+    with pytest.raises(TrajectoryError, match=r'point 1 puts a at 1\.2.*\[-1, 1\].*refuse'):
+        c.set(bad, 0.0, np.zeros(3), np.zeros(3))
+    assert not c.active
+    c = TrajectoryController(JOINTS, limits=limits, limit_policy='clip')
+    c.set(bad, 0.0, np.zeros(3), np.zeros(3))
+    assert c.clipped == ('a',)
+    _, p, _, done = c.sample(5.0)
+    assert done and p.tolist() == [1.0, 0.2]
+    with pytest.raises(TrajectoryError, match='limit_policy'):
+        TrajectoryController(JOINTS, limit_policy='ignore')
+
+
+def test_goal_tolerances_and_goal_time_say_whether_it_arrived() -> None:
+    c = TrajectoryController(JOINTS, goal_tolerance={'a': 0.01, 'b': 0.01}, goal_time=0.5)
+    c.set(JointTrajectory(('a', 'b'), (1.0,), ((1.0, 0.5),)), 0.0, np.zeros(3), np.zeros(3))
+    assert c.check(0.5, np.zeros(3)) is None                  # still running
+    c.sample(1.0)                                              # over: awaits its judgement
+    assert c.check(1.2, np.array([0.9, 0.5, 0.0])) is None     # a off, goal time not over
+    out = c.check(1.3, np.array([0.995, 0.5, 0.0]))
+    assert out is not None and out.arrived and 'arrived' in out.message
+    assert c.check(1.4, np.zeros(3)) is None                   # reported once
+    c.set(JointTrajectory(('a', 'b'), (1.0,), ((1.0, 0.5),)), 2.0, np.zeros(3), np.zeros(3))
+    c.sample(3.0)
+    assert c.check(3.4, np.array([0.5, 0.5, 0.0])) is None
+    out = c.check(3.5, np.array([0.5, 0.5, 0.0]))
+    assert out is not None and not out.arrived
+    assert 'a 0.5 > 0.01' in out.message and out.errors[0] == pytest.approx(0.5)

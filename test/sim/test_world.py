@@ -103,3 +103,25 @@ def test_gripper_command_after_a_gripper_trajectory(world: SimWorld) -> None:
     world.step(1000)
     assert world.gripper('right').opening < 0.005
     assert np.all(np.isfinite(world.q_cmd))
+
+
+def test_halt_stops_a_running_trajectory_from_the_next_control_step() -> None:
+    """The emergency stop's effect in the world: one control step (1 ms) after halt() the
+    commands no longer follow the trajectory; the arm comes to rest near where it was."""
+    from lfd_ros.sim.trajectory import JointTrajectory
+    from lfd_ros.sim.world import SimWorld
+    w = SimWorld('default')
+    j = w.actuated.index('R_ELBOW_P')
+    q0 = float(w.actuated_positions()[j])
+    w.set_trajectory(JointTrajectory(('R_ELBOW_P',), (2.0,), ((q0 + 1.0,),)))
+    w.step(500)                                   # 0.5 s: moving at 0.5 rad/s
+    moving = float(w.actuated_positions()[j])
+    assert moving > q0 + 0.15
+    w.halt()
+    cmd = w.q_cmd.copy()
+    w.step(1)                                     # one control period
+    assert not w.trajectory.active
+    np.testing.assert_array_equal(w.q_cmd, cmd)   # the command holds from the first step on
+    w.step(1500)                                  # 1.5 s: the trajectory would have gone on
+    assert abs(float(w.actuated_positions()[j]) - moving) < 0.05
+    assert abs(float(w.physics.data.qvel[w._act_dadr[j]])) < 0.05
