@@ -26,7 +26,9 @@ import numpy as np
 
 from lfd_ros.core.bocpd.detector import _RunLengthDetector, model_label
 from lfd_ros.core.bocpd.errors import HyperparameterError
+from lfd_ros.core.bocpd.fused import FusedRegressionRecursion, fusable
 from lfd_ros.core.bocpd.models import BayesianVAR, ObservationModel, make_model
+from lfd_ros.core.bocpd.recursion import RunLengthRecursion
 
 
 def ar_universe(orders: Sequence[int] = (1, 2, 3), **params: float) -> list[ObservationModel]:
@@ -40,6 +42,10 @@ class BOCPDMS(_RunLengthDetector):
     Args:
         models: the universe: model instances or registry names (default AR(1..3)).
         model_prior: :math:`q(m)`, one positive weight per model (normalized); None: uniform.
+        fused: run a universe of constant-mean, AR(1) and linear-trend models with all
+            hypotheses in one set of arrays (:mod:`~lfd_ros.core.bocpd.fused`; the same
+            recursion, several times cheaper); False: one set of arrays per model (the
+            reference implementation, any models).
         hazard, lam, threshold, max_run_length, max_hypotheses, min_delay, empirical_bayes,
         n_init: as in :class:`~lfd_ros.core.bocpd.detector.BOCPD` (``max_hypotheses`` counts
             the hypotheses of all models together).
@@ -50,7 +56,8 @@ class BOCPDMS(_RunLengthDetector):
                  lam: float = 250.0, threshold: float | None = 1e-4,
                  max_run_length: int | None = None, max_hypotheses: int | None = 300,
                  min_delay: int = 5, grace: int = 30, empirical_bayes: bool = False,
-                 n_init: int = 20) -> None:
+                 n_init: int = 20, fused: bool = True) -> None:
+        self.fused = bool(fused)
         self.models = list(models) if models is not None else ar_universe()
         if not self.models:
             msg = 'the model universe is empty'
@@ -80,6 +87,11 @@ class BOCPDMS(_RunLengthDetector):
                 m.empirical_prior(data)
         names = [model_label(m) for m in built]
         return built, names, np.log(self.model_prior)
+
+    def _recursion_type(self, models: list[ObservationModel]) -> type[RunLengthRecursion]:
+        if self.fused and fusable(models):
+            return FusedRegressionRecursion  # type: ignore[return-value]
+        return RunLengthRecursion
 
     def model_posterior(self) -> dict[str, float]:
         """:math:`p(m_t \\mid x_{1:t})` of each model of the universe."""

@@ -77,10 +77,14 @@ class _RunLengthDetector:
         self._warmup: list[tuple[int, np.ndarray]] = []
         return self
 
+    def _recursion_type(self, models: list[ObservationModel]) -> type[RunLengthRecursion]:
+        """The recursion that runs ``models`` (the per-model one by default)."""
+        return RunLengthRecursion
+
     def _start(self, n_features: int) -> None:
         models, names, log_q = self._build_models()
         hz = make_hazard(self.hazard, lam=self.lam)
-        self._rec = RunLengthRecursion(
+        self._rec = self._recursion_type(models)(
             models, names, log_q, hz, n_features=n_features, threshold=self.threshold,
             max_run_length=self.max_run_length, max_hypotheses=self.max_hypotheses,
             min_delay=self.min_delay, grace=self.grace)
@@ -199,7 +203,7 @@ class _RunLengthDetector:
     @property
     def n_hypotheses_(self) -> int:
         """Live run-length hypotheses (all models)."""
-        return 0 if self._rec is None else int(sum(self._rec.n))
+        return 0 if self._rec is None else self._rec.n_hypotheses
 
     @property
     def log_evidence_(self) -> float:

@@ -308,6 +308,11 @@ class RunLengthRecursion:
                          probability=min(prob, 1.0), model=self.names[self.map_model],
                          run_length=self.t - s)
 
+    @property
+    def n_hypotheses(self) -> int:
+        """Live run-length hypotheses, all models together."""
+        return int(sum(self.n))
+
     def map_segments(self) -> list[tuple[int, int, str]]:
         """The MAP segmentation so far: ``(start, end_exclusive, model)`` in accepted indices."""
         segs = []

@@ -74,7 +74,13 @@ class SeriesConfig:
         counter_fraction: a feature that moves in one direction in at least this fraction of
             its steps is a counter (a cumulative total, an odometer): its rate, the first
             difference, is segmented instead (> 1: never).
-        max_hypotheses, threshold: pruning of the run-length distribution.
+        max_hypotheses, threshold, grace: pruning of the run-length distribution: at most
+            ``max_hypotheses`` hypotheses (all models), and those older than ``grace``
+            samples whose posterior probability is below ``threshold`` go (1e-4 after 10
+            samples: about 70 hypotheses instead of 130 with 1e-6 after 30, the same
+            segmentations on the TCPD subset and the synthetic families, ``bench_tcpd.py``).
+        fused: all hypotheses of the universe in one set of arrays
+            (:mod:`~lfd_ros.core.bocpd.fused`); False: the per-model reference recursion.
     """
 
     ar_orders: tuple[int, ...] = (0, 1)
@@ -90,7 +96,9 @@ class SeriesConfig:
     outlier_k: float = 5.0
     counter_fraction: float = 0.98
     max_hypotheses: int | None = 200
-    threshold: float | None = 1e-6
+    threshold: float | None = 1e-4
+    grace: int = 10
+    fused: bool = True
 
     def __post_init__(self) -> None:
         if not self.ar_orders or any(p < 0 for p in self.ar_orders):
@@ -107,6 +115,9 @@ class SeriesConfig:
         if self.a0 <= 0 or self.noise_floor < 0 or any(p <= 0 for p in precisions):
             msg = (f'a0 and prior_precision must be > 0 and noise_floor >= 0, got {self.a0}, '
                    f'{self.prior_precision}, {self.noise_floor}')
+            raise HyperparameterError(msg)
+        if self.grace < 0:
+            msg = f'grace must be >= 0 samples, got {self.grace}'
             raise HyperparameterError(msg)
         if self.min_segment < 0:
             msg = f'min_segment must be >= 0, got {self.min_segment}'
@@ -268,7 +279,7 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
         models.append(LinearTrend(time_scale=lam, level_precision=tp, slope_precision=tp,
                                   a0=cfg.a0, b0=b0))
     det = BOCPDMS(models=models, lam=max(lam, 1.0 + 1e-9), threshold=cfg.threshold,
-                  max_hypotheses=cfg.max_hypotheses)
+                  max_hypotheses=cfg.max_hypotheses, grace=cfg.grace, fused=cfg.fused)
     det.fit(z)
     raw = det.predict()
     cps = merge_short(raw, z, cfg.min_segment)

@@ -71,6 +71,10 @@ class ObservationModel(ABC):
         for k, v in self._prior.items():
             self._rows[k][:] = v
 
+    def prior(self) -> dict[str, np.ndarray]:
+        """The prior's statistics of one row (name -> array), after :meth:`initialize`."""
+        return {k: np.array(v) for k, v in self._prior.items()}
+
     def _check_features(self, n_features: int) -> None:
         """Raise if the model cannot handle ``n_features`` (default: any)."""
 
