@@ -9,6 +9,7 @@ DEMO_ARGS ?=
 
 setup:
 	@$(PYTHON) scripts/setup_env.py
+	@$(RUN) python -m lfd_ros.core.dtw build
 
 test: setup
 	@$(RUN) python -m pytest -q test

@@ -28,10 +28,12 @@ Backends (:data:`BACKENDS`):
   Python loop runs :math:`n + m - 1` times per batch.
 - ``c``: the same recursion in C, row by row over the band with the innermost loop over blocks
   of 64 pairs (vectorizable, the two band rows stay in cache). The source is in this module; it
-  is compiled with the system C compiler (``cc``) at first use into ``~/.cache/lfd_ros``
-  (``$LFD_CACHE_DIR``) and loaded with ctypes, which releases the GIL, so threads run it in
-  parallel. Unavailable without a compiler.
-- ``auto`` (default): ``c`` when available, else ``numpy``.
+  is compiled at set-up (``make setup`` runs ``python -m lfd_ros.core.dtw build``, with ``$CC``
+  or ``cc``) into ``_dtw_kernel_<version>.so`` beside this module (``$LFD_DTW_KERNEL_DIR``
+  instead), and loaded with ctypes, which releases the GIL, so threads run it in parallel.
+  Nothing is compiled at run time: without the built kernel (no compiler at set-up) this
+  backend raises :class:`DTWError` saying so, and :func:`kernel_status` tells why.
+- ``auto`` (default): ``c`` when its kernel was built, else ``numpy``.
 - ``dtaidistance``: the C implementation of [2]_, one call per series pair.
 - ``reference``: the plain :math:`O(nm)` double loop (tests only).
 
@@ -45,8 +47,11 @@ References
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Self
 
 import numpy as np
@@ -375,46 +380,87 @@ int dtw_batch(const double *Xt, const double *Yt, int64_t d, int64_t n, int64_t 
 """
 
 _C_LIB: object = None
+_C_STATUS = ''
 
 
-def _compiled() -> object | None:
-    """The C kernel, compiled once per source version into the user's cache (None: no compiler)."""
-    global _C_LIB
-    if _C_LIB is not None:
-        return _C_LIB or None
-    import ctypes
+def kernel_tag() -> str:
+    """Version of the compiled kernel: a hash of :data:`_C_SOURCE` and the machine type."""
     import hashlib
-    import os
+    import platform
+    return hashlib.sha1((_C_SOURCE + platform.machine()).encode()).hexdigest()[:12]
+
+
+def kernel_dir() -> Path:
+    """Where set-up puts the compiled kernel: ``$LFD_DTW_KERNEL_DIR``, else beside this module."""
+    env = os.environ.get('LFD_DTW_KERNEL_DIR')
+    return Path(env) if env else Path(__file__).resolve().parent
+
+
+def kernel_path(directory: Path | None = None) -> Path:
+    """The compiled kernel of this source version (it may not exist)."""
+    return (directory or kernel_dir()) / f'_dtw_kernel_{kernel_tag()}.so'
+
+
+def build_kernel(directory: Path | None = None, cc: str | None = None) -> tuple[Path | None, str]:
+    """Compile :data:`_C_SOURCE` into :func:`kernel_path` (set-up only: nothing compiles at run
+    time). Returns ``(path, message)``, path None when there is no C compiler or it fails (DTW
+    then uses the numpy backend). Up to date: nothing is done."""
     import shutil
     import subprocess
     import tempfile
-    from pathlib import Path
+    out = kernel_path(directory)
+    if out.exists():
+        return out, f'DTW kernel up to date: {out}'
+    name = cc or os.environ.get('CC') or 'cc'
+    exe = shutil.which(name) or (shutil.which('gcc') if cc is None and 'CC' not in os.environ
+                                 else None)
+    if exe is None:
+        return None, (f'no C compiler ({name!r} not found): the DTW kernel is not built and DTW '
+                      'uses its numpy backend (about 5x slower, bench_dtw.py); install one (e.g. '
+                      '"apt-get install gcc") and re-run "make setup"')
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+        src = Path(tmp) / 'dtw.c'
+        src.write_text(_C_SOURCE)
+        lib = Path(tmp) / 'dtw.so'
+        base = [exe, '-O3', '-std=c99', '-shared', '-fPIC', '-o', str(lib), str(src), '-lm']
+        err = ''
+        for cmd in (base[:2] + ['-march=native'] + base[2:], base):
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+            except (OSError, subprocess.SubprocessError) as exc:
+                err = str(exc)
+                continue
+            if proc.returncode == 0:
+                break
+            err = (proc.stderr.strip().splitlines() or [f'exit {proc.returncode}'])[-1]
+        else:
+            return None, (f'compiling the DTW kernel with {exe} failed ({err}): DTW uses its '
+                          'numpy backend')
+        os.replace(lib, out)
+    for old in out.parent.glob('_dtw_kernel_*.so'):         # earlier source versions
+        if old != out:
+            old.unlink(missing_ok=True)
+    return out, f'DTW kernel built: {out}'
+
+
+def _compiled() -> object | None:
+    """The C kernel built at set-up, loaded with ctypes (None: not built; never compiled here)."""
+    global _C_LIB, _C_STATUS
+    if _C_LIB is not None:
+        return _C_LIB or None
+    import ctypes
     _C_LIB = False
-    import platform
-    cc = os.environ.get('CC') or shutil.which('cc') or shutil.which('gcc')
-    cache = Path(os.environ.get('LFD_CACHE_DIR', Path.home() / '.cache' / 'lfd_ros'))
-    # -march=native: the cached library is for this machine (its name says which)
-    tag = hashlib.sha1((_C_SOURCE + platform.node() + platform.machine()).encode()
-                       ).hexdigest()[:12]
-    lib_path = cache / f'dtw_{tag}.so'
+    path = kernel_path()
+    if not path.exists():
+        _C_STATUS = (f'the C DTW kernel was not built at set-up ({path.name} missing in '
+                     f'{path.parent}): run "make setup" with a C compiler '
+                     '(or "python -m lfd_ros.core.dtw build")')
+        return None
     try:
-        if not lib_path.exists():
-            if cc is None:
-                return None
-            cache.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=cache) as tmp:
-                src = Path(tmp) / 'dtw.c'
-                src.write_text(_C_SOURCE)
-                out = Path(tmp) / 'dtw.so'
-                base = [cc, '-O3', '-std=c99', '-shared', '-fPIC', '-o', str(out), str(src), '-lm']
-                try:
-                    subprocess.run(base[:2] + ['-march=native'] + base[2:], check=True,
-                                   capture_output=True, timeout=60)
-                except subprocess.CalledProcessError:
-                    subprocess.run(base, check=True, capture_output=True, timeout=60)
-                os.replace(out, lib_path)
-        lib = ctypes.CDLL(str(lib_path))
-    except (OSError, subprocess.SubprocessError):
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        _C_STATUS = f'the C DTW kernel {path} does not load ({exc}): re-run "make setup"'
         return None
     f = lib.dtw_batch
     dp = np.ctypeslib.ndpointer(dtype=np.float64, flags='C_CONTIGUOUS')
@@ -423,18 +469,25 @@ def _compiled() -> object | None:
     f.argtypes = [dp, dp, i64, i64, i64, i64, i64, dp, ip, ip, ip, dp]
     f.restype = ctypes.c_int
     _C_LIB = lib
+    _C_STATUS = f'C DTW kernel {path}'
     return lib
 
 
 def c_available() -> bool:
-    """Whether the compiled C backend can be used (a C compiler was found, or it was cached)."""
+    """Whether the C backend can be used (its kernel was built at set-up)."""
     return _compiled() is not None
+
+
+def kernel_status() -> str:
+    """One line: the C kernel in use, or why the numpy backend is used instead."""
+    _compiled()
+    return _C_STATUS
 
 
 def _c_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
     lib = _compiled()
     if lib is None:
-        msg = 'the c DTW backend needs a C compiler (cc) at first use; use backend="numpy"'
+        msg = f'{kernel_status()}; or use backend="numpy"'
         raise DTWError(msg)
     d, n = X.shape
     m = Y.shape[1]
@@ -522,3 +575,24 @@ class DTW:
     def warp(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``x`` and ``y`` resampled along the fitted path (equal lengths)."""
         return np.asarray(x)[self.path_[:, 0]], np.asarray(y)[self.path_[:, 1]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m lfd_ros.core.dtw build [--dir DIR]``: compile the C kernel (set-up step).
+
+    Exit 0 also without a compiler (one line saying DTW uses numpy then); 2 on bad usage."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] != 'build' or len(args) not in (1, 3) or (
+            len(args) == 3 and args[1] != '--dir'):
+        print('usage: python -m lfd_ros.core.dtw build [--dir DIR]', file=sys.stderr)
+        return 2
+    directory = Path(args[2]) if len(args) == 3 else None
+    current = kernel_path(directory).exists()
+    path, message = build_kernel(directory)
+    if not current:                                 # silent when already up to date
+        print(f'setup: {message}', file=sys.stdout if path else sys.stderr, flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -101,3 +104,64 @@ def test_estimator_and_errors() -> None:
         band_radius(10, 10, 1.5)
     assert band_radius(100, 80, 0.1) == 10
     assert set(BACKENDS) >= {'numpy', 'c', 'auto', 'dtaidistance', 'reference'}
+
+
+# ----------------------------------------------------------------- the kernel built at set-up
+
+def _fresh(monkeypatch: pytest.MonkeyPatch, directory: object) -> None:
+    """Load the kernel again, from ``directory``."""
+    import lfd_ros.core.dtw as mod
+    monkeypatch.setenv('LFD_DTW_KERNEL_DIR', str(directory))
+    monkeypatch.setattr(mod, '_C_LIB', None)
+
+
+@pytest.mark.skipif(shutil.which('cc') is None, reason='no C compiler')
+def test_kernel_built_at_setup_is_loaded_and_matches_the_reference(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import lfd_ros.core.dtw as mod
+    assert mod.main(['build', '--dir', str(tmp_path)]) == 0
+    path = mod.kernel_path(tmp_path)
+    assert path.exists()
+    again, message = mod.build_kernel(tmp_path)        # up to date: nothing rebuilt
+    assert again == path and 'up to date' in message
+    _fresh(monkeypatch, tmp_path)
+    assert c_available() and str(path) in mod.kernel_status()
+    rng = np.random.default_rng(11)
+    x, y = rng.standard_normal(40), rng.standard_normal(33)
+    d0, p0 = dtw_reference(x, y, band=4)
+    d1, p1 = dtw(x, y, band=4, backend='c')
+    assert d1 == pytest.approx(d0, rel=1e-12)
+    np.testing.assert_array_equal(p1, p0)
+
+
+def test_nothing_is_compiled_at_run_time(tmp_path: Path,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a kernel built at set-up, DTW runs on numpy and calls no compiler: ``$CC`` is
+    a script that leaves a mark if it is ever run."""
+    import lfd_ros.core.dtw as mod
+    mark = tmp_path / 'compiler-was-run'
+    cc = tmp_path / 'cc'
+    cc.write_text(f'#!/bin/sh\ntouch {mark}\nexit 1\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv('CC', str(cc))
+    monkeypatch.setenv('PATH', str(tmp_path))
+    empty = tmp_path / 'kernel'
+    _fresh(monkeypatch, empty)
+    assert not c_available()
+    assert 'not built at set-up' in mod.kernel_status()
+    x, y = np.arange(6.0), np.arange(8.0) * 0.5
+    d_auto, p_auto = dtw(x, y, band=None)
+    d_ref, p_ref = dtw_reference(x, y, band=None)
+    assert d_auto == pytest.approx(d_ref) and np.array_equal(p_auto, p_ref)
+    with pytest.raises(DTWError, match='make setup'):
+        dtw(x, y, backend='c')
+    assert not mark.exists() and not empty.exists()
+
+
+def test_setup_step_without_a_compiler_says_so(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    import lfd_ros.core.dtw as mod
+    path, message = mod.build_kernel(tmp_path, cc=str(tmp_path / 'no-such-cc'))
+    assert path is None and 'no C compiler' in message and 'numpy' in message
+    assert mod.main(['build', '--dir']) == 2
+    assert 'usage' in capsys.readouterr().err
