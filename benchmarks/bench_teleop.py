@@ -3,17 +3,33 @@
 
 Starts the whole graph with the device node (``lfd launch launch_scripts/teleop.yaml``: monitor,
 sim_bridge at real time, recorder, segmenter, feature_scorer, skill_server, lfd_teleop_device),
-starts a recording (the recorder writes every sim topic meanwhile), and then, ``--trials`` times,
-with the hand at rest, publishes a ``sensor_msgs/Joy`` sample (deadman held, left stick pushed,
-alternately +x and -x) and keeps the stick there for 0.3 s at 50 Hz, then releases it. Per trial:
+starts a recording (the recorder writes every sim topic meanwhile), and then, ``--trials`` times
+per device node, with the hand at rest, publishes a ``sensor_msgs/Joy`` sample (deadman held,
+left stick pushed, +x or -x) and keeps the stick there for 0.3 s at 50 Hz, then releases it.
 
-- command -> target: from publishing the first Joy sample to receiving the first
-  ``/lfd/teleop/right_hand/target`` after it (Joy -> lfd_teleop_device -> DDS);
-- command -> hand moving: to the first ``/lfd/right_hand/twist`` from sim_bridge with the hand's
-  velocity along the command above 5 mm/s (the target applied by IK in the sim loop, the PD
-  control and one physics response, and the state back over DDS).
+``--baseline REV`` runs, beside the checkout's device node, the device node of git revision REV
+(its ``lfd_ros/nodes/teleop_device.py`` and ``lfd_ros/core/teleop_input.py``, extracted to a
+temporary directory) on its own Joy topic; the trials alternate between the two nodes (A+ B+ A-
+B-), so both are measured against the same graph under the same machine load.
 
-Reference: the 20 ms target. Run: ``. ./lfd_env.sh && python benchmarks/bench_teleop.py``
+Every time is a wall-clock time of this machine (all processes share it): the Joy's publication
+here, the DDS source timestamp of each target (when the device node published it), the time
+sim_bridge applied each target (``/lfd/sim/teleop_applied``, sensor_msgs/TimeReference: the
+target's source timestamp and the wall time it was applied), the DDS source timestamp of each
+``/lfd/right_hand/twist``. Per trial, from the Joy's publication:
+
+- to target published: the first target the device node published after it;
+- to applied: the first target sim_bridge applied after it;
+- **to applied target carrying the command** (the issue's figure): the first applied target that
+  moves the hand along the command, i.e. at least ``--moved`` (0.25 mm, a quarter of what 0.1
+  m/s asks per 10 ms command period) beyond the hand's measured pose at the Joy's publication;
+  a target that only holds the hand where it is is not the command applied;
+- to hand moving: the first twist sim_bridge published with the hand's velocity along the
+  command above 5 mm/s (the target applied by IK, the joint ramp, the PD control and the physics
+  response).
+
+Reference: the 20 ms target (p99 of "applied target carrying the command").
+Run: ``. ./lfd_env.sh && python benchmarks/bench_teleop.py [--baseline REV]``
 """
 
 from __future__ import annotations
@@ -24,8 +40,10 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,20 +52,167 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_MS = 20.0
+HOLD_S, REST_S, JOY_PERIOD_S = 0.3, 0.5, 0.02
+TARGET_TOPIC = '/lfd/teleop/right_hand/target'
+BASELINE_JOY = '/lfd_bench/joy_baseline'
+
+
+def uptime() -> str:
+    return subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+
+
+def extract_baseline(rev: str, into: Path) -> Path:
+    """The device node of git revision ``rev`` as a script in ``into`` importing its own
+    teleop_input (the rest of lfd_ros is the checkout's)."""
+    into.mkdir(parents=True, exist_ok=True)
+    files = {}
+    for path in ('lfd_ros/nodes/teleop_device.py', 'lfd_ros/core/teleop_input.py'):
+        out = subprocess.run(['git', 'show', f'{rev}:{path}'], cwd=ROOT, capture_output=True,
+                             text=True)
+        if out.returncode:
+            sys.exit(f'--baseline {rev}: cannot read {path} ({out.stderr.strip()})')
+        files[path] = out.stdout
+    (into / 'teleop_input_baseline.py').write_text(files['lfd_ros/core/teleop_input.py'])
+    node = files['lfd_ros/nodes/teleop_device.py']
+    if 'from lfd_ros.core.teleop_input import' not in node:
+        sys.exit(f'--baseline {rev}: its teleop_device.py does not import lfd_ros.core.'
+                 'teleop_input as expected')
+    script = into / 'teleop_device_baseline.py'
+    script.write_text(node.replace('from lfd_ros.core.teleop_input import',
+                                   'from teleop_input_baseline import'))
+    return script
+
+
+def percentiles(xs: list[float]) -> str:
+    a = np.asarray(xs, float)
+    if not len(a):
+        return 'no sample'
+    return (f'p50 {np.median(a):5.1f}  p99 {np.percentile(a, 99):5.1f}  max {a.max():5.1f} ms'
+            f'  (n={len(a)})')
+
+
+class Probe:
+    """This process's node: Joy publishers, and every target, applied report and twist with its
+    wall-clock times, recorded by an executor in a background thread."""
+
+    def __init__(self) -> None:
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from sensor_msgs.msg import Joy, TimeReference
+
+        from lfd_ros.nodes import conversions as conv
+        self.conv = conv
+        self.Joy = Joy
+        self.PoseStamped = PoseStamped
+        self.node = Node('bench_teleop')
+        self.lock = threading.Lock()
+        self.targets: list[tuple[int, float]] = []     # (source ns, x)
+        self.applied: dict[int, int] = {}              # target source ns -> applied ns
+        self.twists: list[tuple[int, float]] = []      # (source ns, vx)
+        n = self.node
+        n.create_subscription(PoseStamped, TARGET_TOPIC, self._target, 200)
+        n.create_subscription(TimeReference, '/lfd/sim/teleop_applied', self._applied, 200)
+        n.create_subscription(TwistStamped, '/lfd/right_hand/twist', self._twist, 1000)
+        # the hand pose at a Joy's publication: taken on demand (not spun)
+        import rclpy
+        self.pose_node = rclpy.create_node('_bench_teleop_pose', use_global_arguments=False,
+                                           start_parameter_services=False,
+                                           enable_rosout=False)
+        self.pose_sub = self.pose_node.create_subscription(
+            PoseStamped, '/lfd/right_hand/pose', lambda *_: None, 1, raw=True)
+        self.joy = {'current': n.create_publisher(Joy, '/joy', 10),
+                    'baseline': n.create_publisher(Joy, BASELINE_JOY, 10)}
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(n)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:   # shut down under the spin
+            pass
+
+    def _target(self, msg: Any, info: dict[str, int]) -> None:
+        with self.lock:
+            self.targets.append((int(info['source_timestamp']), float(msg.pose.position.x)))
+
+    def _applied(self, msg: Any) -> None:
+        with self.lock:
+            self.applied[self.conv.stamp_to_ns(msg.time_ref)] = \
+                self.conv.stamp_to_ns(msg.header.stamp)
+
+    def _twist(self, msg: Any, info: dict[str, int]) -> None:
+        with self.lock:
+            self.twists.append((int(info['source_timestamp']), float(msg.twist.linear.x)))
+            del self.twists[:-5000]
+
+    def hand_x(self) -> float | None:
+        from rclpy.serialization import deserialize_message
+        sub, raw = self.pose_sub, None
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                break
+            raw = taken[0]
+        if raw is None:
+            return None
+        return float(deserialize_message(raw, self.PoseStamped).pose.position.x)
+
+    def trial(self, device: str, sign: float, moved: float) -> dict[str, float]:
+        """One push of the stick; the latencies (ms) found, by name."""
+        axes, buttons = [0.0] * 8, [0] * 8
+        axes[1], buttons[4] = sign, 1
+        pub = self.joy[device]
+        x0 = self.hand_x()
+        t0 = time.time_ns()
+        end = time.monotonic() + HOLD_S
+        while time.monotonic() < end:
+            pub.publish(self.Joy(axes=axes, buttons=buttons))
+            time.sleep(JOY_PERIOD_S)
+        pub.publish(self.Joy(axes=[0.0] * 8, buttons=[0] * 8))
+        time.sleep(REST_S)
+        out: dict[str, float] = {}
+        with self.lock:
+            targets = [(s, x) for s, x in self.targets if s >= t0]
+            applied = sorted((a, s) for s, a in self.applied.items() if s >= t0)
+            twists = [(s, v) for s, v in self.twists if s >= t0]
+            self.targets.clear()
+            self.applied.clear()
+        if targets:
+            out['published'] = (targets[0][0] - t0) / 1e6
+        if applied:
+            out['applied'] = (applied[0][0] - t0) / 1e6
+        if x0 is not None:
+            carrying = [s for s, x in targets if sign * (x - x0) >= moved]
+            if carrying:
+                out['published_carrying'] = (carrying[0] - t0) / 1e6
+                a = [a for a, s in applied if s >= carrying[0]]
+                if a:
+                    out['applied_carrying'] = (a[0] - t0) / 1e6
+        moving = [s for s, v in twists if sign * v > 0.005]
+        if moving:
+            out['moving'] = (moving[0] - t0) / 1e6
+        return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--trials', type=int, default=60)
+    ap.add_argument('--trials', type=int, default=40, help='pushes of the stick per device node')
+    ap.add_argument('--baseline', default='', metavar='REV',
+                    help='also measure the device node of this git revision, interleaved')
+    ap.add_argument('--moved', type=float, default=0.00025,
+                    help='m beyond the hand for a target to carry the command')
     args = ap.parse_args()
     import rclpy
-    from geometry_msgs.msg import PoseStamped, TwistStamped
     from lfd_msgs.srv import StartRecording, StopRecording
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from sensor_msgs.msg import Joy
 
     tmp = Path(tempfile.mkdtemp(prefix='bench_teleop_'))
+    baseline_script = extract_baseline(args.baseline, tmp / 'baseline') if args.baseline \
+        else None
+    print(f'start: [{uptime()}]', flush=True)
     graph = subprocess.Popen(
         [sys.executable, '-m', 'lfd_ros.cli', 'launch', 'launch_scripts/teleop.yaml',
          '--log-dir', str(tmp / 'logs'), '--set', f'recorder.bag_root={tmp / "bags"}',
@@ -56,89 +221,71 @@ def main() -> None:
          '--set', f'skill_server.bag_roots=[{tmp / "bags"}]',
          '--set', f'skill_server.library={tmp / "library.sqlite"}'],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = None
+    if baseline_script is not None:
+        base = subprocess.Popen(
+            [sys.executable, str(baseline_script), '--ros-args', '-r',
+             '__node:=teleop_device_baseline', '-p', 'hand:=right', '-p', 'robot:=default',
+             '-p', f'joy_topic:={BASELINE_JOY}', '-p', 'twist_topic:=""'],
+            cwd=ROOT, stdout=(tmp / 'baseline.log').open('wb'), stderr=subprocess.STDOUT)
     rclpy.init()
-    node = Node('bench_teleop')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    state: dict[str, list[float]] = {'target': [], 'twist': []}
-    vx: list[tuple[float, float]] = []
-    node.create_subscription(PoseStamped, '/lfd/teleop/right_hand/target',
-                             lambda m: state['target'].append(time.perf_counter()), 50)
+    probe = Probe()
+    start = probe.node.create_client(StartRecording, '/lfd/recorder/start')
+    stop = probe.node.create_client(StopRecording, '/lfd/recorder/stop')
+    devices = ['current'] + (['baseline'] if base is not None else [])
 
-    def twist(m: TwistStamped) -> None:
-        vx.append((time.perf_counter(), m.twist.linear.x))
-        del vx[:-2000]
-    node.create_subscription(TwistStamped, '/lfd/right_hand/twist', twist, 100)
-    joy = node.create_publisher(Joy, '/joy', 10)
-    start = node.create_client(StartRecording, '/lfd/recorder/start')
-    stop = node.create_client(StopRecording, '/lfd/recorder/stop')
-
-    def spin(seconds: float) -> None:
-        end = time.perf_counter() + seconds
-        while time.perf_counter() < end:
-            ex.spin_once(timeout_sec=0.001)
-
-    def call(client: object, req: object) -> object:
-        fut = client.call_async(req)  # type: ignore[attr-defined]
-        while not fut.done():
-            ex.spin_once(timeout_sec=0.01)
+    def call(client: Any, req: Any) -> Any:
+        fut = client.call_async(req)
+        end = time.monotonic() + 30
+        while not fut.done() and time.monotonic() < end:
+            time.sleep(0.01)
         return fut.result()
     try:
-        deadline = time.monotonic() + 180
-        while not (vx and joy.get_subscription_count() and start.service_is_ready()):
-            if time.monotonic() > deadline or graph.poll() is not None:
-                sys.exit(f'the graph did not come up (logs in {tmp / "logs"})')
-            spin(0.1)
-        spin(3.0)
-        print('recording:', call(start, StartRecording.Request(task='bench_teleop')).bag_path)
-        to_target, to_motion = [], []
-        for k in range(args.trials):
-            sign = 1.0 if k % 2 == 0 else -1.0
-            axes = [0.0] * 8
-            axes[1] = sign
-            buttons = [0] * 8
-            buttons[4] = 1
-            state['target'].clear()
-            t0 = time.perf_counter()
-            end = t0 + 0.3
-            moved = None
-            while time.perf_counter() < end:
-                joy.publish(Joy(axes=axes, buttons=buttons))
-                t_next = time.perf_counter() + 0.02
-                while time.perf_counter() < t_next:
-                    ex.spin_once(timeout_sec=0.001)
-                    if moved is None:
-                        for t, v in vx[-50:]:
-                            if t > t0 and sign * v > 0.005:
-                                moved = t
-                                break
-            first = [t for t in state['target'] if t >= t0]
-            if first:
-                to_target.append((first[0] - t0) * 1e3)
-            if moved is not None:
-                to_motion.append((moved - t0) * 1e3)
-            joy.publish(Joy(axes=[0.0] * 8, buttons=[0] * 8))
-            spin(0.5)
+        deadline = time.monotonic() + 240
+        while not (probe.twists and start.service_is_ready()
+                   and all(probe.joy[d].get_subscription_count() for d in devices)):
+            if time.monotonic() > deadline or graph.poll() is not None or (
+                    base is not None and base.poll() is not None):
+                sys.exit(f'the graph did not come up (logs in {tmp})')
+            time.sleep(0.1)
+        time.sleep(3.0)
+        res = call(start, StartRecording.Request(task='bench_teleop'))
+        print('recording:', getattr(res, 'bag_path', res), flush=True)
+        results: dict[str, list[dict[str, float]]] = {d: [] for d in devices}
+        for k in range(args.trials * len(devices)):
+            device = devices[k % len(devices)]
+            sign = 1.0 if (k // len(devices)) % 2 == 0 else -1.0
+            results[device].append(probe.trial(device, sign, args.moved))
         call(stop, StopRecording.Request())
-        for name, xs in (('command -> target (DDS, lfd_teleop_device)', to_target),
-                         ('command -> hand moving (sim_bridge applied it)', to_motion)):
-            a = np.asarray(xs)
-            if not len(a):
-                print(f'{name}: no sample')
-                continue
-            p99 = float(np.percentile(a, 99))
-            print(f'{name}: n={len(a)}/{args.trials} median {np.median(a):.1f} ms, '
-                  f'p99 {p99:.1f} ms, max {a.max():.1f} ms; p99 / {TARGET_MS:.0f} ms target '
-                  f'= {p99 / TARGET_MS:.2f}')
+        print(f'end: [{uptime()}]')
+        names = (('published', 'Joy -> target published (device node)'),
+                 ('published_carrying', 'Joy -> published target carrying the command'),
+                 ('applied', 'Joy -> target applied (sim_bridge)'),
+                 ('applied_carrying', 'Joy -> applied target carrying the command [issue]'),
+                 ('moving', 'Joy -> hand moving > 5 mm/s (sim_bridge twist)'))
+        for device in devices:
+            label = 'this checkout' if device == 'current' else f'baseline {args.baseline}'
+            print(f'{label} ({args.trials} trials):')
+            for key, name in names:
+                xs = [r[key] for r in results[device] if key in r]
+                print(f'  {name:54s} {percentiles(xs)}')
+            xs = [r['applied_carrying'] for r in results[device] if 'applied_carrying' in r]
+            if xs:
+                p99 = float(np.percentile(xs, 99))
+                print(f'  p99 / {TARGET_MS:.0f} ms target = {p99 / TARGET_MS:.2f}')
     finally:
-        node.destroy_node()
+        probe.executor.shutdown(timeout_sec=1.0)
+        probe.node.destroy_node()
+        probe.pose_node.destroy_node()
         rclpy.try_shutdown()
-        graph.send_signal(signal.SIGINT)
-        try:
-            graph.wait(30)
-        except subprocess.TimeoutExpired:
-            graph.kill()
-    print('uptime:', subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip())
+        for proc in (base, graph):
+            if proc is None:
+                continue
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
 
 
 if __name__ == '__main__':

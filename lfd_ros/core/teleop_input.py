@@ -2,8 +2,10 @@ r"""Teleoperation devices -> hand targets: velocity mapping, integration, clampi
 
 ROS-free. A device (gamepad ``Joy``, SpaceMouse ``Twist``, keyboard) gives a Cartesian velocity
 command :math:`v` (m/s, world frame), a yaw rate :math:`\omega` (rad/s about world z) and buttons.
-:class:`TargetIntegrator` integrates them at the command rate into a hand target (explicit Euler,
-:math:`p_{k+1} = \Pi_W(p_k + v\,\Delta t)`, :math:`\psi_{k+1} = \psi_k + \omega\,\Delta t`), where
+:class:`TargetIntegrator` integrates them into a hand target on each device sample and at the
+command rate while a command is live (each sample held until the next: explicit Euler over the
+elapsed time, :math:`p_{k+1} = \Pi_W(p_k + v\,\Delta t)`,
+:math:`\psi_{k+1} = \psi_k + \omega\,\Delta t`), where
 :math:`\Pi_W` is the projection onto the reachable workspace :class:`Workspace` (a box
 intersected with a ball of radius :math:`r` about the shoulder). The target orientation is the
 hand's orientation when the motion started, turned by :math:`\psi` about world z:
@@ -285,25 +287,47 @@ class Target:
 
 
 class TargetIntegrator:
-    """Integrates velocity commands into a clamped hand target with deadman and timeout.
+    r"""Integrates velocity commands into a clamped hand target with deadman and timeout.
 
     Feed it :meth:`command` (a device sample at time ``now``) and :meth:`measured` (the hand's
-    pose); call :meth:`tick` at the command rate: it returns the target to publish, or None when
+    pose); call :meth:`tick` whenever a target is wanted (at once after each device sample, and
+    at the command rate while a command is live): it returns the target to publish, or None when
     idle (no deadman, silent device, no command yet, or the hand pose not yet known).
+
+    Event-driven, exact for a sampled device: each sample is held (zero-order hold) until the
+    next one, and every call integrates the held command over the time elapsed since the last
+    call, whatever the spacing of the calls,
+    :math:`p(t) = \Pi_W(p(t_k) + v_k\,(t - t_k))`, :math:`\psi(t) = \psi(t_k) + \omega_k (t - t_k)`
+    (steps longer than ``max_step`` are cut to it: a stalled process does not jump the hand).
+    A sample first closes the interval of the one before it, so the new velocity only acts from
+    its own time on. A command stops acting ``timeout`` s after its sample (silent device).
+
+    The published target leads the integrated pose by ``lead`` s of the live command,
+    :math:`p^*(t) = \Pi_W(p(t) + v\,\tau)`, :math:`\psi^* = \psi(t) + \omega\,\tau`: the
+    simulation ramps each target in over one target period, so a target sent at :math:`t` is
+    where the hand is to be at :math:`t + \tau` (``lead`` = the command period). The first
+    target of a motion, sent at the device sample itself, therefore already moves the hand; the
+    last one (deadman released, device silent, :meth:`stop`) has no lead: the hand stops exactly
+    at :math:`p` of the moment the command ended.
     """
 
     def __init__(self, workspace: Workspace, *, timeout: float = 0.25,
-                 max_step: float = 0.05, resume_distance: float = 0.03) -> None:
+                 max_step: float = 0.05, resume_distance: float = 0.03,
+                 lead: float = 0.0) -> None:
         if not timeout > 0:
             msg = f'timeout must be > 0 s, got {timeout}'
+            raise TeleopError(msg)
+        if not 0 <= lead <= timeout:
+            msg = f'lead must be in [0, timeout = {timeout}] s, got {lead}'
             raise TeleopError(msg)
         self.workspace = workspace
         self.timeout = float(timeout)
         self.max_step = float(max_step)     # longest dt integrated at once (s)
         self.resume_distance = float(resume_distance)   # m: resume from the last target
+        self.lead = float(lead)             # s: the target leads the integrated pose by v*lead
         self._cmd = VelocityCommand(enabled=False)
         self._cmd_time = -np.inf
-        self._last_tick: float | None = None
+        self._t: float | None = None        # the time p and psi are integrated up to
         self._measured: Target | None = None
         self._origin_quat: np.ndarray | None = None
         self._pos: np.ndarray | None = None
@@ -315,24 +339,44 @@ class TargetIntegrator:
         self._measured = Target(np.asarray(position, float).copy(), q / np.linalg.norm(q))
 
     def command(self, cmd: VelocityCommand, now: float) -> None:
+        """A device sample at ``now``: the previous sample is integrated up to ``now``, then
+        this one is held."""
+        if self.active:
+            self._integrate(float(now))
         self._cmd = cmd
         self._cmd_time = float(now)
 
-    def stop(self) -> None:
-        """Drop the current command (the hand holds the last target)."""
+    def stop(self, now: float | None = None) -> None:
+        """End the current command (at ``now``, else where it was last integrated); the next
+        :meth:`tick` gives the final target, without lead, and the hand holds it."""
+        if self.active and now is not None:
+            self._integrate(float(now))
         self._cmd = VelocityCommand(enabled=False)
-        self.active = False
 
     def live(self, now: float) -> bool:
         """Whether the command is to be applied now: deadman held, device heard recently."""
         return self._cmd.enabled and (now - self._cmd_time) <= self.timeout
 
+    def _integrate(self, now: float) -> None:
+        """Advance p and psi by the held command from ``_t`` to ``now`` (to the command's
+        timeout at the latest; nothing for a released deadman)."""
+        t = self._t
+        self._t = now if t is None else max(t, now)
+        if t is None or self._pos is None or not self._cmd.enabled:
+            return
+        end = min(now, self._cmd_time + self.timeout)
+        dt = float(np.clip(end - t, 0.0, self.max_step))
+        if dt > 0:
+            self._pos = self.workspace.clamp(self._pos + np.asarray(self._cmd.linear) * dt)
+            self._yaw = float(self._yaw + self._cmd.yaw_rate * dt)
+
     def tick(self, now: float) -> Target | None:
-        last, self._last_tick = self._last_tick, float(now)
+        now = float(now)
         if not self.live(now) or self._measured is None:
             if self.active and self._pos is not None and self._origin_quat is not None:
+                self._integrate(now)          # up to the release / the timeout
                 self.active = False           # went idle: one last target where it stopped
-                return self._target()
+                return self._target(lead=False)
             self.active = False
             return None
         if not self.active:                   # (re)start from where the hand is
@@ -343,24 +387,25 @@ class TargetIntegrator:
                 self._origin_quat = self._measured.quat_wxyz.copy()
                 self._yaw = 0.0
             self.active = True
-            dt = 0.0
+            self._t = now
         else:
-            dt = 0.0 if last is None else float(np.clip(now - last, 0.0, self.max_step))
-        assert self._pos is not None
-        v = np.asarray(self._cmd.linear, float)
-        self._pos = self.workspace.clamp(self._pos + v * dt)
-        self._yaw = float(self._yaw + self._cmd.yaw_rate * dt)
-        return self._target()
+            self._integrate(now)
+        return self._target(lead=True)
 
-    def _target(self) -> Target:
+    def _target(self, *, lead: bool) -> Target:
         assert self._pos is not None and self._origin_quat is not None
-        return Target(self._pos.copy(), quat_mul(yaw_quat(self._yaw), self._origin_quat))
+        pos, yaw = self._pos, self._yaw
+        if lead and self.lead > 0:
+            pos = self.workspace.clamp(pos + np.asarray(self._cmd.linear) * self.lead)
+            yaw = yaw + self._cmd.yaw_rate * self.lead
+        return Target(pos.copy(), quat_mul(yaw_quat(yaw), self._origin_quat))
 
     def resync(self) -> None:
         """Forget the current target (after a scene reset): the next motion starts from the
         measured pose."""
         self.active = False
         self._pos = None
+        self._t = None
         self._measured = None
 
 

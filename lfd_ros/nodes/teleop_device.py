@@ -11,11 +11,17 @@ Thin: the mapping, integration, workspace clamping and deadman are
 - ``twist_stamped_topic`` (default empty; MoveIt Servo's ``~/delta_twist_cmds``):
   ``geometry_msgs/TwistStamped``.
 
-Output: ``PoseStamped`` targets on ``/lfd/teleop/<hand>_hand/target`` at ``rate`` Hz while the
-device is live (and at once on each device message), ``Float64`` on
-``/lfd/teleop/<hand>_hand/gripper``. The record button calls ``/lfd/recorder/start`` / ``stop``,
+Output: ``PoseStamped`` targets on ``/lfd/teleop/<hand>_hand/target``, published in the device
+message's own callback (a new command reaches the simulation without waiting for a timer) and at
+``rate`` Hz while a command is live (the held command integrated by the elapsed time; the timer is
+off while the hand is idle); each target leads the integrated pose by one command period
+(:class:`lfd_ros.core.teleop_input.TargetIntegrator`), so the first target of a motion already
+moves the hand. ``Float64`` on ``/lfd/teleop/<hand>_hand/gripper``. The record button calls ``/lfd/recorder/start`` / ``stop``,
 the discard button deletes the last stopped recording. A released deadman or a device silent for
-``timeout`` s stops the hand. The hand pose comes from ``/lfd/<hand>_hand/pose``.
+``timeout`` s stops the hand. The hand pose comes from ``/lfd/<hand>_hand/pose``, taken when a
+motion starts from a depth-1 subscription that no executor spins (the pose streams at the state
+rate, 500 Hz: the node does not wake up for it, so it is idle, and first in line for the CPU,
+when a device message comes).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from lfd_msgs.srv import StartRecording, StopRecording
+import rclpy
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
@@ -85,7 +92,8 @@ class HandTeleop:
     """Teleoperation of one hand on ``node``: integrator, target/gripper publishers, recorder.
 
     Shared by the device node and ``lfd teleop keyboard``. ``clock`` gives the command time
-    (monotonic wall seconds by default)."""
+    (monotonic wall seconds by default). :meth:`command` publishes the new target at once; the
+    ``rate`` Hz timer runs only while a command is live."""
 
     def __init__(self, node: Node, hand: str, workspace: Workspace, *, rate: float = 100.0,
                  timeout: float = 0.25, clock: Callable[[], float] = time.monotonic) -> None:
@@ -98,14 +106,20 @@ class HandTeleop:
         self.node = node
         self.hand = hand
         self.clock = clock
-        self.integrator = TargetIntegrator(workspace, timeout=timeout)
+        self.integrator = TargetIntegrator(workspace, timeout=timeout,
+                                           lead=min(1.0 / rate, timeout))
         self.gripper = GripperToggle()
         self.target_pub = node.create_publisher(PoseStamped, topics.teleop_target(hand), 10)
         self.gripper_pub = node.create_publisher(Float64, topics.teleop_gripper(hand), 10)
-        # the latest pose only, kept serialized (the hand pose comes at up to 1 kHz; it is read
-        # only when a motion starts): a backlog of poses must not delay a device sample
-        node.create_subscription(PoseStamped, topics.hand_pose(hand), self._pose_callback, 1,
-                                 raw=True)
+        # the latest pose only, taken when read (the hand pose streams at up to 1 kHz and is
+        # read only when a motion starts), on a helper node that no executor spins: no wake-up
+        # per pose, so no backlog of poses ahead of a device sample (DDS overwrites depth 1)
+        self._pose_node = rclpy.create_node(
+            f'_{node.get_name()}_{hand}_pose', context=node.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
+        self._pose_sub = self._pose_node.create_subscription(
+            PoseStamped, node.resolve_topic_name(topics.hand_pose(hand)), lambda *_: None, 1,
+            raw=True)
         self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)
         self._pose_raw: bytes | None = None
@@ -118,15 +132,27 @@ class HandTeleop:
         self.published = 0
         self._pending: Future | None = None
         self.log_answers = False        # log the recorder's answers (the device node does)
-        node.create_timer(1.0 / rate, self.tick)
+        self.timer = node.create_timer(1.0 / rate, self.tick)
+        self.timer.cancel()             # idle until a command comes
+
+    def destroy(self) -> None:
+        """Destroy the helper node of the hand pose (the owner destroys ``node``)."""
+        self._pose_node.destroy_node()
 
     # ---------------------------------------------------------------- inputs
-    def _pose_callback(self, data: bytes) -> None:
-        self._pose_raw = data
+    def _take_pose(self) -> None:
+        sub = self._pose_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self._pose_raw = taken[0]
 
     @property
     def pose(self) -> np.ndarray | None:
         """The latest measured hand pose ``[x, y, z, qw, qx, qy, qz]`` (None before one)."""
+        self._take_pose()
         if self._pose_raw is not None:
             msg = deserialize_message(self._pose_raw, PoseStamped)
             self._pose_raw = None
@@ -135,14 +161,19 @@ class HandTeleop:
         return self._pose
 
     def command(self, cmd: VelocityCommand) -> None:
-        """A device sample: applied at once, then integrated at the command rate."""
+        """A device sample: its target published at once, then integrated at the command rate
+        (the timer runs while the command is live)."""
         self.integrator.command(cmd, self.clock())
         self.tick()
+        if self.integrator.active and self.timer.is_canceled():
+            self.timer.reset()
 
     def tick(self) -> None:
         if not self.integrator.active:
             _ = self.pose                    # a motion may start: read the latest pose
         target = self.integrator.tick(self.clock())
+        if not self.integrator.active and not self.timer.is_canceled():
+            self.timer.cancel()              # idle: nothing to integrate until a command
         if target is None:
             return
         msg = PoseStamped()
@@ -154,7 +185,8 @@ class HandTeleop:
         self.published += 1
 
     def stop(self) -> None:
-        self.integrator.stop()
+        """Stop the hand where the command has taken it now (one last target, no lead)."""
+        self.integrator.stop(self.clock())
         self.tick()
 
     def toggle_gripper(self) -> float:
@@ -269,6 +301,10 @@ class TeleopDeviceNode(Node):
             inputs.append(f'TwistStamped on {gp("twist_stamped_topic").value}')
         self.get_logger().info(f'{self.teleop.hand} hand from {", ".join(inputs) or "nothing"}; '
                                f'workspace {ws.lower} .. {ws.upper}')
+
+    def destroy_node(self) -> None:
+        self.teleop.destroy()
+        super().destroy_node()
 
     def joy_callback(self, msg: Joy) -> None:
         cmd, events = self.mapping.map(list(msg.axes), list(msg.buttons))

@@ -45,9 +45,9 @@ def test_deadman_release_stops_and_idles() -> None:
     moving = it.tick(0.05)
     assert moving is not None and moving.position[0] > 0.4
     it.command(VelocityCommand((0.2, 0.0, 0.0), enabled=False), 0.06)
-    last = it.tick(0.06)              # one last target where it stopped
+    last = it.tick(0.06)              # one last target where it stopped: held until 0.06
     assert last is not None
-    np.testing.assert_allclose(last.position, moving.position)
+    np.testing.assert_allclose(last.position, moving.position + [0.2 * 0.01, 0.0, 0.0])
     for t in (0.07, 0.5, 2.0):
         assert it.tick(t) is None
 
@@ -100,6 +100,43 @@ def test_resumes_from_last_target_or_from_measured_pose() -> None:
     c = it.tick(0.2)
     assert c is not None
     np.testing.assert_allclose(c.position, [0.2, 0.3, 1.3])
+
+
+def test_each_sample_is_held_until_the_next_whatever_the_tick_spacing() -> None:
+    # a sample integrates the previous one up to its own time (zero-order hold); irregular
+    # ticks in between change nothing
+    it = _integrator()
+    it.command(VelocityCommand((0.1, 0.0, 0.0)), 0.0)
+    it.tick(0.0)
+    for t in (0.003, 0.011, 0.0125, 0.02):
+        it.tick(t)
+    it.command(VelocityCommand((-0.3, 0.0, 0.0)), 0.03)   # reversed at 0.03
+    at_reversal = it.tick(0.03)
+    it.tick(0.037)
+    out = it.tick(0.04)
+    assert at_reversal is not None and out is not None
+    np.testing.assert_allclose(at_reversal.position[0], 0.4 + 0.1 * 0.03, atol=1e-12)
+    np.testing.assert_allclose(out.position[0], 0.4 + 0.1 * 0.03 - 0.3 * 0.01, atol=1e-12)
+
+
+def test_the_target_leads_by_one_period_and_stops_without_lead() -> None:
+    it = _integrator(lead=0.01)
+    it.command(VelocityCommand((0.1, 0.0, 0.0), 0.5), 0.0)
+    first = it.tick(0.0)              # at the sample itself: already moves the hand
+    assert first is not None
+    np.testing.assert_allclose(first.position, [0.4 + 0.1 * 0.01, 0.0, 1.2], atol=1e-12)
+    np.testing.assert_allclose(first.quat_wxyz, yaw_quat(0.5 * 0.01), atol=1e-12)
+    mid = it.tick(0.05)
+    assert mid is not None
+    np.testing.assert_allclose(mid.position[0], 0.4 + 0.1 * 0.06, atol=1e-12)
+    it.stop(0.08)                     # stopped at 0.08: exactly where the command took it
+    last = it.tick(0.09)
+    assert last is not None and not it.active
+    np.testing.assert_allclose(last.position[0], 0.4 + 0.1 * 0.08, atol=1e-12)
+    np.testing.assert_allclose(last.quat_wxyz, yaw_quat(0.5 * 0.08), atol=1e-12)
+    assert it.tick(0.1) is None
+    with pytest.raises(TeleopError, match='lead'):
+        TargetIntegrator(BOX, timeout=0.1, lead=0.2)
 
 
 def test_no_target_before_the_hand_pose_is_known() -> None:
