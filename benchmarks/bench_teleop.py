@@ -5,11 +5,12 @@ Starts the whole graph with the device node (``lfd launch launch_scripts/teleop.
 sim_bridge at real time, recorder, segmenter, feature_scorer, skill_server, lfd_teleop_device),
 starts a recording (the recorder writes every sim topic meanwhile), and then, ``--trials`` times
 per device node, with the hand at rest, publishes a ``sensor_msgs/Joy`` sample (deadman held,
-left stick pushed, +x or -x) and keeps the stick there for 0.3 s at 50 Hz, then releases it.
+left stick pushed, +x or -x) and keeps the stick there for 0.3 s at 50 Hz, then releases it
+(after each trial: 0.5 s, then until the hand is at rest, at most 5 s).
 
 ``--baseline REV`` runs, beside the checkout's device node, the device node of git revision REV
 (its ``lfd_ros/nodes/teleop_device.py`` and ``lfd_ros/core/teleop_input.py``, extracted to a
-temporary directory) on its own Joy topic; the trials alternate between the two nodes (A+ B+ A-
+temporary directory) on its own Joy topic; the trials alternate between the two nodes (A+ A- B+
 B-), so both are measured against the same graph under the same machine load.
 
 Every time is a wall-clock time of this machine (all processes share it): the Joy's publication
@@ -110,6 +111,7 @@ class Probe:
         self.targets: list[tuple[int, float]] = []     # (source ns, x)
         self.applied: dict[int, int] = {}              # target source ns -> applied ns
         self.twists: list[tuple[int, float]] = []      # (source ns, vx)
+        self._hand_x: float | None = None
         n = self.node
         n.create_subscription(PoseStamped, TARGET_TOPIC, self._target, 200)
         n.create_subscription(TimeReference, '/lfd/sim/teleop_applied', self._applied, 200)
@@ -149,6 +151,7 @@ class Probe:
             del self.twists[:-5000]
 
     def hand_x(self) -> float | None:
+        """The hand's x in the latest pose received (the hand is at rest when read)."""
         from rclpy.serialization import deserialize_message
         sub, raw = self.pose_sub, None
         while True:
@@ -157,12 +160,26 @@ class Probe:
             if taken is None:
                 break
             raw = taken[0]
-        if raw is None:
-            return None
-        return float(deserialize_message(raw, self.PoseStamped).pose.position.x)
+        if raw is not None:
+            self._hand_x = float(deserialize_message(raw, self.PoseStamped).pose.position.x)
+        return self._hand_x
+
+    def wait_rest(self, timeout: float = 5.0) -> bool:
+        """Until the hand is at rest: the last 50 ms of twists below 2 mm/s along x, the
+        latest one fresh (sim_bridge publishing). False at ``timeout``."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            now = time.time_ns()
+            with self.lock:
+                recent = [v for s, v in self.twists if now - s < 50_000_000]
+            if len(recent) >= 10 and max(abs(v) for v in recent) < 0.002:
+                return True
+            time.sleep(0.01)
+        return False
 
     def trial(self, device: str, sign: float, moved: float) -> dict[str, float]:
         """One push of the stick; the latencies (ms) found, by name."""
+        out: dict[str, float] = {'rest': float(self.wait_rest())}
         axes, buttons = [0.0] * 8, [0] * 8
         axes[1], buttons[4] = sign, 1
         pub = self.joy[device]
@@ -174,7 +191,6 @@ class Probe:
             time.sleep(JOY_PERIOD_S)
         pub.publish(self.Joy(axes=[0.0] * 8, buttons=[0] * 8))
         time.sleep(REST_S)
-        out: dict[str, float] = {}
         with self.lock:
             targets = [(s, x) for s, x in self.targets if s >= t0]
             applied = sorted((a, s) for s, a in self.applied.items() if s >= t0)
@@ -192,6 +208,7 @@ class Probe:
                 a = [a for a, s in applied if s >= carrying[0]]
                 if a:
                     out['applied_carrying'] = (a[0] - t0) / 1e6
+                    out['sim_part'] = (a[0] - carrying[0]) / 1e6
         moving = [s for s, v in twists if sign * v > 0.005]
         if moving:
             out['moving'] = (moving[0] - t0) / 1e6
@@ -253,8 +270,9 @@ def main() -> None:
         print('recording:', getattr(res, 'bag_path', res), flush=True)
         results: dict[str, list[dict[str, float]]] = {d: [] for d in devices}
         for k in range(args.trials * len(devices)):
-            device = devices[k % len(devices)]
-            sign = 1.0 if (k // len(devices)) % 2 == 0 else -1.0
+            # A+ A- B+ B-: each node's last target is where the hand is when its turn comes
+            device = devices[(k // 2) % len(devices)]
+            sign = 1.0 if k % 2 == 0 else -1.0
             results[device].append(probe.trial(device, sign, args.moved))
         call(stop, StopRecording.Request())
         print(f'end: [{uptime()}]')
@@ -262,10 +280,13 @@ def main() -> None:
                  ('published_carrying', 'Joy -> published target carrying the command'),
                  ('applied', 'Joy -> target applied (sim_bridge)'),
                  ('applied_carrying', 'Joy -> applied target carrying the command [issue]'),
+                 ('sim_part', '  of which: that target published -> applied'),
                  ('moving', 'Joy -> hand moving > 5 mm/s (sim_bridge twist)'))
         for device in devices:
             label = 'this checkout' if device == 'current' else f'baseline {args.baseline}'
-            print(f'{label} ({args.trials} trials):')
+            rest = sum(r['rest'] for r in results[device])
+            print(f'{label} ({args.trials} trials, {rest:.0f} from the hand at rest; n = trials '
+                  'where it happened within the 0.8 s of the trial):')
             for key, name in names:
                 xs = [r[key] for r in results[device] if key in r]
                 print(f'  {name:54s} {percentiles(xs)}')
