@@ -1,7 +1,8 @@
 """The main job's report: ``index.html`` with figures and tables, and ``metrics.json``.
 
 A report is built section by section (text, tables, images written by matplotlib into the report
-folder, key figures); :meth:`Report.write` writes both files at once, so the HTML and the JSON
+folder, videos rendered offscreen (``.mp4``/``.webm`` embedded as HTML5 video, GIF/WebP as
+images), key figures); :meth:`Report.write` writes both files at once, so the HTML and the JSON
 always hold the same numbers. No rclpy.
 """
 
@@ -43,6 +44,23 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+VIDEO_TYPES = {'.mp4': 'video/mp4', '.webm': 'video/webm'}
+
+
+def _figure(rel: str, caption: str) -> str:
+    """One figure of a section: a video (``.mp4``, ``.webm``: an HTML5 ``<video>``, looping,
+    with a link to the file for browsers that cannot play it) or an image (PNG, SVG, and
+    animated GIF/WebP, which an ``<img>`` plays)."""
+    src, alt = html.escape(rel), html.escape(caption)
+    kind = VIDEO_TYPES.get(Path(rel).suffix.lower())
+    if kind is None:
+        media = f'<img src="{src}" alt="{alt}">'
+    else:
+        media = (f'<video controls loop muted playsinline preload="metadata" title="{alt}">'
+                 f'<source src="{src}" type="{kind}"><a href="{src}">{alt}</a></video>')
+    return f'<figure>{media}<figcaption>{alt}</figcaption></figure>'
+
+
 class Report:
     """Collects sections and metrics; writes ``index.html`` and ``metrics.json``."""
 
@@ -74,13 +92,11 @@ class Report:
                 lines = ''.join('<tr>' + ''.join(f'<td>{_cell(c)}</td>' for c in row) + '</tr>'
                                 for row in rows)
                 body.append(f'<table><tr>{head}</tr>{lines}</table>')
-            for rel, caption in sec.images:
-                body.append(f'<figure><img src="{html.escape(rel)}" alt="{html.escape(caption)}">'
-                            f'<figcaption>{html.escape(caption)}</figcaption></figure>')
+            body += [_figure(rel, caption) for rel, caption in sec.images]
         style = ('body{font-family:sans-serif;max-width:1100px;margin:2em auto}'
                  'table{border-collapse:collapse;margin:1em 0}'
                  'td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}'
-                 'img{max-width:100%}')
+                 'img,video{max-width:100%}')
         page = (f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>'
                 f'{html.escape(self.title)}</title><style>{style}</style></head><body>'
                 + '\n'.join(body) + '</body></html>\n')
