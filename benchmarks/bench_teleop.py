@@ -121,8 +121,10 @@ class Probe:
         self.pose_node = rclpy.create_node('_bench_teleop_pose', use_global_arguments=False,
                                            start_parameter_services=False,
                                            enable_rosout=False)
-        self.pose_sub = self.pose_node.create_subscription(
-            PoseStamped, '/lfd/right_hand/pose', lambda *_: None, 1, raw=True)
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.pose_sub = self.pose_node.create_subscription(    # best effort: see teleop_device
+            PoseStamped, '/lfd/right_hand/pose', lambda *_: None,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.joy = {'current': n.create_publisher(Joy, '/joy', 10),
                     'baseline': n.create_publisher(Joy, BASELINE_JOY, 10)}
         self.executor = SingleThreadedExecutor()

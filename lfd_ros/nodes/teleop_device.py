@@ -36,6 +36,7 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from lfd_msgs.srv import StartRecording, StopRecording
 import rclpy
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import Joy
@@ -117,9 +118,12 @@ class HandTeleop:
         self._pose_node = rclpy.create_node(
             f'_{node.get_name()}_{hand}_pose', context=node.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)
+        # best effort: a reliable depth-1 reader that is read only now and then was seen to
+        # return no new sample for seconds (the reliability protocol waiting on a repair);
+        # best effort keeps whatever arrived last, which is all that is wanted here
         self._pose_sub = self._pose_node.create_subscription(
-            PoseStamped, node.resolve_topic_name(topics.hand_pose(hand)), lambda *_: None, 1,
-            raw=True)
+            PoseStamped, node.resolve_topic_name(topics.hand_pose(hand)), lambda *_: None,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)
         self._pose_raw: bytes | None = None
