@@ -13,7 +13,16 @@ couplings, meshes); simulating it in MuJoCo needs what a URDF does not say, whic
 - joint armature (reflected rotor inertia) and damping, which keep stiff PD gains stable at 1 kHz;
 - sites at the URDF's massless sensor links (IMU, force/torque sensors) with MuJoCo sensors on
   them, named as the config's ``wrench_sensors`` / ``imu``;
-- contact exclusions between bodies that touch by construction (a hand's fingers and palm).
+- contact exclusions between bodies that touch by construction (a hand's fingers and palm);
+- or, when the config names the bodies that touch the world (``scene_contact``, ``floor_contact``),
+  collision geometry only there: those bodies collide with the scene's objects and table
+  (``scene_contact``; the feet, ``floor_contact``, with the floor as well), never with each
+  other, and the rest of the robot does not collide at all. The scene (:mod:`lfd_ros.sim.scene`)
+  gives its geoms ``contype = 1``, the objects and the table ``conaffinity`` bit 2 (value 3)
+  and the floor only bit 1, so the robot's contact geoms are ``contype = 2`` with
+  ``conaffinity = 0`` (scene) or ``1`` (floor too). MuJoCo then never tests the robot's link
+  pairs (self-collision is not simulated: an elbow can pass through the chest), which removes
+  most of the broad- and narrow-phase work of a 44-joint humanoid.
 
 The model is written once per input under ``$XDG_CACHE_HOME/lfd_ros/models`` (default
 ``~/.cache/lfd_ros/models``), in a folder named by the package version and a hash of the URDF,
@@ -62,6 +71,11 @@ class UrdfSource:
     mimic_overrides: Mapping[str, float] = field(default_factory=dict)
     #: links whose collision geometry is the mesh's oriented bounding box (finger pads)
     box_collision: tuple[str, ...] = ()
+    #: links that collide with the scene's table and objects (empty: every link collides with
+    #: everything, MuJoCo's default, minus ``contact_exclude``)
+    scene_contact: tuple[str, ...] = ()
+    #: links that collide with the floor too (the feet)
+    floor_contact: tuple[str, ...] = ()
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], *, wrench_sensors: Mapping[str, Any],
@@ -82,6 +96,8 @@ class UrdfSource:
             mimic_overrides={str(k): float(v)
                              for k, v in raw.get('mimic_overrides', {}).items()},
             box_collision=tuple(str(b) for b in raw.get('box_collision', [])),
+            scene_contact=tuple(str(b) for b in raw.get('scene_contact', [])),
+            floor_contact=tuple(str(b) for b in raw.get('floor_contact', [])),
         )
 
     def description(self) -> str:
@@ -360,7 +376,7 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
             geom.contype, geom.conaffinity, geom.group = 0, 0, 1
             geom.density = 0.0
         else:
-            geom.contype, geom.conaffinity, geom.group = 1, 1, 3
+            geom.contype, geom.conaffinity, geom.group = _contact_bits(src, geom)
             geom.condim = 3
             geom.rgba = [0.5, 0.5, 0.5, 0.0]
     mimics = parse_urdf_mimics(src.description())
@@ -405,6 +421,10 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
         spec.add_sensor(name=acc, type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+    for link in (*src.scene_contact, *src.floor_contact):
+        if spec.body(link) is None:
+            msg = f'{urdf_path.name}: scene_contact/floor_contact names unknown link {link!r}'
+            raise RobotConfigError(msg)
     for group in src.contact_exclude:
         for i, a in enumerate(group):
             for b in group[i + 1:]:
@@ -413,3 +433,15 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
                         msg = f'contact_exclude names unknown body {body!r}'
                         raise RobotConfigError(msg)
                 spec.add_exclude(bodyname1=a, bodyname2=b)
+
+
+def _contact_bits(src: UrdfSource, geom: Any) -> tuple[int, int, int]:
+    """``(contype, conaffinity, group)`` of a collision geom (module docstring)."""
+    if not src.scene_contact and not src.floor_contact:
+        return 1, 1, 3
+    body = geom.parent.name
+    if body in src.floor_contact:
+        return 2, 1, 3
+    if body in src.scene_contact:
+        return 2, 0, 3
+    return 0, 0, 3

@@ -95,6 +95,7 @@ class SimWorld:
         gains = np.array([self.robot.gain(n) for n in self.actuated])
         self._kp, self._kd = gains[:, 0], gains[:, 1]
         self._act_qadr, self._act_dadr = self._qadr[self._act], self._dadr[self._act]
+        self._tau, self._tmp = np.zeros(len(self._act)), np.zeros(len(self._act))
         self.trajectory = TrajectoryController(self.actuated)
         self.teleop = CartesianTeleop(self.kin, self.robot.arms)
         self.gripper_rate = float(gripper_rate)
@@ -215,35 +216,51 @@ class SimWorld:
 
     # -------------------------------------------------------------- stepping
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` control+physics steps (PhysicsError on divergence)."""
+        """Advance ``n`` control+physics steps (PhysicsError on divergence).
+
+        The PD law of the module docstring is evaluated with preallocated buffers and scalar
+        gripper ramps: per step it costs a few microseconds of Python beside ``mj_step``.
+        """
         ph = self.physics
-        d = ph.data
-        dt = ph.timestep
+        m, d = ph.model, ph.data
+        ramp = self.gripper_rate * ph.timestep
+        grippers = [(hand, self._grip_idx[hand], g.open, g.closed - g.open)
+                    for hand, g in self.robot.grippers.items()]
+        q_cmd, qd_cmd = self.q_cmd, self.qd_cmd
+        act, qadr, dadr = self._act, self._act_qadr, self._act_dadr
+        kp, kd, gear = self._kp, self._kd, self._gear
+        lo, hi, ctrl_ids = self._ctrl_lo, self._ctrl_hi, self._act_ids
+        tau, tmp = self._tau, self._tmp
+        teleop, trajectory = self.teleop, self.trajectory
         for _ in range(n):
             now = d.time
-            for hand, g in self.robot.grippers.items():
+            for hand, idx, open_, span in grippers:
                 goal = self._grip_goal[hand]
                 if goal != goal:        # NaN: the gripper joint follows a trajectory
                     continue
                 cur = self._grip_cmd[hand]
-                step = self.gripper_rate * dt
-                cur = min(goal, cur + step) if goal > cur else max(goal, cur - step)
-                self._grip_cmd[hand] = cur
-                self.q_cmd[self._grip_idx[hand]] = g.target(cur)
-                self.qd_cmd[self._grip_idx[hand]] = 0.0
-            self.teleop.sample(now, self.q_cmd, self.qd_cmd)
-            sample = self.trajectory.sample(now)
+                if cur != goal:
+                    cur = min(goal, cur + ramp) if goal > cur else max(goal, cur - ramp)
+                    self._grip_cmd[hand] = cur
+                q_cmd[idx] = open_ + cur * span
+                qd_cmd[idx] = 0.0
+            teleop.sample(now, q_cmd, qd_cmd)
+            sample = trajectory.sample(now)
             if sample is not None:
                 idx, p, v, _ = sample
-                self.q_cmd[self._act[idx]] = p
-                self.qd_cmd[self._act[idx]] = v
-            q = d.qpos[self._act_qadr]
-            qd = d.qvel[self._act_dadr]
-            tau = (self._kp * (self.q_cmd[self._act] - q)
-                   + self._kd * (self.qd_cmd[self._act] - qd) + d.qfrc_bias[self._act_dadr])
-            d.ctrl[self._act_ids] = np.minimum(np.maximum(tau / self._gear, self._ctrl_lo),
-                                               self._ctrl_hi)
-            mujoco.mj_step(ph.model, d)
+                q_cmd[act[idx]] = p
+                qd_cmd[act[idx]] = v
+            # tau = kp (q* - q) + kd (qd* - qd) + qfrc_bias, then clipped to the ctrl range
+            np.subtract(q_cmd.take(act), d.qpos.take(qadr), out=tau)
+            tau *= kp
+            np.subtract(qd_cmd.take(act), d.qvel.take(dadr), out=tmp)
+            tmp *= kd
+            tau += tmp
+            tau += d.qfrc_bias.take(dadr)
+            tau /= gear
+            np.clip(tau, lo, hi, out=tau)
+            d.ctrl[ctrl_ids] = tau
+            mujoco.mj_step(m, d)
         ph.check()
 
     # ----------------------------------------------------------------- reads

@@ -87,18 +87,14 @@ urdf:
     lh_force: lhsensor
     rf_force: rfsensor
     lf_force: lfsensor
-  contact_exclude:             # bodies that touch by construction (each group: every pair)
-    - [PELVIS_S, R_HIP_P_S, R_HIP_R_S, R_HIP_Y_S, L_HIP_P_S, L_HIP_R_S, L_HIP_Y_S,
-       WAIST_Y_S, WAIST_P_S, WAIST_R_S]
-    - [R_KNEE_S, R_ANKLE_R_S, R_ANKLE_P_S]
-    - [L_KNEE_S, L_ANKLE_R_S, L_ANKLE_P_S]
-    - [WAIST_R_S, NECK_Y_S, NECK_R_S, NECK_P_S]
-    - [WAIST_R_S, R_SHOULDER_P_S, R_SHOULDER_R_S, R_SHOULDER_Y_S]
-    - [WAIST_R_S, L_SHOULDER_P_S, L_SHOULDER_R_S, L_SHOULDER_Y_S]
-    - [R_ELBOW_P_S, R_ELBOW_Y_S, R_WRIST_R_S, R_WRIST_Y_S]
-    - [L_ELBOW_P_S, L_ELBOW_Y_S, L_WRIST_R_S, L_WRIST_Y_S]
-    - [R_WRIST_Y_S, R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S]
-    - [L_WRIST_Y_S, L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
+  # collision only where contacts happen (lfd_ros/sim/urdf_model.py): the arms and hands with
+  # the table and the stick, the feet with the floor too; no link pair of the robot is tested
+  scene_contact:
+    [R_SHOULDER_P_S, R_SHOULDER_R_S, R_SHOULDER_Y_S, R_ELBOW_P_S, R_ELBOW_Y_S, R_WRIST_R_S,
+     R_WRIST_Y_S, R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S,
+     L_SHOULDER_P_S, L_SHOULDER_R_S, L_SHOULDER_Y_S, L_ELBOW_P_S, L_ELBOW_Y_S, L_WRIST_R_S,
+     L_WRIST_Y_S, L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
+  floor_contact: [R_ANKLE_P_S, L_ANKLE_P_S]
 base:
   body: PELVIS_S
   pose: [0.0, 0.0, 0.87, 1.0, 0.0, 0.0, 0.0]   # feet just above the floor
