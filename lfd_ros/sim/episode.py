@@ -18,7 +18,7 @@ Protocol::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -100,7 +100,11 @@ class Episode:
     (criterion in :mod:`lfd_ros.sim.task`)."""
 
     def __init__(self, *, hand: str, rest_z: float, lift_threshold: float = 0.05,
-                 place_tolerance: float = 0.03) -> None:
+                 place_tolerance: float = 0.03,
+                 monitor: Callable[..., OutcomeMonitor] | None = None) -> None:
+        """``monitor(object_start, goal, rest_z)`` makes another task's judge (its success
+        criterion, :mod:`lfd_ros.sim.tasks`); default: the stick grasp's."""
+        self.monitor_factory = monitor
         self.hand = hand
         self.rest_z = float(rest_z)
         self.lift_threshold = lift_threshold
@@ -121,10 +125,13 @@ class Episode:
         pose is its start; ``goal`` overrides the config's goal pose)."""
         obs = self._read(world)
         self.config = config
-        self.monitor = OutcomeMonitor(obs.object_pose,
-                                      tuple(goal) if goal is not None else config.goal_pose,
-                                      self.rest_z, lift_threshold=self.lift_threshold,
-                                      place_tolerance=self.place_tolerance)
+        target = tuple(goal) if goal is not None else config.goal_pose
+        if self.monitor_factory is not None:
+            self.monitor = self.monitor_factory(obs.object_pose, target, self.rest_z)
+        else:
+            self.monitor = OutcomeMonitor(obs.object_pose, target, self.rest_z,
+                                          lift_threshold=self.lift_threshold,
+                                          place_tolerance=self.place_tolerance)
         self.monitor.observe(obs.object_pose, obs.fingers_touching)
         self.last = obs
         return obs

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from lfd_ros.sim.errors import DemonstrationError
 from lfd_ros.sim.runner import observe, prepare
 from lfd_ros.sim.task import TASK, Outcome, OutcomeMonitor, TaskConfig
 from lfd_ros.sim.world import SimWorld
+
+if TYPE_CHECKING:
+    from lfd_ros.sim.tasks import TaskSpec
 
 
 class Operator(Protocol):
@@ -151,22 +154,34 @@ def record_person_demo(world: SimWorld, config: TaskConfig, *, style: str = 'con
                        sample_rate: float = 200.0, settle: float = 0.3, after: float = 0.5,
                        variation: Variation | None = None, person: PersonStyle | None = None,
                        task: str = TASK,
-                       on_step: Callable[[SimWorld, Command], None] | None = None
-                       ) -> PersonDemo:
+                       on_step: Callable[[SimWorld, Command], None] | None = None,
+                       spec: TaskSpec | None = None) -> PersonDemo:
     """Perform and record one demonstration of ``config`` by the ``style`` operator.
 
     ``rate`` is the teleoperation command rate and ``sample_rate`` the sensor rate (Hz); the
     recording runs from the operator's first command to ``after`` s past its last one.
+    ``spec``: another task of :mod:`lfd_ros.sim.tasks` (its scripted teleoperator -- the only
+    style it has -- its success criterion and its name); default the stick grasp.
     """
     if not (rate > 0 and sample_rate >= rate):
         msg = f'rate must be > 0 and sample_rate >= rate, got {rate} and {sample_rate}'
         raise DemonstrationError(msg)
     hand = world.robot.grasp_hand
     prepare(world, config, settle=settle)
-    op = make_operator(style, config, rest_z=world.scene.rest_z, hand=hand,
-                       rng=rng if rng is not None else np.random.default_rng(config.seed),
-                       variation=variation, person=person)
-    monitor = OutcomeMonitor(config.object_pose, config.goal_pose, world.scene.rest_z)
+    gen = rng if rng is not None else np.random.default_rng(config.seed)
+    if spec is None:
+        op: Operator = make_operator(style, config, rest_z=world.scene.rest_z, hand=hand,
+                                     rng=gen, variation=variation, person=person)
+        monitor: Any = OutcomeMonitor(config.object_pose, config.goal_pose,
+                                      world.scene.rest_z)
+    else:
+        if style != 'scripted':
+            msg = f'task {spec.name!r} has only the scripted operator, not {style!r}'
+            raise DemonstrationError(msg)
+        op = spec.make_demonstrator(config, rest_z=world.scene.rest_z, hand=hand, rng=gen,
+                                    variation=variation)
+        monitor = spec.make_monitor(config.object_pose, config.goal_pose, world.scene.rest_z)
+        task = spec.name
     dt = world.physics.timestep
     per_sample = max(1, int(round(1.0 / (sample_rate * dt))))
     samples = max(1, int(round(1.0 / (rate * dt))) // per_sample)

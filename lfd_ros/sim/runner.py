@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from lfd_ros.sim.task import Outcome, TaskConfig
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
+if TYPE_CHECKING:
+    from lfd_ros.sim.tasks import TaskSpec
+
 
 @dataclass(frozen=True)
 class DemoRun:
@@ -34,9 +38,12 @@ class DemoRun:
     ik_failures: int
 
 
-def episode_for(world: SimWorld, hand: str | None = None) -> Episode:
-    """The task's episode for ``world``'s grasping hand (or ``hand``)."""
-    return Episode(hand=hand or world.robot.grasp_hand, rest_z=world.scene.rest_z)
+def episode_for(world: SimWorld, hand: str | None = None,
+                spec: TaskSpec | None = None) -> Episode:
+    """The task's episode for ``world``'s grasping hand (or ``hand``), judged by ``spec``'s
+    success criterion (default: the stick grasp's)."""
+    return Episode(hand=hand or world.robot.grasp_hand, rest_z=world.scene.rest_z,
+                   monitor=None if spec is None else spec.make_monitor)
 
 
 def observe(world: SimWorld, hand: str) -> Observation:
@@ -51,17 +58,21 @@ def prepare(world: SimWorld, config: TaskConfig, *, settle: float = 0.3) -> None
 
 def run_demo(world: SimWorld, config: TaskConfig, *, rate: float = 100.0,
              variation: Variation | None = None, settle: float = 0.3, after: float = 0.5,
-             on_step: Callable[[SimWorld, Command], None] | None = None) -> DemoRun:
+             on_step: Callable[[SimWorld, Command], None] | None = None,
+             spec: TaskSpec | None = None) -> DemoRun:
     """Perform one demonstration of ``config`` in ``world``; returns its outcome and phases.
 
     ``rate`` is the teleoperation command rate (Hz). ``on_step`` is called after every command
-    (e.g. to record).
+    (e.g. to record). ``spec``: the task (:mod:`lfd_ros.sim.tasks`; default the stick grasp).
     """
     hand = world.robot.grasp_hand
     reset_world(world, config, settle=settle)
-    demo = StickGraspDemonstrator(config, rest_z=world.scene.rest_z, hand=hand,
-                                  variation=variation, rng=np.random.default_rng(config.seed))
-    episode = episode_for(world)
+    rng = np.random.default_rng(config.seed)
+    demo = (StickGraspDemonstrator(config, rest_z=world.scene.rest_z, hand=hand,
+                                   variation=variation, rng=rng) if spec is None else
+            spec.make_demonstrator(config, rest_z=world.scene.rest_z, hand=hand, rng=rng,
+                                   variation=variation))
+    episode = episode_for(world, spec=spec)
     obs = episode.initialize(world, config)
     steps = max(1, int(round(1.0 / (rate * world.physics.timestep))))
     t_start = world.time
@@ -154,11 +165,12 @@ class ExecutionRun:
 
 def run_execution(world: SimWorld, planner: TaskPlanner, task: Task, config: TaskConfig, *,
                   execution: ExecutionConfig | None = None, settle: float = 0.3,
-                  after: float = 0.5) -> ExecutionRun:
+                  after: float = 0.5, spec: TaskSpec | None = None) -> ExecutionRun:
     """Execute ``task`` for ``config`` in ``world`` through :class:`TaskExecution`, as the
-    skill server does; the task's outcome is judged by the episode from the stick's state."""
+    skill server does; the task's outcome is judged by the episode from the object's state
+    (by ``spec``'s success criterion, default the stick grasp's)."""
     reset_world(world, config, settle=settle)
-    episode = episode_for(world, planner.hand)
+    episode = episode_for(world, planner.hand, spec)
     episode.initialize(world, config)
     robot = SimRobot(world, planner.hand, on_step=episode.observe)
     run = TaskExecution(planner, task, config.parameters(), robot, execution)

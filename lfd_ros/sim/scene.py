@@ -51,6 +51,13 @@ class SceneConfig:
     stick_friction: tuple[float, float, float] = (1.2, 0.02, 0.001)
     object_pose: tuple[float, ...] | None = None
     goal_pose: tuple[float, ...] | None = None
+    #: contact priority of the object's geom: > 0 makes its friction the one of its contacts
+    #: (MuJoCo otherwise takes the larger of the two geoms'), e.g. a box sliding on the table
+    object_priority: int = 0
+    #: the place target drawn: ``'footprint'`` (the object's outline) or ``'line'`` (a goal
+    #: line through the goal pose along its x axis, ``goal_line_length`` long)
+    goal_marker: str = 'footprint'
+    goal_line_length: float = 0.16
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> SceneConfig:
@@ -182,13 +189,21 @@ def build_spec(robot: RobotConfig, scene: SceneConfig) -> mujoco.MjSpec:
                    size=list(scene.stick_half_size), mass=scene.stick_mass,
                    friction=list(scene.stick_friction), condim=4,
                    solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0],
-                   rgba=[0.9, 0.75, 0.1, 1], contype=1, conaffinity=3)
+                   rgba=[0.9, 0.75, 0.1, 1], contype=1, conaffinity=3,
+                   priority=int(scene.object_priority))
     stick.add_site(name='stick_center', size=[0.005, 0.005, 0.005])
     goal = scene.goal()
     target = world.add_body(name=GOAL_BODY, pos=list(goal[:3]), quat=list(goal[3:]), mocap=True)
     hs = scene.stick_half_size
+    if scene.goal_marker == 'line':
+        size = [scene.goal_line_length / 2, 0.003, 0.001]
+    elif scene.goal_marker == 'footprint':
+        size = [hs[0] + 0.01, hs[1] + 0.01, 0.001]
+    else:
+        msg = f"goal_marker must be 'footprint' or 'line', got {scene.goal_marker!r}"
+        raise SceneError(msg)
     target.add_geom(name='goal_marker', type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=[hs[0] + 0.01, hs[1] + 0.01, 0.001], pos=[0, 0, -hs[2] + 0.001],
+                    size=size, pos=[0, 0, -hs[2] + 0.001],
                     rgba=[0.1, 0.8, 0.2, 0.4], contype=0, conaffinity=0)
     target.add_site(name='goal', size=[0.005, 0.005, 0.005])
     return spec
