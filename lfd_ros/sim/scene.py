@@ -54,6 +54,9 @@ class SceneConfig:
     #: contact priority of the object's geom: > 0 makes its friction the one of its contacts
     #: (MuJoCo otherwise takes the larger of the two geoms'), e.g. a box sliding on the table
     object_priority: int = 0
+    #: the object's contact time constant and damping ratio (MuJoCo solref): stiff for the
+    #: stick's grasp, softer for a pushed box so that the pushing finger does not chatter
+    object_solref: tuple[float, float] = (0.004, 1.0)
     #: the place target drawn: ``'footprint'`` (the object's outline) or ``'line'`` (a goal
     #: line through the goal pose along its x axis, ``goal_line_length`` long)
     goal_marker: str = 'footprint'
@@ -188,7 +191,7 @@ def build_spec(robot: RobotConfig, scene: SceneConfig) -> mujoco.MjSpec:
     stick.add_geom(name=STICK_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX,
                    size=list(scene.stick_half_size), mass=scene.stick_mass,
                    friction=list(scene.stick_friction), condim=4,
-                   solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0],
+                   solref=list(scene.object_solref), solimp=[0.95, 0.99, 0.001, 0.5, 2.0],
                    rgba=[0.9, 0.75, 0.1, 1], contype=1, conaffinity=3,
                    priority=int(scene.object_priority))
     stick.add_site(name='stick_center', size=[0.005, 0.005, 0.005])

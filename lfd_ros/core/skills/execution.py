@@ -23,7 +23,9 @@ the other on a :class:`Robot` (the skill server's ROS wrapper, or a simulation i
       e_R = 2 \arccos |\langle q, q^* \rangle| \le \epsilon_R,
 
   and the gripper *did what the skill says*: closed (holding something, or shut) when the skill's
-  gripper channel ends closed (:math:`\ge 0.5`), open (not holding, not shut) when it ends open.
+  gripper channel ends closed (:math:`\ge 0.5`), open (not holding, not shut) when it ends open
+  (a skill whose gripper is open from start to end is judged by the opening alone: touching
+  an object with the outside of the open fingers, as a push does, is not holding it).
   The execution succeeds only when every skill did both; running out of time is not success.
   The first skill that fails stops the execution (the arm holds where it is), with its errors
   and tolerances in the message.
@@ -249,9 +251,14 @@ class TaskExecution:
             e_p = float(np.linalg.norm(np.asarray(pos) - end[:3]))
             e_r = orientation_error(quat, end[3:])
         expected = 'closed' if plan.skill.gripper_end >= 0.5 else 'open'
+        g = self.robot.gripper()
+        if plan.skill.gripper_start < 0.5 and expected == 'open' and g is not None:
+            # the skill keeps the gripper open: touching the object with the outside of the
+            # fingers (a push) is not holding it, only shut fingers are closed
+            g = GripperMeasurement(g.opening, False, 0.0)
         return SkillOutcome(plan.skill.name, index, e_p, e_r, self.cfg.position_tolerance,
                             self.cfg.orientation_tolerance, expected,
-                            gripper_state(self.robot.gripper(), self.cfg), switches)
+                            gripper_state(g, self.cfg), switches)
 
     def _settle(self, plan: SkillPlan, index: int, switches: int,
                 stop: Stop) -> SkillOutcome | str:

@@ -2,7 +2,8 @@
 
 A task frame is ``world`` or one named by the task parameters: parameter ``<f>_pose`` defines
 frame ``f`` (the perceived ones, :mod:`lfd_ros.core.skills.task_parameters`: ``object`` and
-``goal`` for the primary object, ``<p>`` and ``<p>_goal`` for any other).
+``goal`` for the primary object, ``<p>`` and ``<p>_goal`` for any other), or the
+position-only variant ``<f>:xy`` of one (:data:`POSITION_ONLY`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from lfd_ros.core.skills.errors import SkillError
 
 FloatArray = NDArray[np.float64]
 IDENTITY = np.array([0.0, 0, 0, 1, 0, 0, 0])
+#: suffix of a position-only task frame: ``object:xy`` is at the object's ``x, y`` with the
+#: world's orientation (a skill that follows where the object is, not how it is turned)
+POSITION_ONLY = ':xy'
 
 
 def rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
@@ -72,6 +76,9 @@ def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatAr
     """
     if frame == 'world':
         return IDENTITY.copy()
+    if frame.endswith(POSITION_ONLY):
+        base = frame_pose(frame[:-len(POSITION_ONLY)], parameters)
+        return np.concatenate([base[:3], IDENTITY[3:]])
     key = f'{frame}_pose'
     if key not in parameters:
         msg = f'task parameters lack {key!r} (needed by a skill in the {frame!r} frame)'
@@ -95,6 +102,9 @@ def frame_from_vector(frame: str, theta: ArrayLike, frames: Sequence[str]) -> Fl
     v = np.asarray(theta, dtype=float)
     if frame == 'world':
         return IDENTITY.copy()
+    if frame.endswith(POSITION_ONLY):
+        base = frame_from_vector(frame[:-len(POSITION_ONLY)], v, frames)
+        return np.concatenate([base[:3], IDENTITY[3:]])
     if frame not in frames:
         msg = f'frame {frame!r} is not among the parameter frames {list(frames)}'
         raise SkillError(msg)

@@ -32,15 +32,26 @@ from lfd_ros.core.skills.frames import (check_pose, compose, frame_from_vector, 
 from lfd_ros.core.skills.task import Skill
 
 FloatArray = NDArray[np.float64]
+#: the least spread (x m, y m, yaw rad) of a frame's parameters that counts as variation in
+#: the regression: about what perception resolves
+PARAMETER_FLOOR = np.array([0.01, 0.01, 0.05])
 
 
 def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta: FloatArray,
-                    *, k: int = 4, bandwidth: float = 1.0, ridge: float = 1e-3) -> FloatArray:
-    """Locally weighted linear regression of weights (n_demos, ...) at parameters ``theta``."""
+                    *, k: int = 4, bandwidth: float = 1.0, ridge: float = 1e-3,
+                    floor: FloatArray | None = None) -> FloatArray:
+    """Locally weighted linear regression of weights (n_demos, ...) at parameters ``theta``.
+
+    Each parameter is scaled by its spread over the demonstrations, but by no less than
+    ``floor`` (per parameter, e.g. :data:`PARAMETER_FLOOR` per frame): a parameter that varied
+    less than that across the demonstrations (a perceived yaw that only jitters) does not
+    steer the regression."""
     n = demo_weights.shape[0]
     if n == 1:
         return demo_weights[0].copy()
     scale = demo_parameters.std(axis=0)
+    if floor is not None:
+        scale = np.maximum(scale, np.asarray(floor, dtype=float))
     scale[scale < 1e-9] = 1.0
     d = (demo_parameters - theta) / scale
     dist = np.linalg.norm(d, axis=1)
@@ -87,7 +98,11 @@ def generalized_dmp(skill: Skill, parameters: Mapping[str, Sequence[float]] | No
     if parameters is None:
         return skill.dmp()
     theta = parameter_theta(skill, parameters)
-    return skill.dmp(regress_weights(skill.demo_weights, skill.demo_parameters, theta, k=k))
+    floor = np.tile(PARAMETER_FLOOR, len(skill.parameter_frames))
+    if floor.shape[0] != skill.demo_parameters.shape[1]:
+        floor = None
+    return skill.dmp(regress_weights(skill.demo_weights, skill.demo_parameters, theta, k=k,
+                                     floor=floor))
 
 
 def plan_cartesian(skill: Skill, *, start: FloatArray | None = None,

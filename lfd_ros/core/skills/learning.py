@@ -43,7 +43,7 @@ from lfd_ros.core.dmp import CartesianDMP
 from lfd_ros.core.dmp.cartesian import mean_quaternion
 from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills.errors import SkillError
-from lfd_ros.core.skills.frames import frame_pose, parameter_vector, relative
+from lfd_ros.core.skills.frames import POSITION_ONLY, frame_pose, parameter_vector, relative
 from lfd_ros.core.skills.segments import match_segments
 from lfd_ros.core.skills.task import POSE_DIMENSIONS, Skill, Task
 from lfd_ros.core.skills.task_parameters import (DEFAULT_OBJECT_TOPICS, PerceivedParameters,
@@ -51,6 +51,15 @@ from lfd_ros.core.skills.task_parameters import (DEFAULT_OBJECT_TOPICS, Perceive
 
 POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
                  'orientation_y', 'orientation_z')
+
+
+#: the least change of the gripper opening (m) that is a gripper opening or closing; less is
+#: the fingers giving under a contact (a push with the open hand)
+GRIPPER_TRAVEL = 0.015
+
+#: skill words of a task whose interaction is contact without a grip (the gripper never
+#: closes): the held segment between contact onset and release pushes rather than transports
+CONTACT_WORDS = {'grasp': 'contact', 'transport': 'push', 'hold': 'press'}
 
 
 def hand_poses(demo: Demonstration, hand: str) -> np.ndarray:
@@ -70,7 +79,9 @@ def gripper_command(demos: Sequence[Demonstration], hand: str) -> list[np.ndarra
     cols = [d.column(name) for d in demos]
     lo = min(float(c.min()) for c in cols)
     hi = max(float(c.max()) for c in cols)
-    span = hi - lo if hi - lo > 1e-9 else 1.0
+    if hi - lo < GRIPPER_TRAVEL:   # it never opened or closed: open throughout (a push)
+        return [np.zeros(d.n_samples) for d in demos]
+    span = hi - lo
     return [np.clip((hi - c) / span, 0.0, 1.0) for c in cols]
 
 
@@ -190,9 +201,10 @@ def segment_label(closed: np.ndarray, obj: np.ndarray | None, a: int, b: int,
 
 def segment_labels(demos: Sequence[Demonstration], bounds: Sequence[Sequence[int]],
                    grips: Sequence[np.ndarray], perceived: Sequence[PerceivedParameters],
-                   has_gripper: bool) -> list[str]:
+                   has_gripper: bool, contact_only: bool = False) -> list[str]:
     """One label per agreed segment: the most frequent :func:`segment_label` over the
-    demonstrations (ties: the first demonstration's)."""
+    demonstrations (ties: the first demonstration's); with ``contact_only`` (the gripper never
+    closed: the object was touched, not grasped) in the words of :data:`CONTACT_WORDS`."""
     per_demo = []
     for d, b, g, p in zip(demos, bounds, grips, perceived):
         tr = p.primary_track
@@ -209,7 +221,8 @@ def segment_labels(demos: Sequence[Demonstration], bounds: Sequence[Sequence[int
     out = []
     for s in range(len(per_demo[0])):
         votes = [lab[s] for lab in per_demo]
-        out.append(max(dict.fromkeys(votes), key=votes.count))
+        label = max(dict.fromkeys(votes), key=votes.count)
+        out.append(CONTACT_WORDS.get(label, label) if contact_only else label)
     return out
 
 
@@ -272,7 +285,9 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     n_seg = len(bounds[0]) + 1
     grips = gripper_command(demos, hand)
     has_gripper = all(d.has(f'{hand}_hand/gripper_opening') for d in demos)
-    labels = segment_labels(demos, bounds, grips, perceived, has_gripper)
+    gripped = any(float(g.max()) >= 0.5 for g in grips)
+    labels = segment_labels(demos, bounds, grips, perceived, has_gripper and gripped,
+                            contact_only=has_gripper and not gripped)
     theta = np.array([parameter_vector(p, parameter_frames) for p in params])
     signals = tuple(f'{hand}_hand/{f}' for f in POSE_FEATURES) + (
         (f'{hand}_hand/gripper_opening',) if has_gripper else ())
@@ -316,10 +331,16 @@ def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[Mapping[str, A
     """Task frame in which the end poses vary least, and the mean end pose in it.
 
     The candidates are ``frames`` (default: the frames the first demonstration's parameters
-    define, then ``world``); the spread is the mean variance of the end positions expressed in
-    each demonstration's frame (ties go to a task frame rather than the world).
+    define, then ``world``) and the position-only variant ``<f>:xy`` of each task frame; the
+    spread is the mean variance of the end positions expressed in each demonstration's frame
+    (ties go to a task frame rather than the world). A position-only frame that wins gives way
+    to its turned frame when that one's spread plus ``TURN_SCALE^2`` times its mean squared
+    end-orientation angle is no larger (the hand turns with the object: a grasp).
     """
     cands = tuple(frames) if frames is not None else candidate_frames(parameters[0])
+    cands += tuple(f + POSITION_ONLY for f in cands
+                   if f != 'world' and not f.endswith(POSITION_ONLY))
+    found: dict[str, tuple[float, float, np.ndarray]] = {}
     best: tuple[float, str, np.ndarray] | None = None
     for frame in cands:
         rel = np.array([relative(frame_pose(frame, p), e) for p, e in zip(parameters, ends)])
@@ -327,7 +348,27 @@ def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[Mapping[str, A
         if frame == 'world':
             spread *= 1.0 + 1e-6  # ties go to a task frame
         mean = np.concatenate([rel[:, :3].mean(axis=0), mean_quaternion(rel[:, 3:])])
+        found[frame] = (spread, _turn_spread(rel[:, 3:], mean[3:]), mean)
         if best is None or spread < best[0]:
             best = (spread, frame, mean)
     assert best is not None
+    if best[1].endswith(POSITION_ONLY):
+        # the turned frame instead when the end orientation follows it: compare position
+        # spread + (TURN_SCALE * angle)^2 spread
+        base = best[1][:-len(POSITION_ONLY)]
+        cost = {f: found[f][0] + TURN_SCALE ** 2 * found[f][1] for f in (base, best[1])}
+        if cost[base] <= cost[best[1]]:
+            best = (found[base][0], base, found[base][2])
     return best[1], np.concatenate([best[2][:3], quat.normalize(best[2][3:])])
+
+
+#: length (m) that turns an orientation spread (rad^2) into a position spread (m^2) in
+#: :func:`choose_frame`: a turn of the hand by 1 rad counts as a 10 cm displacement
+TURN_SCALE = 0.1
+
+
+def _turn_spread(quats: np.ndarray, mean: np.ndarray) -> float:
+    """Mean squared angle (rad^2) of ``quats`` from ``mean``."""
+    m = quat.normalize(np.asarray(mean, dtype=float))
+    dots = np.clip(np.abs(np.asarray(quats, dtype=float) @ m), 0.0, 1.0)
+    return float(np.mean((2.0 * np.arccos(dots)) ** 2))

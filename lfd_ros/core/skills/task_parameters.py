@@ -11,12 +11,17 @@ the vision system publishes them). For each object stream ``<prefix>/position_x.
 2. the grasping hand is the hand nearest the object at :math:`k_m`;
 3. the *grasp* instant :math:`k_g` is the last start of a gripper closure
    (:func:`~lfd_ros.core.sensory.gripper_events`) or contact onset
-   (:func:`~lfd_ros.core.sensory.contact_events`) of that hand at or before :math:`k_m` (the
-   object's pose before the fingers touch it); without either, the last sample before
+   (:func:`~lfd_ros.core.sensory.contact_events` of its grip force, a break shorter than
+   0.3 s not counted: :func:`debounce`) of that hand at or before :math:`k_m` (the
+   object's pose before the fingers touch it; for a push with the open hand, the contact
+   onset); without either, the last sample before
    :math:`k_m` within ``onset / 2`` of the initial position;
 4. the *release* instant :math:`k_r` is the first start of a gripper opening or contact
-   release after :math:`k_g`; without either, the last sample at which the object still moved
-   (farther than ``onset`` from its final position);
+   release after :math:`k_g` that comes at most ``still_s`` before the object's last motion
+   :math:`k_l` (the last sample farther than ``onset`` from its final position): a contact
+   that breaks and is made again while the object goes on moving (a push's contact chatter, a
+   regrasp) is not the release; when no opening is that late, the first one after
+   :math:`k_g`; without any, :math:`k_l`;
 5. the *release pose* is the object's pose once it comes to rest after :math:`k_r` (the median
    over the first window of ``still_s`` seconds in which it moves less than ``rest_tolerance``;
    the last sample when it never rests).
@@ -40,7 +45,7 @@ from numpy.typing import NDArray
 
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.features import topic_prefix
-from lfd_ros.core.sensory import contact_events, gripper_events
+from lfd_ros.core.sensory import SensoryEvent, contact_events, gripper_events
 from lfd_ros.core.skills.errors import SkillError
 
 FloatArray = NDArray[np.float64]
@@ -163,13 +168,30 @@ def _mean_pose(x: FloatArray) -> FloatArray:
     return np.concatenate([pos, qm])
 
 
-def _events(demo: Demonstration, hand: str, kinds: tuple[str, ...]) -> list[int]:
+def debounce(events: Sequence[SensoryEvent], gap: int) -> list[SensoryEvent]:
+    """Contact events with every release that is followed by an onset within ``gap`` samples
+    dropped, with that onset: a contact that breaks for less than ``gap`` (a pushing finger's
+    chatter) is one contact."""
+    out: list[SensoryEvent] = []
+    for e in events:
+        if (e.kind == 'contact_onset' and out and out[-1].kind == 'contact_release'
+                and e.index - out[-1].index < gap):
+            out.pop()
+            continue
+        out.append(e)
+    return out
+
+
+def _events(demo: Demonstration, hand: str, kinds: tuple[str, ...],
+            gap_s: float = 0.3) -> list[int]:
     out: list[int] = []
     opening, force = f'{hand}_hand/gripper_opening', f'{hand}_hand/grip_force'
     if demo.has(opening):
         out += [e.index for e in gripper_events(demo.column(opening)) if e.kind in kinds]
     if demo.has(force):
-        out += [e.index for e in contact_events(demo.column(force)) if e.kind in kinds]
+        gap = max(1, int(round(gap_s * (demo.rate or 100.0))))
+        out += [e.index for e in debounce(contact_events(demo.column(force)), gap)
+                if e.kind in kinds]
     return sorted(out)
 
 
@@ -207,12 +229,17 @@ def track_object(demo: Demonstration, prefix: str, *, move_threshold: float = 0.
     opens = [k for k in _events(demo, hand, ('gripper_open', 'contact_release'))
              if k > k_grasp] if hand else []
     p_end = x[-1, :3]
-    if opens:
+    far = np.flatnonzero(np.linalg.norm(x[:, :3] - p_end, axis=1) > onset)
+    k_last = min(int(far[-1]) + 1 if far.size else n - 1, n - 1)
+    # a release after which the object still moves was not the release (contact chatter of
+    # a push, a regrasp): the first one at most ``still_s`` before the object's last motion
+    final = [k for k in opens if k >= k_last - w]
+    if final:
+        k_release = final[0]
+    elif opens:
         k_release = opens[0]
     else:
-        far = np.flatnonzero(np.linalg.norm(x[:, :3] - p_end, axis=1) > onset)
-        k_release = int(far[-1]) + 1 if far.size else n - 1
-        k_release = min(k_release, n - 1)
+        k_release = k_last
     a = max(0, k_grasp - w + 1)
     grasp_pose = _mean_pose(x[a:k_grasp + 1])
     release_pose = x[-1].copy()

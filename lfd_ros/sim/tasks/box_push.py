@@ -2,7 +2,8 @@ r"""The box-push task: push a box across the table to a goal line with the side 
 
 No grasp: the gripper stays open, the outer face of a finger presses on the box's side and
 contact force and friction carry it. The scene is the stick scene with the object a cube (7 cm,
-250 g) whose own friction (0.5, contact priority 1) is the one of its contacts, so it slides on
+0.8 kg: the push presses with about 5 N, clear of the contact threshold) whose own friction
+(0.5, contact priority 1) is the one of its contacts, so it slides on
 the table; the place target is drawn as a line through the goal pose along its x axis.
 
 **Configurations**: the box at ``x`` 0.30-0.36 m, ``y`` -0.28 to -0.20 m (yaw +-0.25 rad), the
@@ -46,7 +47,7 @@ NAME = 'box_push'
 PHASES = ('approach', 'contact', 'push', 'withdraw', 'retreat')
 
 #: the scene changes of the task (lfd_ros.sim.scene.SceneConfig fields)
-SCENE = {'stick_half_size': (0.035, 0.035, 0.035), 'stick_mass': 0.25,
+SCENE = {'stick_half_size': (0.035, 0.035, 0.035), 'stick_mass': 0.8,
          'stick_friction': (0.5, 0.005, 0.0001), 'object_priority': 1, 'goal_marker': 'line'}
 
 #: where configurations are drawn (the demonstrated range)
@@ -55,6 +56,8 @@ RANGES = ConfigRanges(x=(0.30, 0.36), y=(-0.28, -0.20), yaw=(-0.25, 0.25),
 
 #: distance (m) from the hand's end-effector site to the outer face of a finger, open gripper
 FINGER_FACE = 0.056
+#: the hand's yaw while pushing: the fingers point forward, a finger's outer face on the box
+PUSH_YAW = 0.0
 
 
 @dataclass
@@ -127,7 +130,7 @@ class PushGeometry:
     """Distances of the push (m)."""
 
     standoff: float = 0.05        # approach point behind the box's face, along -push
-    push_height: float = 0.0      # hand site above the box's centre
+    push_height: float = -0.008   # hand site above the box's centre (below it: no tipping)
     approach_lift: float = 0.06   # the approach arrives from above by this much
     overtravel: float = 0.015     # the guarded contact move goes this far past the face
     withdraw: float = 0.04
@@ -198,7 +201,7 @@ class BoxPushDemonstrator:
     def _plan(self, phase: str, t: float, obs: Observation) -> None:
         g = self.geo
         cur = self._pose.copy()
-        yaw = 0.0
+        yaw = PUSH_YAW
         box = np.asarray(obs.object_pose[:3], dtype=float)
         half = FINGER_FACE + _half_extent(obs.object_pose, self._dir)
         face = box - half * self._dir + np.array([0.0, 0.0, g.push_height])
@@ -220,7 +223,8 @@ class BoxPushDemonstrator:
             end[2] = cur[2]
             mid = 0.5 * (cur[:3] + end) + self._jit(0.4) * np.array([1, 0, 0.5])
             pts = [cur, [*mid, yaw], [*end, yaw]]
-            self._motion = _Motion(np.array(pts), self._duration(phase), t, self._hesitate())
+            # a steady push: hesitations are for free-space movements (Variation)
+            self._motion = _Motion(np.array(pts), self._duration(phase), t)
         elif phase == 'withdraw':
             back = cur[:3] - g.withdraw * self._dir + self._jit(0.3)
             self._motion = _Motion(np.array([cur, [*back, yaw]]), self._duration(phase), t)
@@ -275,10 +279,10 @@ def _half_extent(object_pose: Sequence[float], direction: np.ndarray) -> float:
     """Half the box's extent along ``direction`` (its support in the table plane)."""
     w, x, y, z = (float(v) for v in object_pose[3:7])
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    a = SCENE['stick_half_size'][0]
+    hx, hy = SCENE['stick_half_size'][:2]
     c, s = math.cos(yaw), math.sin(yaw)
     ax, ay = np.array([c, s]), np.array([-s, c])
-    return float(a * (abs(ax @ direction[:2]) + abs(ay @ direction[:2])))
+    return float(hx * abs(ax @ direction[:2]) + hy * abs(ay @ direction[:2]))
 
 
 Demonstrator = BoxPushDemonstrator
