@@ -18,14 +18,21 @@ default binseg, which is R ``changepoint``'s BinSeg with the MBIC penalty, not a
 it). The reference figures (issue 17's table, TCPDBench defaults on 30 real series): zero
 F1 0.669 / cover 0.583; binseg 0.744 / 0.706 (the best default); BOCPD 0.690 / 0.636.
 
+Cost: the median per-sample ``update`` of the default detector for d = 6 at T = 500 and 4000
+(issue 17: <= 50 us, flat in T) and the whole run's CPU time per sample, against the old
+implementation (the per-model recursion with the old pruning, 1e-6 after 30 samples) and the
+fused recursion with the old pruning, alternated in this process (the machine may be loaded:
+the ratio is the fair figure), with a check that all three give the same changepoints.
+
 Run: ``python benchmarks/bench_tcpd.py`` (``--real`` only the real series, ``--method NAME``
-one method besides ``zero``).
+one method besides ``zero``, ``--cost`` only the cost).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -33,7 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from lfd_ros.core.bocpd.segmentation import SegmenterConfig, segment_signal
-from lfd_ros.core.bocpd.series import segment_series
+from lfd_ros.core.bocpd.series import (SeriesConfig, prepare_series, segment_series,
+                                       series_detector)
 from lfd_ros.core.bocpd.synthetic_series import FAMILIES, synthetic_series
 from lfd_ros.core.metrics import covering, f_measure
 
@@ -103,20 +111,57 @@ def synthetic_sets() -> dict[str, list[tuple[np.ndarray, list[int]]]]:
     return sets
 
 
+#: the defaults before the fused recursion: per-model recursion, prune at 1e-6 after 30 samples
+OLD_COST = SeriesConfig(threshold=1e-6, grace=30, fused=False)
+COST_CONFIGS = {'old (per-model, 1e-6/30)': OLD_COST,
+                'fused, old pruning': SeriesConfig(threshold=1e-6, grace=30),
+                'default (fused, 1e-4/10)': SeriesConfig()}
+
+
+def _per_sample(z: np.ndarray, cfg: SeriesConfig) -> tuple[float, float, list[int]]:
+    """Median of the detector's per-sample ``update`` (wall clock, one call at a time) and
+    the whole :func:`segment_series` run's CPU time per sample."""
+    det = series_detector(z, cfg)
+    upd = det.update
+    clock = time.perf_counter
+    times = np.empty(len(z))
+    for i in range(len(z)):
+        t0 = clock()
+        upd(z[i])
+        times[i] = clock() - t0
+    t0 = time.process_time()
+    cps = segment_series(z, cfg).changepoints
+    whole = (time.process_time() - t0) / len(z)
+    return float(np.median(times)) * 1e6, whole * 1e6, cps
+
+
 def cost_per_sample() -> None:
-    """Time per sample of :func:`segment_series` (whole offline run / T), d = 1 and 6."""
+    """Per-sample cost of the defaults against the old implementation, side by side in this
+    process (alternated, best of 2), d = 6 at T = 500 and 4000 (flat in T) and d = 1."""
+    print(f'\nper-sample cost (uptime: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} '
+          f'{os.getloadavg()[2]:.2f} on {os.cpu_count()} cores); median of update() '
+          '(wall) / whole segment_series run (CPU) per sample; target <= 50 us median, d = 6')
     rng = np.random.default_rng(0)
-    for d in (1, 6):
-        line = f'segment_series cost, d = {d}:'
-        for n in (1000, 5000):
-            x, _ = synthetic_series('multi' if d > 1 else 'mean', rng, n, d=d)
-            best = np.inf
-            for _ in range(2):
-                t0 = time.perf_counter()
-                segment_series(x)
-                best = min(best, time.perf_counter() - t0)
-            line += f'  T = {n}: {best / n * 1e6:.1f} us/sample'
-        print(line)
+    for d, n in ((6, 500), (6, 4000), (1, 4000)):
+        x, _ = synthetic_series('multi' if d > 1 else 'mean', rng, n, d=d)
+        z = prepare_series(x)
+        best: dict[str, list[float]] = {}
+        same = True
+        for _ in range(2):
+            ref = None
+            for name, cfg in COST_CONFIGS.items():
+                med, whole, cps = _per_sample(z, cfg)
+                b = best.setdefault(name, [np.inf, np.inf])
+                best[name] = [min(b[0], med), min(b[1], whole)]
+                same &= ref is None or cps == ref
+                ref = cps
+        old = best['old (per-model, 1e-6/30)']
+        line = f'  d = {d}, T = {n:5d}:'
+        for name, (med, whole) in best.items():
+            line += f'  {name} {med:6.1f} / {whole:6.1f} us'
+        new = best['default (fused, 1e-4/10)']
+        print(line + f'  -> {old[0] / new[0]:.1f}x / {old[1] / new[1]:.1f}x faster, '
+              f'changepoints {"identical" if same else "DIFFER"}')
 
 
 def main() -> None:
@@ -124,7 +169,11 @@ def main() -> None:
     ap.add_argument('--real', action='store_true', help='real series only')
     ap.add_argument('--method', action='append', choices=sorted(METHODS), default=None)
     ap.add_argument('--verbose', action='store_true', help='per-series rows')
+    ap.add_argument('--cost', action='store_true', help='per-sample cost only')
     args = ap.parse_args()
+    if args.cost:
+        cost_per_sample()
+        return
     names = ['zero', *(args.method or ['lfd_ros', 'old', 'binseg'])]
     methods = {k: METHODS[k] for k in dict.fromkeys(names)}
     real = load_real()

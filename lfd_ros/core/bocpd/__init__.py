@@ -4,7 +4,9 @@ Notation: :math:`x_t \in \mathbb{R}^d` the sample at index :math:`t` (``n_featur
 :math:`r_t` the run length (samples of the current segment including :math:`x_t`);
 :math:`H` the hazard (:mod:`.hazards`), :math:`\pi^{(r)}` the predictive density of an
 observation model (:mod:`.models`) given the run's last :math:`r` samples; :math:`m` a model of
-the BOCPDMS universe with prior :math:`q(m)`. The recursion is in :mod:`.recursion`.
+the BOCPDMS universe with prior :math:`q(m)`. The recursion is in :mod:`.recursion`; for a
+universe of constant-mean, AR(1) and linear-trend models (``lfd segment --series``) the same
+recursion runs with all hypotheses in one set of arrays (:mod:`.fused`).
 
 A changepoint is the index of the first sample of a new segment.
 

@@ -35,9 +35,12 @@ If a product overflows (features far from the prior scale), the sums of logarith
 
 The recursion (joint, normalization, Viterbi MAP path, pruning, online detections) is that of
 :class:`~lfd_ros.core.bocpd.recursion.RunLengthRecursion`; only the storage differs: rows are
-ordered by start, then model, and the columns past the live ones always hold the priors of the
-models in turn (model ``c % k`` at live count ``n + c``), so a sample's ``k`` new hypotheses cost
-nothing to create. The results equal the per-model recursion's up to rounding (and the order in
+ordered by start, then model; after each pruning the arrays are rebuilt contiguous with room
+for the births of the next ``prune_every + 1`` samples, that room holding the priors of the
+models in turn (model ``c % k`` at column ``n + c``). Every step processes the whole arrays
+(a contiguous numpy call costs a fraction of a strided one); a column is *born* when its run
+starts, and the update leaves the unborn ones at their prior (their gain is zero).
+The results equal the per-model recursion's up to rounding (and the order in
 which exact ties are broken).
 """
 
@@ -133,7 +136,8 @@ class FusedRegressionRecursion:
         self._pw[0, 0] = self._v00.T
         self._pw[1, 1] = self._v11.T
         self._pl = np.log(self._b2).sum(axis=1)
-        self._logs = _prod if d <= 8 else None      # products of d factors stay finite
+        self._logs = _prod if d <= 8 else None      # products over <= 8 features (overflow
+        #                                             checked), else sums of logarithms
         self.tlen = 0
         self._tables(1024)
         self.xp = np.zeros((d, 2))          # regressor factors: (last sample, 1)

@@ -246,12 +246,10 @@ def merge_short(cps: list[int], z: np.ndarray, min_segment: int, *,
     return cps
 
 
-def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesResult:
-    """Changepoints of a plain ``(n_samples, n_features)`` (or 1-D) series, offline.
-
-    Non-finite samples are skipped by the detector (counted in ``n_skipped``); indices are
-    those of ``x``.
-    """
+def prepare_series(x: np.ndarray, config: SeriesConfig | None = None) -> np.ndarray:
+    """The series as the detector sees it: ``(n_samples, n_features)``, non-finite values as
+    NaN, counters differenced, standardized, isolated outliers replaced (see the module
+    docstring)."""
     cfg = config or SeriesConfig()
     sig = np.asarray(x, dtype=float)
     if sig.ndim == 1:
@@ -259,13 +257,16 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
     if sig.ndim != 2 or sig.shape[0] == 0 or sig.shape[1] == 0:
         msg = f'series must be a non-empty (n_samples, n_features) array, got {sig.shape}'
         raise InputShapeError(msg)
-    n = sig.shape[0]
     sig = np.where(np.isfinite(sig), sig, np.nan)
     sig = difference_counters(sig, cfg.counter_fraction)
-    z = hampel(standardize(sig), cfg.outlier_k)
-    lam = cfg.hazard_lam(n)
-    if n < 3:
-        return SeriesResult([], [], n, int((~np.isfinite(sig).all(axis=1)).sum()), lam)
+    return hampel(standardize(sig), cfg.outlier_k)
+
+
+def series_detector(z: np.ndarray, config: SeriesConfig | None = None) -> BOCPDMS:
+    """The (unfitted) BOCPDMS detector :func:`segment_series` runs on the prepared series
+    ``z`` (:func:`prepare_series`): priors from ``z`` and its length."""
+    cfg = config or SeriesConfig()
+    lam = cfg.hazard_lam(len(z))
     var = np.maximum(noise_variance(z), max(cfg.noise_floor, 1e-6))
     b0 = cfg.a0 * var
     # unit-information prior: coefficients ~ N(0, 1) in standardized units whatever the noise
@@ -278,8 +279,23 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
     if cfg.trend:
         models.append(LinearTrend(time_scale=lam, level_precision=tp, slope_precision=tp,
                                   a0=cfg.a0, b0=b0))
-    det = BOCPDMS(models=models, lam=max(lam, 1.0 + 1e-9), threshold=cfg.threshold,
-                  max_hypotheses=cfg.max_hypotheses, grace=cfg.grace, fused=cfg.fused)
+    return BOCPDMS(models=models, lam=max(lam, 1.0 + 1e-9), threshold=cfg.threshold,
+                   max_hypotheses=cfg.max_hypotheses, grace=cfg.grace, fused=cfg.fused)
+
+
+def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesResult:
+    """Changepoints of a plain ``(n_samples, n_features)`` (or 1-D) series, offline.
+
+    Non-finite samples are skipped by the detector (counted in ``n_skipped``); indices are
+    those of ``x``.
+    """
+    cfg = config or SeriesConfig()
+    z = prepare_series(x, cfg)
+    n = len(z)
+    lam = cfg.hazard_lam(n)
+    if n < 3:
+        return SeriesResult([], [], n, int((~np.isfinite(z).all(axis=1)).sum()), lam)
+    det = series_detector(z, cfg)
     det.fit(z)
     raw = det.predict()
     cps = merge_short(raw, z, cfg.min_segment)
@@ -288,4 +304,5 @@ def segment_series(x: np.ndarray, config: SeriesConfig | None = None) -> SeriesR
 
 
 __all__ = ['SeriesConfig', 'SeriesResult', 'difference_counters', 'hampel', 'merge_short',
-           'noise_variance', 'segment_series', 'standardize']
+           'noise_variance', 'prepare_series', 'segment_series', 'series_detector',
+           'standardize']

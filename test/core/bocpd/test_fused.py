@@ -48,7 +48,7 @@ def assert_same(ref: BOCPDMS, fus: BOCPDMS) -> None:
 
 @pytest.mark.parametrize(('family', 'd', 'seed'), [
     ('mean', 1, 0), ('trend', 1, 1), ('ar', 1, 2), ('variance', 1, 3), ('multi', 3, 4),
-    ('multi', 6, 5)])
+    ('multi', 6, 5), ('multi', 10, 6)])   # d = 10: sums of logarithms, not products
 def test_fused_equals_reference_with_pruning(family: str, d: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     x, truth = synthetic_series(family, rng, 700, d=d)
