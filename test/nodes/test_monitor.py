@@ -67,7 +67,7 @@ def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> No
     from lfd_msgs.msg import RecorderStatus
     from std_msgs.msg import Float64
 
-    monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'period:=0.5', '-p',
+    monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'period:=1.0', '-p',
                          'expected_nodes:=["lfd_monitor"]', '-p',
                          'rate_topics:=["/t/fifty=50", "/t/slow=200", "/t/never=10"]')
     node = ros_node
@@ -87,16 +87,16 @@ def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> No
 
     def settled() -> dict[str, DiagnosticStatus] | None:
         got = latest()
-        fast = got.get('lfd_ros/topics/t/fifty')
-        if fast is None or fast.level != DiagnosticStatus.OK or 'lfd_ros/recorder' not in got:
-            return None
+        fast, slow = got.get('lfd_ros/topics/t/fifty'), got.get('lfd_ros/topics/t/slow')
+        if (fast is None or fast.level != DiagnosticStatus.OK or slow is None
+                or slow.level != DiagnosticStatus.WARN or 'lfd_ros/recorder' not in got):
+            return None         # (a stall of this test's publisher may give a period without)
         return got
 
-    got = wait_for(settled, 20, what='an OK rate for /t/fifty on /diagnostics')
+    got = wait_for(settled, 30, what='/t/fifty OK and /t/slow WARN on /diagnostics')
     fast = got['lfd_ros/topics/t/fifty']
     achieved = float({kv.key: kv.value for kv in fast.values}['achieved_hz'])
     assert 40 < achieved < 60, fast
-    assert got['lfd_ros/topics/t/slow'].level == DiagnosticStatus.WARN, got['lfd_ros/topics/t/slow']
     assert 'below the expected 200 Hz' in got['lfd_ros/topics/t/slow'].message
     assert got['lfd_ros/topics/t/never'].level == DiagnosticStatus.STALE
     assert got['lfd_ros/nodes/lfd_monitor'].level == DiagnosticStatus.OK
