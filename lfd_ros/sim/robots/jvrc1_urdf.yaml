@@ -102,17 +102,21 @@ base:
 arms:
   right: [R_SHOULDER_P, R_SHOULDER_R, R_SHOULDER_Y, R_ELBOW_P, R_ELBOW_Y, R_WRIST_R, R_WRIST_Y]
   left: [L_SHOULDER_P, L_SHOULDER_R, L_SHOULDER_Y, L_ELBOW_P, L_ELBOW_Y, L_WRIST_R, L_WRIST_Y]
-grippers:                # thumb angle open / closed (the fingers follow by the URDF's <mimic>s)
+grippers:                # thumb angle open / closed (the fingers follow by the URDF's <mimic>s).
+  # Open is the hand's full opening (the thumb's range end, 0.785): at 0.6 the open thumb's
+  # phalanges reach 2-4 mm into the stick's place at the grasp site (measured with
+  # mj_geomDistance over the approach), so the open hand knocked the stick before the grasp
+  # (4 of 50 seeded demonstrations); at 0.785 the stick clears every finger by >= 2.4 mm.
   right:
     joint: R_UTHUMB
-    open: 0.6
+    open: 0.785
     closed: -0.6
     fingers: [R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S]
     opening_bodies: [R_LTHUMB_S, R_LINDEX_S]
     opening_offset: 0.0
   left:
     joint: L_UTHUMB
-    open: -0.6
+    open: -0.785
     closed: 0.6
     fingers: [L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
     opening_bodies: [L_LTHUMB_S, L_LINDEX_S]
