@@ -6,6 +6,7 @@ Task logic (grasp FSM, success checks) stays out of this module.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -17,6 +18,7 @@ from lfd_ros.sim.errors import PhysicsError
 
 _BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                  mujoco.mjtWarning.mjWARN_BADQPOS)
+_BAD_INDEX = np.array([int(w) for w in _BAD_WARNINGS])
 
 
 class Physics:
@@ -63,7 +65,7 @@ class Physics:
         return float(self.model.opt.timestep)
 
     def _warnings(self) -> int:
-        return sum(int(self.data.warning[w].number) for w in _BAD_WARNINGS)
+        return int(self.data.warning.number[_BAD_INDEX].sum())
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps; PhysicsError if the state diverges."""
@@ -72,16 +74,22 @@ class Physics:
         self.check()
 
     def check(self) -> None:
-        """Raise PhysicsError when the state is NaN, too fast, or MuJoCo flagged it."""
-        if self._warnings() != self._warn0:
-            self._warn0 = self._warnings()
+        """Raise PhysicsError when the state is NaN, too fast, or MuJoCo flagged it.
+
+        A few microseconds: one read of MuJoCo's warning counters, and the fastest joint speed
+        and the sum of the positions (NaN or infinite when any of them is).
+        """
+        warnings = self._warnings()
+        if warnings != self._warn0:
+            self._warn0 = warnings
             msg = f'simulation diverged at t={self.time:.3f} s (MuJoCo reset a bad state)'
             raise PhysicsError(msg)
         qvel = self.data.qvel
-        if not (np.all(np.isfinite(qvel)) and np.all(np.isfinite(self.data.qpos))):
+        fastest = float(np.abs(qvel).max()) if qvel.size else 0.0
+        if not (math.isfinite(fastest) and math.isfinite(float(self.data.qpos.sum()))):
             msg = f'simulation diverged at t={self.time:.3f} s (NaN in the state)'
             raise PhysicsError(msg)
-        if qvel.size and float(np.max(np.abs(qvel))) > self.max_qvel:
+        if fastest > self.max_qvel:
             dof = int(np.argmax(np.abs(qvel)))
             joint = self.model.joint(int(self.model.dof_jntid[dof])).name
             msg = (f'simulation diverged at t={self.time:.3f} s: joint {joint!r} moves at '

@@ -221,3 +221,39 @@ def test_box_collision_gives_a_link_its_oriented_bounding_box(toy_package: UrdfS
     # the half-scale L (0.1 x 0.025 x 0.125 m with its foot) fits in a box no smaller than it
     half = np.sort(m.geom_size[arm[0]])
     assert half[-1] >= 0.05 - 1e-6 and np.prod(2 * half) < 0.1 * 0.025 * 0.125 * 1.5
+
+
+def test_collision_only_where_the_config_says_contacts_happen(toy_package: UrdfSource) -> None:
+    """``scene_contact`` links collide with the scene's objects, not with each other; the other
+    links not at all; ``floor_contact`` links with the floor too (the scene's contact bits)."""
+    from dataclasses import replace
+    path = build_mjcf(replace(toy_package, scene_contact=('arm',), floor_contact=('torso',)),
+                      name='toy')
+    spec = mujoco.MjSpec.from_file(str(path))
+    world = spec.worldbody
+    world.add_geom(name='floor', type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1],
+                   contype=1, conaffinity=1)
+    obj = world.add_body(name='obj', pos=[0.0, 0.0, 0.2])
+    obj.add_freejoint()
+    obj.add_geom(name='obj', type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, 0.2],
+                 contype=1, conaffinity=3)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)          # the box overlaps the torso and the arm; both touch the floor
+
+    def can_touch(a: int, b: int) -> bool:
+        return bool(m.geom_contype[a] & m.geom_conaffinity[b]
+                    or m.geom_contype[b] & m.geom_conaffinity[a])
+
+    col = {m.body(int(m.geom_bodyid[g])).name: g for g in range(m.ngeom)
+           if m.geom_group[g] == 3}
+    floor, box = m.geom('floor').id, m.geom('obj').id
+    assert can_touch(col['arm'], box) and not can_touch(col['arm'], floor)
+    assert can_touch(col['torso'], floor) and can_touch(col['torso'], box)
+    assert not can_touch(col['arm'], col['torso'])
+    pairs = {frozenset((m.body(int(m.geom_bodyid[c.geom1])).name,
+                        m.body(int(m.geom_bodyid[c.geom2])).name)) for c in d.contact[:d.ncon]}
+    assert frozenset(('arm', 'torso')) not in pairs
+    assert frozenset(('arm', 'obj')) in pairs
+    with pytest.raises(RobotConfigError, match="unknown link 'hand'"):
+        build_mjcf(replace(toy_package, scene_contact=('hand',)), name='toy')
