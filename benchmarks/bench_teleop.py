@@ -29,6 +29,10 @@ target's source timestamp and the wall time it was applied), the DDS source time
   command above 5 mm/s (the target applied by IK, the joint ramp, the PD control and the physics
   response).
 
+And from the release of the deadman (a Joy with every button and axis 0): to the first target
+applied after it (the stop target), and to the first twist below 5 mm/s (the issue's test:
+stopped within 0.1 s).
+
 Reference: the 20 ms target (p99 of "applied target carrying the command").
 Run: ``. ./lfd_env.sh && python benchmarks/bench_teleop.py [--baseline REV]``
 """
@@ -191,6 +195,7 @@ class Probe:
         while time.monotonic() < end:
             pub.publish(self.Joy(axes=axes, buttons=buttons))
             time.sleep(JOY_PERIOD_S)
+        t1 = time.time_ns()
         pub.publish(self.Joy(axes=[0.0] * 8, buttons=[0] * 8))
         time.sleep(REST_S)
         with self.lock:
@@ -214,6 +219,13 @@ class Probe:
         moving = [s for s, v in twists if sign * v > 0.005]
         if moving:
             out['moving'] = (moving[0] - t0) / 1e6
+        released = [a for a, s in applied if s >= t1]
+        if released:
+            out['released'] = (released[0] - t1) / 1e6
+        if moving:      # the hand stopped: its first twist below 5 mm/s after the release
+            stopped = [s for s, v in twists if s >= t1 and abs(v) < 0.005]
+            if stopped:
+                out['stopped'] = (stopped[0] - t1) / 1e6
         return out
 
 
@@ -283,7 +295,9 @@ def main() -> None:
                  ('applied', 'Joy -> target applied (sim_bridge)'),
                  ('applied_carrying', 'Joy -> applied target carrying the command [issue]'),
                  ('sim_part', '  of which: that target published -> applied'),
-                 ('moving', 'Joy -> hand moving > 5 mm/s (sim_bridge twist)'))
+                 ('moving', 'Joy -> hand moving > 5 mm/s (sim_bridge twist)'),
+                 ('released', 'deadman released -> stop target applied'),
+                 ('stopped', 'deadman released -> hand below 5 mm/s (issue: 0.1 s)'))
         for device in devices:
             label = 'this checkout' if device == 'current' else f'baseline {args.baseline}'
             rest = sum(r['rest'] for r in results[device])
