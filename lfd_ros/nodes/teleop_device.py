@@ -16,12 +16,12 @@ message's own callback (a new command reaches the simulation without waiting for
 ``rate`` Hz while a command is live (the held command integrated by the elapsed time; the timer is
 off while the hand is idle); each target leads the integrated pose by one command period
 (:class:`lfd_ros.core.teleop_input.TargetIntegrator`), so the first target of a motion already
-moves the hand. ``Float64`` on ``/lfd/teleop/<hand>_hand/gripper``. The record button calls ``/lfd/recorder/start`` / ``stop``,
-the discard button deletes the last stopped recording. A released deadman or a device silent for
-``timeout`` s stops the hand. The hand pose comes from ``/lfd/<hand>_hand/pose``, taken when a
-motion starts from a depth-1 subscription that no executor spins (the pose streams at the state
-rate, 500 Hz: the node does not wake up for it, so it is idle, and first in line for the CPU,
-when a device message comes).
+moves the hand. ``Float64`` on ``/lfd/teleop/<hand>_hand/gripper``. The record button calls
+``/lfd/recorder/start`` / ``stop``, the discard button deletes the last stopped recording. A
+released deadman or a device silent for ``timeout`` s stops the hand. The hand pose comes from
+``/lfd/<hand>_hand/pose``, taken when a motion starts from a best-effort depth-1 subscription
+that no executor spins (the pose streams at the state rate, 500 Hz: the node does not wake up
+for it, and is idle when a device message comes).
 """
 
 from __future__ import annotations
