@@ -387,9 +387,9 @@ class TargetIntegrator:
                 self._origin_quat = self._measured.quat_wxyz.copy()
                 self._yaw = 0.0
             self.active = True
-            self._t = now
-        else:
-            self._integrate(now)
+            # the motion starts at the sample's time (at most max_step back)
+            self._t = max(min(self._cmd_time, now), now - self.max_step)
+        self._integrate(now)
         return self._target(lead=True)
 
     def _target(self, *, lead: bool) -> Target:

@@ -223,3 +223,30 @@ def test_record_and_discard_buttons(graph: Pad) -> None:
     wait_for(lambda: not list(pad.bags.glob('pad_test_*')), 10, step=pad.spin,
              what='the bag discarded')
     assert 'discarded' in pad.device.output()
+
+
+def test_one_sample_moves_the_target_at_once_and_idle_publishes_nothing(graph: Pad) -> None:
+    pad = graph
+    xs: list[float] = []
+    pad.node.create_subscription(PoseStamped, topics.teleop_target('right'),
+                                 lambda m: xs.append(float(m.pose.position.x)), 50)
+    back = list(AXES0)
+    back[1] = -1.0                                    # -x at 0.1 m/s (away from the table)
+    pad.joy(back, DEADMAN, 0.3)
+    pad.joy(AXES0, [0] * 8, 0.1)                      # released: one stop target
+    pad.spin(0.6)
+    assert xs, 'no target published'
+    rest = xs[-1]
+    n = len(xs)
+    pad.spin(0.5)
+    assert len(xs) == n, f'{len(xs) - n} targets published while the hand is idle'
+    # a single sample: the target published for it is already ahead along the stick (it leads
+    # by one command period), then the held command is integrated until the 0.2 s timeout
+    pad.joy_pub.publish(Joy(axes=back, buttons=DEADMAN))
+    wait_for(lambda: len(xs) > n, 10, step=pad.spin, what='a target for the sample')
+    assert xs[n] < rest - 0.0005, f'first target {xs[n] - rest:+.4f} m from the rest target'
+    pad.spin(0.8)
+    assert xs[-1] == pytest.approx(rest - 0.1 * 0.2, abs=1e-6), xs[-1] - rest
+    n = len(xs)
+    pad.spin(0.3)
+    assert len(xs) == n, 'targets published after the timeout'
