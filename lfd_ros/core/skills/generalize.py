@@ -5,12 +5,29 @@ relative to the stick, the place relative to the goal). The task parameters :mat
 x, y, yaw of each of the skill's ``parameter_frames``: at learning time the perceived ones
 (:mod:`lfd_ros.core.skills.task_parameters`), at planning time the request's.
 
-Weights: locally weighted regression of the per-demonstration forcing weights on the task
-parameters from the ``k`` nearest demonstrations (the paper's "take the closest demonstrations
-and extrapolate the weights", Sec. III-D of [1]_): with Gaussian kernel weights
-:math:`k_j = \exp(-\|\theta_j - \theta\|^2 / (2 b^2))` over standardized parameters, solve the
-weighted ridge regression of :math:`w_j` on :math:`[1, \theta_j - \theta]`; the intercept is the
-prediction at :math:`\theta`.
+Weights: the forcing weights of the demonstrations (one fit each, in the skill's frame) are
+regressed on the task parameters (the paper's "take the closest demonstrations and extrapolate
+the weights", Sec. III-D of [1]_) by :func:`regress_weights`, with only what the demonstrations
+support:
+
+- *local linear* (``'local'``): over standardized parameters :math:`d_j = (\theta_j - \theta)
+  / \sigma`, Gaussian kernel weights :math:`k_j \propto \exp(-\|d_j\|^2 / (2 h^2))` (``h``: the
+  bandwidth times the median distance), the kernel-weighted mean :math:`\bar w, \bar d` and a
+  weighted ridge regression of :math:`w_j - \bar w` on :math:`d_j - \bar d` *along the
+  principal directions the demonstrations span*: the weighted SVD
+  :math:`\sqrt{k_j}(d_j - \bar d) = U S V^T` keeps a direction only when the demonstrations
+  spread along it (:math:`s_i \ge` ``min_spread`` standard deviations) and at most
+  :math:`n_{eff} - 2` of them (:math:`n_{eff} = 1 / \sum k_j^2`), so a layout whose
+  parameters are collinear (the goal always at the same offset from the object) or too few
+  gives no slope along what never varied; the query's coordinate along each kept direction is
+  clamped to the demonstrated span (the weights are not extrapolated past the demonstrations:
+  the goal, carried by the frame, is). The prediction is
+  :math:`\hat w = \bar w + (c - \bar d V_k^T)\,\beta` with :math:`c` the clamped coordinates;
+- *local constant* (``'kernel'``): :math:`\bar w` alone;
+- *the mean* (``'mean'``): the unweighted mean of the demonstrations' weights;
+- ``'auto'`` (default): the one of the three with the smallest leave-one-out error over the
+  demonstrations (each predicted from the others at its own parameters, squared weight error),
+  so the data decides whether the weights depend on the parameters at all.
 
 References
 ----------
@@ -19,7 +36,9 @@ References
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,24 +53,99 @@ from lfd_ros.core.skills.task import Skill
 FloatArray = NDArray[np.float64]
 
 
+MODELS = ('auto', 'local', 'kernel', 'mean')
+_CHOICES: dict[bytes, str] = {}
+
+
 def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta: FloatArray,
-                    *, k: int = 4, bandwidth: float = 1.0, ridge: float = 1e-3) -> FloatArray:
-    """Locally weighted linear regression of weights (n_demos, ...) at parameters ``theta``."""
-    n = demo_weights.shape[0]
+                    *, k: int | None = None, bandwidth: float = 1.0, ridge: float = 1e-3,
+                    min_spread: float = 0.25, extrapolate: float = 0.0,
+                    model: str = 'auto') -> FloatArray:
+    """The forcing weights at task parameters ``theta`` (module docstring): ``demo_weights``
+    (n_demos, ...) regressed on ``demo_parameters`` (n_demos, p) with ``model``; ``k`` nearest
+    demonstrations (None: all, kernel-weighted), ``extrapolate``: how far past the
+    demonstrated span (a fraction of it) the local slopes may carry the query."""
+    if model not in MODELS:
+        msg = f'unknown weight regression model {model!r}; valid: {list(MODELS)}'
+        raise SkillError(msg)
+    w = np.asarray(demo_weights, dtype=float)
+    p = np.asarray(demo_parameters, dtype=float).reshape(w.shape[0], -1)
+    n = w.shape[0]
     if n == 1:
-        return demo_weights[0].copy()
-    scale = demo_parameters.std(axis=0)
+        return w[0].copy()
+    opts = dict(k=k, bandwidth=bandwidth, ridge=ridge, min_spread=min_spread,
+                extrapolate=extrapolate)
+    if model == 'auto':
+        model = choose_model(w, p, **opts)
+    y = w.reshape(n, -1)
+    if model == 'mean':
+        return y.mean(axis=0).reshape(w.shape[1:])
+    out = _local(y, p, np.asarray(theta, dtype=float).reshape(-1), linear=model == 'local',
+                 **opts)
+    return out.reshape(w.shape[1:])
+
+
+def choose_model(demo_weights: FloatArray, demo_parameters: FloatArray, **opts: Any) -> str:
+    """The regression model (``'local'``, ``'kernel'`` or ``'mean'``) with the smallest
+    leave-one-out squared weight error over the demonstrations (ties: the simpler); with
+    fewer than 3 demonstrations, ``'mean'``. Cached per data set."""
+    w = np.asarray(demo_weights, dtype=float)
+    n = w.shape[0]
+    if n < 3:
+        return 'mean'
+    p = np.asarray(demo_parameters, dtype=float).reshape(n, -1)
+    key = hashlib.sha1(w.tobytes() + p.tobytes() + repr(sorted(opts.items())).encode()
+                       + repr(w.shape).encode()).digest()
+    if key in _CHOICES:
+        return _CHOICES[key]
+    y = w.reshape(n, -1)
+    errors = {'mean': 0.0, 'kernel': 0.0, 'local': 0.0}
+    for j in range(n):
+        rest = np.arange(n) != j
+        errors['mean'] += float(np.sum((y[rest].mean(axis=0) - y[j]) ** 2))
+        for m in ('kernel', 'local'):
+            pred = _local(y[rest], p[rest], p[j], linear=m == 'local', **opts)
+            errors[m] += float(np.sum((pred - y[j]) ** 2))
+    best = min(('mean', 'kernel', 'local'), key=lambda m: errors[m] * (1.0 + 1e-9 * (
+        m != 'mean')))
+    if len(_CHOICES) > 256:
+        _CHOICES.clear()
+    _CHOICES[key] = best
+    return best
+
+
+def _local(y: FloatArray, p: FloatArray, theta: FloatArray, *, linear: bool,
+           k: int | None = None, bandwidth: float = 1.0, ridge: float = 1e-3,
+           min_spread: float = 0.25, extrapolate: float = 0.0) -> FloatArray:
+    """Kernel-weighted mean of ``y`` (n, m) at ``theta``, plus (``linear``) the slopes along
+    the principal directions the parameters ``p`` (n, q) span (module docstring)."""
+    n = y.shape[0]
+    scale = p.std(axis=0)
     scale[scale < 1e-9] = 1.0
-    d = (demo_parameters - theta) / scale
+    d = (p - theta) / scale
     dist = np.linalg.norm(d, axis=1)
-    near = np.argsort(dist)[:min(k, n)]
-    kern = np.exp(-0.5 * (dist[near] / bandwidth) ** 2) + 1e-12
-    x = np.hstack([np.ones((near.size, 1)), d[near]])
-    y = demo_weights[near].reshape(near.size, -1)
-    sw = np.sqrt(kern)[:, None]
-    a = (x * sw).T @ (x * sw) + ridge * np.diag([0.0] + [1.0] * d.shape[1])
-    beta = np.linalg.lstsq(a, (x * sw).T @ (y * sw), rcond=None)[0]
-    return beta[0].reshape(demo_weights.shape[1:])
+    near = np.argsort(dist, kind='stable')[:n if k is None else max(1, min(int(k), n))]
+    d, y, dist = d[near], y[near], dist[near]
+    h = max(float(bandwidth) * float(np.median(dist)), 1e-9)
+    kern = np.exp(-0.5 * (dist / h) ** 2) + 1e-12
+    kern /= kern.sum()
+    ybar = kern @ y
+    if not linear or len(near) < 3:
+        return ybar
+    dbar = kern @ d
+    xc = d - dbar
+    _, sv, vt = np.linalg.svd(np.sqrt(kern)[:, None] * xc, full_matrices=False)
+    n_eff = 1.0 / float(np.sum(kern ** 2))
+    keep = np.flatnonzero(sv >= min_spread)[:max(0, int(np.floor(n_eff)) - 2)]
+    if keep.size == 0:
+        return ybar
+    v = vt[keep]
+    z = xc @ v.T
+    lo, hi = z.min(axis=0), z.max(axis=0)
+    c = np.clip(-dbar @ v.T, lo - extrapolate * (hi - lo), hi + extrapolate * (hi - lo))
+    a = (z * kern[:, None]).T @ z + ridge * np.eye(keep.size)
+    beta = np.linalg.solve(a, (z * kern[:, None]).T @ (y - ybar))
+    return ybar + c @ beta
 
 
 def skill_frame(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -> FloatArray:
@@ -83,7 +177,7 @@ def skill_goal(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -
 
 
 def generalized_dmp(skill: Skill, parameters: Mapping[str, Sequence[float]] | None, *,
-                    k: int = 4) -> DMP | CartesianDMP:
+                    k: int | None = None) -> DMP | CartesianDMP:
     if parameters is None:
         return skill.dmp()
     theta = parameter_theta(skill, parameters)
