@@ -28,8 +28,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--outside', type=int, default=5,
                         help='executions outside it by up to 10 cm (5)')
     parser.add_argument('--seed', type=int, default=2026)
-    parser.add_argument('--rtf', type=float, default=1.0,
-                        help='real-time factor of the simulation (1.0)')
+    parser.add_argument('--rtf', type=float, default=3.0,
+                        help='real-time factor of the simulation during the executions (3.0; '
+                        'no person is in the loop then; 0: as fast as it can); the '
+                        'demonstrations run at real time')
     parser.add_argument('--samples', type=Path, default=Path('bags/samples'),
                         help='sample bags whose selection starts the live segmenter')
     parser.add_argument('--segmentation', choices=('bocpd', 'phases'), default='bocpd',
@@ -47,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
     from lfd_ros.job.main_job import JobConfig, MainJob, Progress
     from lfd_ros.viz.job_report import build_job_report, times_section
 
+    if not args.rtf >= 0:
+        raise CommandError(f'--rtf must be >= 0 (0: as fast as the simulation can), got '
+                           f'{args.rtf}')
     if args.count < 2:
         raise CommandError(f'--count must be at least 2 (scoring compares demonstrations), '
                            f'got {args.count}')

@@ -78,7 +78,9 @@ class JobConfig:
     inside: int = 10
     outside: int = 5
     seed: int = 2026
-    rtf: float = 1.0
+    # real-time factor of the simulation during the executions (no person is in the loop
+    # then); the demonstrations run at real time (1.0), as a person teleoperates
+    rtf: float = 3.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
     # where skills are cut: 'bocpd' (the segmenter's changepoints, what a person's recording
@@ -201,7 +203,7 @@ class MainJob:
             robot['jvrc1_dir'] = self.cfg.jvrc1_dir
         roots = [str(self.bag_root), str(self.cfg.samples.resolve())]
         return load_description(find_description('graph.yaml'), overrides={
-            'sim_bridge': {**robot, 'real_time_factor': self.cfg.rtf},
+            'sim_bridge': {**robot, 'real_time_factor': 1.0},
             'recorder': {'bag_root': str(self.bag_root), 'robot': self.cfg.robot},
             'segmenter': {'bag_roots': roots},
             'feature_scorer': {'bag_roots': roots},
@@ -233,7 +235,9 @@ class MainJob:
             with self.progress.stage('learning', 'learning the task (DMP skills)'):
                 self.learn()
                 self.reproduce()
-            with self.progress.stage('execution', 'executing for new stick and goal poses'):
+            with self.progress.stage('execution', 'executing for new stick and goal poses '
+                                     f'(simulation at {self.cfg.rtf:g} x real time)'):
+                self.set_real_time_factor(self.cfg.rtf)
                 self._subscribe_state()
                 self.execute_all()
         finally:
@@ -243,6 +247,21 @@ class MainJob:
             rclpy.try_shutdown()
         self.results['stage_seconds'] = dict(self.progress.times.seconds)
         return self.results
+
+    def set_real_time_factor(self, value: float) -> None:
+        """Set the simulation's ``real_time_factor`` at run time (0: as fast as it can)."""
+        from rcl_interfaces.msg import Parameter as ParameterMsg
+        from rcl_interfaces.msg import ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        req = SetParameters.Request(parameters=[ParameterMsg(
+            name='real_time_factor', value=ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        reply = self._call(SetParameters, '/sim_bridge/set_parameters', req, 30.0)
+        if not reply.results or not reply.results[0].successful:
+            reason = reply.results[0].reason if reply.results else 'no result'
+            msg = f'the simulation refused real_time_factor {value:g}: {reason}'
+            raise JobError(msg)
 
     def _subscribe(self) -> None:
         node = self.node
@@ -345,7 +364,7 @@ class MainJob:
             proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
                                     env=dict(os.environ, PYTHONUNBUFFERED='1'))
         shown = 0
-        timeout = 120.0 * self.cfg.count / max(self.cfg.rtf, 0.25) + 60
+        timeout = 120.0 * self.cfg.count + 60
         deadline = time.monotonic() + timeout
         try:
             while proc.poll() is None:
