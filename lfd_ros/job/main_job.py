@@ -472,15 +472,21 @@ class MainJob:
         from lfd_ros.core.metrics import covering, f_measure
 
         demos = []
+        starts = sorted(truth[0][0] for truth in self.truth_live.values() if truth)
         for demo_id, truth in self.truth_live.items():
             if len(truth) < 2:
                 continue
-            t0, t_end = truth[0][0], truth[-1][0]
+            t0 = truth[0][0]
+            # the demonstration's window: up to the next one's start (the recording goes on
+            # after the last phase begins, as the bag does), not to its last phase's start
+            later = [t for t in starts if t > t0]
+            t_stop = later[0] if later else float('inf')
             true_cps = sorted({round((t - t0) * rate) for t, _i, _p in truth[1:]})
-            n = round((t_end - t0) * rate) + 1
             mine = [c for c in self.live_events if c['source'] == source and
-                    t0 < c['t'] < t_end + 2.0]
-            cps = sorted({round((c['t'] - t0) * rate) for c in mine if c['t'] < t_end})
+                    t0 < c['t'] < t_stop]
+            cps = sorted({round((c['t'] - t0) * rate) for c in mine})
+            t_last = max([truth[-1][0]] + [c['t'] for c in mine])
+            n = round((t_last - t0) * rate) + round(margin_s * rate) + 1
             delays = [c['delay_samples'] / rate for c in mine]
             demos.append({'demo_id': demo_id, 'true': true_cps, 'detected': cps,
                           'f1': f_measure({0: true_cps}, cps, margin=round(margin_s * rate)),
