@@ -234,6 +234,35 @@ class SkillServerNode(Node):
             self.kin, self.planner = kin, planner
         self.get_logger().info(f'model and limits from /robot_description ({kin.nq} joints)')
 
+    def planner_for(self, hand: str) -> TaskPlanner:
+        """The planner of ``hand`` (the hand the learned skills drive; the ``hand`` parameter
+        only names the default)."""
+        with self._lock:
+            base = self.planner
+        if not hand or hand == base.hand:
+            return base
+        if hand not in self.robot.arms:
+            raise RequestError(f'the skills drive the {hand} hand; the robot '
+                               f'{self.robot.name} has {sorted(self.robot.arms)}')
+        key = (hand, id(base.kin))
+        planners = self.__dict__.setdefault('_planners', {})
+        if key not in planners:
+            planners[key] = TaskPlanner(base.kin, hand=hand, joints=self.robot.arms[hand],
+                                        dt=self._plan_dt)
+        return planners[key]
+
+    def gripper_key(self, hand: str) -> str:
+        """The state stream of ``hand``'s GripperState (subscribed on first use)."""
+        if hand == self.hand:
+            return 'gripper'
+        key = f'gripper_{hand}'
+        if key not in self._state_subs:
+            from lfd_msgs.msg import GripperState
+            self._state_subs[key] = self._state_node.create_subscription(
+                GripperState, self.resolve_topic_name(topics.gripper_state(hand)),
+                lambda *_: None, 1, raw=True)
+        return key
+
     def _latest(self, key: str, cls: Any) -> Any:
         """The latest message of stream ``key``, deserialized once (None before the first)."""
         sub = self._state_subs[key]
@@ -331,8 +360,9 @@ class SkillServerNode(Node):
     def trajectory_msg(self, plan: SkillPlan) -> JointTrajectory:
         names = list(plan.joints.joint_names)
         q, qd = plan.joints.q, plan.joints.qd
-        if self.include_gripper and self.hand in self.robot.grippers:
-            g = self.robot.grippers[self.hand]
+        hand = plan.skill.hand or self.hand
+        if self.include_gripper and hand in self.robot.grippers:
+            g = self.robot.grippers[hand]
             val = g.open + (g.closed - g.open) * plan.gripper
             names.append(g.joint)
             q = np.column_stack([q, val])
@@ -412,9 +442,8 @@ class SkillServerNode(Node):
                 f'{task.n_demonstrations} demonstrations, cut {cut}; {task.hand} hand; '
                 f'features from {source}; frames {frames}')
             if task.hand != self.hand:
-                response.message += (f'; note: the skills drive the {task.hand} hand, this '
-                                     f'server plans for the {self.hand} hand (its hand '
-                                     'parameter)')
+                response.message += (f'; the skills drive the {task.hand} hand (planned and '
+                                     f'executed for it; the hand parameter says {self.hand})')
             if task.warnings:
                 response.message += f'; {len(task.warnings)} warning(s): ' + \
                     '; '.join(task.warnings)
@@ -459,14 +488,14 @@ class SkillServerNode(Node):
                 task = self.load_task(request.task)
                 if goal is not None:
                     raise RequestError('an explicit goal applies to one skill, not a task')
-                plans = self.planner.plan_task(task, q0, parameters=params)
+                plans = self.planner_for(task.hand).plan_task(task, q0, parameters=params)
             else:
                 skill = self.store.find_skill(request.skill)
                 if goal is not None and len(goal) != len(skill.dimensions):
                     raise RequestError(f'goal has {len(goal)} values, skill '
                                        f'{skill.name!r} has {len(skill.dimensions)} '
                                        f'({" ".join(skill.dimensions)})')
-                plans = [self.planner.plan_skill(
+                plans = [self.planner_for(skill.hand).plan_skill(
                     skill, q0, parameters=params, goal=goal, duration=request.duration,
                     dt=request.dt, max_samples=int(request.seg_length))]
             merged = self.merge(plans)
@@ -565,11 +594,13 @@ class SkillServerNode(Node):
             GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
             lambda *_: None, 1, raw=True)
 
-    def hold(self) -> None:
-        """Stop the arm where it is (a one-point trajectory at the measured position)."""
+    def hold(self, joints: list[str] | None = None) -> None:
+        """Stop the arm (``joints``, default the server's hand's) where it is (a one-point
+        trajectory at the measured position)."""
         q = self.current_q()
-        idx = self.kin.joint_indices(self.planner.joints)
-        msg = conv.arrays_to_joint_trajectory(self.planner.joints, [0.1], q[idx][None, :],
+        joints = list(joints or self.planner.joints)
+        idx = self.kin.joint_indices(joints)
+        msg = conv.arrays_to_joint_trajectory(joints, [0.1], q[idx][None, :],
                                               np.zeros((1, len(idx))), JointTrajectory,
                                               JointTrajectoryPoint, Duration)
         self.traj_pub.publish(msg)
@@ -600,7 +631,9 @@ class SkillServerNode(Node):
                                 switch_threshold=self.switch_threshold,
                                 duration_scale=float(req.duration_scale)),
                 req.position_tolerance, req.orientation_tolerance)
-            run = TaskExecution(self.planner, task, params, _NodeRobot(self), config,
+            planner = self.planner_for(task.hand)
+            self.gripper_key(planner.hand)
+            run = TaskExecution(planner, task, params, _NodeRobot(self, planner), config,
                                 log=self.get_logger().info)
             run.plan(self.current_q())     # validates all before anything moves
         except (LfdError, ValueError) as err:
@@ -649,8 +682,9 @@ class _NodeRobot:
     subscriptions, trajectories on ``trajectory_topic``, the node's clock (sim time when
     ``use_sim_time``)."""
 
-    def __init__(self, node: SkillServerNode) -> None:
+    def __init__(self, node: SkillServerNode, planner: TaskPlanner | None = None) -> None:
         self.node = node
+        self.planner = planner or node.planner
 
     def now(self) -> float:
         return self.node.now_ns() / 1e9
@@ -671,7 +705,7 @@ class _NodeRobot:
 
         from lfd_ros.core.skills.execution import GripperMeasurement
         with self.node._lock:
-            msg = self.node._latest('gripper', GripperState)
+            msg = self.node._latest(self.node.gripper_key(self.planner.hand), GripperState)
         if msg is None:
             return None
         return GripperMeasurement(float(msg.opening), bool(msg.in_contact),
@@ -681,7 +715,7 @@ class _NodeRobot:
         self.node.traj_pub.publish(self.node.trajectory_msg(plan))
 
     def hold(self) -> None:
-        self.node.hold()
+        self.node.hold(self.planner.joints)
 
     def wait(self, seconds: float) -> None:
         time.sleep(seconds)
