@@ -600,7 +600,7 @@ class MainJob:
             return {'success': False, 'message': f'reset failed: {reply.message}'}
         self.episode = None
         self.world.clear_object()
-        self._spin_until(self.world.has_object, 10, 'the stick pose')
+        self._spin_until(self.world.has_object, 30, 'the stick pose')
         self.object_path = []
         rest_z = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
                                          or None)).rest_z
