@@ -1,6 +1,7 @@
 """Shutdown soak: start and SIGINT every node N times; exits by code and the time to exit.
 
-Each node runs as its own process (``python -m lfd_ros.nodes.<node>``) over real DDS. Cycle ``i``
+Each node runs as its own process (``python -m lfd_ros.nodes.<node>``, started as the launcher
+starts it: :func:`lfd_ros.launcher.popen`) over real DDS. Cycle ``i``
 stops it in one of three phases, in turn:
 
 - ``startup``: SIGINT at a random moment between the process start and (about) the moment its
@@ -36,6 +37,8 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from lfd_ros.launcher import popen
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ('monitor', 'segmenter', 'feature_scorer', 'recorder', 'skill_server', 'sim_bridge',
@@ -166,8 +169,8 @@ def one_cycle(client: Client, node: str, phase: str, rng: random.Random, tmp: Pa
     name = f'bench_{node}'
     with log.open('wb') as fh:
         t0 = time.monotonic()
-        proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, cwd=ROOT,
-                                env=dict(os.environ, PYTHONUNBUFFERED='1'))
+        proc = popen(cmd, stdout=fh, stderr=subprocess.STDOUT, cwd=ROOT,
+                     env=dict(os.environ, PYTHONUNBUFFERED='1'))
         ready = None
         end_load: Callable[[], None] | None = None
         if phase == 'startup':
@@ -209,6 +212,9 @@ def soak(node: str, cycles: int, rng: random.Random, client: Client, keep: Path)
             if ready is not None:
                 result.ready_s.append(ready)
             result.cycles.append(cycle)
+            print(f'  {node} cycle {i + 1}/{cycles} {phase}: exit {cycle.code} after '
+                  f'{cycle.exit_s:.2f} s{" (bad output)" if cycle.bad_output else ""}',
+                  flush=True)
             if cycle.code != 0 or cycle.bad_output:
                 keep.mkdir(parents=True, exist_ok=True)
                 (keep / log.name).write_bytes(log.read_bytes())

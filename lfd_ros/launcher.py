@@ -35,6 +35,7 @@ from typing import Any
 import yaml
 
 from lfd_ros.errors import LfdError
+from lfd_ros.nodes import STOP_SIGNALS, is_node_command
 
 
 class LaunchError(LfdError):
@@ -146,6 +147,19 @@ def find_description(name: str) -> Path:
     raise LaunchError(msg)
 
 
+def popen(args: list[str], **kwargs: Any) -> subprocess.Popen[bytes]:
+    """``subprocess.Popen(args, **kwargs)``; a node command (:func:`lfd_ros.nodes.is_node_command`)
+    starts with SIGINT/SIGTERM blocked, so a stop sent while its interpreter still starts stays
+    pending until the node takes the signals over (then: a clean stop, exit 0)."""
+    if not is_node_command(args):
+        return subprocess.Popen(args, **kwargs)  # noqa: S603
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)  # this thread's, inherited
+    try:
+        return subprocess.Popen(args, **kwargs)  # noqa: S603
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def log_tail(path: Path, lines: int = 8) -> str:
     try:
         return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
@@ -171,8 +185,8 @@ class Graph:
             env = dict(os.environ, PYTHONUNBUFFERED='1', **spec.env)
             with log.open('wb') as fh:
                 try:
-                    proc = subprocess.Popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT,
-                                            env=env, start_new_session=True)
+                    proc = popen(spec.argv(), stdout=fh, stderr=subprocess.STDOUT, env=env,
+                                 start_new_session=True)
                 except OSError as err:
                     self.stop()
                     msg = f'cannot start node {spec.name} ({spec.command[0]}): {err.strerror}'

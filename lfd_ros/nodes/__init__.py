@@ -2,8 +2,11 @@
 
 In a node process (``python -m lfd_ros.nodes.<node>`` or its console script) this package is
 imported before the node's heavy modules (rclpy, MuJoCo, ...), so it holds SIGINT/SIGTERM from
-here on: a stop during those imports ends the process at once with exit 0 (nothing runs yet)
-instead of a ``KeyboardInterrupt`` traceback. In any other process it does nothing.
+here on: a stop during those imports is recorded, and the runtime then leaves at once with
+exit 0 (nothing ran yet) instead of a ``KeyboardInterrupt`` traceback. A process started with SIGINT/SIGTERM blocked
+(:func:`lfd_ros.launcher.popen` does so for node commands) keeps a signal sent during the
+interpreter's own start-up pending until this package unblocks it, so it is honoured too.
+In any other process it does nothing.
 """
 
 from __future__ import annotations
@@ -49,11 +52,29 @@ def early_stop_signals() -> list[str]:
 
 
 def _hold(signum: int, _frame: object) -> None:
-    """A stop while the node's modules are imported: nothing is running yet, leave (exit 0)."""
+    """A stop while the node's modules are imported: recorded for the runtime, which then
+    leaves at once (exit 0). Never raised here: an exception in the middle of an extension
+    module's import (rclpy's) comes out as an ImportError traceback."""
     _early.append(signal.Signals(signum).name)
-    raise SystemExit(0)
 
+
+def is_node_command(argv: list[str] | tuple[str, ...]) -> bool:
+    """Whether ``argv`` starts one of :data:`NODE_MODULES` (``python -m lfd_ros.nodes.X`` or its
+    console script): a process that takes over SIGINT/SIGTERM when :data:`STOP_SIGNALS` are
+    blocked at its start (:func:`lfd_ros.launcher.popen`)."""
+    argv = list(argv)
+    if len(argv) >= 3 and argv[1] == '-m':
+        return argv[2] in {f'{__name__}.{m}' for m in NODE_MODULES}
+    return bool(argv) and os.path.basename(argv[0]) in set(NODE_MODULES.values())
+
+
+#: the signals that stop a node
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 if is_node_process():
-    for _sig in (signal.SIGINT, signal.SIGTERM):
+    for _sig in STOP_SIGNALS:
         signal.signal(_sig, _hold)
+    # a launcher may start the process with the stop signals blocked (pending until now, also
+    # across the interpreter's own start-up and the ROS wheels' re-exec): from here on they are
+    # this package's, then the runtime's
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)

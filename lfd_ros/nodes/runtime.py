@@ -59,10 +59,6 @@ CONFIG_ERRORS: tuple[type[BaseException], ...] = (ParameterException, ValueError
 N = TypeVar('N', bound=Node)
 
 
-class StartAborted(BaseException):
-    """A stop signal while the node was being built (raised by the signal handler)."""
-
-
 class StopRequest:
     """The stop of a node process: set once (by a signal, the loop's end or an error).
 
@@ -78,8 +74,6 @@ class StopRequest:
         self.reason = ''
         self.error: BaseException | None = None
         self._wake: list[Callable[[], None]] = []
-        #: while the node is being built, a signal aborts the build (:class:`StartAborted`)
-        self.abort_start = False
 
     def is_set(self) -> bool:
         return self._flag
@@ -110,8 +104,6 @@ class StopRequest:
         bytecodes); a signal already received during the imports counts."""
         def on_signal(signum: int, _frame: object) -> None:
             self.request(signal.Signals(signum).name)
-            if self.abort_start:
-                raise StartAborted(self.reason)
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, on_signal)
@@ -186,6 +178,8 @@ class NodeRuntime(Generic[N]):
 
     def run(self, args: list[str] | None = None) -> int:
         self.stop.install_signal_handlers()
+        if self.stop.is_set():
+            return EXIT_OK          # stopped during the imports: nothing ran yet
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # noqa: BLE001 - rcl's parse error of --ros-args
@@ -197,14 +191,10 @@ class NodeRuntime(Generic[N]):
             rclpy.try_shutdown()
 
     def _run_initialized(self) -> int:
+        if self.stop.is_set():
+            return EXIT_OK
         try:
-            self.stop.abort_start = True
-            try:
-                node = self.factory()
-            finally:
-                self.stop.abort_start = False
-        except StartAborted:
-            return EXIT_OK      # stopped while starting: nothing ran yet (the context goes)
+            node = self.factory()
         except CONFIG_ERRORS as err:
             line = ' '.join(str(err).split())
             print(f'{self.name}: invalid configuration: {line}', file=sys.stderr)
