@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 
 import rclpy
@@ -23,8 +24,12 @@ def call(node, client, request, timeout: float = 10.0):
 
 
 def test_health_and_status_over_dds(start_node, ros_node) -> None:
+    # the expected node that is not running has a name no other test uses: a skill_server of
+    # an earlier test of the session (same DDS domain) stays in the ROS graph until its
+    # participant is gone, and then made this test see "skill_server" running (flaky)
+    absent = f'absent_node_{os.getpid()}'
     monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p',
-                         'expected_nodes:=["lfd_monitor", "skill_server"]')
+                         f'expected_nodes:=["lfd_monitor", "{absent}"]')
     node = ros_node
     statuses: list[GraphStatus] = []
     qos = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -40,8 +45,8 @@ def test_health_and_status_over_dds(start_node, ros_node) -> None:
     assert reply.status.rmw_implementation == 'rmw_fastrtps_cpp'
     states = {n.node: n.state for n in reply.status.nodes}
     assert states['lfd_monitor'] == 'ok', reply.status.nodes
-    assert states['skill_server'] == 'error', reply.status.nodes
-    assert not reply.success and 'skill_server' in reply.message
+    assert states[absent] == 'error', reply.status.nodes
+    assert not reply.success and absent in reply.message
 
     bad = call(node, report, ReportStatus.Request(status=NodeStatus(node='x', state='great')))
     assert not bad.success and "'great'" in bad.message
