@@ -86,12 +86,17 @@ class StopRequest:
         return self._flag
 
     def request(self, reason: str) -> None:
-        """Set it (the first reason is kept) and wake whoever waits on ROS (e.g. an executor)."""
-        if not self._flag:
-            self.reason = reason
-            self._flag = True
+        """Set it and wake whoever waits on ROS (e.g. an executor); only the first request
+        counts (a second signal during the shutdown must not touch a destroyed executor)."""
+        if self._flag:
+            return
+        self.reason = reason
+        self._flag = True
         for wake in list(self._wake):
-            wake()
+            try:
+                wake()
+            except Exception:  # noqa: BLE001, S110 - the waiter polls the flag anyway
+                pass
 
     def on_request(self, wake: Callable[[], None]) -> None:
         """Call ``wake()`` when the stop is requested (e.g. ``executor.wake``: thread-safe)."""
