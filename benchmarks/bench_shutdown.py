@@ -190,7 +190,7 @@ def one_cycle(client: Client, node: str, phase: str, rng: random.Random, tmp: Pa
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
         try:
-            code = proc.wait(30.0)
+            code = proc.wait(120.0)     # a stop during the imports waits for them
         except subprocess.TimeoutExpired:
             proc.kill()
             code = proc.wait()
