@@ -60,10 +60,6 @@ CONFIG_ERRORS: tuple[type[BaseException], ...] = (ParameterException, ValueError
 N = TypeVar('N', bound=Node)
 
 
-class StartAborted(BaseException):
-    """A stop signal while the node was being built (raised by the signal handler)."""
-
-
 class StopRequest:
     """The stop of a node process: set once (by a signal, the loop's end or an error).
 
@@ -79,8 +75,6 @@ class StopRequest:
         self.reason = ''
         self.error: BaseException | None = None
         self._wake: list[Callable[[], None]] = []
-        #: while the node is being built, a signal aborts the build (:class:`StartAborted`)
-        self.abort_start = False
 
     def is_set(self) -> bool:
         return self._flag
@@ -93,12 +87,17 @@ class StopRequest:
         return self._flag
 
     def request(self, reason: str) -> None:
-        """Set it (the first reason is kept) and wake whoever waits on ROS (e.g. an executor)."""
-        if not self._flag:
-            self.reason = reason
-            self._flag = True
+        """Set it and wake whoever waits on ROS (e.g. an executor); only the first request
+        counts (a second signal during the shutdown must not touch a destroyed executor)."""
+        if self._flag:
+            return
+        self.reason = reason
+        self._flag = True
         for wake in list(self._wake):
-            wake()
+            try:
+                wake()
+            except Exception:  # noqa: BLE001, S110 - the waiter polls the flag anyway
+                pass
 
     def on_request(self, wake: Callable[[], None]) -> None:
         """Call ``wake()`` when the stop is requested (e.g. ``executor.wake``: thread-safe)."""
@@ -111,8 +110,6 @@ class StopRequest:
         bytecodes); a signal already received during the imports counts."""
         def on_signal(signum: int, _frame: object) -> None:
             self.request(signal.Signals(signum).name)
-            if self.abort_start:
-                raise StartAborted(self.reason)
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, on_signal)
@@ -187,6 +184,8 @@ class NodeRuntime(Generic[N]):
 
     def run(self, args: list[str] | None = None) -> int:
         self.stop.install_signal_handlers()
+        if self.stop.is_set():
+            return EXIT_OK          # stopped during the imports: nothing ran yet
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # noqa: BLE001 - rcl's parse error of --ros-args
@@ -198,14 +197,10 @@ class NodeRuntime(Generic[N]):
             rclpy.try_shutdown()
 
     def _run_initialized(self) -> int:
+        if self.stop.is_set():
+            return EXIT_OK
         try:
-            self.stop.abort_start = True
-            try:
-                node = self.factory()
-            finally:
-                self.stop.abort_start = False
-        except StartAborted:
-            return EXIT_OK      # stopped while starting: nothing ran yet (the context goes)
+            node = self.factory()
         except CONFIG_ERRORS as err:
             line = ' '.join(str(err).split())
             print(f'{self.name}: invalid configuration: {line}', file=sys.stderr)
