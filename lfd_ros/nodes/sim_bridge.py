@@ -276,10 +276,12 @@ class SimBridgeNode(Node):
             rep.time_ref = conv.ns_to_stamp(round(self._last_check * 1e9), type(rep.time_ref))
             rep.source = 'engaged' if engaged else 'cleared'
             self.estop_pub.publish(rep)
-            log = self.get_logger().warning if engaged else self.get_logger().info
-            log(f'emergency stop {rep.source} at t={self.sim_time:.3f} s'
-                + (': trajectories, teleop and gripper commands refused until cleared'
-                   if engaged else ''))
+            if engaged:    # (rclpy: one severity per call site)
+                self.get_logger().warning(
+                    f'emergency stop engaged at t={self.sim_time:.3f} s: trajectories, teleop '
+                    'and gripper commands refused until cleared')
+            else:
+                self.get_logger().info(f'emergency stop cleared at t={self.sim_time:.3f} s')
 
     def _check_outcome(self) -> None:
         """Publish how a finished trajectory ended (JTC's goal constraints), once."""
