@@ -26,6 +26,15 @@ e.g. to run an unattended execution faster than real time. Simulation time stays
 adds an offset).
 On divergence the node logs the error, resets the world and goes on; it never publishes the bad
 state.
+
+Safety and JTC semantics (issue 14): ``/lfd/estop`` (std_msgs/Bool, transient local) true halts
+the arm at the next loop iteration (every joint held where it is measured:
+:meth:`SimWorld.halt`) and refuses trajectories, teleop targets and gripper commands until
+false; each change is reported on ``/lfd/sim/estop_applied``. Trajectories ending in the past
+are rejected; targets beyond the joint limits are refused (``limit_policy`` 'refuse', default)
+or clipped ('clip', logged); ``constraints.goal_time`` and ``constraints.<joint>.goal`` (JTC's
+parameters) judge each finished trajectory, reported on ``/lfd/joint_trajectory/outcome``
+(lfd_msgs/TrajectoryOutcome). Commands are bounded (points, joints) and never fatal.
 """
 
 from __future__ import annotations

@@ -18,7 +18,17 @@ the gripper joint is a channel of the trajectory), ``segmentation`` ('bocpd', th
 segmenter cuts the skills; 'ground_truth', alias 'phases': the bags' ground-truth phases, an
 evaluation option), ``object_topics`` (['/lfd/object/pose']: the PoseStamped topics of the
 objects, from which each demonstration's task parameters are perceived), ``annotation_tolerance``
-(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning).
+(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning),
+``execution_enabled`` ('auto': executions only while a ``sim_bridge`` is in the graph, i.e. in
+simulation; true / false: an operator's decision, settable at run time).
+
+Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
+limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
+``/lfd/estop`` (std_msgs/Bool, transient local) refuses executions and stops a running one (the
+arm is held by the controller); every plan (PlanSkill, ExecuteTask, re-plans, goal switches) is
+checked against the robot config's ``safety`` workspace box and ``max_hand_speed``
+(lfd_ros.core.safety); ExecuteTask plans in a worker thread so a cancel is honoured while
+planning.
 
 Learning and recognition use the feature selection: the latest ``/lfd/feature_selection``
 (transient local, from the feature scorer) of the task, unless the LearnTask request names
