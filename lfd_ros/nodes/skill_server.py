@@ -707,7 +707,9 @@ class SkillServerNode(Node):
                                 switch_threshold=self.switch_threshold,
                                 duration_scale=float(req.duration_scale)),
                 req.position_tolerance, req.orientation_tolerance)
-            run = TaskExecution(self.planner, task, params, _NodeRobot(self), config,
+            stop_box: list[Any] = []     # the stop predicate, once defined below
+            run = TaskExecution(_StoppablePlanner(self.planner, lambda: stop_box[0]()),
+                                task, params, _NodeRobot(self), config,
                                 log=self.get_logger().info)
         except Exception as err:  # noqa: BLE001 - refused, with a message; the node lives
             goal_handle.abort()
@@ -721,6 +723,7 @@ class SkillServerNode(Node):
             if self.estopped():
                 return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
+        stop_box.append(stop)
 
         # plan the whole task first (validates all before anything moves), in a thread so a
         # cancel (or the e-stop) is honoured while planning too (polled every 50 ms)
@@ -789,6 +792,45 @@ class SkillServerNode(Node):
         if not out.success:
             self.get_logger().info(f'execution of {task.name!r}: {out.message}')
         return result
+
+
+class _StoppablePlanner:
+    """The planner for an execution's re-plans and goal switches: each runs in a worker thread
+    while ``stop()`` is polled every 50 ms, so a cancel or the e-stop is honoured during a
+    re-plan too (a SkillError then: the execution's loop sees the stop right after)."""
+
+    def __init__(self, planner: TaskPlanner, stop: Any) -> None:
+        self._planner = planner
+        self._stop = stop
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._planner, name)
+
+    def _stoppable(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        from lfd_ros.core.skills.errors import SkillError
+        box: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                box['value'] = fn(*args, **kwargs)
+            except BaseException as err:  # noqa: BLE001 - handed to the caller
+                box['error'] = err
+        worker = threading.Thread(target=work, name='replan', daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.05)
+            if worker.is_alive() and self._stop():
+                msg = 'stopped while re-planning'
+                raise SkillError(msg)
+        if 'error' in box:
+            raise box['error']
+        return box['value']
+
+    def plan_skill(self, *args: Any, **kwargs: Any) -> SkillPlan:
+        return self._stoppable(self._planner.plan_skill, *args, **kwargs)
+
+    def switch_goal(self, *args: Any, **kwargs: Any) -> SkillPlan:
+        return self._stoppable(self._planner.switch_goal, *args, **kwargs)
 
 
 class _NodeRobot:
