@@ -44,9 +44,10 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
             topics.hand_pose('right'), topics.hand_twist('right'), topics.gripper_state('right')}
     wait_for(lambda: core <= sim_topics() and start.service_is_ready(), 60.0,
              step=spin, what='the sim bridge topics and the recorder')
-    from lfd_ros.nodes.sim_bridge import TELEOP_APPLIED
+    from lfd_ros.nodes.sim_bridge import ESTOP_APPLIED, TELEOP_APPLIED, TRAJECTORY_OUTCOME
+    events = {TELEOP_APPLIED, ESTOP_APPLIED, TRAJECTORY_OUTCOME}   # not streams: on events only
     published = {t for t in sim_topics() if not t.startswith('/rosout')
-                 and not t.startswith('/parameter_events') and t != TELEOP_APPLIED}
+                 and not t.startswith('/parameter_events') and t not in events}
 
     def call(client: Any, request: Any) -> Any:
         future = client.call_async(request)
