@@ -18,7 +18,17 @@ the gripper joint is a channel of the trajectory), ``segmentation`` ('bocpd', th
 segmenter cuts the skills; 'ground_truth', alias 'phases': the bags' ground-truth phases, an
 evaluation option), ``object_topics`` (['/lfd/object/pose']: the PoseStamped topics of the
 objects, from which each demonstration's task parameters are perceived), ``annotation_tolerance``
-(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning).
+(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning),
+``execution_enabled`` ('auto': executions only while a ``sim_bridge`` is in the graph, i.e. in
+simulation; true / false: an operator's decision, settable at run time).
+
+Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
+limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
+``/lfd/estop`` (std_msgs/Bool, transient local) refuses executions and stops a running one (the
+arm is held by the controller); every plan (PlanSkill, ExecuteTask, re-plans, goal switches) is
+checked against the robot config's ``safety`` workspace box and ``max_hand_speed``
+(lfd_ros.core.safety); ExecuteTask plans in a worker thread so a cancel is honoured while
+planning.
 
 Learning and recognition use the feature selection: the latest ``/lfd/feature_selection``
 (transient local, from the feature scorer) of the task, unless the LearnTask request names
@@ -727,7 +737,9 @@ class SkillServerNode(Node):
                 req.position_tolerance, req.orientation_tolerance)
             planner = self.planner_for(task.hand)
             self.gripper_key(planner.hand)
-            run = TaskExecution(planner, task, params, _NodeRobot(self, planner), config,
+            stop_box: list[Any] = []     # the stop predicate, once defined below
+            run = TaskExecution(_StoppablePlanner(planner, lambda: stop_box[0]()),
+                                task, params, _NodeRobot(self, planner), config,
                                 log=self.get_logger().info)
         except Exception as err:  # noqa: BLE001 - refused, with a message; the node lives
             goal_handle.abort()
@@ -741,6 +753,7 @@ class SkillServerNode(Node):
             if self.estopped():
                 return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
+        stop_box.append(stop)
 
         # plan the whole task first (validates all before anything moves), in a thread so a
         # cancel (or the e-stop) is honoured while planning too (polled every 50 ms)
@@ -809,6 +822,45 @@ class SkillServerNode(Node):
         if not out.success:
             self.get_logger().info(f'execution of {task.name!r}: {out.message}')
         return result
+
+
+class _StoppablePlanner:
+    """The planner for an execution's re-plans and goal switches: each runs in a worker thread
+    while ``stop()`` is polled every 50 ms, so a cancel or the e-stop is honoured during a
+    re-plan too (a SkillError then: the execution's loop sees the stop right after)."""
+
+    def __init__(self, planner: TaskPlanner, stop: Any) -> None:
+        self._planner = planner
+        self._stop = stop
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._planner, name)
+
+    def _stoppable(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        from lfd_ros.core.skills.errors import SkillError
+        box: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                box['value'] = fn(*args, **kwargs)
+            except BaseException as err:  # noqa: BLE001 - handed to the caller
+                box['error'] = err
+        worker = threading.Thread(target=work, name='replan', daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.05)
+            if worker.is_alive() and self._stop():
+                msg = 'stopped while re-planning'
+                raise SkillError(msg)
+        if 'error' in box:
+            raise box['error']
+        return box['value']
+
+    def plan_skill(self, *args: Any, **kwargs: Any) -> SkillPlan:
+        return self._stoppable(self._planner.plan_skill, *args, **kwargs)
+
+    def switch_goal(self, *args: Any, **kwargs: Any) -> SkillPlan:
+        return self._stoppable(self._planner.switch_goal, *args, **kwargs)
 
 
 class _NodeRobot:
