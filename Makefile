@@ -15,7 +15,7 @@ test: setup
 
 demo: setup
 	@$(RUN) lfd demo --fresh --out out --robot $(ROBOT) \
-	  $(if $(JVRC1_DIR),--jvrc1-dir $(JVRC1_DIR)) $(DEMO_ARGS)
+	  $(if $(TASK),--task $(TASK)) $(if $(JVRC1_DIR),--jvrc1-dir $(JVRC1_DIR)) $(DEMO_ARGS)
 
 bench: setup
 	@$(RUN) for b in benchmarks/bench_*.py; do echo "== $$b"; python $$b || exit 1; done

@@ -21,6 +21,9 @@ HELP = 'the main job: demonstrate, score, segment, learn and execute the stick g
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', type=Path, default=Path('out'), help='output folder (out/)')
     parser.add_argument('--robot', default='default', help='default or jvrc1')
+    parser.add_argument('--task', default='stick_grasp',
+                        help='the task demonstrated, learned and executed (lfd_ros.sim.tasks: '
+                        'stick_grasp, box_push)')
     parser.add_argument('--jvrc1-dir', default='', help='JVRC1 model directory (robot jvrc1)')
     parser.add_argument('--count', type=int, default=9, help='demonstrations (9)')
     parser.add_argument('--inside', type=int, default=10,
@@ -52,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
                            f'got {args.count}')
     # the main job is a simulation on this machine: keep its DDS traffic here unless told otherwise
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from lfd_ros.sim.tasks import TASK_NAMES
+    if args.task not in TASK_NAMES:
+        raise CommandError(f'unknown task {args.task!r}; known tasks: {list(TASK_NAMES)}')
     if args.fresh and args.out.exists():
         shutil.rmtree(args.out)
     if args.robot == 'jvrc1' and not args.jvrc1_dir:
@@ -59,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     config = JobConfig(out=args.out, robot=args.robot, jvrc1_dir=args.jvrc1_dir,
                        count=args.count, inside=args.inside, outside=args.outside,
                        seed=args.seed, rtf=args.rtf, samples=args.samples,
-                       segmentation=args.segmentation)
+                       segmentation=args.segmentation, task=args.task)
     progress = Progress()
     job = MainJob(config, progress)
     results = job.run()

@@ -59,8 +59,7 @@ from lfd_ros.launcher import (Graph, LaunchDescription, NodeSpec, find_descripti
                               load_description)
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.sim.episode import Episode, GripperSample, LatestState
-
-TASK = 'stick_grasp'
+from lfd_ros.sim.tasks import DEFAULT_TASK, get_task
 
 
 class JobError(LfdError):
@@ -81,6 +80,9 @@ class JobConfig:
     rtf: float = 1.0
     samples: Path = Path('bags/samples')
     hand: str = 'right'
+    # the task demonstrated, learned and executed (lfd_ros.sim.tasks: its scene, teleoperator,
+    # range and success criterion -- the learning never reads it)
+    task: str = DEFAULT_TASK
     # where skills are cut: 'bocpd' (the segmenter's changepoints, what a person's recording
     # has); 'phases' cuts them at the demonstrations' ground-truth phases -- an evaluation
     # option (privileged information), labelled as such in the report. The segmentation is
@@ -143,12 +145,14 @@ class MainJob:
         self.out = config.out.resolve()
         self.progress = progress or Progress()
         self.bag_root = self.out / 'bags'
-        self.task_dir = self.bag_root / TASK
+        self.spec = get_task(self.cfg.task)
+        self.task_dir = self.bag_root / self.cfg.task
         self.log_dir = self.out / 'logs'
         self.results: dict[str, Any] = {'config': {
             'robot': config.robot, 'count': config.count, 'inside': config.inside,
             'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf,
-            'segmentation': config.segmentation}}
+            'segmentation': config.segmentation},
+            'task': config.task, 'task_description': self.spec.description}
         self.node: Node | None = None
         self.episode: Episode | None = None
         self.graph: Graph | None = None
@@ -201,7 +205,7 @@ class MainJob:
             robot['jvrc1_dir'] = self.cfg.jvrc1_dir
         roots = [str(self.bag_root), str(self.cfg.samples.resolve())]
         return load_description(find_description('graph.yaml'), overrides={
-            'sim_bridge': {**robot, 'real_time_factor': self.cfg.rtf},
+            'sim_bridge': {**robot, 'real_time_factor': self.cfg.rtf, 'task': self.cfg.task},
             'recorder': {'bag_root': str(self.bag_root), 'robot': self.cfg.robot},
             'segmenter': {'bag_roots': roots},
             'feature_scorer': {'bag_roots': roots},
@@ -315,7 +319,7 @@ class MainJob:
 
     def _initial_selection(self) -> None:
         """Score the shipped sample demonstrations: the live segmenter's first selection."""
-        samples = self.cfg.samples.resolve() / TASK
+        samples = self.cfg.samples.resolve() / self.cfg.task
         sim = self.node.create_client(ResetSim, topics.SIM_RESET)
         self._spin_until(sim.service_is_ready, 120, 'the simulation')
         self.node.destroy_client(sim)
@@ -336,7 +340,7 @@ class MainJob:
     def demonstrate(self) -> None:
         log = self.log_dir / 'teleop_demonstrator.log'
         params = {'robot': self.cfg.robot, 'count': self.cfg.count, 'seed': self.cfg.seed,
-                  'task': TASK, 'recorder': 'always'}
+                  'task': self.cfg.task, 'recorder': 'always'}
         if self.cfg.jvrc1_dir:
             params['jvrc1_dir'] = self.cfg.jvrc1_dir
         spec = NodeSpec('teleop_demonstrator', (sys.executable, '-m',
@@ -476,7 +480,7 @@ class MainJob:
 
     def learn(self) -> None:
         reply = self._call(LearnTask, topics.LEARN_TASK,
-                           LearnTask.Request(task=TASK, bag_paths=self.good_bags), 900.0)
+                           LearnTask.Request(task=self.cfg.task, bag_paths=self.good_bags), 900.0)
         if not reply.success:
             msg = f'learning failed: {reply.message}'
             raise JobError(msg)
@@ -501,7 +505,7 @@ class MainJob:
             params = custom_data(bag).get('parameters', {})
             if 'object_pose' not in params or 'goal_pose' not in params:
                 continue
-            req = PlanSkill.Request(task=TASK, use_parameters=True, dt=0.01)
+            req = PlanSkill.Request(task=self.cfg.task, use_parameters=True, dt=0.01)
             req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
                                                             type(req.parameters.object_pose))
             req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
@@ -533,13 +537,10 @@ class MainJob:
 
     def execution_poses(self) -> list[dict[str, Any]]:
         from lfd_ros.sim.robots import load_robot
-        from lfd_ros.sim.scene import scene_config
-        from lfd_ros.sim.task import ConfigRanges, outside_configs, random_configs
 
-        scene = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir or None))
-        ranges = ConfigRanges()
-        inside = random_configs(scene, self.cfg.inside, ranges=ranges, seed=self.cfg.seed)
-        outside = outside_configs(scene, self.cfg.outside, ranges, seed=self.cfg.seed + 1)
+        scene = self.spec.scene(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir or None))
+        inside = self.spec.random_configs(scene, self.cfg.inside, seed=self.cfg.seed)
+        outside = self.spec.outside_configs(scene, self.cfg.outside, seed=self.cfg.seed + 1)
         return ([{'kind': 'inside', **c.parameters()} for c in inside]
                 + [{'kind': 'outside', **c.parameters()} for c in outside])
 
@@ -562,7 +563,6 @@ class MainJob:
 
     def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
         from lfd_ros.sim.robots import load_robot
-        from lfd_ros.sim.scene import scene_config
         from lfd_ros.sim.task import TaskConfig
 
         req = ResetSim.Request(ready=True)
@@ -577,13 +577,13 @@ class MainJob:
         self.world.clear_object()
         self._spin_until(self.world.has_object, 10, 'the stick pose')
         self.object_path = []
-        rest_z = scene_config(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
-                                         or None)).rest_z
-        episode = Episode(hand=self.cfg.hand, rest_z=rest_z)
+        rest_z = self.spec.scene(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
+                                            or None)).rest_z
+        episode = Episode(hand=self.cfg.hand, rest_z=rest_z, monitor=self.spec.make_monitor)
         episode.initialize(self.world, TaskConfig('execution', tuple(params['object_pose']),
                                                   tuple(params['goal_pose']), 0))
         self.episode = episode          # the stick and gripper callbacks feed it from here
-        goal = ExecuteTask.Goal(task=TASK, duration_scale=1.0)
+        goal = ExecuteTask.Goal(task=self.cfg.task, duration_scale=1.0)
         goal.parameters = req.parameters
         client = ActionClient(self.node, ExecuteTask, topics.EXECUTE_TASK)
         try:

@@ -61,6 +61,7 @@ from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
+from lfd_ros.sim.tasks import get_task
 from lfd_ros.sim.snapshots import Snapshotter
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.viewer import open_viewer
@@ -80,6 +81,7 @@ class SimBridgeNode(Node):
         super().__init__('sim_bridge', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, False)])
         self.declare_parameter('robot', 'default')
+        self.declare_parameter('task', '')   # a task of lfd_ros.sim.tasks: its scene ('': stick)
         self.declare_parameter('jvrc1_dir', '')
         self.declare_parameter('floating', False)
         self.declare_parameter('rate', 500.0)
@@ -114,7 +116,9 @@ class SimBridgeNode(Node):
         self._next_clock = 0.0
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None,
                            floating=bool(gp('floating').value))
-        self.world = SimWorld(robot, scene_config(robot),
+        task = str(gp('task').value)
+        scene = get_task(task).scene(robot) if task else scene_config(robot)
+        self.world = SimWorld(robot, scene,
                               max_qvel=float(gp('max_velocity').value))
         self.robot = self.world.robot
         obj = [float(v) for v in gp('object_pose').value]

@@ -41,6 +41,7 @@ from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
+from lfd_ros.sim.tasks import TASKS
 
 
 def _params_msg(config: TaskConfig) -> TaskParameters:
@@ -77,15 +78,20 @@ class TeleopDemonstratorNode(Node):
         robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None)
         self.robot = robot
         self.hand = robot.grasp_hand
-        self.scene = scene_config(robot)
+        self.task = str(gp('task').value)
+        # a task of the registry (lfd_ros.sim.tasks) brings its scene, range, teleoperator and
+        # success criterion; any other name is a recording name for the stick grasp
+        self.spec = TASKS.get(self.task) if self.task != TASK else None
+        self.scene = self.spec.scene(robot) if self.spec else scene_config(robot)
         count = int(gp('count').value)
         if count < 1:
             msg = f'count must be >= 1, got {count}'
             raise ValueError(msg)
         seed = int(gp('seed').value)
-        self.configs = (random_configs(self.scene, count, seed=seed) if bool(gp('random').value)
-                        else default_configs(self.scene, count, seed=seed))
-        self.task = str(gp('task').value)
+        ranges = self.spec.ranges if self.spec else None
+        self.configs = (random_configs(self.scene, count, seed=seed, ranges=ranges)
+                        if bool(gp('random').value)
+                        else default_configs(self.scene, count, seed=seed, ranges=ranges))
         rate = float(gp('rate').value)
         if not rate > 0:
             msg = f'rate must be > 0 Hz, got {rate}'
@@ -130,7 +136,8 @@ class TeleopDemonstratorNode(Node):
         self._wall0 = time.monotonic()
         self._use_recorder = False
         self.demo: Operator | None = None
-        self.episode = Episode(hand=self.hand, rest_z=self.scene.rest_z)
+        self.episode = Episode(hand=self.hand, rest_z=self.scene.rest_z,
+                               monitor=self.spec.make_monitor if self.spec else None)
         self.outcomes: list[dict[str, Any]] = []
         self.finished = False
         self.get_logger().info(f'{len(self.configs)} demonstrations of {self.task!r} on '
@@ -235,9 +242,14 @@ class TeleopDemonstratorNode(Node):
             self.state = 'begin'
         elif self.state == 'begin':
             assert config is not None and self._hand is not None
-            self.demo = make_operator(self.style, config, rest_z=self.scene.rest_z,
-                                      hand=self.hand, variation=self.variation,
-                                      rng=np.random.default_rng(config.seed))
+            if self.spec is not None:
+                self.demo = self.spec.make_demonstrator(
+                    config, rest_z=self.scene.rest_z, hand=self.hand, variation=self.variation,
+                    rng=np.random.default_rng(config.seed))
+            else:
+                self.demo = make_operator(self.style, config, rest_z=self.scene.rest_z,
+                                          hand=self.hand, variation=self.variation,
+                                          rng=np.random.default_rng(config.seed))
             obs = self.episode.initialize(self.world, config)
             cmd = self.demo.start(now, self._hand[:3], self._hand[3:], obs)
             self._send(cmd, now)

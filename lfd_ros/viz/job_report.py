@@ -236,7 +236,13 @@ def build_job_report(folder: str | Path, results: dict[str, Any], demos: Sequenc
                      *, reproductions: dict[str, np.ndarray] | None = None,
                      hand: str = 'right') -> Report:
     """The report of a main-job run, figures drawn; add :func:`times_section`, then ``write()``."""
-    report = Report(folder, 'lfd_ros: learning the stick-grasp task from teleoperation')
+    task = str(results.get('task', 'stick_grasp'))
+    report = Report(folder, f'lfd_ros: learning the {task} task from teleoperation')
+    if results.get('task_description'):
+        report.section('Task').paragraphs.append(
+            f'{task}: {results["task_description"]} Its features, as the scorer ranked them '
+            f'from the demonstrations: {", ".join(results.get("features", {}).get("selected", []))}'
+            ' (selected; the full ranking below).')
     ranked = [r['name'] for r in results.get('features', {}).get('ranking', [])]
     demonstrations_section(report, results, demos, ranked)
     features_section(report, results)
