@@ -8,6 +8,18 @@ z-scored with the statistics of each template, and its DTW distance (per sample 
 task is its best (smallest) distance; the confidence is
 :math:`c = \exp(-d_{best} / s)` with scale ``s``, and the query is *unknown* when
 :math:`c` is below ``threshold``.
+
+Open-set calibration (``radius_factor``): with at least two templates a task gets an acceptance
+radius from its own demonstrations, the farthest any template lies from its nearest other
+template (leave-one-out),
+
+.. math::
+
+    r_k = f \max_i \min_{j \ne i} d(T_i, T_j),
+
+and a query whose best task is :math:`k` is also *unknown* when :math:`d_{best} > r_k`: a
+motion farther from every demonstration of the task than its demonstrations are from each
+other is none of them. A task with one template keeps the confidence rule alone.
 """
 
 from __future__ import annotations
@@ -44,10 +56,15 @@ def window_distance(query: FloatArray, template: FloatArray, *, length: int = 10
 class TaskRecognizer:
     """``TaskRecognizer(threshold=0.5).fit({task: [templates]}).predict(window)``."""
 
-    def __init__(self, *, threshold: float = 0.5, scale: float = 0.5, length: int = 100) -> None:
+    def __init__(self, *, threshold: float = 0.5, scale: float = 0.5, length: int = 100,
+                 radius_factor: float | None = None) -> None:
         if not 0.0 <= threshold <= 1.0:
             msg = f'threshold must be in [0, 1], got {threshold}'
             raise SkillError(msg)
+        if radius_factor is not None and not (np.isfinite(radius_factor) and radius_factor > 0):
+            msg = f'radius_factor must be a finite number > 0 (or None), got {radius_factor}'
+            raise SkillError(msg)
+        self.radius_factor = radius_factor
         self.threshold = threshold
         self.scale = scale
         self.length = length
@@ -63,6 +80,15 @@ class TaskRecognizer:
             raise SkillError(msg)
         self.features_ = {k: tuple(features[k]) for k in self.templates_
                           if features is not None and k in features}
+        self.radius_: dict[str, float] = {}
+        if self.radius_factor is not None:
+            for task, temps in self.templates_.items():
+                if len(temps) < 2:
+                    continue
+                nearest = [min(window_distance(t, u, length=self.length)
+                               for j, u in enumerate(temps) if j != i)
+                           for i, t in enumerate(temps)]
+                self.radius_[task] = self.radius_factor * max(nearest)
         return self
 
     def predict(self, window: FloatArray, feature_names: Sequence[str] | None = None
@@ -100,4 +126,5 @@ class TaskRecognizer:
             raise SkillError(msg)
         best = min(scores, key=scores.__getitem__)
         conf = float(np.exp(-scores[best] / self.scale))
-        return (best if conf >= self.threshold else None), conf, scores
+        known = conf >= self.threshold and scores[best] <= self.radius_.get(best, np.inf)
+        return (best if known else None), conf, scores
