@@ -92,8 +92,8 @@ def main() -> None:
           f'per task, seed {args.seed}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; '
           f'{time.perf_counter() - t0:.0f} s')
     for name, (ok, n) in results.items():
-        print(f'{name:>12}: recognized {ok}/{n} ({ok / n:.0%}, x{ok / n / TARGETS["recognized"]:.2f}'
-              ' of the target 95 %)')
+        ratio = ok / n / TARGETS['recognized']
+        print(f'{name:>12}: recognized {ok}/{n} ({ok / n:.0%}, x{ratio:.2f} of the target 95 %)')
     n = len(neither)
     print(f'{"neither":>12}: rejected {rejected}/{n} ({rejected / n:.0%}, '
           f'x{rejected / n / TARGETS["rejected"]:.2f} of the target 90 %)')

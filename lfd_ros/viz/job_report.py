@@ -241,7 +241,8 @@ def build_job_report(folder: str | Path, results: dict[str, Any], demos: Sequenc
     if results.get('task_description'):
         report.section('Task').paragraphs.append(
             f'{task}: {results["task_description"]} Its features, as the scorer ranked them '
-            f'from the demonstrations: {", ".join(results.get("features", {}).get("selected", []))}'
+            'from the demonstrations: '
+            f'{", ".join(results.get("features", {}).get("selected", []))}'
             ' (selected; the full ranking below).')
     ranked = [r['name'] for r in results.get('features', {}).get('ranking', [])]
     demonstrations_section(report, results, demos, ranked)

@@ -187,7 +187,8 @@ class BoxPushDemonstrator:
 
     def _hesitate(self) -> tuple[float, float] | None:
         if self.rng.random() < self.var.hesitation_probability:
-            return (float(self.rng.uniform(0.35, 0.7)), float(self.rng.uniform(*self.var.hesitation)))
+            at = float(self.rng.uniform(0.35, 0.7))
+            return (at, float(self.rng.uniform(*self.var.hesitation)))
         return None
 
     def tremor(self, t: float) -> np.ndarray:
