@@ -20,7 +20,6 @@ import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
 from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
 from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
