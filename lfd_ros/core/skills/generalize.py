@@ -25,9 +25,13 @@ support:
   :math:`\hat w = \bar w + (c - \bar d V_k^T)\,\beta` with :math:`c` the clamped coordinates;
 - *local constant* (``'kernel'``): :math:`\bar w` alone;
 - *the mean* (``'mean'``): the unweighted mean of the demonstrations' weights;
-- ``'auto'`` (default): the one of the three with the smallest leave-one-out error over the
+- *full local linear* (``'lwr'``, the earlier default): the kernel-weighted ridge regression on
+  every parameter over the 4 nearest demonstrations;
+- ``'auto'`` (default): the one of these with the smallest leave-one-out error over the
   demonstrations (each predicted from the others at its own parameters, squared weight error),
-  so the data decides whether the weights depend on the parameters at all.
+  so the data decides whether the weights depend on the parameters at all; with fewer
+  demonstrations than parameters plus 2, leaving one out cannot judge (each fit has fewer
+  demonstrations than unknowns) and ``'lwr'`` is taken.
 
 References
 ----------
@@ -56,7 +60,7 @@ FloatArray = NDArray[np.float64]
 #: steer it)
 PARAMETER_FLOOR = np.array([0.01, 0.01, 0.05])
 
-MODELS = ('auto', 'local', 'kernel', 'mean')
+MODELS = ('auto', 'local', 'lwr', 'kernel', 'mean')
 _CHOICES: dict[bytes, str] = {}
 
 
@@ -83,38 +87,71 @@ def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta
     y = w.reshape(n, -1)
     if model == 'mean':
         return y.mean(axis=0).reshape(w.shape[1:])
+    if model == 'lwr':
+        return _lwr(y, p, np.asarray(theta, dtype=float).reshape(-1), ridge=ridge,
+                    floor=opts['floor']).reshape(w.shape[1:])
     out = _local(y, p, np.asarray(theta, dtype=float).reshape(-1), linear=model == 'local',
                  **opts)
     return out.reshape(w.shape[1:])
 
 
 def choose_model(demo_weights: FloatArray, demo_parameters: FloatArray, **opts: Any) -> str:
-    """The regression model (``'local'``, ``'kernel'`` or ``'mean'``) with the smallest
-    leave-one-out squared weight error over the demonstrations (ties: the simpler); with
-    fewer than 3 demonstrations, ``'mean'``. Cached per data set."""
+    """The regression model (``'local'``, ``'lwr'``, ``'kernel'`` or ``'mean'``) with the
+    smallest leave-one-out squared weight error over the demonstrations (ties: the simpler);
+    with fewer than 3 demonstrations ``'mean'``, and ``'lwr'`` with fewer than the number of
+    parameters plus 2 (too few to judge by leaving one out). Cached per data set."""
     w = np.asarray(demo_weights, dtype=float)
     n = w.shape[0]
     if n < 3:
         return 'mean'
     p = np.asarray(demo_parameters, dtype=float).reshape(n, -1)
+    if n < p.shape[1] + 2:
+        # too few demonstrations for a leave-one-out judgement: each fit would have fewer
+        # demonstrations than unknowns (a slope per parameter and the mean), and the held-out
+        # one lies outside the others' span; the full local regression is what worked there
+        return 'lwr'
     key = hashlib.sha1(w.tobytes() + p.tobytes() + repr(sorted(opts.items())).encode()
                        + repr(w.shape).encode()).digest()
     if key in _CHOICES:
         return _CHOICES[key]
     y = w.reshape(n, -1)
-    errors = {'mean': 0.0, 'kernel': 0.0, 'local': 0.0}
+    errors = {'mean': 0.0, 'kernel': 0.0, 'local': 0.0, 'lwr': 0.0}
     for j in range(n):
         rest = np.arange(n) != j
         errors['mean'] += float(np.sum((y[rest].mean(axis=0) - y[j]) ** 2))
         for m in ('kernel', 'local'):
             pred = _local(y[rest], p[rest], p[j], linear=m == 'local', **opts)
             errors[m] += float(np.sum((pred - y[j]) ** 2))
-    best = min(('mean', 'kernel', 'local'), key=lambda m: errors[m] * (1.0 + 1e-9 * (
+        pred = _lwr(y[rest], p[rest], p[j], ridge=opts.get('ridge', 1e-3),
+                    floor=opts.get('floor'))
+        errors['lwr'] += float(np.sum((pred - y[j]) ** 2))
+    best = min(('mean', 'kernel', 'local', 'lwr'), key=lambda m: errors[m] * (1.0 + 1e-9 * (
         m != 'mean')))
     if len(_CHOICES) > 256:
         _CHOICES.clear()
     _CHOICES[key] = best
     return best
+
+
+def _lwr(y: FloatArray, p: FloatArray, theta: FloatArray, *, k: int = 4, ridge: float = 1e-3,
+         floor: Sequence[float] | None = None) -> FloatArray:
+    """Locally weighted linear regression over the ``k`` nearest demonstrations, every
+    parameter direction (the earlier default): :math:`\hat w = \beta_0` of the kernel-weighted
+    ridge fit of :math:`w_j` on :math:`[1, d_j]`, :math:`d_j = (\theta_j - \theta)/\sigma`."""
+    n = y.shape[0]
+    scale = p.std(axis=0)
+    if floor is not None:
+        scale = np.maximum(scale, np.asarray(floor, dtype=float))
+    scale[scale < 1e-9] = 1.0
+    d = (p - theta) / scale
+    dist = np.linalg.norm(d, axis=1)
+    near = np.argsort(dist, kind='stable')[:min(k, n)]
+    kern = np.exp(-0.5 * dist[near] ** 2) + 1e-12
+    x = np.hstack([np.ones((near.size, 1)), d[near]])
+    sw = np.sqrt(kern)[:, None]
+    a = (x * sw).T @ (x * sw) + ridge * np.diag([0.0] + [1.0] * d.shape[1])
+    beta = np.linalg.lstsq(a, (x * sw).T @ (y[near] * sw), rcond=None)[0]
+    return beta[0]
 
 
 def _local(y: FloatArray, p: FloatArray, theta: FloatArray, *, linear: bool,
