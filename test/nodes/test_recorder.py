@@ -308,9 +308,17 @@ def test_a_restarted_recorder_repairs_the_killed_recording(start_node: Callable[
     wait_for(lambda: len(client.status) > n_status + 2, 30, step=client.spin,
              what="the new recorder's status")
     wait_for(lambda: (bag / 'metadata.yaml').exists(), 20, what='the killed bag repaired')
-    time.sleep(1.0)   # the new recorder's services matched by this client (the old ones linger)
-    res2 = client.start('stick', demo_id='k4')
-    assert res2.success, res2.message
+    # the killed recorder's services linger in discovery, so a request may go out before the
+    # new server matched it and be lost: retried (a request that did arrive is answered)
+    res2 = None
+    for _ in range(4):
+        try:
+            res2 = client.call(client.start_cli, client.StartRecording.Request(
+                task='stick', demo_id='k4'), timeout=8.0)
+            break
+        except TimeoutError:
+            continue
+    assert res2 is not None and res2.success, res2
     got = joint_positions(bag)
     assert got == [float(k) for k in range(len(got))] and len(got) >= N_BURST - 1000
     assert custom_data(bag)['recording']['repaired'] is True

@@ -47,7 +47,8 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
     from lfd_ros.nodes.sim_bridge import ESTOP_APPLIED, TELEOP_APPLIED, TRAJECTORY_OUTCOME
     events = {TELEOP_APPLIED, ESTOP_APPLIED, TRAJECTORY_OUTCOME}   # not streams: on events only
     published = {t for t in sim_topics() if not t.startswith('/rosout')
-                 and not t.startswith('/parameter_events') and t not in events}
+                 and not t.startswith('/parameter_events') and t not in events
+                 and t != topics.heartbeat('sim_bridge')}   # liveliness only, never published
 
     def call(client: Any, request: Any) -> Any:
         future = client.call_async(request)

@@ -164,7 +164,8 @@ def test_learn_and_recognize_and_their_errors(server) -> None:  # type: ignore[n
     # cut by the segmenter, named from the signals, frames from the perceived parameters
     assert 'cut by the segmenter' in reply.message
     assert skills[0].name.endswith('_reach') and skills[-1].name.endswith('_retreat')
-    assert skills[0].frame == 'object' and skills[-1].frame == 'goal'
+    # (a frame may be position-only, 'goal:xy', when the hand's orientation does not follow it)
+    assert skills[0].frame.split(':')[0] == 'object' and skills[-1].frame.split(':')[0] == 'goal'
     assert len(reply.warnings) == 1 and 'object_pose is 3.0 cm' in reply.warnings[0]
     assert 'demo_2' in reply.warnings[0] and '1 warning(s)' in reply.message
     # no task name and the library has the bags' task: refused, not silently overwritten
