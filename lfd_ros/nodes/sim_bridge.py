@@ -626,7 +626,14 @@ class SimBridgeNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     sys.exit(runtime.run(SimBridgeNode, 'sim_bridge', args, loop=SimBridgeNode.run,
-                         helper_nodes=lambda node: [node.command_node]))
+                         on_stop=_close_viewer, helper_nodes=lambda node: [node.command_node]))
+
+
+def _close_viewer(node: SimBridgeNode, _reason: str) -> None:
+    """The viewer's window closes in the main thread before the process exits."""
+    if node.viewer is not None:
+        node.viewer.close()
+        node.viewer = None
 
 
 if __name__ == '__main__':

@@ -121,11 +121,19 @@ class LiveViewer:
                 self.data.xfrc_applied[:] = 0.0
                 self._perturbing = False
 
-    def close(self) -> None:
+    def close(self, timeout: float = 5.0) -> None:
+        """Close the window and join MuJoCo's viewer thread (its render loop, then the
+        ``simulate.destroy()``), up to ``timeout`` s: the process must never reach its exit
+        handlers (``glfw.terminate``) while that daemon thread still renders (GLXBadDrawable,
+        SIGSEGV at exit)."""
+        import threading
         try:
             self.handle.close()
-        except Exception:  # the window is already gone
+        except Exception:  # noqa: BLE001 - the window is already gone
             pass
+        for thread in threading.enumerate():
+            if '_launch_internal' in thread.name and thread is not threading.current_thread():
+                thread.join(timeout)
 
 
 def open_viewer(world: object) -> LiveViewer:

@@ -135,7 +135,7 @@ def choose_model(demo_weights: FloatArray, demo_parameters: FloatArray, **opts: 
 
 def _lwr(y: FloatArray, p: FloatArray, theta: FloatArray, *, k: int = 4, ridge: float = 1e-3,
          floor: Sequence[float] | None = None) -> FloatArray:
-    """Locally weighted linear regression over the ``k`` nearest demonstrations, every
+    r"""Locally weighted linear regression over the ``k`` nearest demonstrations, every
     parameter direction (the earlier default): :math:`\hat w = \beta_0` of the kernel-weighted
     ridge fit of :math:`w_j` on :math:`[1, d_j]`, :math:`d_j = (\theta_j - \theta)/\sigma`."""
     n = y.shape[0]
