@@ -168,16 +168,21 @@ class HandTeleop:
     def command(self, cmd: VelocityCommand) -> None:
         """A device sample: its target published at once, then integrated at the command rate
         (the timer runs while the command is live)."""
-        self.integrator.command(cmd, self.clock())
+        now = self.clock()
+        self.integrator.command(cmd, now)
         self.tick()
-        if self.integrator.active and self.timer.is_canceled():
+        # the timer runs while the command is live, also before the first hand pose has
+        # arrived (each tick tries it again), so no motion is lost at start-up
+        if self.integrator.live(now) and self.timer.is_canceled():
             self.timer.reset()
 
     def tick(self) -> None:
         if not self.integrator.active:
             _ = self.pose                    # a motion may start: read the latest pose
-        target = self.integrator.tick(self.clock())
-        if not self.integrator.active and not self.timer.is_canceled():
+        now = self.clock()
+        target = self.integrator.tick(now)
+        if (not self.integrator.active and not self.integrator.live(now)
+                and not self.timer.is_canceled()):
             self.timer.cancel()              # idle: nothing to integrate until a command
         if target is None:
             return
