@@ -73,6 +73,9 @@ from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import runtime
 
+#: s an auto-enabled execution waits for a sim_bridge to be discovered before it is refused
+SIM_DISCOVERY_S = 5.0
+
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
 _log_error = lambda node: node.get_logger().error  # noqa: E731 - unexpected errors, logged
@@ -656,8 +659,7 @@ class SkillServerNode(Node):
                     'until it is cleared')
         value = self.get_parameter('execution_enabled').value
         if isinstance(value, str) and value.lower() in ('auto', ''):
-            names = {n for n, _ns in self.get_node_names_and_namespaces()}
-            if 'sim_bridge' in names:
+            if self.simulation_present():
                 return None
             return ('execution is disabled: execution_enabled is auto and no sim_bridge is '
                     'in the graph (a real robot); an operator sets execution_enabled:=true')
@@ -666,6 +668,21 @@ class SkillServerNode(Node):
         if value is False or (isinstance(value, str) and value.lower() == 'false'):
             return 'execution is disabled (execution_enabled is false)'
         return f'execution_enabled must be true, false or auto, got {value!r}'
+
+    def simulation_present(self, wait_s: float = SIM_DISCOVERY_S) -> bool:
+        """Whether a ``sim_bridge`` is in the graph: its node name or its heartbeat publisher
+        discovered. Discovery is asynchronous (node names travel on their own topic and were
+        seen to lag the topics by seconds on a loaded machine), so a graph without one is
+        looked at again for up to ``wait_s`` s before an execution is refused; the action's
+        thread waits, no callback blocks."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            names = {n for n, _ns in self.get_node_names_and_namespaces()}
+            if 'sim_bridge' in names or self.count_publishers(topics.heartbeat('sim_bridge')):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.1)
 
     def check_safety(self, plans: list[SkillPlan]) -> None:
         """The robot config's workspace box and max hand speed, on every plan."""

@@ -228,8 +228,13 @@ def test_record_and_discard_buttons(graph: Pad) -> None:
 def test_one_sample_moves_the_target_at_once_and_idle_publishes_nothing(graph: Pad) -> None:
     pad = graph
     xs: list[float] = []
-    pad.node.create_subscription(PoseStamped, topics.teleop_target('right'),
-                                 lambda m: xs.append(float(m.pose.position.x)), 50)
+    stamps: list[float] = []
+
+    def target(m: PoseStamped) -> None:
+        xs.append(float(m.pose.position.x))
+        stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+
+    pad.node.create_subscription(PoseStamped, topics.teleop_target('right'), target, 50)
     back = list(AXES0)
     back[1] = -1.0                                    # -x at 0.1 m/s (away from the table)
     pad.joy(back, DEADMAN, 0.3)
@@ -246,7 +251,14 @@ def test_one_sample_moves_the_target_at_once_and_idle_publishes_nothing(graph: P
     wait_for(lambda: len(xs) > n, 10, step=pad.spin, what='a target for the sample')
     assert xs[n] < rest - 0.0005, f'first target {xs[n] - rest:+.4f} m from the rest target'
     pad.spin(0.8)
-    assert xs[-1] == pytest.approx(rest - 0.1 * 0.2, abs=1e-6), xs[-1] - rest
+    # exact, unless the device node stalled: a gap between its ticks longer than the
+    # integrator's max_step (0.05 s) is cut to it (a stalled process does not jump the hand),
+    # so under load the hand may stop short, never beyond
+    gaps = np.diff(stamps[n:]) if len(stamps) > n + 1 else np.zeros(1)
+    if gaps.max() < 0.045:
+        assert xs[-1] == pytest.approx(rest - 0.1 * 0.2, abs=1e-6), xs[-1] - rest
+    else:
+        assert rest - 0.1 * 0.2 - 1e-6 <= xs[-1] < rest - 0.0005, (xs[-1] - rest, gaps.max())
     n = len(xs)
     pad.spin(0.3)
     assert len(xs) == n, 'targets published after the timeout'
