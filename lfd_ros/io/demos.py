@@ -12,7 +12,9 @@ robot's model is available (:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.ro
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,10 @@ from lfd_ros.io.errors import BagError
 
 log = logging.getLogger(__name__)
 AUTO = 'auto'
+#: topics a demonstration cannot do without: the time base is cut to them when they end early
+ESSENTIAL_TOPICS = frozenset({'/joint_states', '/clock'})
+#: a hand's Cartesian signals (recomputed from the joints when their topic ended early)
+HAND_SIGNAL = re.compile(r'/lfd/(\w+)_hand/(?:pose|twist)')
 
 
 def robot_kinematics(robot: str) -> tuple[Any, list[str]] | None:
@@ -69,6 +75,21 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     collector = StreamCollector()
     wanted = [t for t, (msgtype, _) in bag_info(path).topics.items()
               if is_feature_topic(t, msgtype)]
+    # a topic the recorder stopped on before it caught up (``incomplete_end``) would cut the
+    # whole demonstration at its last message (the features' common time base): a hand's pose
+    # and twist are read from the joints instead (forward kinematics, below); a wrench or the
+    # IMU is left out of this demonstration
+    late = [str(t) for t in (meta.get('incomplete_end') or [])
+            if str(t) in wanted and str(t) not in ESSENTIAL_TOPICS]
+    fk_hands = sorted({m.group(1) for t in late if (m := HAND_SIGNAL.fullmatch(t))})
+    drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
+    if drop and kinematics is None and fk_hands:
+        drop = {t for t in drop if not HAND_SIGNAL.fullmatch(t)}
+    if drop:
+        log.warning('bag %s: %s ended before the recording did; left out%s', path,
+                    ', '.join(sorted(drop)), f' (the {", ".join(fk_hands)} hand from the '
+                    'joints)' if fk_hands else '')
+        wanted = [t for t in wanted if t not in drop]
     try:
         for m in read_bag(path, topics=wanted):
             collector.add(m.topic, m.msgtype, m.timestamp, m.data)
@@ -81,7 +102,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     robot = str(meta.get('robot') or 'unknown')
     has_cartesian = any(n.endswith('_hand/position_x') for n in names)
     has_joints = any(n.startswith('joint/') and n.endswith('/position') for n in names)
-    if not has_cartesian and has_joints and kinematics is not None:
+    if (not has_cartesian or fk_hands) and has_joints and kinematics is not None:
         kin_hands: tuple[Any, list[str]] | None
         if kinematics == AUTO:
             kin_hands = robot_kinematics(robot)
@@ -89,6 +110,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
             kin_hands = (kinematics, list(hands or ('right', 'left')))
         if kin_hands is not None:
             kin, kin_list = kin_hands
+            kin_list = [h for h in kin_list if f'{h}_hand/position_x' not in names]
             try:
                 extra_names, extra = cartesian_features(series.t, names, x, kin, kin_list)
             except Exception as err:
@@ -140,5 +162,27 @@ def load_task(folder_or_paths: str | Path | Sequence[str | Path], *,
         by = {t: [d.name for d in demos if d.task == t] for t in tasks}
         msg = f'the bags hold demonstrations of different tasks: {by}'
         raise DemoError(msg)
+    if any(custom_data(b).get('incomplete_end') for b in bags):
+        demos = common_features(demos)
     check_consistent(demos)
     return demos
+
+
+def common_features(demos: Sequence[Demonstration]) -> list[Demonstration]:
+    """The demonstrations with only the features every one of them has (a topic left out of
+    one recording, because it ended early, is left out of all: the others' copies of it
+    would not be comparable), in the first demonstration's order."""
+    common = set(demos[0].feature_names).intersection(*(d.feature_names for d in demos[1:]))
+    names = tuple(n for n in demos[0].feature_names if n in common)
+    out = []
+    for d in demos:
+        if d.feature_names == names:
+            out.append(d)
+            continue
+        if len(d.feature_names) > len(names):
+            log.warning('demonstration %r: %d feature(s) left out (not in every '
+                        'demonstration)', d.name, len(d.feature_names) - len(names))
+        where = {n: j for j, n in enumerate(d.feature_names)}
+        out.append(replace(d, features=d.features[:, [where[n] for n in names]],
+                           feature_names=names))
+    return out

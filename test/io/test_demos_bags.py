@@ -129,3 +129,44 @@ def test_forward_kinematics_of_the_robot_when_cartesian_topics_are_missing(
     pos, _ = kin.fk(q, 'right')
     np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
                                atol=1e-9)
+
+
+def test_a_hand_topic_that_ended_early_is_read_from_the_joints(tmp_path: Path) -> None:
+    """A recording whose hand pose stream stopped before the others (the recorder names it in
+    ``incomplete_end``) keeps its whole length: the hand is read from the joints by forward
+    kinematics, not the demonstration cut at the stream's last message."""
+    robots = pytest.importorskip('lfd_ros.sim.robots')
+    pytest.importorskip('lfd_ros.core.kinematics')
+    from synthetic_demos import NS, demo_messages
+
+    from lfd_ros.io import bags
+    from lfd_ros.io.demos import robot_kinematics
+    try:
+        robots.load_robot('default')
+    except Exception as err:  # the model may not be there
+        pytest.skip(f'default robot not loadable: {err}')
+    kin, _hands = robot_kinematics('default')  # type: ignore[misc]
+    late = {'/lfd/right_hand/pose', '/lfd/wrench/left_hand'}
+    cut_ns = 5 * NS + NS // 2                     # these two stop 0.5 s into a 2 s recording
+    msgs = [m for m in demo_messages(duration=2.0, demo_id='d1')
+            if not (m[0] in late and m[2] > cut_ns)]
+    meta = {'task': 'stick_grasp', 'demo_id': 'd1', 'robot': 'default',
+            'incomplete_end': sorted(late)}
+    path = bags.write_bag(tmp_path / 'late', iter(msgs), metadata=meta)
+    whole = bags.write_bag(tmp_path / 'whole', demo_messages(duration=2.0, demo_id='d2'),
+                           metadata={**meta, 'demo_id': 'd2', 'incomplete_end': []})
+    demo = load_demonstration(path)
+    assert demo.t[-1] > 1.9, demo.t[-1]           # not cut at 0.5 s
+    assert not demo.has('wrench/left_hand/force_x')
+    q = np.zeros(len(kin.joint_names))
+    i = demo.n_samples - 5                        # after the pose stream ended
+    for k, j in enumerate(kin.joint_names):
+        if demo.has(f'joint/{j}/position'):
+            q[k] = demo.column(f'joint/{j}/position')[i]
+    pos, _ = kin.fk(q, 'right')
+    np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
+                               atol=1e-9)
+    # with a complete recording of the same task: the features every one has
+    both = load_task([path, whole])
+    assert both[0].feature_names == both[1].feature_names
+    assert not both[1].has('wrench/left_hand/force_x') and both[1].t[-1] > 1.9

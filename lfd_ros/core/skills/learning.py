@@ -10,8 +10,8 @@ demonstrations' ground-truth phases cut them only when asked (``'ground_truth'``
 evaluation). Skills are named from what they do (:func:`segment_label`: the gripper, the
 grasped object's motion and the perceived grasp and release), never from phase names. The
 feature selection (``features``) says which hand the task is about (the prefixes of the
-selected features), which features the segments are matched and recognized by, and is stored
-with the task.
+selected features) and which features recognition compares, and is stored with the task; the
+segments are cut and matched on what the skills reproduce, that hand's position and gripper.
 
 Each agreed segment gives one Cartesian skill of the grasping hand (position + orientation
 quaternion features) fitted over every demonstration (Eqs. (6)-(7) of [1]_ over all samples),
@@ -275,11 +275,19 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     frames = candidate_frames(params[0])
     parameter_frames = tuple(f for f in frames if f != 'world')
     poses = [hand_poses(d, hand) for d in demos]
-    feats = selected or [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    position = [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
+    feats = selected or position
+    # the skills are cut and matched on what they reproduce, the hand's position and its
+    # gripper (the selection decides which hand, and what recognition compares): cut on a
+    # selection of velocities (the feature scorer's on a loaded machine's demonstrations),
+    # the grasp and the release were lost and no execution succeeded (0 of 6; 6 of 6 so)
+    grip_feature = [f'{hand}_hand/gripper_opening'] if all(
+        d.has(f'{hand}_hand/gripper_opening') for d in demos) else []
+    cutting = [*position, *grip_feature]
     method = 'given' if changepoints is not None else SEGMENTATION_NAMES[segmentation]
     if changepoints is None:
-        changepoints = SEGMENTATIONS[segmentation](demos, feats)
-    arrays = [np.column_stack([d.column(f) for f in feats]) for d in demos]
+        changepoints = SEGMENTATIONS[segmentation](demos, cutting)
+    arrays = [np.column_stack([d.column(f) for f in cutting]) for d in demos]
     bounds = merge_short_segments(match_segments(arrays, changepoints, n_segments=n_segments),
                                   [d.n_samples for d in demos], min_samples)
     n_seg = len(bounds[0]) + 1

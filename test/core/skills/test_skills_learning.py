@@ -123,3 +123,20 @@ def test_phase_names_in_the_bags_never_name_the_skills() -> None:
     for seg in ('bocpd', 'ground_truth'):
         task = learn_task(demos, n_basis=10, segmentation=seg)
         assert not any('p_' in s.name for s in task.skills), [s.name for s in task.skills]
+
+
+def test_the_selection_names_the_hand_and_recognition_not_the_cut() -> None:
+    """The skills are cut on what they reproduce (the hand's position and gripper), whatever
+    the selection holds: a selection of signals that say nothing of the phases (here the
+    object's orientation, constant while it stands) still gives the reach, the grasp and the
+    transport, and the selection is what recognition compares."""
+    demos = grid_demos(5)
+    plain = learn_task(demos, n_basis=10)
+    sel = ['object/orientation_w', 'right_hand/orientation_x']
+    task = learn_task(demos, n_basis=10, features=sel)
+    assert list(task.features) == sel
+    assert [s.name for s in task.skills] == [s.name for s in plain.skills]
+    assert [s.frame for s in task.skills] == [s.frame for s in plain.skills]
+    assert any(s.gripper_start < 0.5 < s.gripper_end or s.gripper_switch >= 0
+               or (s.gripper_start > 0.5) for s in task.skills)
+    assert {s.hand for s in task.skills} == {'right'}
