@@ -6,9 +6,8 @@ relative to (or inside) one of the ``bag_roots`` parameter's folders — a path 
 (lfd_msgs/FeatureScore, best first) and holds the selection; the selection is also published on
 ``/lfd/feature_selection`` with transient-local durability, so a segmenter started later gets it.
 
-Parameters: ``bag_roots`` (['bags']), ``method`` ('threshold' or 'permutation'), ``threshold``
-(0: T = 0.9 or q = 0.05), ``band`` (0.1), ``rate`` (100.0 Hz), ``n_jobs`` (2 threads),
-``n_surrogates`` (20), ``seed`` (0), ``task_folder`` ('': score this folder at start-up).
+Parameters: :class:`lfd_ros.nodes.specs.feature_scorer.FeatureScorerParams` (their table is
+in the README, generated from it).
 """
 
 from __future__ import annotations
@@ -25,12 +24,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_ros import topics
 from lfd_ros.core import validation as val
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import params, runtime
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
 from lfd_ros.io.errors import PathError
 from lfd_ros.io.paths import resolve_in_roots
 from lfd_ros.io.demos import load_task
+from lfd_ros.nodes.specs.feature_scorer import FeatureScorerParams
 
 
 def selection_msg(result: TaskScoring, task: str, stamp: Any) -> FeatureSelection:
@@ -63,37 +63,21 @@ class FeatureScorerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('feature_scorer')
-        self.declare_parameter('bag_roots', ['bags'])
-        self.declare_parameter('method', 'threshold')
-        self.declare_parameter('threshold', 0.0)
-        self.declare_parameter('band', 0.1)
-        self.declare_parameter('rate', 100.0)
-        self.declare_parameter('n_jobs', 2)
-        self.declare_parameter('n_surrogates', 20)
-        self.declare_parameter('seed', 0)
-        self.declare_parameter('task_folder', '')
-        self.roots = [Path(r).resolve() for r in self.get_parameter('bag_roots').value if r]
-        if not self.roots:
-            raise ValueError('bag_roots is empty')
-        self.method = str(self.get_parameter('method').value)
-        if self.method not in SELECTIONS:
-            raise ValueError(f'method {self.method!r} unknown; valid: {list(SELECTIONS)}')
-        self.threshold = float(self.get_parameter('threshold').value)
-        self.band = float(self.get_parameter('band').value)
-        if not 0.0 < self.band <= 1.0:
-            raise ValueError(f'band must be in (0, 1], got {self.band}')
-        self.rate = float(self.get_parameter('rate').value)
-        if not self.rate > 0:
-            raise ValueError(f'rate must be > 0 Hz, got {self.rate}')
-        self.n_jobs = max(1, int(self.get_parameter('n_jobs').value))
-        self.n_surrogates = int(self.get_parameter('n_surrogates').value)
-        self.seed = int(self.get_parameter('seed').value)
+        self.params = p = params.declare(self, FeatureScorerParams)
+        self.roots = [Path(r).resolve() for r in p.bag_roots if r]
+        self.method = p.method
+        self.threshold = p.threshold
+        self.band = p.band
+        self.rate = p.rate
+        self.n_jobs = max(1, p.n_jobs)
+        self.n_surrogates = p.n_surrogates
+        self.seed = p.seed
         qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
         self.selection_pub = self.create_publisher(FeatureSelection, topics.FEATURE_SELECTION,
                                                    qos)
         self.create_service(ScoreFeatures, topics.SCORE_FEATURES, self.score_callback)
-        folder = str(self.get_parameter('task_folder').value)
+        folder = p.task_folder
         if folder:
             try:
                 self.score([], folder, self.method, self.threshold)

@@ -1,7 +1,8 @@
 """The head camera of ``sim_bridge`` as ROS topics (off by default: ``camera_rate:=0``).
 
-Parameters of sim_bridge (declared here): ``camera_rate`` (Hz of simulation time; 0 = off),
-``camera_width``, ``camera_height``, ``camera_fovy`` (deg), ``camera_jpeg_quality``.
+Parameters of sim_bridge (in its spec, :mod:`lfd_ros.nodes.specs.sim_bridge`):
+``camera_rate`` (Hz of simulation time; 0 = off), ``camera_width``, ``camera_height``,
+``camera_fovy`` (deg), ``camera_jpeg_quality``.
 Publishes, stamped with the simulation time, frame ``head_camera``:
 
 - ``/lfd/head_camera/image_raw``: sensor_msgs/Image, ``rgb8``;
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import array
 import io
+from typing import Any
 
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
@@ -78,17 +80,11 @@ class HeadCameraPublisher:
         self.frames += 1
 
 
-def from_parameters(node: Node, world: object) -> HeadCameraPublisher | None:
-    """Declare the camera parameters on sim_bridge; the publisher, or None when off."""
-    rate = float(node.declare_parameter('camera_rate', 0.0).value)
-    width = int(node.declare_parameter('camera_width', 320).value)
-    height = int(node.declare_parameter('camera_height', 240).value)
-    fovy = float(node.declare_parameter('camera_fovy', 70.0).value)
-    quality = int(node.declare_parameter('camera_jpeg_quality', 80).value)
-    if rate < 0:
-        msg = f'camera_rate must be >= 0 Hz (0 = off), got {rate}'
-        raise ValueError(msg)
-    if rate == 0:
+def from_parameters(node: Node, world: object, params: Any) -> HeadCameraPublisher | None:
+    """The publisher of sim_bridge's ``camera_*`` parameters (validated by its spec,
+    :class:`lfd_ros.nodes.specs.sim_bridge.SimBridgeParams`), or None when off."""
+    if params.camera_rate == 0:
         return None
-    return HeadCameraPublisher(node, world, rate=rate, width=width, height=height, fovy=fovy,
-                               jpeg_quality=quality)
+    return HeadCameraPublisher(node, world, rate=params.camera_rate, width=params.camera_width,
+                               height=params.camera_height, fovy=params.camera_fovy,
+                               jpeg_quality=params.camera_jpeg_quality)

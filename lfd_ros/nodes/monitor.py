@@ -37,12 +37,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 import lfd_ros
 from lfd_ros import health, topics
 from lfd_ros.core import validation as val
-from lfd_ros.nodes import heartbeat, runtime
+from lfd_ros.nodes import heartbeat, params, runtime
 from lfd_ros.nodes.conversions import diagnostic_status, import_message
+from lfd_ros.nodes.specs.monitor import MonitorParams
 
 STATES = ('ok', 'warn', 'error')
-# the simulated robot's sensor streams (sim_bridge defaults); set ``rate_topics`` for a real one
-DEFAULT_RATE_TOPICS = (f'{topics.JOINT_STATES}=500', f'{topics.CLOCK}=100')
 
 
 class MonitorNode(Node):
@@ -50,15 +49,10 @@ class MonitorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('lfd_monitor')
-        self.declare_parameter('expected_nodes', [''])
-        self.declare_parameter('period', 1.0)
-        self.declare_parameter('rate_topics', list(DEFAULT_RATE_TOPICS))
-        period = float(self.get_parameter('period').value)
-        if not period > 0:
-            msg = f'period must be > 0 s, got {period}'
-            raise ValueError(msg)
-        rates = health.parse_rate_topics(list(self.get_parameter('rate_topics').value))
-        expected = [n for n in self.get_parameter('expected_nodes').value if n]
+        self.params = p = params.declare(self, MonitorParams)
+        period = p.period
+        rates = health.parse_rate_topics(list(p.rate_topics))
+        expected = [n for n in p.expected_nodes if n]
         self._expected: list[str] = expected
         self._reports: dict[str, NodeStatus] = {}
         self._seen: set[str] = set()  # nodes once discovered in the graph

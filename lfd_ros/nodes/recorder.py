@@ -67,8 +67,9 @@ from lfd_ros.core import validation as val
 from lfd_ros.io.bags import message_class
 from lfd_ros.io.errors import BagError, LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.conversions import pose_to_array
+from lfd_ros.nodes.specs.recorder import RecorderParams
 
 _HANDS = '|'.join(topics.HANDS)
 DEFAULT_REGEX = (
@@ -120,48 +121,28 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
-        self.declare_parameter('bag_root', 'bags')
-        self.declare_parameter('topics', [''])
-        self.declare_parameter('topic_regex', '')
-        self.declare_parameter('compress', False)
-        self.declare_parameter('depth', 2000)  # 2 s of a 1 kHz topic
-        self.declare_parameter('flush_period', 0.5)
-        self.declare_parameter('status_period', 0.5)
-        self.declare_parameter('take_period', 0.02)
-        self.declare_parameter('match_timeout', 5.0)
-        self.declare_parameter('first_message_wait', 0.5)
-        self.declare_parameter('stop_timeout', 5.0)
-        self.declare_parameter('min_free_mb', 50)
-        self.declare_parameter('robot', '')
-        # after each stop, a separate process stores the task parameters perceived from these
-        # PoseStamped topics in the bag's metadata, beside the request's annotations, with a
-        # warning where they differ by more than 1 cm (lfd_ros.io.task_parameters)
-        self.declare_parameter('perceive_parameters', True)
-        self.declare_parameter('object_topics', ['/lfd/object/pose'])
-        p = self.get_parameter
-        listed = [t for t in p('topics').value if t]
-        regex = p('topic_regex').value or ('' if listed else DEFAULT_REGEX)
+        self.params = p = params.declare(self, RecorderParams)
+        listed = [t for t in p.topics if t]
+        regex = p.topic_regex or ('' if listed else DEFAULT_REGEX)
         self.topic_list = set(listed)
         self.topic_regex = re.compile(regex) if regex else None
-        self.depth = int(p('depth').value)
-        self.bag_root = str(p('bag_root').value)
-        self.robot = str(p('robot').value)
-        self.perceive = bool(p('perceive_parameters').value)
-        self.object_topics = [t for t in p('object_topics').value if t]
-        self.match_timeout = float(p('match_timeout').value)
-        self.first_message_wait = float(p('first_message_wait').value)
-        self.stop_timeout = float(p('stop_timeout').value)
-        take_period = float(p('take_period').value)
-        if not 0 < take_period <= 0.5 or not self.match_timeout > 0:
-            msg = (f'take_period must be in (0, 0.5] s and match_timeout > 0, got '
-                   f'{take_period} and {self.match_timeout}')
-            raise ValueError(msg)
-        self.writer = RecordingWriter(
-            compress=bool(p('compress').value), flush_period=float(p('flush_period').value),
-            min_free_bytes=int(p('min_free_mb').value) * 2**20)
+        self.depth = p.depth
+        self.bag_root = p.bag_root
+        self.robot = p.robot
+        # after each stop, a separate process stores the task parameters perceived from the
+        # object_topics (PoseStamped) in the bag's metadata, beside the request's annotations,
+        # with a warning where they differ by more than 1 cm (lfd_ros.io.task_parameters)
+        self.perceive = p.perceive_parameters
+        self.object_topics = [t for t in p.object_topics if t]
+        self.match_timeout = p.match_timeout
+        self.first_message_wait = p.first_message_wait
+        self.stop_timeout = p.stop_timeout
+        take_period = p.take_period
+        self.writer = RecordingWriter(compress=p.compress, flush_period=p.flush_period,
+                                      min_free_bytes=p.min_free_mb * 2**20)
         # sim time for the bag's stamps, from the recorded messages; the rclpy clock stays on
         # wall time (its /clock subscription would cost an executor callback per sim step)
-        self.use_sim = bool(p('use_sim_time').value)
+        self.use_sim = bool(self.get_parameter('use_sim_time').value)
         if self.use_sim:
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
         self._sim_ns = 0
@@ -183,8 +164,7 @@ class RecorderNode(Node):
                                              self.start_callback)
         self.stop_srv = self.create_service(StopRecording, topics.RECORDER_STOP,
                                             self.stop_callback)
-        self.status_timer = self.create_timer(float(p('status_period').value),
-                                              self.status_callback)
+        self.status_timer = self.create_timer(p.status_period, self.status_callback)
         self.take_timer = self.create_timer(take_period, self.take_callback)
         self.take_timer.cancel()
         for topic, msgtype in ALWAYS.items():

@@ -36,12 +36,8 @@ Services: ``/lfd/segment_bag`` (lfd_msgs/SegmentBag: offline
 MAP segmentation of a bag inside ``bag_roots``, with F1 and covering when it holds phases) and
 ``/lfd/segmenter/reset`` (std_srvs/Trigger: a new demonstration).
 
-Parameters: ``features`` ([]), ``detector`` ('bocpdms'), ``model`` ('independent', for
-'bocpd'), ``preprocess`` ('running' online; the bag service uses 'zscore'), ``diff`` (True),
-``lam_s`` (1.5), ``rate`` (100.0 Hz), ``min_delay`` (5), ``hands`` (['right', 'left']),
-``wrench_sensors`` (['right_hand', 'left_hand']), ``bag_roots`` (['bags']),
-``sensory_filter`` (True), ``filter_lag_s`` (1.5 s), ``follow_recorder`` (True),
-``take_period`` (0.02 s).
+Parameters: :class:`lfd_ros.nodes.specs.segmenter.SegmenterParams` (their table is in the
+README, generated from it).
 """
 
 from __future__ import annotations
@@ -66,7 +62,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lfd_ros import topics
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import params, runtime
 from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
 from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult,
@@ -74,6 +70,7 @@ from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult
 from lfd_ros.core.features import OnlineExtractor
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes.conversions import ns_to_stamp, sec_to_stamp, stamp_to_ns
+from lfd_ros.nodes.specs.segmenter import SegmenterParams
 
 
 RECEIVE_HISTORY = 100_000
@@ -124,47 +121,28 @@ def segment_msg(start: int, end: int, start_ns: int, end_ns: int, label: str,
 class SegmenterNode(Node):
     def __init__(self) -> None:
         super().__init__('segmenter')
-        self.declare_parameter('features', [''])
-        self.declare_parameter('detector', 'bocpdms')
-        self.declare_parameter('model', 'independent')
-        self.declare_parameter('preprocess', 'zscore')
-        self.declare_parameter('diff', False)
-        self.declare_parameter('diff_positions', True)
-        self.declare_parameter('lam_s', 1.5)
-        self.declare_parameter('rate', 100.0)
-        self.declare_parameter('min_delay', 5)
-        self.declare_parameter('hands', ['right', 'left'])
-        self.declare_parameter('wrench_sensors', ['right_hand', 'left_hand'])
-        self.declare_parameter('bag_roots', ['bags'])
-        self.declare_parameter('sensory_filter', True)
-        self.declare_parameter('filter_lag_s', 1.5)
-        self.declare_parameter('follow_recorder', True)
-        self.declare_parameter('take_period', 0.02)
-        p = self.get_parameter
-        if bool(p('use_sim_time').value):    # wall clock: see the module doc
+        self.params = p = params.declare(self, SegmenterParams)
+        if bool(self.get_parameter('use_sim_time').value):    # wall clock: see the module doc
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
-        self.follow_recorder = bool(p('follow_recorder').value)
-        take_period = float(p('take_period').value)
-        if not 0 < take_period <= 0.5:
-            raise ValueError(f'take_period must be in (0, 0.5] s, got {take_period}')
-        self.rate = float(p('rate').value)
+        self.follow_recorder = p.follow_recorder
+        take_period = p.take_period
+        self.rate = p.rate
         self.config = SegmenterConfig(
-            detector=str(p('detector').value), model=str(p('model').value),
-            preprocess=str(p('preprocess').value), diff=bool(p('diff').value),
-            diff_positions=bool(p('diff_positions').value),
-            lam_s=float(p('lam_s').value), min_delay=int(p('min_delay').value))
-        self.param_features = tuple(f for f in p('features').value if f)
+            detector=p.detector, model=p.model, preprocess=p.preprocess, diff=p.diff,
+            diff_positions=p.diff_positions, lam_s=p.lam_s, min_delay=p.min_delay)
+        self.param_features = tuple(f for f in p.features if f)
         self.selection: tuple[str, ...] = ()
-        self.bag_roots = [Path(r).resolve() for r in p('bag_roots').value]
-        self.hands = [str(h) for h in p('hands').value]
-        self.use_filter = bool(p('sensory_filter').value) and self.config.sensory
-        self.filter_lag_s = float(p('filter_lag_s').value)
+        self.bag_roots = [Path(r).resolve() for r in p.bag_roots]
+        self.hands = list(p.hands)
+        self.use_filter = p.sensory_filter and self.config.sensory
+        self.filter_lag_s = p.filter_lag_s
         if self.use_filter and self.filter_lag_s <= self.config.min_segment_s:
-            raise LfdError(f'filter_lag_s ({self.filter_lag_s}) must exceed the minimum segment '
-                           f'duration ({self.config.min_segment_s} s)')
+            raise params.ParameterError(
+                f"parameter 'filter_lag_s': expected more than the minimum segment duration "
+                f'({self.config.min_segment_s} s), got {self.filter_lag_s}')
         self.cp_pub = self.create_publisher(ChangepointEvent, topics.CHANGEPOINTS, 10)
         self.seg_pub = self.create_publisher(Segment, topics.SEGMENTS, 10)
-        self.sensors = sensor_topics(list(p('hands').value), list(p('wrench_sensors').value))
+        self.sensors = sensor_topics(list(p.hands), list(p.wrench_sensors))
         self.stream_node = rclpy.create_node(
             f'_{self.get_name()}_streams', context=self.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)

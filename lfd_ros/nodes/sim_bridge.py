@@ -52,7 +52,6 @@ from lfd_msgs.msg import GripperState
 from lfd_msgs.srv import ResetSim
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64
@@ -62,10 +61,11 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from lfd_ros import LfdError, topics
 from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import head_camera
+from lfd_ros.nodes import head_camera, params
 from lfd_ros.nodes import runtime
 from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.nodes.runtime import StopRequest
+from lfd_ros.nodes.specs.sim_bridge import SimBridgeParams
 from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
@@ -95,66 +95,32 @@ class SimBridgeNode(Node):
     def __init__(self) -> None:
         super().__init__('sim_bridge', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, False)])
-        self.declare_parameter('robot', 'default')
-        self.declare_parameter('task', '')   # a task of lfd_ros.sim.tasks: its scene ('': stick)
-        self.declare_parameter('jvrc1_dir', '')
-        self.declare_parameter('floating', False)
-        self.declare_parameter('rate', 500.0)
-        self.declare_parameter('real_time_factor', 1.0)
-        self.declare_parameter('object_pose', [0.0])
-        self.declare_parameter('goal_pose', [0.0])
-        self.declare_parameter('ready', False)
-        self.declare_parameter('duration', 0.0)     # stop after this much sim time (0: never)
-        self.declare_parameter('max_velocity', 200.0)   # faster joints: divergence, reset
-        self.declare_parameter('snapshot_dir', '')   # save PNG frames there (headless GL)
-        self.declare_parameter('snapshot_period', 0.1)  # sim seconds between frames
-        self.declare_parameter('history_depth', 5000)   # state publishers' history (samples)
-        self.declare_parameter('listen_period', 0.05)   # s between checks for subscribers
-        self.declare_parameter('clock_rate', 100.0)     # /clock (Hz, at most the state rate)
-        self.declare_parameter('viewer', False)   # MuJoCo's interactive viewer (needs a display)
-        self.declare_parameter('limit_policy', 'refuse')  # trajectory targets beyond the limits
-        gp = self.get_parameter
-        self.rate = float(gp('rate').value)
-        self.rtf = float(gp('real_time_factor').value)
-        if not self.rate > 0:
-            msg = f'rate must be > 0 Hz, got {self.rate}'
-            raise ValueError(msg)
-        if self.rtf < 0:
-            msg = f'real_time_factor must be >= 0 (0 = as fast as possible), got {self.rtf}'
-            raise ValueError(msg)
-        self.duration = float(gp('duration').value)
-        self.listen_period = float(gp('listen_period').value)
-        clock_rate = float(gp('clock_rate').value)
-        if not clock_rate > 0:
-            msg = f'clock_rate must be > 0 Hz, got {clock_rate}'
-            raise ValueError(msg)
+        self.params = p = params.declare(self, SimBridgeParams, on_change=self._on_params)
+        self.rate = p.rate
+        self.rtf = p.real_time_factor
+        self.duration = p.duration
+        self.listen_period = p.listen_period
+        clock_rate = p.clock_rate
         self.clock_period = 1.0 / clock_rate
         self._next_clock = 0.0
-        robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None,
-                           floating=bool(gp('floating').value))
-        task = str(gp('task').value)
-        scene = get_task(task).scene(robot) if task else scene_config(robot)
-        self.world = SimWorld(robot, scene,
-                              max_qvel=float(gp('max_velocity').value))
+        robot = load_robot(p.robot, jvrc1_dir=p.jvrc1_dir or None, floating=p.floating)
+        scene = get_task(p.task).scene(robot) if p.task else scene_config(robot)
+        self.world = SimWorld(robot, scene, max_qvel=p.max_velocity)
         self.robot = self.world.robot
-        obj = [float(v) for v in gp('object_pose').value]
-        goal = [float(v) for v in gp('goal_pose').value]
-        for what, v in (('object_pose', obj), ('goal_pose', goal)):
-            if v != [0.0]:      # the default [0.0]: the scene's
-                val.check_pose7(v, f'parameter {what}')
-        self._default_obj = obj if len(obj) == 7 else None
-        self._default_goal = goal if len(goal) == 7 else None
+        # the default [0.0]: the scene's pose (the spec admits [0.0] or a 7-value pose)
+        self._default_obj = list(p.object_pose) if len(p.object_pose) == 7 else None
+        self._default_goal = list(p.goal_pose) if len(p.goal_pose) == 7 else None
         self._offset = 0.0
         self._inbox: deque[Callable[[], None]] = deque()
         self._reset_args: dict[str, object] = {}
-        self._reset(self._default_obj, self._default_goal, bool(gp('ready').value))
+        self._reset(self._default_obj, self._default_goal, p.ready)
         self.snapshots: Snapshotter | None = None
-        self.snapshot_period = float(gp('snapshot_period').value)
+        self.snapshot_period = p.snapshot_period
         self._next_snapshot = 0.0
-        if str(gp('snapshot_dir').value):
-            self.snapshots = Snapshotter(self.world.physics, str(gp('snapshot_dir').value))
-        self.viewer = open_viewer(self.world) if bool(gp('viewer').value) else None
-        self.head_camera = head_camera.from_parameters(self, self.world)
+        if p.snapshot_dir:
+            self.snapshots = Snapshotter(self.world.physics, p.snapshot_dir)
+        self.viewer = open_viewer(self.world) if p.viewer else None
+        self.head_camera = head_camera.from_parameters(self, self.world, p)
         dt = self.world.physics.timestep
         self.steps_per_publish = max(1, int(round(1.0 / (self.rate * dt))))
         self.paused = False
@@ -162,10 +128,7 @@ class SimBridgeNode(Node):
 
         # state publishers keep ``history_depth`` samples (reliable): a subscriber starved of
         # CPU for a while still gets every sample (a depth of 10 lost them at 1 kHz)
-        depth = int(gp('history_depth').value)
-        if depth < 1:
-            msg = f'history_depth must be >= 1, got {depth}'
-            raise ValueError(msg)
+        depth = p.history_depth
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, depth)
         self.description_pub = self._publish_description()
         self.joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, depth)
@@ -218,7 +181,6 @@ class SimBridgeNode(Node):
         self.create_service(SetBool, topics.SIM_PAUSE, self.pause_callback)
         self._ik_warned = 0.0
         self._repace = False
-        self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(
             f'robot {self.robot.name!r}: {len(self.world.joint_names)} joints, '
             f'{len(self.world.actuated)} motors; physics {1 / dt:.0f} Hz, publishing '
@@ -264,10 +226,15 @@ class SimBridgeNode(Node):
         limits = {n: (float(kin.lower[i]), float(kin.upper[i]))
                   for i, n in enumerate(kin.joint_names)
                   if np.isfinite(kin.lower[i]) or np.isfinite(kin.upper[i])}
-        goal_time = float(self.declare_parameter('constraints.goal_time', 0.0).value)
-        tol = {n: float(self.declare_parameter(f'constraints.{n}.goal', 0.0).value)
+        goal_time = params.declare_one(self, 'constraints.goal_time', 0.0, params.ParamInfo(
+            "JTC's goal_time: a finished trajectory's joints must be within their goal "
+            'tolerances this long after its end (0: at its end)', range=params.NON_NEGATIVE,
+            unit='s'))
+        tol = {n: params.declare_one(self, f'constraints.{n}.goal', 0.0, params.ParamInfo(
+                   f"JTC's goal tolerance of {n} (0: not checked)", range=params.NON_NEGATIVE,
+                   unit='rad or m'))
                for n in self.world.actuated}
-        policy = str(self.get_parameter('limit_policy').value)
+        policy = self.params.limit_policy
         try:
             self.world.trajectory.configure(limits=limits, limit_policy=policy,
                                             goal_tolerance=tol, goal_time=goal_time)
@@ -313,25 +280,14 @@ class SimBridgeNode(Node):
             self.get_logger().warning(f'trajectory: {out.message}')
 
     # ------------------------------------------------------------- callbacks
-    def _on_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """``real_time_factor`` at run time (>= 0; 0: as fast as possible)."""
-        for prm in params:
-            if prm.name != 'real_time_factor':
-                continue
-            try:
-                value = float(prm.value)
-            except (TypeError, ValueError):
-                return SetParametersResult(successful=False,
-                                           reason=f'real_time_factor must be a number, got '
-                                                  f'{prm.value!r}')
-            if value < 0:
-                return SetParametersResult(successful=False,
-                                           reason=f'real_time_factor must be >= 0 (0 = as fast '
-                                                  f'as possible), got {value}')
-            self.rtf = value
+    def _on_params(self, new: SimBridgeParams, changed: frozenset[str]) -> str | None:
+        """Run-time changes (validated by the spec): ``real_time_factor``."""
+        self.params = new
+        if 'real_time_factor' in changed:
+            self.rtf = new.real_time_factor
             self._repace = True
-            self.get_logger().info(f'real-time factor {value:g}')
-        return SetParametersResult(successful=True)
+            self.get_logger().info(f'real-time factor {self.rtf:g}')
+        return None
 
     def _call(self, fn: Callable[[], object], timeout: float = 10.0) -> object:
         """Run ``fn`` on the simulation thread and wait for its result (for services)."""

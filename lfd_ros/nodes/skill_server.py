@@ -69,9 +69,10 @@ from lfd_ros.core.skills.recognition import TaskRecognizer
 from lfd_ros.core.skills.task import Task
 from lfd_ros.errors import LfdError
 from lfd_ros.io.paths import resolve_in_roots
-from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
+from lfd_ros.io.skill_store import SkillStore
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import params, runtime
+from lfd_ros.nodes.specs.skill_server import SkillServerParams
 
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
@@ -106,62 +107,34 @@ class SkillServerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('skill_server')
-        self.declare_parameter('library', str(DEFAULT_PATH))
-        self.declare_parameter('robot', 'default')
-        self.declare_parameter('hand', '')
-        self.declare_parameter('trajectory_topic', topics.JOINT_TRAJECTORY)
-        self.declare_parameter('bag_roots', ['bags'])
-        self.declare_parameter('n_basis', 30)
-        self.declare_parameter('rate', 100.0)
-        self.declare_parameter('dt', 0.02)
-        self.declare_parameter('recognition_threshold', 0.5)
-        self.declare_parameter('switch_threshold', 0.01)
-        self.declare_parameter('include_gripper', True)
-        self.declare_parameter('segmentation', 'bocpd')
-        self.declare_parameter('object_topics', [topics.OBJECT_POSE])
-        self.declare_parameter('annotation_tolerance', 0.01)
-        # 'auto' (default): executions allowed only while a sim_bridge is in the graph (a
-        # simulation); true/false: an operator's decision (settable at run time)
-        from rcl_interfaces.msg import ParameterDescriptor
-        self.declare_parameter('execution_enabled', 'auto',
-                               ParameterDescriptor(dynamic_typing=True))
-        p = {n: self.get_parameter(n).value for n in (
-            'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
-            'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation',
-            'object_topics', 'annotation_tolerance')}
-        from lfd_ros.core.skills.learning import SEGMENTATIONS
+        self.params = p = params.declare(self, SkillServerParams,
+                                         on_change=self._on_params)
         from lfd_ros.core.skills.task_parameters import object_prefixes
-        if p['segmentation'] not in SEGMENTATIONS:
-            raise ValueError(f'unknown segmentation {p["segmentation"]!r}; valid: '
-                             f'{sorted(SEGMENTATIONS)}')
-        self.segmentation = str(p['segmentation'])
-        self.object_topics = [str(t) for t in p['object_topics'] if t]
+        self.segmentation = p.segmentation
+        self.object_topics = [t for t in p.object_topics if t]
         object_prefixes(self.object_topics)             # a clear error for a bad topic
-        self.annotation_tolerance = float(p['annotation_tolerance'])
-        self.learn_hand = str(p['hand']) or None        # None: the data says which hand
-        if int(p['n_basis']) < 2 or not float(p['dt']) > 0 or not float(p['rate']) > 0:
-            raise ValueError('n_basis must be >= 2, dt and rate > 0')
-        self.n_basis = int(p['n_basis'])
-        self.rate = float(p['rate'])
-        self.threshold = float(p['recognition_threshold'])
-        self.switch_threshold = float(p['switch_threshold'])
-        self.include_gripper = bool(p['include_gripper'])
-        self.roots = [Path(r).resolve() for r in p['bag_roots'] if r]
-        self.store = SkillStore(p['library'])
+        self.annotation_tolerance = p.annotation_tolerance
+        self.learn_hand = p.hand or None                # None: the data says which hand
+        self.n_basis = p.n_basis
+        self.rate = p.rate
+        self.threshold = p.recognition_threshold
+        self.switch_threshold = p.switch_threshold
+        self.include_gripper = p.include_gripper
+        self.roots = [Path(r).resolve() for r in p.bag_roots if r]
+        self.store = SkillStore(p.library)
         from lfd_ros.sim.description import robot_kinematics
         from lfd_ros.sim.robots import load_robot
-        self.robot = load_robot(p['robot'])
+        self.robot = load_robot(p.robot)
         from lfd_ros.core.safety import SafetyLimits
         self.safety = SafetyLimits.from_config(self.robot.safety)
-        self.hand = p['hand'] or self.robot.grasp_hand
+        self.hand = p.hand or self.robot.grasp_hand
         if self.hand not in self.robot.arms:
             raise ValueError(f'hand {self.hand!r} not in the robot {sorted(self.robot.arms)}')
         # model and limits: the robot_description parameter (a URDF), else the robot's model
         # until a URDF arrives on /robot_description (description_callback)
-        self.declare_parameter('robot_description', '')
-        urdf = str(self.get_parameter('robot_description').value)
+        urdf = p.robot_description
         self.kin = robot_kinematics(self.robot, urdf=urdf or None)
-        self._plan_dt = float(p['dt'])
+        self._plan_dt = p.dt
         self.planner = TaskPlanner(self.kin, hand=self.hand, joints=self.robot.arms[self.hand],
                                    dt=self._plan_dt)
         if urdf:
@@ -182,7 +155,7 @@ class SkillServerNode(Node):
             f'_{self.get_name()}_state', context=self.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)
         group = ReentrantCallbackGroup()
-        self.traj_pub = self.create_publisher(JointTrajectory, p['trajectory_topic'], 10)
+        self.traj_pub = self.create_publisher(JointTrajectory, p.trajectory_topic, 10)
         self._state_subs = {
             key: self._state_node.create_subscription(
                 cls, self.resolve_topic_name(topic), lambda *_: None, 1, raw=True)
@@ -649,12 +622,20 @@ class SkillServerNode(Node):
         msg = self._latest('estop', Bool)
         return bool(msg is not None and msg.data)
 
+    def _on_params(self, new: SkillServerParams, changed: frozenset[str]) -> str | None:
+        """Run-time changes (validated by the spec): ``execution_enabled``, read by
+        :meth:`execution_allowed` at each execution."""
+        self.params = new
+        if 'execution_enabled' in changed:
+            self.get_logger().info(f'execution_enabled: {new.execution_enabled!r}')
+        return None
+
     def execution_allowed(self) -> str | None:
         """None when an execution may move the robot, else why not."""
         if self.estopped():
             return (f'the emergency stop is engaged ({topics.ESTOP} is true): no execution '
                     'until it is cleared')
-        value = self.get_parameter('execution_enabled').value
+        value = self.params.execution_enabled
         if isinstance(value, str) and value.lower() in ('auto', ''):
             names = {n for n, _ns in self.get_node_names_and_namespaces()}
             if 'sim_bridge' in names:

@@ -31,8 +31,8 @@ from std_msgs.msg import Float64
 
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import runtime
-from lfd_ros.sim.continuous_operator import STYLES
+from lfd_ros.nodes import params, runtime
+from lfd_ros.nodes.specs.teleop_demonstrator import TeleopDemonstratorParams
 from lfd_ros.sim.demonstrator import Command, Variation
 from lfd_ros.sim.person_demo import Operator, make_operator
 from lfd_ros.sim.robots import load_robot
@@ -55,59 +55,28 @@ class TeleopDemonstratorNode(Node):
     def __init__(self) -> None:
         super().__init__('teleop_demonstrator', parameter_overrides=[
             Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        self.declare_parameter('robot', 'default')
-        self.declare_parameter('jvrc1_dir', '')
-        self.declare_parameter('count', 9)
-        self.declare_parameter('seed', 0)
-        self.declare_parameter('random', False)
-        self.declare_parameter('task', TASK)
-        self.declare_parameter('rate', 100.0)
-        self.declare_parameter('recorder', 'auto')     # auto | always | never
-        self.declare_parameter('recorder_wait', 3.0)   # s (wall) to discover the recorder
-        self.declare_parameter('settle', 0.3)
-        self.declare_parameter('after', 0.5)
-        self.declare_parameter('notes', '')
-        self.declare_parameter('variation', True)
-        self.declare_parameter('style', 'scripted')   # scripted | continuous (person-like)
-        # as a person records: no task parameters to the recorder, no /lfd/demo_phase, an empty
-        # outcome to the recorder; the phases go to the lfd-outcome line only (for scoring)
-        self.declare_parameter('as_person', False)
-        gp = self.get_parameter
-        robot = load_robot(str(gp('robot').value), jvrc1_dir=str(gp('jvrc1_dir').value) or None)
+        self.params = p = params.declare(self, TeleopDemonstratorParams)
+        robot = load_robot(p.robot, jvrc1_dir=p.jvrc1_dir or None)
         self.robot = robot
         self.hand = robot.grasp_hand
-        self.task = str(gp('task').value)
+        self.task = p.task
         # a task of the registry (lfd_ros.sim.tasks) brings its scene, range, teleoperator and
         # success criterion; any other name is a recording name for the stick grasp
         self.spec = TASKS.get(self.task) if self.task != TASK else None
         self.scene = self.spec.scene(robot) if self.spec else scene_config(robot)
-        count = int(gp('count').value)
-        if count < 1:
-            msg = f'count must be >= 1, got {count}'
-            raise ValueError(msg)
-        seed = int(gp('seed').value)
         ranges = self.spec.ranges if self.spec else None
-        self.configs = (random_configs(self.scene, count, seed=seed, ranges=ranges)
-                        if bool(gp('random').value)
-                        else default_configs(self.scene, count, seed=seed, ranges=ranges))
-        rate = float(gp('rate').value)
-        if not rate > 0:
-            msg = f'rate must be > 0 Hz, got {rate}'
-            raise ValueError(msg)
-        self.recorder_mode = str(gp('recorder').value)
-        if self.recorder_mode not in ('auto', 'always', 'never'):
-            msg = f'recorder must be auto, always or never, got {self.recorder_mode!r}'
-            raise ValueError(msg)
-        self.recorder_wait = float(gp('recorder_wait').value)
-        self.settle = float(gp('settle').value)
-        self.after = float(gp('after').value)
-        self.notes = str(gp('notes').value)
-        self.variation = Variation() if bool(gp('variation').value) else Variation.none()
-        self.style = str(gp('style').value)
-        if self.style not in STYLES:
-            msg = f'style must be one of {list(STYLES)}, got {self.style!r}'
-            raise ValueError(msg)
-        self.as_person = bool(gp('as_person').value)
+        self.configs = (random_configs(self.scene, p.count, seed=p.seed, ranges=ranges)
+                        if p.random
+                        else default_configs(self.scene, p.count, seed=p.seed, ranges=ranges))
+        rate = p.rate
+        self.recorder_mode = p.recorder
+        self.recorder_wait = p.recorder_wait
+        self.settle = p.settle
+        self.after = p.after
+        self.notes = p.notes
+        self.variation = Variation() if p.variation else Variation.none()
+        self.style = p.style
+        self.as_person = p.as_person
 
         self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
         self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)

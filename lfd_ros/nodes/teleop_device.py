@@ -49,7 +49,8 @@ from lfd_ros.core.teleop_input import (
     twist_command)
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import params, runtime
+from lfd_ros.nodes.specs.teleop_device import TeleopDeviceParams
 
 
 
@@ -262,53 +263,31 @@ class HandTeleop:
 class TeleopDeviceNode(Node):
     def __init__(self) -> None:
         super().__init__('teleop_device')
-        self.declare_parameter('hand', 'right')
-        self.declare_parameter('robot', 'default')
-        self.declare_parameter('jvrc1_dir', '')
-        self.declare_parameter('mapping', '')     # YAML; empty: JoyMapping() (Xbox pad)
-        self.declare_parameter('joy_topic', '/joy')
-        self.declare_parameter('twist_topic', '/spacenav/twist')
-        self.declare_parameter('twist_stamped_topic', '')
-        self.declare_parameter('twist_scale_linear', 1.0)
-        self.declare_parameter('twist_scale_angular', 1.0)
-        self.declare_parameter('max_linear', 0.3)      # m/s
-        self.declare_parameter('max_yaw_rate', 1.5)    # rad/s
-        self.declare_parameter('rate', 100.0)
-        self.declare_parameter('timeout', 0.25)        # s of device silence that stops the hand
-        self.declare_parameter('task', 'teleop')
-        self.declare_parameter('workspace_lower', [0.0])
-        self.declare_parameter('workspace_upper', [0.0])
-        gp = self.get_parameter
-        ws = scene_workspace(str(gp('robot').value), str(gp('jvrc1_dir').value) or None,
-                             str(gp('hand').value))
-        lo = [float(v) for v in gp('workspace_lower').value]
-        hi = [float(v) for v in gp('workspace_upper').value]
+        self.params = p = params.declare(self, TeleopDeviceParams)
+        ws = scene_workspace(p.robot, p.jvrc1_dir or None, p.hand)
+        lo, hi = p.workspace_lower, p.workspace_upper
         if len(lo) == 3 or len(hi) == 3:
-            ws = Workspace(tuple(lo) if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
-                           tuple(hi) if len(hi) == 3 else ws.upper,  # type: ignore[arg-type]
+            ws = Workspace(lo if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
+                           hi if len(hi) == 3 else ws.upper,  # type: ignore[arg-type]
                            ws.center, ws.radius, ws.keep_out)
-        path = str(gp('mapping').value)
-        self.mapping = JoyMapping.load(path) if path else JoyMapping()
-        self.teleop = HandTeleop(self, str(gp('hand').value), ws, rate=float(gp('rate').value),
-                                 timeout=float(gp('timeout').value))
-        self.teleop.task = str(gp('task').value)
+        self.mapping = JoyMapping.load(p.mapping) if p.mapping else JoyMapping()
+        self.teleop = HandTeleop(self, p.hand, ws, rate=p.rate, timeout=p.timeout)
+        self.teleop.task = p.task
         self.teleop.log_answers = True
-        self.twist_args = {'scale_linear': float(gp('twist_scale_linear').value),
-                           'scale_angular': float(gp('twist_scale_angular').value),
-                           'max_linear': float(gp('max_linear').value),
-                           'max_yaw_rate': float(gp('max_yaw_rate').value)}
+        self.twist_args = {'scale_linear': p.twist_scale_linear,
+                           'scale_angular': p.twist_scale_angular,
+                           'max_linear': p.max_linear, 'max_yaw_rate': p.max_yaw_rate}
         inputs = []
-        if gp('joy_topic').value:
-            self.create_subscription(Joy, str(gp('joy_topic').value), self.joy_callback, 10)
-            inputs.append(f'Joy on {gp("joy_topic").value}')
-        if gp('twist_topic').value:
-            self.create_subscription(Twist, str(gp('twist_topic').value),
-                                     lambda m: self.twist_callback(m), 10)
-            inputs.append(f'Twist on {gp("twist_topic").value}')
-        if gp('twist_stamped_topic').value:
-            self.create_subscription(TwistStamped, str(gp('twist_stamped_topic').value),
+        if p.joy_topic:
+            self.create_subscription(Joy, p.joy_topic, self.joy_callback, 10)
+            inputs.append(f'Joy on {p.joy_topic}')
+        if p.twist_topic:
+            self.create_subscription(Twist, p.twist_topic, lambda m: self.twist_callback(m), 10)
+            inputs.append(f'Twist on {p.twist_topic}')
+        if p.twist_stamped_topic:
+            self.create_subscription(TwistStamped, p.twist_stamped_topic,
                                      lambda m: self.twist_callback(m.twist), 10)
-            inputs.append(f'TwistStamped on {gp("twist_stamped_topic").value}')
+            inputs.append(f'TwistStamped on {p.twist_stamped_topic}')
         self.get_logger().info(f'{self.teleop.hand} hand from {", ".join(inputs) or "nothing"}; '
                                f'workspace {ws.lower} .. {ws.upper}')
 

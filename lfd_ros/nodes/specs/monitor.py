@@ -1,0 +1,35 @@
+"""The parameters of ``lfd_monitor``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lfd_ros.nodes.params import POSITIVE, NodeParams, param
+from lfd_ros.topics import CLOCK, JOINT_STATES
+
+#: the simulated robot's sensor streams (sim_bridge's defaults); a real robot sets its own
+DEFAULT_RATE_TOPICS = (f'{JOINT_STATES}=500', f'{CLOCK}=100')
+
+
+def _rate_entries(entries: tuple[str, ...]) -> bool:
+    from lfd_ros.errors import LfdError
+    from lfd_ros.health import parse_rate_topics
+    try:
+        parse_rate_topics(list(entries))
+    except LfdError:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class MonitorParams(NodeParams):
+    """The health and version service of the graph, and /diagnostics."""
+
+    expected_nodes: tuple[str, ...] = param([''], "nodes reported as errors while not running "
+                                                  "(['']: none)")
+    period: float = param(1.0, 'period of /lfd/graph_status and /diagnostics', unit='s',
+                          range=POSITIVE)
+    rate_topics: tuple[str, ...] = param(list(DEFAULT_RATE_TOPICS), 'sensor topics whose '
+                                                                    'rate /diagnostics reports',
+                                         check=_rate_entries,
+                                         expect="'/topic=expected_hz' entries (rate > 0)")

@@ -1,0 +1,57 @@
+"""The parameters of ``skill_server``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from lfd_ros.nodes.params import POSITIVE, NodeParams, Range, param
+from lfd_ros.topics import JOINT_TRAJECTORY, OBJECT_POSE
+
+#: ``lfd_ros.core.skills.learning.SEGMENTATIONS`` (a test keeps them equal)
+SEGMENTATIONS = ('bocpd', 'ground_truth', 'phases')
+#: ``lfd_ros.io.skill_store.DEFAULT_PATH``, as a string (a test keeps them equal)
+DEFAULT_LIBRARY = '~/.lfd_ros/skills.db'
+
+
+def execution_switch(value: Any) -> bool:
+    """``execution_enabled``: a bool, or 'auto', 'true', 'false' (any case; '': auto)."""
+    return isinstance(value, bool) or (isinstance(value, str)
+                                       and value.lower() in ('auto', '', 'true', 'false'))
+
+
+@dataclass(frozen=True)
+class SkillServerParams(NodeParams):
+    """Learns DMP skills, keeps the library, recognizes, plans and executes tasks."""
+
+    library: str = param(DEFAULT_LIBRARY, 'the skill library (SQLite)')
+    robot: str = param('default', "the robot config ('default', 'jvrc1', or a YAML path)")
+    hand: str = param('', "the hand of the skills ('': the robot's grasping hand)")
+    trajectory_topic: str = param(JOINT_TRAJECTORY, 'where the JointTrajectory of each '
+                                                    'executed skill goes')
+    bag_roots: tuple[str, ...] = param(['bags'], 'LearnTask and RecognizeTask read bags '
+                                                 'inside these folders')
+    n_basis: int = param(30, 'DMP basis functions per dimension', range=Range(2))
+    rate: float = param(100.0, 'feature rate for learning', unit='Hz', range=POSITIVE)
+    dt: float = param(0.02, 'plan period', unit='s', range=POSITIVE)
+    recognition_threshold: float = param(0.5, 'a task is recognized at this score or above')
+    switch_threshold: float = param(0.01, 'an object moved this far re-plans the running '
+                                          'skill (goal switching)', unit='m')
+    include_gripper: bool = param(True, 'the gripper joint is a channel of the trajectory')
+    segmentation: str = param('bocpd', "how skills are cut: the segmenter ('bocpd'), or the "
+                                       "bags' ground-truth phases ('ground_truth', alias "
+                                       "'phases': an evaluation option)",
+                              choices=SEGMENTATIONS)
+    object_topics: tuple[str, ...] = param([OBJECT_POSE], 'PoseStamped topics of the objects '
+                                                          '(/lfd/<name>/pose), the task '
+                                                          'parameters are perceived from')
+    annotation_tolerance: float = param(0.01, "a bag's typed task parameters farther than "
+                                              'this from the perceived ones: a warning',
+                                        unit='m', range=Range(0.0))
+    execution_enabled: Any = param('auto', "'auto': executions only while a sim_bridge is in "
+                                           'the graph (simulation); true / false: an '
+                                           "operator's decision", read_only=False,
+                                   dynamic_typing=True, check=execution_switch,
+                                   expect="true, false or 'auto'")
+    robot_description: str = param('', "a URDF: the model and limits ('': the robot's model "
+                                       'until one arrives on /robot_description)')
