@@ -91,7 +91,8 @@ class ParamInfo:
     """What :func:`param` attaches to a field (``field.metadata[META]``).
 
     ``check(value) -> bool`` is a further condition (e.g. a list's length), ``expect`` says it
-    in words ("7 values [x, y, z, qw, qx, qy, qz], or [0.0]"); ``dynamic_typing``: the
+    in words ("7 values [x, y, z, qw, qx, qy, qz], or [0.0]"); a check may instead raise a
+    ``ValueError`` whose message says what is wrong (e.g. which entry of a list); ``dynamic_typing``: the
     value's type may differ from the default's (``execution_enabled``: 'auto' or a bool).
     """
 
@@ -197,7 +198,8 @@ def problem(name: str, info: ParamInfo, default: Any, value: Any) -> str | None:
     kind = ros_kind(default)
     expected = info.constraints()
     if not info.dynamic_typing and not _of_kind(value, kind):
-        what = _KIND_WORDS[kind] + (f' {expected}' if expected else '')
+        sep = ': ' if kind.endswith('_array') else ' '
+        what = _KIND_WORDS[kind] + (f'{sep}{expected}' if expected else '')
         return f'parameter {name!r}: expected {what}, got {_shown(value)} ({_type_word(value)})'
     ok = True
     if info.range is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -205,7 +207,10 @@ def problem(name: str, info: ParamInfo, default: Any, value: Any) -> str | None:
     if ok and info.choices is not None and isinstance(value, str):
         ok = value in info.choices
     if ok and info.check is not None:
-        ok = bool(info.check(value))
+        try:
+            ok = bool(info.check(value))
+        except ValueError as err:        # LfdErrors too (most are ValueErrors): its own words
+            return f'parameter {name!r}: ' + ' '.join(str(err).split())
     if ok:
         return None
     if expected.startswith('in '):

@@ -258,7 +258,8 @@ def test_pause_stops_the_clock(client: Client) -> None:
 
 def test_real_time_factor_changes_at_run_time(client: Client) -> None:
     """``real_time_factor`` set while running: 0.25 runs at a quarter of the wall clock, a
-    negative value is refused with a reason, 0 (as fast as possible) runs faster than 0.25.
+    negative value is refused with a reason (its descriptor's range, >= 0: rclpy's "out of
+    range" names it), 0 (as fast as possible) runs faster than 0.25.
     (Faster than real time is not asserted: a loaded test machine may not get there.)"""
     import time
 
@@ -281,7 +282,7 @@ def test_real_time_factor_changes_at_run_time(client: Client) -> None:
             client.spin()
         return (client.clock - t0) / (time.monotonic() - w0)
     bad = set_rtf(-1.0)
-    assert not bad.successful and '>= 0' in bad.reason
+    assert not bad.successful and 'real_time_factor out of range' in bad.reason, bad.reason
     assert set_rtf(0.25).successful
     sim_rate(0.3)
     slow = sim_rate(2.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lfd_ros.health import parse_rate_topics
 from lfd_ros.nodes.params import POSITIVE, NodeParams, param
 from lfd_ros.topics import CLOCK, JOINT_STATES
 
@@ -12,12 +13,8 @@ DEFAULT_RATE_TOPICS = (f'{JOINT_STATES}=500', f'{CLOCK}=100')
 
 
 def _rate_entries(entries: tuple[str, ...]) -> bool:
-    from lfd_ros.errors import LfdError
-    from lfd_ros.health import parse_rate_topics
-    try:
-        parse_rate_topics(list(entries))
-    except LfdError:
-        return False
+    """Every entry parses (a HealthError, a ValueError, names the bad one)."""
+    parse_rate_topics(list(entries))
     return True
 
 
