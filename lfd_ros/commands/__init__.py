@@ -6,5 +6,8 @@ Each module defines ``NAME`` (the subcommand), ``HELP`` (one line), ``add_argume
 """
 
 
-class CommandError(Exception):
+from lfd_ros.errors import LfdError
+
+
+class CommandError(LfdError):
     """A user error at the command line: printed as one line, exit status 2."""

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from lfd_ros.core.errors import DemoError
+from lfd_ros.core.errors import DemoError, MissingFeatureError
 
 
 @dataclass(frozen=True)
@@ -108,7 +108,12 @@ class Demonstration:
         return float((self.n_samples - 1) / (self.t[-1] - self.t[0]))
 
     def index(self, name: str) -> int:
-        """Column of a feature; ``KeyError`` naming close matches if absent."""
+        """Column of a feature.
+
+        Raises:
+            MissingFeatureError: no feature ``name`` (a ``KeyError`` too); the message names
+                close matches.
+        """
         try:
             return int(self._index[name])  # type: ignore[attr-defined]
         except KeyError:
@@ -116,7 +121,7 @@ class Demonstration:
             close = [n for n in self.feature_names if n.startswith(prefix)][:8]
             msg = (f'demonstration {self.name!r} has no feature {name!r}'
                    + (f' (similar: {close})' if close else ''))
-            raise KeyError(msg) from None
+            raise MissingFeatureError(msg) from None
 
     def column(self, name: str) -> np.ndarray:
         """The ``(n_samples,)`` values of one feature."""

@@ -56,7 +56,7 @@ from typing import Self
 
 import numpy as np
 
-from lfd_ros.core.errors import CoreError
+from lfd_ros.core.errors import ChoiceError, CoreError
 
 
 class DTWError(CoreError):
@@ -530,7 +530,7 @@ def _backend(name: str) -> Callable[[np.ndarray, np.ndarray, int | None], BatchD
         return BACKENDS[name]
     except KeyError:
         msg = f'unknown DTW backend {name!r}; valid: {sorted(BACKENDS)}'
-        raise ValueError(msg) from None
+        raise ChoiceError(msg) from None
 
 
 def dtw_batch(X: np.ndarray, Y: np.ndarray, *, band: float | int | None = None,

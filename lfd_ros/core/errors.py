@@ -29,3 +29,21 @@ class KinematicsError(CoreError):
 
 class RobotDescriptionError(KinematicsError):
     """A robot description (URDF) cannot be parsed, or lacks what is asked of it."""
+
+
+class ArgumentError(CoreError, ValueError):
+    """A bad argument of a core function or estimator (a ``ValueError`` too, as callers of
+    numpy-style APIs expect)."""
+
+
+class ChoiceError(ArgumentError):
+    """An unknown name of a registry (a mode, a backend, a method, an integrator); the message
+    lists the valid ones."""
+
+
+class MissingFeatureError(DemoError, KeyError):
+    """A demonstration has no feature of that name (a ``KeyError`` too, as for a mapping); the
+    message names close matches."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ''   # not KeyError's quoted repr

@@ -26,7 +26,7 @@ from typing import Self
 
 import numpy as np
 
-from lfd_ros.core.errors import SegmentationError
+from lfd_ros.core.errors import ChoiceError, SegmentationError
 
 MODES = ('raw', 'zscore', 'running')
 
@@ -127,7 +127,7 @@ class Preprocessor:
                  warmup: int = 10) -> None:
         if mode not in MODES:
             msg = f'unknown preprocessing mode {mode!r}; valid: {list(MODES)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         self.mode = mode
         self.diff = diff
         self._any_diff = bool(np.any(diff))

@@ -55,7 +55,7 @@ from scipy import stats
 
 from lfd_ros.core.demo import Demonstration, check_consistent
 from lfd_ros.core.dtw import BACKENDS, BatchDTW, dtw_batch
-from lfd_ros.core.errors import ScoringError
+from lfd_ros.core.errors import ArgumentError, ChoiceError, ScoringError
 from lfd_ros.core.features import Normalizer
 
 SCORES = ('weighted', 'correlation')
@@ -119,7 +119,7 @@ class FeatureScores:
     def values(self, score: str = 'weighted') -> np.ndarray:
         if score not in SCORES:
             msg = f'unknown score {score!r}; valid: {list(SCORES)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         return self.weighted if score == 'weighted' else self.correlation
 
     def ranking(self, score: str = 'weighted') -> np.ndarray:
@@ -180,10 +180,10 @@ class FeatureScorer:
                  min_duration: float = 3.0) -> None:
         if backend not in BACKENDS:
             msg = f'unknown DTW backend {backend!r}; valid: {sorted(BACKENDS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         if n_jobs < 1:
             msg = f'n_jobs must be >= 1, got {n_jobs}'
-            raise ValueError(msg)
+            raise ArgumentError(msg)
         self.band = band
         self.backend = backend
         self.normalize = normalize

@@ -47,7 +47,7 @@ from scipy import stats
 
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.dtw import dtw_batch
-from lfd_ros.core.errors import ScoringError
+from lfd_ros.core.errors import ChoiceError, ScoringError
 from lfd_ros.core.scoring import FeatureScores, aligned_correlation
 
 SELECTIONS = ('threshold', 'permutation')
@@ -213,7 +213,7 @@ def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None
         return permutation_selection(scores, demos, q=DEFAULT_Q if not threshold else threshold,
                                      seed=seed, score=score, **kwargs)  # type: ignore[arg-type]
     msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
-    raise ValueError(msg)
+    raise ChoiceError(msg)
 
 
 @dataclass(frozen=True)
@@ -239,7 +239,7 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
     from lfd_ros.core.scoring import FeatureScorer
     if method not in SELECTIONS:
         msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
-        raise ValueError(msg)
+        raise ChoiceError(msg)
     scorer = FeatureScorer(band=band, n_jobs=n_jobs, backend=backend).fit(demos)
     scores = scorer.scores_
 

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfd_ros.core.errors import SegmentationError
+from lfd_ros.core.errors import ChoiceError, SegmentationError
 
 EVENT_KINDS = ('gripper_close', 'gripper_closed', 'gripper_open', 'gripper_opened',
                'contact_onset', 'contact_release', 'motion_stop', 'motion_start', 'motion_pause')
@@ -301,7 +301,7 @@ class SensoryFilter:
         bad = [k for k in (*kinds, *add_kinds) if k not in EVENT_KINDS]
         if bad:
             msg = f'unknown sensory event kinds {bad}; valid: {list(EVENT_KINDS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         if snap < 0 or min_segment < 1:
             msg = f'snap must be >= 0 and min_segment >= 1, got {snap}, {min_segment}'
             raise SegmentationError(msg)

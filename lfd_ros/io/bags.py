@@ -26,7 +26,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlu
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from lfd_ros.io.errors import BagError
+from lfd_ros.io.errors import BagArgumentError, BagError
 
 LFD_MSGS = 'lfd_msgs'
 CUSTOM_DATA_KEY = 'lfd'
@@ -124,7 +124,7 @@ class BagWriter:
                  metadata: dict[str, Any] | None = None) -> None:
         if storage not in STORAGES:
             msg = f'unknown bag storage {storage!r}; valid: {sorted(STORAGES)}'
-            raise ValueError(msg)
+            raise BagArgumentError(msg)
         self.path = Path(path)
         if self.path.exists():
             msg = f'bag {self.path} already exists'

@@ -21,3 +21,11 @@ class RecordingError(LfdIOError):
 
 class PathError(LfdIOError):
     """A requested path is empty, missing, or outside the configured roots."""
+
+
+class BagArgumentError(BagError, ValueError):
+    """A bad argument of a bag writer or reader (an unknown storage, ...)."""
+
+
+class RecordingArgumentError(RecordingError, ValueError):
+    """A bad setting of a recording writer (a flush period out of range, ...)."""

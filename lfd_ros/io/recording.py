@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from lfd_ros.io.bags import BagWriter
-from lfd_ros.io.errors import BagError, RecordingError
+from lfd_ros.io.errors import BagError, RecordingArgumentError, RecordingError
 
 NAME_RE = re.compile(r'^[A-Za-z0-9_-]+$')
 SIDECAR = 'recording.json'
@@ -230,7 +230,7 @@ class RecordingWriter:
                  min_free_bytes: int = 50 * 2**20) -> None:
         if flush_period <= 0 or flush_period > 1.0:
             msg = f'flush_period must be in (0, 1] s, got {flush_period}'
-            raise ValueError(msg)
+            raise RecordingArgumentError(msg)
         self.compress = compress
         self.flush_period = flush_period
         self.min_free_bytes = min_free_bytes

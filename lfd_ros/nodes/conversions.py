@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from lfd_ros.nodes.errors import ConversionError
+
 NS = 1_000_000_000
 
 
@@ -119,12 +121,12 @@ def import_message(msgtype: str) -> Any:
     """The message class of ``pkg/msg/Type`` (as the graph names types), imported by name.
 
     Raises:
-        ValueError: ``msgtype`` is not ``pkg/kind/Type``.
+        ConversionError: ``msgtype`` is not ``pkg/kind/Type`` (a ``ValueError`` too).
         ModuleNotFoundError, AttributeError: no such interface package or type.
     """
     import importlib
     parts = msgtype.split('/')
     if len(parts) != 3:
         msg = f'message type {msgtype!r}: expected "pkg/msg/Type"'
-        raise ValueError(msg)
+        raise ConversionError(msg)
     return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from lfd_ros.errors import LfdError
+from lfd_ros.nodes.errors import ParameterError
 
 #: the key of a field's metadata that holds its :class:`ParamInfo`
 META = 'lfd_param'
@@ -45,9 +46,8 @@ END = '<!-- params:end -->'
 
 _INT_MAX = 2**63 - 1
 
-
-class ParameterError(LfdError, ValueError):
-    """A parameter value outside its spec (at start-up: exit 2; at run time: refused)."""
+__all__ = ['NON_NEGATIVE', 'POSITIVE', 'NodeParams', 'ParamInfo', 'ParameterError', 'Range',
+           'declare', 'declare_one', 'markdown', 'param']
 
 
 @dataclass(frozen=True)

@@ -239,7 +239,7 @@ class SimBridgeNode(Node):
             self.world.trajectory.configure(limits=limits, limit_policy=policy,
                                             goal_tolerance=tol, goal_time=goal_time)
         except LfdError as err:
-            raise ValueError(str(err)) from None
+            raise params.ParameterError(str(err)) from None
 
     def _apply_estop(self, engaged: bool) -> None:
         """Engaged: halt now (the trajectory dropped, every joint held where it is measured,

@@ -129,7 +129,8 @@ class SkillServerNode(Node):
         self.safety = SafetyLimits.from_config(self.robot.safety)
         self.hand = p.hand or self.robot.grasp_hand
         if self.hand not in self.robot.arms:
-            raise ValueError(f'hand {self.hand!r} not in the robot {sorted(self.robot.arms)}')
+            raise params.ParameterError(f"parameter 'hand': expected one of the robot's arms "
+                                        f'{sorted(self.robot.arms)}, got {self.hand!r}')
         # model and limits: the robot_description parameter (a URDF), else the robot's model
         # until a URDF arrives on /robot_description (description_callback)
         urdf = p.robot_description

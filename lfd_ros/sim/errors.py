@@ -25,3 +25,12 @@ class TrajectoryError(SimError):
 
 class DemonstrationError(SimError):
     """A scripted demonstration cannot be planned or run (bad configuration, unreachable pose)."""
+
+
+class RobotConfigValueError(RobotConfigError, ValueError):
+    """A robot config's value is malformed (a base pose without 7 values, an unknown limit
+    kind, a grasp hand that is not an arm)."""
+
+
+class InterpolationError(TrajectoryError, ValueError):
+    """An unknown interpolation of a trajectory segment."""

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from lfd_ros.core.limits import JointLimit, override_position_limits, parse_urdf_limits
-from lfd_ros.sim.errors import RobotConfigError
+from lfd_ros.sim.errors import RobotConfigError, RobotConfigValueError
 
 SIM_DIR = Path(__file__).resolve().parent
 ROBOTS_DIR = SIM_DIR / 'robots'
@@ -244,7 +244,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
     bad_kinds = sorted(set(kinds) - {'position', 'velocity', 'effort'})
     if bad_kinds:
         msg = f'limits.kinds {bad_kinds} unknown; valid: position, velocity, effort'
-        raise ValueError(msg)
+        raise RobotConfigValueError(msg)
     if not mjcf.is_file():
         msg = f'robot {raw["name"]!r}: model file {mjcf} does not exist'
         raise RobotConfigError(msg)
@@ -291,10 +291,10 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
     )
     if len(cfg.base_pose) != 7:
         msg = f'base.pose must be [x, y, z, qw, qx, qy, qz], got {list(cfg.base_pose)}'
-        raise ValueError(msg)
+        raise RobotConfigValueError(msg)
     if cfg.grasp_hand not in cfg.arms:
         msg = f'grasp_hand {cfg.grasp_hand!r} is not one of the arms {list(cfg.arms)}'
-        raise ValueError(msg)
+        raise RobotConfigValueError(msg)
     return cfg
 
 

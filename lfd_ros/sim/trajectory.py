@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfd_ros.sim.errors import TrajectoryError
+from lfd_ros.sim.errors import InterpolationError, TrajectoryError
 
 
 @dataclass(frozen=True)
@@ -173,7 +173,7 @@ def segment_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.
         c[:, 5] = (12 * h - 6 * (v1 + v0) * T + (a1 - a0) * T ** 2) / (2 * T ** 5)
     else:
         msg = f'unknown interpolation {kind!r}; valid: linear, cubic, quintic'
-        raise ValueError(msg)
+        raise InterpolationError(msg)
     return c
 
 

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lfd_ros.core.dmp.errors import DMPError
+from lfd_ros.core.errors import ChoiceError
 
 FloatArray = NDArray[np.float64]
 
@@ -76,7 +77,7 @@ class BasisFunctions:
     def make(cls, n_basis: int, alpha_x: float, widths: str = 'paper') -> BasisFunctions:
         if widths not in WIDTHS:
             msg = f'unknown widths {widths!r}; valid: {sorted(WIDTHS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         c = centres(n_basis, alpha_x)
         return cls(c=c, h=WIDTHS[widths](c))
 

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from lfd_ros.core.dmp.basis import BasisFunctions
 from lfd_ros.core.dmp.coupling import GoalSwitching, ObstacleAvoidance, PhaseStopping
 from lfd_ros.core.dmp.errors import DMPError, NotFittedError
+from lfd_ros.core.errors import ChoiceError
 from lfd_ros.core.dmp.integrators import INTEGRATORS, STEPPERS, exact_rollout
 
 FloatArray = NDArray[np.float64]
@@ -136,7 +137,7 @@ class DMP:
                  integrator: str = 'exact') -> None:
         if integrator not in INTEGRATORS:
             msg = f'unknown integrator {integrator!r}; valid: {list(INTEGRATORS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         if alpha_z <= 0 or alpha_x <= 0 or regularization < 0:
             msg = 'alpha_z and alpha_x must be > 0 and regularization >= 0'
             raise DMPError(msg)
@@ -257,7 +258,7 @@ class DMP:
         name = integrator or (self.integrator if self.integrator != 'exact' else 'rk4')
         if name not in STEPPERS:
             msg = f'unknown step integrator {name!r}; valid: {sorted(STEPPERS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         d = self.n_dims_
         meas = None if measured is None else np.asarray(measured, dtype=float)
         g = state.g if goal_switching is not None else state.g_target

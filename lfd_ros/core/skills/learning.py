@@ -42,6 +42,7 @@ from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.dmp import CartesianDMP
 from lfd_ros.core.dmp.cartesian import mean_quaternion
 from lfd_ros.core.dmp import quaternion as quat
+from lfd_ros.core.errors import ChoiceError
 from lfd_ros.core.skills.errors import SkillError
 from lfd_ros.core.skills.frames import POSITION_ONLY, frame_pose, parameter_vector, relative
 from lfd_ros.core.skills.segments import match_segments
@@ -254,7 +255,7 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     """
     if segmentation not in SEGMENTATIONS:
         msg = f'unknown segmentation {segmentation!r}; valid: {sorted(SEGMENTATIONS)}'
-        raise ValueError(msg)
+        raise ChoiceError(msg)
     if not demos:
         msg = 'no demonstrations given'
         raise SkillError(msg)
