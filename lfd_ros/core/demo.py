@@ -160,6 +160,10 @@ def check_consistent(demos: Sequence[Demonstration], *, min_demos: int = 1) -> N
     """Raise :class:`DemoError` unless ``demos`` are one task's, one robot's, same features.
 
     The messages name the offending demonstration and the missing features.
+
+    Raises:
+        DemoError: fewer than ``min_demos`` demonstrations, demonstrations of different robots,
+            different feature sets, or NaN/inf values (each message names the demonstration).
     """
     if len(demos) < min_demos:
         msg = (f'{len(demos)} demonstration(s) given, at least {min_demos} needed'

@@ -87,7 +87,11 @@ class BatchDTW:
 
 def band_radius(n: int, m: int, band: float | int | None) -> int | None:
     """Band radius in samples: None (no band), an int (samples) or a float in (0, 1]
-    (fraction of the longer series)."""
+    (fraction of the longer series).
+
+    Raises:
+        DTWError: a band fraction outside (0, 1], or a negative band radius.
+    """
     if band is None:
         return None
     if isinstance(band, (int, np.integer)) and not isinstance(band, bool):

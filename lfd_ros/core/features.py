@@ -251,7 +251,11 @@ class StreamCollector:
         self.phase_events: list[tuple[float, int, str]] = []
 
     def add(self, topic: str, msgtype: str, receive_ns: int, msg: Any) -> list[str]:
-        """Add one message; returns the feature names it carried (empty if none)."""
+        """Add one message; returns the feature names it carried (empty if none).
+
+        Raises:
+            FeatureError: a topic's set of fields changed during the recording.
+        """
         t = stamp_ns(msg, receive_ns) / NS
         msgtype = msgtype or msgtype_of(msg)
         if _msgtype(msgtype) == PHASE_TYPE:
@@ -300,6 +304,10 @@ def resample(collector: StreamCollector, *, rate: float = DEFAULT_RATE,
 
     The base spans the interval where every stream has data: from the latest first sample to the
     earliest last sample.
+
+    Raises:
+        FeatureError: ``rate`` <= 0, no feature topics, a topic with too few samples, or topics
+            that do not overlap in time.
     """
     if rate <= 0:
         msg = f'rate must be positive, got {rate}'
@@ -370,6 +378,9 @@ class OnlineExtractor:
             seen by the time every wanted feature has (they are never waited for).
         warmup: seconds of messages to collect before freezing the set of topics (``topics`` and
             ``feature_names`` None only).
+
+    Raises:
+        FeatureError: ``rate`` <= 0.
     """
 
     def __init__(self, *, rate: float = DEFAULT_RATE, feature_names: Sequence[str] | None = None,
@@ -554,6 +565,9 @@ def cartesian_features(t: np.ndarray, feature_names: Sequence[str], features: np
     ``kinematics`` has ``joint_names`` and ``fk(q, hand) -> (pos[3], quat_wxyz[4])``
     (:class:`lfd_ros.core.kinematics.Kinematics`). Joints of the model without a
     ``joint/<J>/position`` feature are held at 0.
+
+    Raises:
+        FeatureError: no joint position feature matches the kinematic model's joints.
     """
     index = {n: i for i, n in enumerate(feature_names)}
     jn = list(kinematics.joint_names)
@@ -607,6 +621,13 @@ class Normalizer:
         self.rtol = float(rtol)
 
     def fit(self, demos: Sequence[Demonstration]) -> Self:
+        """Learn each feature's minimum and maximum over every sample of ``demos`` (the
+        features of the first one).
+
+        Raises:
+            FeatureError: no demonstrations.
+            DemoError: a demonstration lacks one of the first demonstration's features.
+        """
         if not demos:
             msg = 'no demonstrations to normalize'
             raise FeatureError(msg)

@@ -62,7 +62,11 @@ class IKResult:
 
 
 def quat_wxyz_to_matrix(quat: Sequence[float]) -> np.ndarray:
-    """Unit quaternion ``[w, x, y, z]`` -> 3x3 rotation matrix."""
+    """Unit quaternion ``[w, x, y, z]`` -> 3x3 rotation matrix.
+
+    Raises:
+        KinematicsError: a non-finite or zero quaternion.
+    """
     w, x, y, z = (float(v) for v in quat)
     n = np.sqrt(w * w + x * x + y * y + z * z)
     if not np.isfinite(n) or n < 1e-9:
@@ -86,6 +90,10 @@ class Kinematics:
     ``effort_limit`` (arrays in ``joint_names`` order), ``hands``, ``limits_source``. Limits are
     the model's until :meth:`with_limits` takes a description's (a URDF's ``<limit>``); a
     velocity the model does not give is :data:`DEFAULT_VELOCITY_LIMIT`, a missing effort inf.
+
+    Raises:
+        KinematicsError: a model with joints of more than one degree of freedom (nq != nv), or an
+            end-effector frame the model lacks.
     """
 
     def __init__(self, model: pin.Model, ee_frames: dict[str, str], *,
@@ -139,6 +147,10 @@ class Kinematics:
         ``base_pose`` ``[x, y, z, qw, qx, qy, qz]`` is the base body's world pose (default: the
         origin): a free joint is locked there; a fixed base is moved there. ``velocity_limit``
         replaces missing joint speed limits (default :data:`DEFAULT_VELOCITY_LIMIT`).
+
+        Raises:
+            KinematicsError: the MJCF file does not exist, or the model is unsupported
+                (:class:`Kinematics`).
         """
         text = str(path_or_xml)
         if text.lstrip().startswith('<'):
@@ -170,6 +182,9 @@ class Kinematics:
         an infinite velocity keeps the current (default) bound. Joint names the model lacks are
         ignored (a URDF may describe joints the model leaves out). ``kinds`` chooses which of
         ``'position'``, ``'velocity'``, ``'effort'`` are taken.
+
+        Raises:
+            KinematicsError: a joint's lower limit above its upper limit.
         """
         for i, name in enumerate(self.joint_names):
             lim = limits.get(name)
@@ -210,6 +225,9 @@ class Kinematics:
         bounds :math:`\\|p_{ee}(q) - p_0\\|` over every configuration of the moving joints: the
         sum of the distances between successive moving-joint origins and to the end-effector
         frame (the triangle inequality; each segment is rigid whatever the joint angles).
+
+        Raises:
+            KinematicsError: none of ``joints`` moves the hand.
         """
         fid = self._frames[self._frame_hand(hand)]
         arr = self._check_q(q)
@@ -238,6 +256,10 @@ class Kinematics:
         ``(name, link, [x, y, z])`` fixed to a link (the grasp sites a URDF does not have).
         Position, velocity and effort limits are the URDF's ``<limit>`` (``<mimic>`` joints are
         kept as joints of their own).
+
+        Raises:
+            KinematicsError: Pinocchio cannot build a model from the URDF, or an extra frame names
+                a link the URDF lacks.
         """
         urdf = read_urdf(path_or_xml)
         try:
@@ -264,7 +286,11 @@ class Kinematics:
         return len(self.joint_names)
 
     def joint_indices(self, names: Sequence[str]) -> np.ndarray:
-        """Indices of ``names`` in :attr:`joint_names`; unknown names raise KinematicsError."""
+        """Indices of ``names`` in :attr:`joint_names`; unknown names raise KinematicsError.
+
+        Raises:
+            KinematicsError: a joint the model lacks (the message lists the model's).
+        """
         index = {n: i for i, n in enumerate(self.joint_names)}
         missing = [n for n in names if n not in index]
         if missing:
@@ -320,6 +346,9 @@ class Kinematics:
         to the hand), clipped to the joint limits. ``quat_wxyz=None`` solves for position only.
         The result's ``success`` is False when the tolerances are not met (an unreachable or
         limit-blocked target); ``q`` is then the closest configuration found.
+
+        Raises:
+            KinematicsError: the target position is not 3 finite values.
         """
         fid = self._frames[self._frame_hand(hand)]
         q = np.clip(self._check_q(q0).copy(), self.lower, self.upper)

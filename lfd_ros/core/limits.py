@@ -41,7 +41,11 @@ class Mimic:
 
 
 def read_urdf(source: str | Path) -> str:
-    """URDF text from a path or the text itself (a string starting with ``<``)."""
+    """URDF text from a path or the text itself (a string starting with ``<``).
+
+    Raises:
+        RobotDescriptionError: ``source`` is not URDF text and no such file exists.
+    """
     text = str(source)
     if text.lstrip().startswith('<'):
         return text
@@ -84,6 +88,10 @@ def parse_urdf_limits(source: str | Path) -> dict[str, JointLimit]:
 
     A ``revolute``/``prismatic`` joint without ``<limit>`` is an error (the URDF specification
     requires it); ``velocity``/``effort`` of 0 or absent are taken as unbounded.
+
+    Raises:
+        RobotDescriptionError: a joint without name or ``<limit>``, or a lower limit above the
+            upper one.
     """
     root = _root(read_urdf(source))
     out: dict[str, JointLimit] = {}
@@ -118,7 +126,11 @@ def parse_urdf_limits(source: str | Path) -> dict[str, JointLimit]:
 
 
 def parse_urdf_mimics(source: str | Path) -> dict[str, Mimic]:
-    """The ``<mimic>`` couplings of a URDF, keyed by the following joint."""
+    """The ``<mimic>`` couplings of a URDF, keyed by the following joint.
+
+    Raises:
+        RobotDescriptionError: a ``<mimic>`` that names no joint.
+    """
     root = _root(read_urdf(source))
     out: dict[str, Mimic] = {}
     for joint in root.iter('joint'):
@@ -141,6 +153,9 @@ def override_position_limits(urdf: str, ranges: dict[str, tuple[float, float]]) 
 
     For a robot whose simulated hardware moves further than its published URDF says (a
     calibration); RobotDescriptionError for a joint the URDF lacks or an empty range.
+
+    Raises:
+        RobotDescriptionError: an override of a joint the URDF lacks, or an empty range.
     """
     if not ranges:
         return urdf
@@ -168,7 +183,11 @@ def override_position_limits(urdf: str, ranges: dict[str, tuple[float, float]]) 
 
 
 def override_mimics(urdf: str, multipliers: dict[str, float]) -> str:
-    """``urdf`` with the ``<mimic multiplier>`` of the named joints replaced."""
+    """``urdf`` with the ``<mimic multiplier>`` of the named joints replaced.
+
+    Raises:
+        RobotDescriptionError: an override of a joint without a ``<mimic>`` in the URDF.
+    """
     if not multipliers:
         return urdf
     root = _root(urdf)

@@ -98,7 +98,11 @@ def f_measure_pr(annotations: Mapping[object, Iterable[int]], predictions: Itera
 
 
 def partition_from_cps(locations: Iterable[int], n_obs: int) -> list[tuple[int, int]]:
-    """Segments ``[start, end)`` of ``range(n_obs)`` cut at ``locations`` (0, repeats ignored)."""
+    """Segments ``[start, end)`` of ``range(n_obs)`` cut at ``locations`` (0, repeats ignored).
+
+    Raises:
+        SegmentationError: a negative changepoint index.
+    """
     cps = sorted({int(c) for c in locations})
     if cps and cps[0] < 0:
         msg = f'changepoint indices must be >= 0, got {cps[0]}'
@@ -129,6 +133,9 @@ def covering(annotations: Mapping[object, Iterable[int]], predictions: Iterable[
 
     >>> covering({1: [10, 20], 2: [10], 3: [0, 5]}, [10, 20], 45)
     0.7962962962962963
+
+    Raises:
+        SegmentationError: ``n_obs`` < 1, or a negative changepoint index.
     """
     if n_obs < 1:
         msg = f'n_obs must be >= 1, got {n_obs}'

@@ -92,7 +92,11 @@ class RunningNormalizer:
         return self
 
     def update(self, x: np.ndarray) -> np.ndarray:
-        """Absorb one sample and return it normalized with the statistics including it."""
+        """Absorb one sample and return it normalized with the statistics including it.
+
+        Raises:
+            SegmentationError: the sample's feature count differs from the first sample's.
+        """
         v = np.asarray(x, dtype=float)
         if self.mean_ is None:
             self.mean_ = np.zeros_like(v)
@@ -121,6 +125,9 @@ class Preprocessor:
             back to ``'running'``) or ``'running'`` (causal running normalization).
         diff: apply first differences before scaling (a bool, or one per feature).
         warmup: warm-up of the running normalization.
+
+    Raises:
+        ChoiceError: an unknown ``mode`` (the message lists the valid ones; a ``ValueError`` too).
     """
 
     def __init__(self, *, mode: str = 'zscore', diff: bool | np.ndarray = False,

@@ -57,7 +57,11 @@ class SafetyLimits:
 
     @classmethod
     def from_config(cls, section: Mapping[str, Any] | None) -> SafetyLimits:
-        """From a robot config's ``safety`` section (None or empty: no limits)."""
+        """From a robot config's ``safety`` section (None or empty: no limits).
+
+        Raises:
+            SafetyError: an unknown key, or values that are not numbers.
+        """
         if not section:
             return cls()
         unknown = sorted(set(section) - {'workspace', 'max_hand_speed'})
@@ -80,7 +84,13 @@ class SafetyLimits:
 
 
 def check_plan(t: Sequence[float], poses: Any, limits: SafetyLimits, what: str = 'plan') -> None:
-    """Raise SafetyError if the hand path leaves the workspace or moves too fast."""
+    """Raise SafetyError if the hand path leaves the workspace or moves too fast.
+
+    Raises:
+        SafetyError: poses and times that do not match, non-finite positions, the hand leaving the
+            workspace box, or moving faster than ``max_hand_speed`` (the message says when and
+            where).
+    """
     p = np.asarray(poses, dtype=float)
     tt = np.asarray(t, dtype=float)
     if p.ndim != 2 or p.shape[1] < 3 or p.shape[0] != tt.shape[0]:

@@ -117,6 +117,12 @@ class FeatureScores:
     warnings: tuple[str, ...] = ()
 
     def values(self, score: str = 'weighted') -> np.ndarray:
+        """The per-feature values of ``score`` ('weighted' or 'correlation').
+
+        Raises:
+            ChoiceError: an unknown ``score`` (the message lists the valid ones; a ``ValueError``
+                too).
+        """
         if score not in SCORES:
             msg = f'unknown score {score!r}; valid: {list(SCORES)}'
             raise ChoiceError(msg)
@@ -173,6 +179,10 @@ class FeatureScorer:
         n_jobs: threads aligning pairs of demonstrations in parallel.
         alpha: significance level of the p-value warnings.
         min_duration: demonstrations shorter than this (s) get a warning.
+
+    Raises:
+        ChoiceError: an unknown DTW ``backend`` (a ``ValueError`` too).
+        ArgumentError: ``n_jobs`` < 1 (a ``ValueError`` too).
     """
 
     def __init__(self, *, band: float | int | None = 0.1, backend: str = 'auto',
@@ -192,6 +202,13 @@ class FeatureScorer:
         self.min_duration = float(min_duration)
 
     def fit(self, demos: Sequence[Demonstration]) -> Self:
+        """Score every feature of ``demos`` (at least 2, the same robot and features): normalized,
+        aligned by DTW pairwise, correlated.
+
+        Raises:
+            DemoError: inconsistent demonstrations (:func:`~lfd_ros.core.demo.check_consistent`).
+            ScoringError: a demonstration with fewer than 3 samples.
+        """
         check_consistent(demos, min_demos=2)
         names = demos[0].feature_names
         demos = [d if d.feature_names == names else d.select(names) for d in demos]

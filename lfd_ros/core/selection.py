@@ -73,7 +73,11 @@ class Selection:
 
 def threshold_selection(scores: FeatureScores, *, threshold: float = DEFAULT_T,
                         score: str = 'weighted') -> Selection:
-    """The paper's rule: best feature plus those scoring at least ``threshold`` x the best."""
+    """The paper's rule: best feature plus those scoring at least ``threshold`` x the best.
+
+    Raises:
+        ScoringError: ``threshold`` outside (0, 1].
+    """
     if not 0.0 < threshold <= 1.0:
         msg = f'threshold T must be in (0, 1], got {threshold}'
         raise ScoringError(msg)
@@ -123,6 +127,10 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
     ``demos`` are the (normalized) demonstrations that were scored, in the same order;
     ``pairs``: every pair of them (``'all'``) or the ring ``(a, a+1 mod N)`` (``'ring'``, N
     pairs: cheaper, less powerful); ``n_jobs`` threads align pairs in parallel.
+
+    Raises:
+        ScoringError: ``q`` outside (0, 1), fewer than 2 surrogates or 2 demonstrations, a
+            demonstration too short for the test, or ``pairs`` other than 'all' and 'ring'.
     """
     if not 0.0 < q < 1.0:
         msg = f'FDR level q must be in (0, 1), got {q}'
@@ -202,7 +210,13 @@ def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None
                     seed: int | np.random.Generator | None = 0,
                     score: str = 'weighted', **kwargs: object) -> Selection:
     """Select by ``method`` (a key of :data:`SELECTIONS`); ``threshold`` is T or q (None:
-    0.9 or 0.05)."""
+    0.9 or 0.05).
+
+    Raises:
+        ChoiceError: an unknown ``method`` (the message lists the valid ones; a ``ValueError``
+            too).
+        ScoringError: 'permutation' without the demonstrations, or the selection's own checks.
+    """
     if method == 'threshold':
         return threshold_selection(scores, threshold=DEFAULT_T if not threshold else threshold,
                                    score=score)
@@ -235,6 +249,12 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
 
     ``method`` chooses :attr:`TaskScoring.selection`; with ``both`` the other method is run too
     (``threshold`` then means T or q only for ``method``; the other uses its default).
+
+    Raises:
+        ChoiceError: an unknown ``method`` (the message lists the valid ones; a ``ValueError``
+            too).
+        ScoringError: the scoring's or the selection's checks (too few or too short demonstrations,
+            a bad threshold).
     """
     from lfd_ros.core.scoring import FeatureScorer
     if method not in SELECTIONS:

@@ -132,6 +132,9 @@ def contact_events(force: np.ndarray, *, onset: float = 2.0,
 
     Onset when the norm rises above ``onset``; release when it falls below ``release``
     (default ``onset / 2``: hysteresis, so noise at the threshold gives no chatter).
+
+    Raises:
+        SegmentationError: the release threshold is above the onset threshold.
     """
     f = np.asarray(force, dtype=float)
     if f.ndim == 2:
@@ -185,6 +188,9 @@ def motion_events(velocity: np.ndarray, rate: float, *, smooth_s: float = 0.2,
     last stop are left out: they bound the demonstration (the lead-in and lead-out at rest
     belong to its first and last phases). An effector whose :math:`s_{max}` is below
     ``min_peak`` (m/s) does not move: no events.
+
+    Raises:
+        SegmentationError: the velocity is not an (n, 3) series.
     """
     v = np.asarray(velocity, dtype=float)
     if v.ndim != 2 or v.shape[1] != 3:
@@ -291,6 +297,11 @@ class SensoryFilter:
         add_kinds: event kinds that add a changepoint when none is near (default: the gripper
             events, which mark phase changes of a manipulation; contact onset and release
             happen within a grasp or a release, so they only move and confirm).
+
+    Raises:
+        ChoiceError: an unknown event kind (the message lists the valid ones; a ``ValueError``
+            too).
+        SegmentationError: ``snap`` < 0 or ``min_segment`` < 1.
     """
 
     def __init__(self, *, snap: int = 25, min_segment: int = 20, add_unmatched: bool = True,

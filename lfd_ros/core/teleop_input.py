@@ -167,6 +167,13 @@ class JoyMapping:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = 'mapping') -> JoyMapping:
+        """A mapping from the keys of a teleop_twist_joy-style dictionary (:data:`KEYS`); missing
+        keys keep the defaults.
+
+        Raises:
+            TeleopError: an unknown key, a deadzone outside [0, 1), or scale keys other than the
+                axes (the message names the source).
+        """
         unknown = sorted(set(data) - set(cls.KEYS))
         if unknown:
             msg = f'{source}: unknown keys {unknown}; valid: {list(cls.KEYS)}'
@@ -205,6 +212,12 @@ class JoyMapping:
 
     @classmethod
     def load(cls, path: str | Path) -> JoyMapping:
+        """The mapping of a YAML file (:meth:`from_dict`).
+
+        Raises:
+            TeleopError: the file cannot be read, is not valid YAML, is not a mapping, or fails
+                :meth:`from_dict`.
+        """
         p = Path(path)
         try:
             data = yaml.safe_load(p.read_text())
@@ -248,7 +261,11 @@ def twist_command(linear: Sequence[float], angular: Sequence[float], *, scale_li
 
     The linear part is scaled and its norm limited to ``max_linear``; the yaw rate is
     ``angular.z`` scaled and clipped to ``max_yaw_rate``. A Twist device has no deadman: its
-    silence is the stop (``timeout`` of the integrator)."""
+    silence is the stop (``timeout`` of the integrator).
+
+    Raises:
+        TeleopError: the linear part is not 3 finite values, or the yaw rate is not finite.
+    """
     v = np.asarray(linear, float) * scale_linear
     if v.shape != (3,) or not np.all(np.isfinite(v)):
         msg = f'twist linear must be 3 finite values, got {list(linear)}'
@@ -309,6 +326,9 @@ class TargetIntegrator:
     target of a motion, sent at the device sample itself, therefore already moves the hand; the
     last one (deadman released, device silent, :meth:`stop`) has no lead: the hand stops exactly
     at :math:`p` of the moment the command ended.
+
+    Raises:
+        TeleopError: ``timeout`` <= 0, or ``lead`` outside [0, timeout].
     """
 
     def __init__(self, workspace: Workspace, *, timeout: float = 0.25,

@@ -61,7 +61,12 @@ def _shown(value: object, limit: int = 60) -> str:
 
 def check_name(value: str, what: str = 'task name', *, allow_empty: bool = False,
                max_len: int = NAME_MAX) -> str:
-    """``value`` if it matches ``[A-Za-z0-9_-]+`` and has at most ``max_len`` characters."""
+    """``value`` if it matches ``[A-Za-z0-9_-]+`` and has at most ``max_len`` characters.
+
+    Raises:
+        RequestError: empty, longer than ``max_len``, or characters other than letters, digits, '_'
+            and '-'.
+    """
     if not value and allow_empty:
         return ''
     if not value:
@@ -77,7 +82,12 @@ def check_name(value: str, what: str = 'task name', *, allow_empty: bool = False
 
 
 def check_skill_name(value: str, what: str = 'skill name') -> str:
-    """A skill name: ``<task>/<skill>`` (each part a name) or a bare name."""
+    """A skill name: ``<task>/<skill>`` (each part a name) or a bare name.
+
+    Raises:
+        RequestError: too long, not ``<task>/<skill>`` or ``<skill>``, or a part that fails
+            :func:`check_name`.
+    """
     if len(value) > SKILL_NAME_MAX:
         msg = f'{what} has {len(value)} characters, at most {SKILL_NAME_MAX} allowed'
         raise RequestError(msg)
@@ -91,7 +101,11 @@ def check_skill_name(value: str, what: str = 'skill name') -> str:
 
 
 def check_text(value: str, what: str, max_len: int = TEXT_MAX) -> str:
-    """Free text of at most ``max_len`` characters."""
+    """Free text of at most ``max_len`` characters.
+
+    Raises:
+        RequestError: longer than ``max_len``.
+    """
     if len(value) > max_len:
         msg = f'{what} has {len(value)} characters, at most {max_len} allowed'
         raise RequestError(msg)
@@ -100,7 +114,11 @@ def check_text(value: str, what: str, max_len: int = TEXT_MAX) -> str:
 
 def check_number(value: float, what: str, *, lo: float | None = None, hi: float | None = None,
                  zero_ok: bool = False) -> float:
-    """A finite ``value`` in ``[lo, hi]`` (0 always allowed when ``zero_ok``: "the default")."""
+    """A finite ``value`` in ``[lo, hi]`` (0 always allowed when ``zero_ok``: "the default").
+
+    Raises:
+        RequestError: not finite, or outside the range.
+    """
     v = float(value)
     if zero_ok and v == 0.0:
         return 0.0
@@ -117,7 +135,11 @@ def check_number(value: float, what: str, *, lo: float | None = None, hi: float 
 
 
 def check_finite(values: Iterable[float], what: str) -> list[float]:
-    """Every value finite."""
+    """Every value finite.
+
+    Raises:
+        RequestError: a NaN or infinite value (the message gives its index).
+    """
     out = [float(v) for v in values]
     bad = [i for i, v in enumerate(out) if not math.isfinite(v)]
     if bad:
@@ -127,7 +149,11 @@ def check_finite(values: Iterable[float], what: str) -> list[float]:
 
 
 def check_pose7(values: Sequence[float], what: str) -> list[float]:
-    """A pose ``[x, y, z, qw, qx, qy, qz]``: 7 finite values with a non-zero quaternion."""
+    """A pose ``[x, y, z, qw, qx, qy, qz]``: 7 finite values with a non-zero quaternion.
+
+    Raises:
+        RequestError: not 7 values, a non-finite value, or a zero quaternion.
+    """
     if len(values) != 7:
         msg = f'{what} must have 7 values [x, y, z, qw, qx, qy, qz], got {len(values)}'
         raise RequestError(msg)
@@ -139,7 +165,11 @@ def check_pose7(values: Sequence[float], what: str) -> list[float]:
 
 
 def check_count(n: int, what: str, max_count: int, *, min_count: int = 0) -> int:
-    """``min_count <= n <= max_count``."""
+    """``min_count <= n <= max_count``.
+
+    Raises:
+        RequestError: ``n`` outside [min_count, max_count].
+    """
     if n < min_count or n > max_count:
         msg = f'{what}: {n}, expected {min_count} to {max_count}'
         raise RequestError(msg)
@@ -147,7 +177,11 @@ def check_count(n: int, what: str, max_count: int, *, min_count: int = 0) -> int
 
 
 def check_choice(value: str, what: str, choices: Iterable[str]) -> str:
-    """``value`` one of ``choices``."""
+    """``value`` one of ``choices``.
+
+    Raises:
+        RequestError: ``value`` is not one of ``choices`` (the message lists them).
+    """
     valid = sorted(choices)
     if value not in valid:
         msg = f'unknown {what} {_shown(value)}; valid: {valid}'
@@ -158,7 +192,11 @@ def check_choice(value: str, what: str, choices: Iterable[str]) -> str:
 def check_samples(duration: float, dt: float, what: str = 'plan',
                   max_samples: int = SAMPLES_MAX) -> int:
     """The sample count ``duration / dt + 1``, refused above ``max_samples`` (before any
-    allocation: a plan of 1e9 s at 1e-9 s would need 1e18 samples)."""
+    allocation: a plan of 1e9 s at 1e-9 s would need 1e18 samples).
+
+    Raises:
+        RequestError: a non-finite duration or dt, dt <= 0, or more than ``max_samples`` samples.
+    """
     if not (dt > 0 and math.isfinite(dt) and math.isfinite(duration) and duration >= 0):
         msg = f'{what}: duration {duration:g} s and dt {dt:g} s must be finite, dt > 0'
         raise RequestError(msg)
@@ -173,7 +211,12 @@ def check_samples(duration: float, dt: float, what: str = 'plan',
 def check_paths(paths: Sequence[str], what: str = 'bag_paths',
                 max_count: int = PATHS_MAX) -> list[str]:
     """The paths de-duplicated (first occurrence kept, compared after normalization), each
-    non-empty and at most :data:`PATH_MAX` characters, at most ``max_count`` distinct ones."""
+    non-empty and at most :data:`PATH_MAX` characters, at most ``max_count`` distinct ones.
+
+    Raises:
+        RequestError: an empty entry, an entry that is not a path, or more than ``max_count``
+            distinct paths.
+    """
     seen: set[str] = set()
     out: list[str] = []
     for i, p in enumerate(paths):
@@ -195,7 +238,11 @@ def check_paths(paths: Sequence[str], what: str = 'bag_paths',
 
 
 def check_path(path: str, what: str) -> str:
-    """One path (empty allowed: "not given"), at most :data:`PATH_MAX` characters."""
+    """One path (empty allowed: "not given"), at most :data:`PATH_MAX` characters.
+
+    Raises:
+        RequestError: not a path (too long, or a NUL character).
+    """
     if len(path) > PATH_MAX or '\x00' in path:
         msg = f'{what} is not a path ({len(path)} characters)'
         raise RequestError(msg)
@@ -203,7 +250,12 @@ def check_path(path: str, what: str) -> str:
 
 
 def check_features(names: Sequence[str], what: str = 'features') -> list[str]:
-    """At most :data:`FEATURES_MAX` non-empty feature names of :data:`FEATURE_NAME_MAX`."""
+    """At most :data:`FEATURES_MAX` non-empty feature names of :data:`FEATURE_NAME_MAX`.
+
+    Raises:
+        RequestError: an entry that is not a feature name (empty, too long, unprintable), or too
+            many.
+    """
     check_count(len(names), f'{what} count', FEATURES_MAX)
     for i, n in enumerate(names):
         if not n or len(n) > FEATURE_NAME_MAX or not n.isprintable():

@@ -48,7 +48,12 @@ def msg_dirs() -> list[Path]:
 
 @lru_cache(maxsize=1)
 def typestore() -> Typestore:
-    """The ROS 2 Jazzy typestore with the ``lfd_msgs`` messages registered."""
+    """The ROS 2 Jazzy typestore with the ``lfd_msgs`` messages registered.
+
+    Raises:
+        BagError: the lfd_msgs .msg files are found nowhere (msg_defs/msg, $LFD_MSGS_DIR,
+            $AMENT_PREFIX_PATH/share/lfd_msgs/msg).
+    """
     store = get_typestore(Stores.ROS2_JAZZY)
     dirs = msg_dirs()
     if not dirs:
@@ -81,7 +86,11 @@ def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
 
 
 def message_class(msgtype: str) -> Any:
-    """The rosbags dataclass of a message type, e.g. ``message_class('std_msgs/msg/Header')``."""
+    """The rosbags dataclass of a message type, e.g. ``message_class('std_msgs/msg/Header')``.
+
+    Raises:
+        BagError: ``name`` is neither a Jazzy nor an lfd_msgs message type.
+    """
     name = msgtype_name(msgtype)
     try:
         return typestore().types[name]
@@ -118,6 +127,11 @@ class BagWriter:
 
     >>> with BagWriter('out/demo_0') as bag:               # doctest: +SKIP
     ...     bag.write('/joint_states', 'sensor_msgs/msg/JointState', t_ns, msg)
+
+    Raises:
+        BagArgumentError: an unknown ``storage`` (a ``ValueError`` too; the message lists the valid
+            ones).
+        BagError: the bag already exists.
     """
 
     def __init__(self, path: str | Path, *, storage: str = 'mcap', compress: bool = False,
@@ -145,6 +159,11 @@ class BagWriter:
         self.close()
 
     def open(self) -> None:
+        """Create the bag (and its folder).
+
+        Raises:
+            BagError: the bag cannot be created (the OS error's reason).
+        """
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._writer.open()
@@ -263,7 +282,11 @@ def _bag_metadata(path: Path) -> dict[str, Any]:
 
 
 def custom_data(path: str | Path) -> dict[str, Any]:
-    """The demonstration metadata stored in a bag (empty if it has none)."""
+    """The demonstration metadata stored in a bag (empty if it has none).
+
+    Raises:
+        BagError: the bag does not exist, or its lfd custom data is not valid JSON.
+    """
     path = Path(path)
     if not path.exists():
         msg = f'bag {path} does not exist'
@@ -316,7 +339,11 @@ def bag_info(path: str | Path) -> BagInfo:
 
 
 def find_bags(folder: str | Path) -> list[Path]:
-    """Every bag directory (holding a metadata.yaml) under ``folder``, sorted by name."""
+    """Every bag directory (holding a metadata.yaml) under ``folder``, sorted by name.
+
+    Raises:
+        BagError: ``folder`` is not a directory.
+    """
     folder = Path(folder)
     if (folder / 'metadata.yaml').exists():
         return [folder]

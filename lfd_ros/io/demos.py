@@ -113,7 +113,11 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
 
 
 def task_bags(folder_or_paths: str | Path | Sequence[str | Path]) -> list[Path]:
-    """The bag directories of a task folder, or the given bag paths."""
+    """The bag directories of a task folder, or the given bag paths.
+
+    Raises:
+        BagError: no bag (no metadata.yaml) below the folder or among the paths.
+    """
     if isinstance(folder_or_paths, (str, Path)):
         bags = find_bags(folder_or_paths)
         if not bags:

@@ -29,3 +29,7 @@ class BagArgumentError(BagError, ValueError):
 
 class RecordingArgumentError(RecordingError, ValueError):
     """A bad setting of a recording writer (a flush period out of range, ...)."""
+
+
+class StoreCorruptError(StoreError, ValueError):
+    """A stored task or skill fails its checksum or cannot be decoded."""

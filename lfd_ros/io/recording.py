@@ -52,7 +52,12 @@ _MAX_SEQ = 2**64 - 1
 
 
 def check_name(value: str, what: str) -> str:
-    """Return ``value`` if it is a valid task / demonstration name (``[A-Za-z0-9_-]+``)."""
+    """Return ``value`` if it is a valid task / demonstration name (``[A-Za-z0-9_-]+``).
+
+    Raises:
+        RecordingError: ``value`` is empty or has characters other than letters, digits, '_' and
+            '-'.
+    """
     if not NAME_RE.match(value or ''):
         msg = f'bad {what} {value!r}: expected letters, digits, "_" or "-" (and not empty)'
         raise RecordingError(msg)
@@ -71,6 +76,10 @@ def bag_path_for(root: str | Path, task: str, demo_id: str = '', *,
     """``(bag directory, demo_id)`` of a new demonstration of ``task`` under ``root``.
 
     An empty ``demo_id`` takes the next free index of the task (``'000'``, ``'001'``, ...).
+
+    Raises:
+        RecordingError: a bad task or demonstration name (:func:`check_name`), or the bag already
+            exists.
     """
     check_name(task, 'task name')
     task_dir = Path(root) / task
@@ -87,7 +96,12 @@ def bag_path_for(root: str | Path, task: str, demo_id: str = '', *,
 
 
 def check_writable(folder: Path, *, min_free_bytes: int) -> None:
-    """Raise :class:`RecordingError` when ``folder`` cannot hold a new recording."""
+    """Raise :class:`RecordingError` when ``folder`` cannot hold a new recording.
+
+    Raises:
+        RecordingError: ``folder`` cannot be created or written, or has less than
+            ``min_free_bytes`` free.
+    """
     probe_dir = folder
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -223,6 +237,9 @@ class RecordingWriter:
     ``put`` may be called from any thread (the ROS executor's) and never blocks. Errors of the
     disk (full, unwritable) stop the writing, close the bag with what it has, and show in
     :attr:`error`; they are never raised into the caller of ``put``.
+
+    Raises:
+        RecordingArgumentError: ``flush_period`` outside (0, 1] s (a ``ValueError`` too).
     """
 
     def __init__(self, *, compress: bool = False, flush_period: float = 0.5,
@@ -302,7 +319,12 @@ class RecordingWriter:
 
     # -- control -------------------------------------------------------------------------
     def start(self, path: str | Path, *, metadata: dict[str, Any]) -> Path:
-        """Open a new bag at ``path`` and start the writer thread."""
+        """Open a new bag at ``path`` and start the writer thread.
+
+        Raises:
+            RecordingError: a recording is already running, or the bag or its sidecar file cannot
+                be created.
+        """
         if self._accepting or self._thread is not None:
             msg = f'already recording {self._path}'
             raise RecordingError(msg)
@@ -366,7 +388,11 @@ class RecordingWriter:
         return True
 
     def stop(self, *, timeout: float = 30.0) -> RecordingSummary:
-        """Write what is queued, close the bag (metadata.yaml) and return its summary."""
+        """Write what is queued, close the bag (metadata.yaml) and return its summary.
+
+        Raises:
+            RecordingError: nothing is being recorded.
+        """
         if self._thread is None or self._path is None:
             msg = 'not recording'
             raise RecordingError(msg)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from lfd_ros.core.skills.task import Skill, Task
-from lfd_ros.io.errors import StoreError
+from lfd_ros.io.errors import StoreCorruptError, StoreError
 
 SCHEMA_VERSION = 1
 DEFAULT_PATH = Path('~/.lfd_ros/skills.db')
@@ -83,7 +83,12 @@ class TaskSummary:
 
 
 class SkillStore:
-    """The SQLite skill library at ``path`` (created with its schema when missing)."""
+    """The SQLite skill library at ``path`` (created with its schema when missing).
+
+    Raises:
+        StoreError: the file is not a usable SQLite skill library, or its schema version is not
+            this lfd_ros's.
+    """
 
     def __init__(self, path: str | Path = DEFAULT_PATH, *, timeout: float = 30.0) -> None:
         self.path = Path(path).expanduser()
@@ -126,6 +131,9 @@ class SkillStore:
         """Store ``task`` and its skills, replacing a task of the same name, atomically.
 
         ``on_row(name)`` is called after each row is written (inside the transaction).
+
+        Raises:
+            StoreError: the database refuses the task (e.g. a skill name another task uses).
         """
         templates = pack_arrays({f't{i}': t for i, t in enumerate(task.templates)})
         features = json.dumps(list(task.features))
@@ -207,7 +215,12 @@ class SkillStore:
         return found
 
     def load_task(self, name: str) -> Task:
-        """The task ``name`` with its skills; :class:`StoreError` if unknown or corrupted."""
+        """The task ``name`` with its skills; :class:`StoreError` if unknown or corrupted.
+
+        Raises:
+            StoreError: no task ``name`` (the message lists the known ones), or the task or one of
+                its skills fails its checksum or cannot be decoded (learn it again).
+        """
         with self._connect() as con:
             head = con.execute('SELECT name, robot, features, n_demonstrations, learned_at, '
                                'templates, checksum FROM tasks WHERE name = ?',
@@ -227,7 +240,7 @@ class SkillStore:
                     (name,)):
                 try:
                     if checksum(meta, blob) != scs:
-                        raise ValueError('checksum mismatch')
+                        raise StoreCorruptError('checksum mismatch')
                     skills.append(Skill.from_parts(json.loads(meta), unpack_arrays(blob)))
                 except (ValueError, KeyError, TypeError, OSError) as err:
                     msg = f'skill {sname!r} of task {name!r} is corrupted in {self.path} ' \
@@ -239,6 +252,11 @@ class SkillStore:
                     n_demonstrations=int(n), learned_at=float(at), templates=templates)
 
     def find_skill(self, name: str) -> Skill:
+        """The skill called ``name``, loaded with its task.
+
+        Raises:
+            StoreError: no skill ``name`` (the message lists known ones).
+        """
         with self._connect() as con:
             row = con.execute('SELECT task FROM skills WHERE name = ?', (name,)).fetchone()
             if row is None:

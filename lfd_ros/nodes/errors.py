@@ -13,3 +13,8 @@ class ParameterError(NodeError, ValueError):
 
 class ConversionError(NodeError, ValueError):
     """A message or a type name cannot be converted (e.g. not ``pkg/msg/Type``)."""
+
+
+class SpecError(NodeError, TypeError):
+    """A parameter spec itself is malformed (a programming error of a node's spec: a default
+    ROS cannot type, a dynamic parameter without a hook)."""

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from lfd_ros.errors import LfdError
-from lfd_ros.nodes.errors import ParameterError
+from lfd_ros.nodes.errors import ParameterError, SpecError
 
 #: the key of a field's metadata that holds its :class:`ParamInfo`
 META = 'lfd_param'
@@ -92,8 +92,9 @@ class ParamInfo:
 
     ``check(value) -> bool`` is a further condition (e.g. a list's length), ``expect`` says it
     in words ("7 values [x, y, z, qw, qx, qy, qz], or [0.0]"); a check may instead raise a
-    ``ValueError`` whose message says what is wrong (e.g. which entry of a list); ``dynamic_typing``: the
-    value's type may differ from the default's (``execution_enabled``: 'auto' or a bool).
+    ``ValueError`` whose message says what is wrong (e.g. which entry of a list).
+    ``dynamic_typing``: the value's type may differ from the default's (``execution_enabled``:
+    'auto' or a bool).
     """
 
     description: str
@@ -136,7 +137,7 @@ def param(default: Any, description: str, *, range: Range | tuple[float, float] 
                      dynamic_typing=dynamic_typing)
     if isinstance(default, list):
         default = tuple(default)
-    ros_kind(default)        # a clear TypeError for a default ROS cannot hold
+    ros_kind(default)        # a clear SpecError for a default ROS cannot hold
     return field(default=default, metadata={META: info})
 
 
@@ -146,11 +147,11 @@ def ros_kind(value: Any) -> str:
     if isinstance(value, tuple):
         if not value:
             msg = 'an array parameter needs a non-empty default (ROS cannot type an empty one)'
-            raise TypeError(msg)
+            raise SpecError(msg)
         kinds = {ros_kind(v) for v in value}
         if len(kinds) != 1:
             msg = f'an array parameter has one element type, got {value!r}'
-            raise TypeError(msg)
+            raise SpecError(msg)
         return f'{kinds.pop()}_array'
     if isinstance(value, bool):
         return 'bool'
@@ -161,7 +162,7 @@ def ros_kind(value: Any) -> str:
     if isinstance(value, str):
         return 'string'
     msg = f'no ROS parameter type holds {value!r}'
-    raise TypeError(msg)
+    raise SpecError(msg)
 
 
 _KIND_WORDS = {'bool': 'true or false', 'integer': 'an integer', 'double': 'a number (double)',
@@ -289,7 +290,8 @@ def declare(node: Any, spec: type[S], *, on_change: ChangeHook | None = None) ->
 
     Raises:
         ParameterError: a start-up value (``-p name:=value``, a parameter file) outside its spec.
-        TypeError: ``spec`` has a dynamic parameter (``read_only=False``) and no ``on_change``.
+        SpecError: ``spec`` has a dynamic parameter (``read_only=False``) and no ``on_change``
+            (a ``TypeError`` too).
 
     Run-time changes (``ros2 param set``, any SetParameters call): a read-only parameter is
     refused by its descriptor (and by the callback, with the reason); a dynamic one is
@@ -299,7 +301,7 @@ def declare(node: Any, spec: type[S], *, on_change: ChangeHook | None = None) ->
     items = param_fields(spec)
     if on_change is None and any(not info.read_only for _f, info in items):
         msg = f'{spec.__name__} has dynamic parameters: declare() needs an on_change hook'
-        raise TypeError(msg)
+        raise SpecError(msg)
     values = {f.name: declare_one(node, f.name, f.default, info) for f, info in items}
     current = [spec(**values)]
     node.add_on_set_parameters_callback(

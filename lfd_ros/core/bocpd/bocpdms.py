@@ -49,6 +49,10 @@ class BOCPDMS(_RunLengthDetector):
         hazard, lam, threshold, max_run_length, max_hypotheses, min_delay, empirical_bayes,
         n_init: as in :class:`~lfd_ros.core.bocpd.detector.BOCPD` (``max_hypotheses`` counts
             the hypotheses of all models together).
+
+    Raises:
+        HyperparameterError: an empty model universe, or ``model_prior`` without one positive
+            weight per model (and the recursion's own checks: pruning threshold, limits).
     """
 
     def __init__(self, *, models: Sequence[ObservationModel | str] | None = None,

@@ -76,7 +76,12 @@ def fusable(models: Sequence[ObservationModel]) -> bool:
 
 class FusedRegressionRecursion:
     """:class:`~lfd_ros.core.bocpd.recursion.RunLengthRecursion` for a :func:`fusable`
-    universe, all hypotheses in one set of arrays (see the module docstring)."""
+    universe, all hypotheses in one set of arrays (see the module docstring).
+
+    Raises:
+        HyperparameterError: a model other than constant-mean, AR(1) or linear-trend; a pruning
+            threshold outside [0, 1); ``max_hypotheses`` or ``min_delay`` below 1.
+    """
 
     def __init__(self, models: Sequence[ObservationModel], model_names: Sequence[str],
                  log_prior: np.ndarray, hazard: ConstantHazard, *, n_features: int,

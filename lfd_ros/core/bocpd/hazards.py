@@ -50,7 +50,12 @@ HAZARDS: dict[str, type[ConstantHazard]] = {'constant': ConstantHazard}
 
 
 def make_hazard(name: str, *, lam: float) -> ConstantHazard:
-    """The hazard registered as ``name``; ``ValueError`` listing the valid names otherwise."""
+    """The hazard registered as ``name``; ``ValueError`` listing the valid names otherwise.
+
+    Raises:
+        HyperparameterError: an unknown hazard ``name`` (the message lists the valid ones; a
+            ``ValueError`` too).
+    """
     try:
         cls = HAZARDS[name]
     except KeyError:

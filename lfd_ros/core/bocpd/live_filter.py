@@ -40,6 +40,9 @@ class OnlineSensoryFilter:
         lag_s: how old a changepoint must be to become final.
         every_s: how often the filter runs.
         window_s: how much of the past it sees (bounds the cost per run).
+
+    Raises:
+        InputShapeError: ``lag_s`` does not exceed the config's ``min_segment_s``.
     """
 
     def __init__(self, config: SegmenterConfig, rate: float, names: Sequence[str], *,
@@ -68,6 +71,9 @@ class OnlineSensoryFilter:
         """Add one sample's sensory values and the detector's new changepoints (indices).
 
         Returns the changepoints that became final with this sample (sample indices).
+
+        Raises:
+            InputShapeError: ``row`` has not one value per sensory feature.
         """
         row = np.asarray(sensory, dtype=float).reshape(-1)
         if row.shape[0] != len(self.names):

@@ -82,7 +82,12 @@ class Detection(NamedTuple):
 
 
 class RunLengthRecursion:
-    """State of the recursion over accepted samples (see the module docstring)."""
+    """State of the recursion over accepted samples (see the module docstring).
+
+    Raises:
+        HyperparameterError: a pruning ``threshold`` outside [0, 1), or ``max_hypotheses`` /
+            ``min_delay`` below 1.
+    """
 
     def __init__(self, models: Sequence[ObservationModel], model_names: Sequence[str],
                  log_prior: np.ndarray, hazard: ConstantHazard, *, n_features: int,

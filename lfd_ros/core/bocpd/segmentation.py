@@ -204,6 +204,10 @@ def segment_signal(x: np.ndarray, *, rate: float = 100.0,
     """MAP changepoints and segments of a plain ``(n_samples, n_features)`` signal.
 
     ``diff`` (a bool or one per feature) overrides ``config.diff``.
+
+    Raises:
+        InputShapeError: ``x`` is not a non-empty (n_samples, n_features) array (a ``ValueError``
+            too).
     """
     cfg = config or SegmenterConfig()
     sig = np.asarray(x, dtype=float)
@@ -236,7 +240,11 @@ def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
 def segment_demonstration(demo: Demonstration, *, features: Sequence[str] | None = None,
                           config: SegmenterConfig | None = None,
                           margin_s: float = 0.25) -> SegmentationResult:
-    """Segment ``demo`` on ``features`` (default: all) and score it against its phases."""
+    """Segment ``demo`` on ``features`` (default: all) and score it against its phases.
+
+    Raises:
+        InputShapeError: the demonstration has no samples, or lacks a requested feature.
+    """
     cfg = config or SegmenterConfig()
     if demo.n_samples == 0:
         msg = f'demonstration {demo.name!r} has no samples'
@@ -306,6 +314,11 @@ class OnlineSegmenter:
         self.n_samples_ = 0
 
     def update(self, x: np.ndarray) -> list[tuple[Detection, tuple[int, int]]]:
+        """Feed one sample; the detections it completes, each with the span it closes.
+
+        Raises:
+            InputShapeError: the sample's feature count differs from the segmenter's.
+        """
         v = np.asarray(x, dtype=float).reshape(-1)
         if self.n_features is not None and v.shape[0] != self.n_features:
             msg = f'sample has {v.shape[0]} features, the segmenter expects {self.n_features}'

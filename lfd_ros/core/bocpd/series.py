@@ -249,7 +249,11 @@ def merge_short(cps: list[int], z: np.ndarray, min_segment: int, *,
 def prepare_series(x: np.ndarray, config: SeriesConfig | None = None) -> np.ndarray:
     """The series as the detector sees it: ``(n_samples, n_features)``, non-finite values as
     NaN, counters differenced, standardized, isolated outliers replaced (see the module
-    docstring)."""
+    docstring).
+
+    Raises:
+        InputShapeError: the series is not a non-empty (n_samples, n_features) array.
+    """
     cfg = config or SeriesConfig()
     sig = np.asarray(x, dtype=float)
     if sig.ndim == 1:

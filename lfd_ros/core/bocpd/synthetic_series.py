@@ -46,6 +46,10 @@ def synthetic_series(family: str, rng: np.random.Generator, n: int, *,
 
     ``n_changes`` defaults to 1 for short series (``n < 100``) and 2-5 otherwise (0 for
     ``none``); ``d`` > 1 only for ``multi``.
+
+    Raises:
+        HyperparameterError: an unknown ``family`` (the message lists the valid ones), or ``n`` <
+            10.
     """
     if family not in (*FAMILIES, 'multi'):
         msg = f'unknown family {family!r}; valid: {[*FAMILIES, "multi"]}'

@@ -42,7 +42,11 @@ FloatArray = NDArray[np.float64]
 
 
 def centres(n_basis: int, alpha_x: float) -> FloatArray:
-    r""":math:`c_i = \exp(-\alpha_x (i-1)/(N-1))`, :math:`i = 1..N` (Sec. II-B of [1]_)."""
+    r""":math:`c_i = \exp(-\alpha_x (i-1)/(N-1))`, :math:`i = 1..N` (Sec. II-B of [1]_).
+
+    Raises:
+        DMPError: ``n_basis`` < 2.
+    """
     if n_basis < 2:
         msg = f'n_basis must be at least 2, got {n_basis}'
         raise DMPError(msg)
@@ -75,6 +79,13 @@ class BasisFunctions:
 
     @classmethod
     def make(cls, n_basis: int, alpha_x: float, widths: str = 'paper') -> BasisFunctions:
+        """``n_basis`` functions with centres :func:`centres` and the ``widths`` rule.
+
+        Raises:
+            ChoiceError: unknown ``widths`` (the message lists the valid ones; a ``ValueError``
+                too).
+            DMPError: ``n_basis`` < 2.
+        """
         if widths not in WIDTHS:
             msg = f'unknown widths {widths!r}; valid: {sorted(WIDTHS)}'
             raise ChoiceError(msg)

@@ -72,6 +72,11 @@ def mean_quaternion(qs: ArrayLike) -> FloatArray:
 
 
 def check_pose(name: str, pose: ArrayLike | None) -> FloatArray | None:
+    """``pose`` as a checked 7-vector ``x y z qw qx qy qz``, or None.
+
+    Raises:
+        DMPError: not 7 values, non-finite values, or a zero quaternion.
+    """
     if pose is None:
         return None
     p = np.asarray(pose, dtype=float).reshape(-1)
@@ -105,7 +110,12 @@ class CartesianDMP:
 
     def fit(self, t: ArrayLike | Sequence[ArrayLike], poses: ArrayLike | Sequence[ArrayLike]
             ) -> Self:
-        """Fit to poses (n, 7) = x y z qw qx qy qz, one demonstration or lists of them."""
+        """Fit to poses (n, 7) = x y z qw qx qy qz, one demonstration or lists of them.
+
+        Raises:
+            DMPError: a demonstration without 7 pose columns, or the demonstrations' own problems
+                (:func:`~lfd_ros.core.dmp.discrete.as_demos`).
+        """
         demos = as_demos(t, poses)
         ts, ys, starts, goals = [], [], [], []
         for j, (tj, pj) in enumerate(demos):
@@ -128,6 +138,12 @@ class CartesianDMP:
 
     def set_weights(self, weights: ArrayLike, *, y0: ArrayLike, g: ArrayLike, tau: float,
                     n_demonstrations: int = 0) -> Self:
+        """Set the learned state directly (from a store or a regression of weights).
+
+        Raises:
+            DMPError: the weights have not 6 columns (3 position, 3 orientation), or a bad ``y0``
+                or ``g`` pose.
+        """
         y0c, gc = check_pose('y0', y0), check_pose('g', g)
         assert y0c is not None and gc is not None
         self.dmp.set_weights(weights, y0=np.zeros(6), g=np.zeros(6), tau=tau,
@@ -149,6 +165,9 @@ class CartesianDMP:
 
         Goal changes carry new poses; the orientation goal then follows the same first-order
         filter on the sphere, and the error is re-expressed in the moving goal.
+
+        Raises:
+            DMPError: not fitted yet, or a bad start, goal, duration or ``dt``.
         """
         if not hasattr(self, 'y0_'):
             msg = 'this CartesianDMP is not fitted yet: call fit(t, poses) first'

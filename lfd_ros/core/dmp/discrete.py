@@ -70,7 +70,13 @@ class DMPState:
 
 def as_demos(t: ArrayLike | Sequence[ArrayLike], y: ArrayLike | Sequence[ArrayLike]
              ) -> list[tuple[FloatArray, FloatArray]]:
-    """Normalize ``(t, y)`` or lists of them into a list of checked (t (n,), y (n, d)) pairs."""
+    """Normalize ``(t, y)`` or lists of them into a list of checked (t (n,), y (n, d)) pairs.
+
+    Raises:
+        DMPError: not as many time as position arrays (or none), a shape mismatch, fewer than 5
+            samples, non-finite values, times not strictly increasing, or demonstrations of
+            different dimensions (each message names the demonstration).
+    """
     if isinstance(y, np.ndarray) and y.ndim <= 2 and not isinstance(t, list | tuple):
         ts, ys = [t], [y]
     else:
@@ -106,7 +112,11 @@ def as_demos(t: ArrayLike | Sequence[ArrayLike], y: ArrayLike | Sequence[ArrayLi
 
 
 def check_vector(name: str, value: ArrayLike | None, n_dims: int) -> FloatArray | None:
-    """A finite vector of ``n_dims`` values, or None; a clear error otherwise."""
+    """A finite vector of ``n_dims`` values, or None; a clear error otherwise.
+
+    Raises:
+        DMPError: not ``n_dims`` values, or non-finite values.
+    """
     if value is None:
         return None
     v = np.asarray(value, dtype=float).reshape(-1)
@@ -130,6 +140,11 @@ class DMP:
     widths : basis width rule, a key of :data:`lfd_ros.core.dmp.basis.WIDTHS`.
     regularization : ridge coefficient :math:`\lambda` of the least-squares fit.
     integrator : ``'exact'`` (vectorized, open loop) or a key of ``STEPPERS``.
+
+    Raises:
+        ChoiceError: an unknown ``integrator`` (the message lists the valid ones; a ``ValueError``
+            too).
+        DMPError: ``alpha_z`` or ``alpha_x`` <= 0, or ``regularization`` < 0.
     """
 
     def __init__(self, n_basis: int = 50, *, alpha_z: float = 25.0, alpha_x: float = 4.6,
@@ -188,7 +203,11 @@ class DMP:
 
     def set_weights(self, weights: ArrayLike, *, y0: ArrayLike, g: ArrayLike, tau: float,
                     n_demonstrations: int = 0) -> Self:
-        """Set the learned state directly (from a store or a regression of weights)."""
+        """Set the learned state directly (from a store or a regression of weights).
+
+        Raises:
+            DMPError: the weights are not an (n_basis, n_dims) array.
+        """
         w = np.asarray(weights, dtype=float)
         if w.ndim != 2 or w.shape[0] != self.n_basis:
             msg = f'weights of shape {w.shape}, expected ({self.n_basis}, n_dims)'
@@ -205,6 +224,15 @@ class DMP:
     def initial_state(self, start: ArrayLike | None = None, goal: ArrayLike | None = None, *,
                       start_velocity: ArrayLike | None = None,
                       duration: float | None = None) -> DMPState:
+        """The state at the start of a rollout: ``start`` and ``goal`` (default: the
+        demonstrated ones), ``start_velocity`` (default 0) and ``duration`` (None or <= 0: the
+        demonstrated one).
+
+        Raises:
+            DMPError: a duration that is not a positive number, or a bad start, goal or start
+                velocity (:func:`check_vector`).
+            NotFittedError: not fitted yet (a ``DMPError`` too).
+        """
         self._check_fitted()
         y0 = check_vector('start', start, self.n_dims_)
         g = check_vector('goal', goal, self.n_dims_)
@@ -254,6 +282,10 @@ class DMP:
         ``measured`` is the robot's actual position for phase stopping (Eq. (9)); set
         ``state.g_target`` to switch goals (Eq. (10), needs ``goal_switching``; without it the
         goal jumps).
+
+        Raises:
+            ChoiceError: an unknown step ``integrator`` (the message lists the valid ones; a
+                ``ValueError`` too).
         """
         name = integrator or (self.integrator if self.integrator != 'exact' else 'rk4')
         if name not in STEPPERS:
@@ -283,6 +315,10 @@ class DMP:
         to ``t_end`` (default tau). Without couplings the ``exact`` vectorized integrator is
         used; with phase stopping (``measure(t, y_desired)`` gives the measured position),
         goal changes ``[(time, new_goal), ...]`` or obstacles, a step integrator.
+
+        Raises:
+            DMPError: ``dt`` is not a positive number, or a bad start, goal or duration.
+            NotFittedError: not fitted yet (a ``DMPError`` too).
         """
         state = self.initial_state(start, goal, start_velocity=start_velocity,
                                    duration=duration)

@@ -89,7 +89,11 @@ def align_demonstrations(t: Sequence[ArrayLike], y: Sequence[ArrayLike], *,
                          ) -> tuple[FloatArray, list[FloatArray], int]:
     """``(t_common, aligned positions, reference index)``: each demonstration time-warped onto
     the reference's grid (see the module docstring). DTW runs on at most ``max_len`` samples
-    of each (subsampled), the warp is interpolated back to full rate."""
+    of each (subsampled), the warp is interpolated back to full rate.
+
+    Raises:
+        DMPError: ``reference`` is not the index of a demonstration.
+    """
     demos = as_demos(list(t), list(y))
     k = len(demos)
     subs = [_subsample(yj, max_len) for _, yj in demos]
@@ -153,6 +157,9 @@ class ConditionalDMP:
         align: time-align the demonstrations first (off by default: on LASA the DTW-warped
             demonstrations made the rollouts worse, see ``benchmarks/bench_handwriting.py``).
         condition: regress the weights on the start/goal offsets (needs >= 3 demonstrations).
+
+    Raises:
+        DMPError: ``alphas`` is empty or holds a negative ridge strength.
     """
 
     def __init__(self, n_basis: int = 50, *, alpha_z: float = 25.0, alpha_x: float = 4.6,
@@ -232,7 +239,11 @@ class ConditionalDMP:
 
     def weights_for(self, start: ArrayLike | None = None, goal: ArrayLike | None = None
                     ) -> FloatArray:
-        """The weights ``(n_basis, n_dims)`` predicted for this start and goal."""
+        """The weights ``(n_basis, n_dims)`` predicted for this start and goal.
+
+        Raises:
+            NotFittedError: not fitted yet (call ``fit`` first).
+        """
         if not hasattr(self, 'w_mean_'):
             msg = 'this ConditionalDMP is not fitted yet: call fit(t, y) first'
             raise NotFittedError(msg)

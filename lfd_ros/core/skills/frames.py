@@ -59,6 +59,11 @@ def yaw_quat(angle: float) -> FloatArray:
 
 
 def check_pose(name: str, pose: Any) -> FloatArray:
+    """``pose`` as 7 values ``x y z qw qx qy qz`` with a unit quaternion.
+
+    Raises:
+        SkillError: not 7 finite values with a non-zero quaternion.
+    """
     p = np.asarray(pose, dtype=float).reshape(-1)
     if p.shape[0] != 7 or not np.all(np.isfinite(p)) or np.linalg.norm(p[3:]) < 1e-9:
         msg = f'{name} must be 7 finite values x y z qw qx qy qz with a non-zero quaternion, ' \
@@ -73,6 +78,9 @@ def frame_pose(frame: str, parameters: Mapping[str, Sequence[float]]) -> FloatAr
     Task frames are planar (the table task): the frame of a pose is at its ``x, y`` on the
     ``z = 0`` plane, rotated by its yaw; heights stay in the skill's relative goal, so a
     parameter given as ``x, y, yaw`` (``z = 0``) and a full pose give the same frame.
+
+    Raises:
+        SkillError: the task parameters lack the frame's pose.
     """
     if frame == 'world':
         return IDENTITY.copy()
@@ -98,7 +106,11 @@ def parameter_vector(parameters: Mapping[str, Sequence[float]],
 
 
 def frame_from_vector(frame: str, theta: ArrayLike, frames: Sequence[str]) -> FloatArray:
-    """Planar frame pose of ``frame`` from a :func:`parameter_vector` over ``frames``."""
+    """Planar frame pose of ``frame`` from a :func:`parameter_vector` over ``frames``.
+
+    Raises:
+        SkillError: ``frame`` is not among the parameter frames.
+    """
     v = np.asarray(theta, dtype=float)
     if frame == 'world':
         return IDENTITY.copy()

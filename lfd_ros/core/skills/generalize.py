@@ -71,7 +71,11 @@ def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta
     """The forcing weights at task parameters ``theta`` (module docstring): ``demo_weights``
     (n_demos, ...) regressed on ``demo_parameters`` (n_demos, p) with ``model``; ``k`` nearest
     demonstrations (None: all, kernel-weighted), ``extrapolate``: how far past the
-    demonstrated span (a fraction of it) the local slopes may carry the query."""
+    demonstrated span (a fraction of it) the local slopes may carry the query.
+
+    Raises:
+        SkillError: an unknown ``model`` (the message lists the valid ones).
+    """
     if model not in MODELS:
         msg = f'unknown weight regression model {model!r}; valid: {list(MODELS)}'
         raise SkillError(msg)
@@ -241,6 +245,9 @@ def plan_cartesian(skill: Skill, *, start: FloatArray | None = None,
     The DMP runs in the skill's task frame: ``start`` and ``goal`` (world poses; defaults: the
     demonstrated start and the frame-relative goal) are expressed in the frame, and the rolled
     out poses are mapped back to the world.
+
+    Raises:
+        SkillError: the skill is not Cartesian, or the task parameters lack its frame.
     """
     if skill.space != 'cartesian':
         msg = f'skill {skill.name!r} is a {skill.space} skill, not Cartesian'

@@ -52,7 +52,12 @@ class JointPlan:
 
 def check_workspace(kin: Any, hand: str, poses: FloatArray, q0: FloatArray,
                     names: list[str], *, slack: float = 1e-3) -> None:
-    """Refuse poses beyond the reach of ``hand``'s moving joints (before IK clips them)."""
+    """Refuse poses beyond the reach of ``hand``'s moving joints (before IK clips them).
+
+    Raises:
+        UnreachableError: a pose beyond the arm's reach from its first joint (the message says how
+            far).
+    """
     origin, reach = kin.reach(hand, q0, joints=names)
     dist = np.linalg.norm(np.asarray(poses)[:, :3] - origin, axis=1)
     k = int(np.argmax(dist))
@@ -115,6 +120,15 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
                        pos_tolerance: float = 1e-2, goal_tolerance: float = 3e-3,
                        path_rot_tolerance: float = 0.35, margin: float = 0.95,
                        max_iterations: int = 200, min_factor: float = 1.0) -> JointPlan:
+    """The joint trajectory of the ``hand``'s arm that follows the Cartesian ``poses`` (times
+    ``t``) from ``q0``, by IK pose by pose (a pose on the way may give up to ``path_rot_tolerance``
+    rad of orientation for its position).
+
+    Raises:
+        KinematicsError: ``joints`` names a joint the model lacks.
+        UnreachableError: a pose the hand cannot reach within the tolerances, or a joint leaving
+            its limits (the message names the joint and the sample).
+    """
     names = list(joints) if joints is not None else kin.chain(hand)
     idx = kin.joint_indices(names)
     q = np.asarray(q0, dtype=float).copy()

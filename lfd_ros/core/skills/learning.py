@@ -64,6 +64,11 @@ CONTACT_WORDS = {'grasp': 'contact', 'transport': 'push', 'hold': 'press'}
 
 
 def hand_poses(demo: Demonstration, hand: str) -> np.ndarray:
+    """The ``hand``'s poses in ``demo``, an (n, 7) array ``x y z qw qx qy qz``.
+
+    Raises:
+        SkillError: the demonstration lacks hand pose features.
+    """
     names = [f'{hand}_hand/{f}' for f in POSE_FEATURES]
     missing = [n for n in names if not demo.has(n)]
     if missing:
@@ -89,7 +94,11 @@ def gripper_command(demos: Sequence[Demonstration], hand: str) -> list[np.ndarra
 def ground_truth_changepoints(demos: Sequence[Demonstration], features: Sequence[str]
                               ) -> list[list[int]]:
     """The ground-truth phase changes of each demonstration (for evaluation only: a person's
-    recording has none)."""
+    recording has none).
+
+    Raises:
+        SkillError: the demonstration has no ground-truth phases (use segmentation='bocpd').
+    """
     missing = [d.name for d in demos if d.phases is None]
     if missing:
         msg = (f'the demonstrations {missing[:5]} have no ground-truth phases '

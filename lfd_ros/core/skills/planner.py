@@ -64,6 +64,11 @@ class TaskPlanner:
         self.goal_switching = goal_switching or GoalSwitching(alpha_g=8.0, tau_g=1.0)
 
     def check_q(self, q: Any) -> FloatArray:
+        """``q`` as one finite position per joint of the robot.
+
+        Raises:
+            SkillError: not one position per joint of the robot, or non-finite positions.
+        """
         q = np.asarray(q, dtype=float).reshape(-1)
         if q.shape[0] != len(self.kin.joint_names):
             msg = f'start state has {q.shape[0]} joints, the robot has ' \
@@ -77,6 +82,14 @@ class TaskPlanner:
     def plan_skill(self, skill: Skill, q_start: Any, *, parameters: Parameters | None = None,
                    goal: Any = None, duration: float | None = None,
                    dt: float | None = None, max_samples: int = 0) -> SkillPlan:
+        """Plan ``skill`` from the joint state ``q_start`` to ``goal`` (default: from the task
+        ``parameters``): its generalized Cartesian path and the joint trajectory that follows it.
+
+        Raises:
+            SkillError: a skill that is not Cartesian or is for the other hand, a non-finite
+                duration, a bad start state or goal, or parameters that lack the skill's frame.
+            UnreachableError: a pose of the plan the hand cannot reach (a ``SkillError`` too).
+        """
         if skill.space != 'cartesian':
             msg = f'skill {skill.name!r}: only Cartesian skills are planned, got {skill.space}'
             raise SkillError(msg)
@@ -119,6 +132,13 @@ class TaskPlanner:
 
     def plan_task(self, task: Task, q_start: Any, *, parameters: Parameters | None = None,
                   duration_scale: float = 1.0) -> list[SkillPlan]:
+        """Plan every skill of ``task`` in order, each from where the previous one ends, durations
+        scaled by ``duration_scale``.
+
+        Raises:
+            SkillError: a task without skills, a negative ``duration_scale``, or a skill's own
+                planning errors (:meth:`plan_skill`).
+        """
         if not task.skills:
             msg = f'task {task.name!r} has no skills'
             raise SkillError(msg)

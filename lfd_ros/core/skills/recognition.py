@@ -54,7 +54,11 @@ def window_distance(query: FloatArray, template: FloatArray, *, length: int = 10
 
 
 class TaskRecognizer:
-    """``TaskRecognizer(threshold=0.5).fit({task: [templates]}).predict(window)``."""
+    """``TaskRecognizer(threshold=0.5).fit({task: [templates]}).predict(window)``.
+
+    Raises:
+        SkillError: ``threshold`` outside [0, 1], or ``radius_factor`` not a finite number > 0.
+    """
 
     def __init__(self, *, threshold: float = 0.5, scale: float = 0.5, length: int = 100,
                  radius_factor: float | None = None) -> None:
@@ -72,7 +76,11 @@ class TaskRecognizer:
     def fit(self, templates: Mapping[str, Sequence[FloatArray]],
             features: Mapping[str, Sequence[str]] | None = None) -> Self:
         """``templates[task]``: windows (samples x features); ``features[task]``: the names of
-        their columns (needed to predict with named windows)."""
+        their columns (needed to predict with named windows).
+
+        Raises:
+            SkillError: no task of the library has templates.
+        """
         self.templates_ = {k: [np.asarray(t, dtype=float) for t in v]
                            for k, v in templates.items() if len(v)}
         if not self.templates_:
@@ -98,6 +106,10 @@ class TaskRecognizer:
         With ``feature_names`` (the window's columns), each task is compared on its own
         features, picked from the window; a task whose features the window lacks is skipped.
         Without, every task whose templates have the window's number of columns is compared.
+
+        Raises:
+            SkillError: a window that is not at least 2 finite samples x features, feature names
+                not one per column, or no task comparing the window's features.
         """
         w = np.asarray(window, dtype=float)
         if w.ndim != 2 or w.shape[0] < 2 or not np.all(np.isfinite(w)):

@@ -69,6 +69,10 @@ def match_segments(features: Sequence[NDArray[np.float64]],
     the agreed boundaries carried through DTW. A carried
     boundary within ``snap`` (fraction of the demonstration's length) of one of the
     demonstration's own changepoints is moved onto it.
+
+    Raises:
+        SkillError: not one changepoint list per feature array, ``n_segments`` < 1, or fewer
+            changepoints in all than boundaries.
     """
     if len(features) != len(changepoints) or not features:
         msg = f'{len(features)} feature arrays but {len(changepoints)} changepoint lists'

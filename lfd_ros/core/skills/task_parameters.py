@@ -123,7 +123,11 @@ def candidate_frames(parameters: Mapping[str, Any]) -> tuple[str, ...]:
 
 
 def object_prefixes(topics: Sequence[str]) -> list[str]:
-    """Feature prefixes of object pose topics: ``/lfd/object/pose`` -> ``object``."""
+    """Feature prefixes of object pose topics: ``/lfd/object/pose`` -> ``object``.
+
+    Raises:
+        TaskParameterError: a topic not of the form /lfd/<name>/pose, or no topic.
+    """
     out = []
     for t in topics:
         p = topic_prefix(t)

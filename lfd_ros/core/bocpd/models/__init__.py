@@ -24,6 +24,10 @@ def make_model(name: str, **hyperparameters: Any) -> ObservationModel:
     """The model registered as ``name`` built with ``hyperparameters``.
 
     ``ValueError`` (a :class:`HyperparameterError`) listing the valid names for an unknown name.
+
+    Raises:
+        HyperparameterError: an unknown ``name`` (the message lists the valid ones) or
+            hyperparameters the model does not take (a ``ValueError`` too).
     """
     try:
         cls = MODELS[name]

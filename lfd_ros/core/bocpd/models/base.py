@@ -56,7 +56,11 @@ class ObservationModel(ABC):
 
     # --- shared machinery -----------------------------------------------------------------
     def initialize(self, n_features: int, capacity: int = 64) -> None:
-        """Allocate ``capacity`` rows for ``n_features`` features, row 0 the prior."""
+        """Allocate ``capacity`` rows for ``n_features`` features, row 0 the prior.
+
+        Raises:
+            InputShapeError: ``n_features`` < 1.
+        """
         if n_features < 1:
             msg = f'{self.name}: need at least one feature, got {n_features}'
             raise InputShapeError(msg)

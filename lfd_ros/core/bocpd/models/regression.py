@@ -80,6 +80,9 @@ class BayesianVAR(ObservationModel):
             a noise variance near :math:`b_0/a_0`.
         intercept: include the constant regressor.
         cross_lags: regress every output on the lags of all outputs (VAR) instead of its own.
+
+    Raises:
+        HyperparameterError: ``lags`` is not an integer >= 0, or 0 without an intercept.
     """
 
     name = 'bvar'
