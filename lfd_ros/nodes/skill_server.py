@@ -10,17 +10,10 @@ given (or the current) object and goal poses, sends each JointTrajectory on
 and progress, is cancellable (the arm then holds its position), and re-plans the running skill
 with goal switching when the object pose topic moves by more than ``switch_threshold``.
 
-Parameters: ``library`` (SQLite path, ``~/.lfd_ros/skills.db``), ``robot`` ('default'),
-``hand`` ('' = the robot's grasping hand), ``trajectory_topic``, ``bag_roots`` (['bags']),
-``n_basis`` (30), ``rate`` (100.0 Hz feature rate for learning), ``dt`` (0.02 s plan period),
-``recognition_threshold`` (0.5), ``switch_threshold`` (0.01 m), ``include_gripper`` (True:
-the gripper joint is a channel of the trajectory), ``segmentation`` ('bocpd', the default: the
-segmenter cuts the skills; 'ground_truth', alias 'phases': the bags' ground-truth phases, an
-evaluation option), ``object_topics`` (['/lfd/object/pose']: the PoseStamped topics of the
-objects, from which each demonstration's task parameters are perceived), ``annotation_tolerance``
-(0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning),
-``execution_enabled`` ('auto': executions only while a ``sim_bridge`` is in the graph, i.e. in
-simulation; true / false: an operator's decision, settable at run time).
+Parameters: :class:`lfd_ros.nodes.specs.skill_server.SkillServerParams` (their table is in the
+README, generated from it); ``execution_enabled`` ('auto': executions only while a ``sim_bridge``
+is in the graph, i.e. in simulation; true / false: an operator's decision) is settable at run
+time.
 
 Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
 limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop

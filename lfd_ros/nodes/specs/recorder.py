@@ -30,7 +30,8 @@ class RecorderParams(NodeParams):
     compress: bool = param(False, 'zstd-compress the MCAP chunks')
     depth: int = param(2000, 'depth of each subscription queue (2 s of a 1 kHz topic)',
                        range=Range(1))
-    flush_period: float = param(0.5, "the writer's flush period", unit='s', range=POSITIVE)
+    flush_period: float = param(0.5, "the writer's flush period", unit='s',
+                                range=Range(0.0, 1.0, low_open=True))
     status_period: float = param(0.5, 'period of /lfd/recorder/status', unit='s',
                                  range=POSITIVE)
     take_period: float = param(0.02, 'period of the sweep that takes the queued messages',
