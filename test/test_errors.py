@@ -66,8 +66,8 @@ def test_missing_feature_is_a_key_error_with_a_readable_message() -> None:
     from lfd_ros.core.demo import Demonstration
     from lfd_ros.core.errors import DemoError, MissingFeatureError
 
-    demo = Demonstration(name='d0', task='t', robot='default', t=np.arange(3) * 0.01, features=np.zeros((3, 1)),
-                         feature_names=('right_hand/position_x',))
+    demo = Demonstration(name='d0', task='t', robot='default', t=np.arange(3) * 0.01,
+                         features=np.zeros((3, 1)), feature_names=('right_hand/position_x',))
     with pytest.raises(MissingFeatureError) as err:
         demo.index('right_hand/position_y')
     assert isinstance(err.value, KeyError) and isinstance(err.value, DemoError)

@@ -264,11 +264,16 @@ S = TypeVar('S', bound=NodeParams)
 ChangeHook = Callable[[Any, frozenset[str]], str | None]
 
 
+def _described(info: ParamInfo) -> str:
+    """The description, with the unit when no range shows it."""
+    return info.description + (f' ({info.unit})' if info.unit and info.range is None else '')
+
+
 def descriptor(name: str, info: ParamInfo, default: Any) -> Any:
     """The ``rcl_interfaces/ParameterDescriptor`` of a parameter."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-    text = info.description + (f' ({info.unit})' if info.unit and info.range is None else '')
+    text = _described(info)
     desc = ParameterDescriptor(name=name, description=text, read_only=info.read_only,
                                dynamic_typing=info.dynamic_typing,
                                additional_constraints=info.constraints())
@@ -392,7 +397,7 @@ def markdown_table(spec: type[NodeParams]) -> str:
         rows.append(f'| `{f.name}` | {kind} | `{_cell(_shown(f.default))}` | '
                     f'{_cell(info.constraints()) or "any"} | '
                     f'{"read-only" if info.read_only else "**settable**"} | '
-                    f'{_cell(info.description)} |')
+                    f'{_cell(_described(info))} |')
     return '\n'.join(rows)
 
 

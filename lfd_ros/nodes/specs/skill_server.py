@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from lfd_ros.nodes.params import POSITIVE, NodeParams, Range, param
+from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, Range, param
 from lfd_ros.topics import JOINT_TRAJECTORY, OBJECT_POSE
 
 #: ``lfd_ros.core.skills.learning.SEGMENTATIONS`` (a test keeps them equal)
@@ -34,9 +34,11 @@ class SkillServerParams(NodeParams):
     n_basis: int = param(30, 'DMP basis functions per dimension', range=Range(2))
     rate: float = param(100.0, 'feature rate for learning', unit='Hz', range=POSITIVE)
     dt: float = param(0.02, 'plan period', unit='s', range=POSITIVE)
-    recognition_threshold: float = param(0.5, 'a task is recognized at this score or above')
+    recognition_threshold: float = param(0.5, 'a task is recognized at this score or above',
+                                         range=Range(0.0, 1.0))
     switch_threshold: float = param(0.01, 'an object moved this far re-plans the running '
-                                          'skill (goal switching)', unit='m')
+                                          'skill (goal switching)', unit='m',
+                                    range=NON_NEGATIVE)
     include_gripper: bool = param(True, 'the gripper joint is a channel of the trajectory')
     segmentation: str = param('bocpd', "how skills are cut: the segmenter ('bocpd'), or the "
                                        "bags' ground-truth phases ('ground_truth', alias "
