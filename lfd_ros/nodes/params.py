@@ -337,6 +337,13 @@ def declare_one(node: Any, name: str, default: Any, info: ParamInfo) -> Any:
     return normalize(declared.value)
 
 
+def undeclared_overrides(node: Any) -> list[str]:
+    """Start-up values given for parameters the node never declared (a typo: ROS ignores
+    them silently), sorted."""
+    given = getattr(node, '_parameter_overrides', {})
+    return sorted(name for name in given if not node.has_parameter(name))
+
+
 def _on_set_callback(items: Mapping[str, tuple[dataclasses.Field[Any], ParamInfo]],
                      current: list[Any], on_change: ChangeHook | None) -> Callable[[list[Any]],
                                                                                   Any]:

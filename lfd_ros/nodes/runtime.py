@@ -47,7 +47,7 @@ from rclpy.signals import SignalHandlerOptions
 
 import lfd_ros.nodes as _nodes_package
 from lfd_ros.errors import LfdError
-from lfd_ros.nodes import heartbeat
+from lfd_ros.nodes import heartbeat, params
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -205,6 +205,9 @@ class NodeRuntime(Generic[N]):
             line = ' '.join(str(err).split())
             print(f'{self.name}: invalid configuration: {line}', file=sys.stderr)
             return EXIT_CONFIG
+        unknown = params.undeclared_overrides(node)
+        if unknown:
+            node.get_logger().warning(f'ignoring values of parameters it does not have: {unknown}')
         # the node's DDS heartbeat: the monitor sees it die within a lease (nodes/heartbeat.py)
         heartbeat_pub = heartbeat.announce(node)
         if self.on_start is not None:

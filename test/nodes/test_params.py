@@ -180,6 +180,15 @@ def test_declare_validates_overrides_and_changes(context: Any) -> None:
         node.destroy_node()
 
 
+def test_undeclared_overrides_are_named(context: Any) -> None:
+    node = _node(context, rate=50.0, rtae=2.0)
+    try:
+        params.declare(node, DemoParams, on_change=lambda *_: None)
+        assert params.undeclared_overrides(node) == ['rtae']
+    finally:
+        node.destroy_node()
+
+
 def test_declare_refuses_a_bad_override_and_a_spec_without_hook(context: Any) -> None:
     node = _node(context, count=0)
     try:
