@@ -92,7 +92,7 @@ class ParamInfo:
 
     ``check(value) -> bool`` is a further condition (e.g. a list's length), ``expect`` says it
     in words ("7 values [x, y, z, qw, qx, qy, qz], or [0.0]"); a check may instead raise a
-    ``ValueError`` whose message says what is wrong (e.g. which entry of a list).
+    ``ValueError`` or an ``LfdError`` whose message says what is wrong (e.g. which entry).
     ``dynamic_typing``: the value's type may differ from the default's (``execution_enabled``:
     'auto' or a bool).
     """
@@ -210,7 +210,7 @@ def problem(name: str, info: ParamInfo, default: Any, value: Any) -> str | None:
     if ok and info.check is not None:
         try:
             ok = bool(info.check(value))
-        except ValueError as err:        # LfdErrors too (most are ValueErrors): its own words
+        except (LfdError, ValueError) as err:      # the check's own words
             return f'parameter {name!r}: ' + ' '.join(str(err).split())
     if ok:
         return None
@@ -391,8 +391,10 @@ def _shown(value: Any) -> str:
     return f'{value!r}'
 
 
-def _cell(text: str) -> str:
-    return text.replace('|', '\\|').replace('\n', ' ')
+def _cell(text: str, *, code: bool = False) -> str:
+    """Table cell text (``code``: inside backticks, where HTML is not read)."""
+    text = text.replace('|', '\\|').replace('\n', ' ')
+    return text if code else text.replace('<', '&lt;').replace('>', '&gt;')
 
 
 def markdown_table(spec: type[NodeParams]) -> str:
@@ -401,7 +403,7 @@ def markdown_table(spec: type[NodeParams]) -> str:
             '|---|---|---|---|---|---|']
     for f, info in param_fields(spec):
         kind = 'bool or string' if info.dynamic_typing else ros_kind(f.default).replace('_', ' ')
-        rows.append(f'| `{f.name}` | {kind} | `{_cell(_shown(f.default))}` | '
+        rows.append(f'| `{f.name}` | {kind} | `{_cell(_shown(f.default), code=True)}` | '
                     f'{_cell(info.constraints()) or "any"} | '
                     f'{"read-only" if info.read_only else "**settable**"} | '
                     f'{_cell(_described(info))} |')

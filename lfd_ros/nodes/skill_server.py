@@ -102,10 +102,8 @@ class SkillServerNode(Node):
         super().__init__('skill_server')
         self.params = p = params.declare(self, SkillServerParams,
                                          on_change=self._on_params)
-        from lfd_ros.core.skills.task_parameters import object_prefixes
         self.segmentation = p.segmentation
-        self.object_topics = [t for t in p.object_topics if t]
-        object_prefixes(self.object_topics)             # a clear error for a bad topic
+        self.object_topics = [t for t in p.object_topics if t]   # checked by the spec
         self.annotation_tolerance = p.annotation_tolerance
         self.learn_hand = p.hand or None                # None: the data says which hand
         self.n_basis = p.n_basis

@@ -20,6 +20,13 @@ def execution_switch(value: Any) -> bool:
                                        and value.lower() in ('auto', '', 'true', 'false'))
 
 
+def object_topics(topics: tuple[str, ...]) -> bool:
+    """Each a /lfd/<name>/pose topic, at least one (a TaskParameterError names the bad one)."""
+    from lfd_ros.core.skills.task_parameters import object_prefixes
+    object_prefixes([t for t in topics if t])
+    return True
+
+
 @dataclass(frozen=True)
 class SkillServerParams(NodeParams):
     """Learns DMP skills, keeps the library, recognizes, plans and executes tasks."""
@@ -46,7 +53,9 @@ class SkillServerParams(NodeParams):
                               choices=SEGMENTATIONS)
     object_topics: tuple[str, ...] = param([OBJECT_POSE], 'PoseStamped topics of the objects '
                                                           '(/lfd/<name>/pose), the task '
-                                                          'parameters are perceived from')
+                                                          'parameters are perceived from',
+                                         check=object_topics,
+                                         expect='/lfd/<name>/pose topics, at least one')
     annotation_tolerance: float = param(0.01, "a bag's typed task parameters farther than "
                                               'this from the perceived ones: a warning',
                                         unit='m', range=Range(0.0))
