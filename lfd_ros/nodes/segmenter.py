@@ -136,10 +136,6 @@ class SegmenterNode(Node):
         self.hands = list(p.hands)
         self.use_filter = p.sensory_filter and self.config.sensory
         self.filter_lag_s = p.filter_lag_s
-        if self.use_filter and self.filter_lag_s <= self.config.min_segment_s:
-            raise params.ParameterError(
-                f"parameter 'filter_lag_s': expected more than the minimum segment duration "
-                f'({self.config.min_segment_s} s), got {self.filter_lag_s}')
         self.cp_pub = self.create_publisher(ChangepointEvent, topics.CHANGEPOINTS, 10)
         self.seg_pub = self.create_publisher(Segment, topics.SEGMENTS, 10)
         self.sensors = sensor_topics(list(p.hands), list(p.wrench_sensors))

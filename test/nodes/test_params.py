@@ -106,6 +106,10 @@ def test_spec_choices_and_defaults_equal_the_core_registries() -> None:
     assert set(teleop_demonstrator.STYLES) == set(STYLES)
     assert set(sim_bridge.TASKS) == {'', *TASK_NAMES}
     assert set(sim_bridge.LIMIT_POLICIES) == set(LIMIT_POLICIES)
+    assert segmenter.MIN_SEGMENT_S == SegmenterConfig().min_segment_s
+    with pytest.raises(ParameterError, match="'filter_lag_s'"):
+        SegmenterParams(filter_lag_s=0.4)
+    assert SegmenterParams(filter_lag_s=0.4, sensory_filter=False).filter_lag_s == 0.4
     core, spec = SegmenterConfig(), SegmenterParams()
     for name in ('detector', 'model', 'preprocess', 'diff', 'diff_positions', 'lam_s',
                  'min_delay'):

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lfd_ros.nodes.params import POSITIVE, NodeParams, Range, param
+from lfd_ros.nodes.params import POSITIVE, NodeParams, ParameterError, Range, param
 
 #: ``lfd_ros.core.bocpd.segmentation.DETECTORS``, ``lfd_ros.core.preprocess.MODES`` and the
 #: keys of ``lfd_ros.core.bocpd.models.MODELS`` (a test keeps them equal)
 DETECTORS = ('bocpd', 'bocpdms')
 PREPROCESS = ('raw', 'zscore', 'running')
 MODELS = ('normal', 'independent', 'niw', 'bvar', 'trend')
+#: ``SegmenterConfig.min_segment_s``, the minimum segment duration (a test keeps them equal)
+MIN_SEGMENT_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -48,3 +50,10 @@ class SegmenterParams(NodeParams):
                                         '(false: one stream until a reset)')
     take_period: float = param(0.02, 'period of the sweep that takes the queued messages',
                                unit='s', range=Range(0.0, 0.5, low_open=True))
+
+    def check(self) -> None:
+        """The sensory filter's lag must exceed the minimum segment duration."""
+        if self.sensory_filter and self.filter_lag_s <= MIN_SEGMENT_S:
+            msg = (f"parameter 'filter_lag_s': expected more than the minimum segment duration "
+                   f'({MIN_SEGMENT_S} s) while sensory_filter is on, got {self.filter_lag_s}')
+            raise ParameterError(msg)
