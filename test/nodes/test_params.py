@@ -104,6 +104,9 @@ def test_spec_choices_and_defaults_equal_the_core_registries() -> None:
     assert set(skill_server.SEGMENTATIONS) == set(SEGMENTATIONS)
     assert skill_server.DEFAULT_LIBRARY == str(DEFAULT_PATH)
     assert set(teleop_demonstrator.STYLES) == set(STYLES)
+    from lfd_ros.nodes.specs import TeleopDemonstratorParams
+    from lfd_ros.sim.task import TASK
+    assert TeleopDemonstratorParams().task == TASK
     assert set(sim_bridge.TASKS) == {'', *TASK_NAMES}
     assert set(sim_bridge.LIMIT_POLICIES) == set(LIMIT_POLICIES)
     assert segmenter.MIN_SEGMENT_S == SegmenterConfig().min_segment_s
