@@ -56,7 +56,7 @@ from typing import Self
 
 import numpy as np
 
-from lfd_ros.core.errors import CoreError
+from lfd_ros.core.errors import ChoiceError, CoreError
 
 
 class DTWError(CoreError):
@@ -87,7 +87,11 @@ class BatchDTW:
 
 def band_radius(n: int, m: int, band: float | int | None) -> int | None:
     """Band radius in samples: None (no band), an int (samples) or a float in (0, 1]
-    (fraction of the longer series)."""
+    (fraction of the longer series).
+
+    Raises:
+        DTWError: a band fraction outside (0, 1], or a negative band radius.
+    """
     if band is None:
         return None
     if isinstance(band, (int, np.integer)) and not isinstance(band, bool):
@@ -530,7 +534,7 @@ def _backend(name: str) -> Callable[[np.ndarray, np.ndarray, int | None], BatchD
         return BACKENDS[name]
     except KeyError:
         msg = f'unknown DTW backend {name!r}; valid: {sorted(BACKENDS)}'
-        raise ValueError(msg) from None
+        raise ChoiceError(msg) from None
 
 
 def dtw_batch(X: np.ndarray, Y: np.ndarray, *, band: float | int | None = None,

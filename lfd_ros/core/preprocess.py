@@ -26,7 +26,7 @@ from typing import Self
 
 import numpy as np
 
-from lfd_ros.core.errors import SegmentationError
+from lfd_ros.core.errors import ChoiceError, SegmentationError
 
 MODES = ('raw', 'zscore', 'running')
 
@@ -92,7 +92,11 @@ class RunningNormalizer:
         return self
 
     def update(self, x: np.ndarray) -> np.ndarray:
-        """Absorb one sample and return it normalized with the statistics including it."""
+        """Absorb one sample and return it normalized with the statistics including it.
+
+        Raises:
+            SegmentationError: the sample's feature count differs from the first sample's.
+        """
         v = np.asarray(x, dtype=float)
         if self.mean_ is None:
             self.mean_ = np.zeros_like(v)
@@ -121,13 +125,16 @@ class Preprocessor:
             back to ``'running'``) or ``'running'`` (causal running normalization).
         diff: apply first differences before scaling (a bool, or one per feature).
         warmup: warm-up of the running normalization.
+
+    Raises:
+        ChoiceError: an unknown ``mode`` (the message lists the valid ones; a ``ValueError`` too).
     """
 
     def __init__(self, *, mode: str = 'zscore', diff: bool | np.ndarray = False,
                  warmup: int = 10) -> None:
         if mode not in MODES:
             msg = f'unknown preprocessing mode {mode!r}; valid: {list(MODES)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         self.mode = mode
         self.diff = diff
         self._any_diff = bool(np.any(diff))

@@ -55,7 +55,7 @@ from scipy import stats
 
 from lfd_ros.core.demo import Demonstration, check_consistent
 from lfd_ros.core.dtw import BACKENDS, BatchDTW, dtw_batch
-from lfd_ros.core.errors import ScoringError
+from lfd_ros.core.errors import ArgumentError, ChoiceError, ScoringError
 from lfd_ros.core.features import Normalizer
 
 SCORES = ('weighted', 'correlation')
@@ -117,9 +117,15 @@ class FeatureScores:
     warnings: tuple[str, ...] = ()
 
     def values(self, score: str = 'weighted') -> np.ndarray:
+        """The per-feature values of ``score`` ('weighted' or 'correlation').
+
+        Raises:
+            ChoiceError: an unknown ``score`` (the message lists the valid ones; a ``ValueError``
+                too).
+        """
         if score not in SCORES:
             msg = f'unknown score {score!r}; valid: {list(SCORES)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         return self.weighted if score == 'weighted' else self.correlation
 
     def ranking(self, score: str = 'weighted') -> np.ndarray:
@@ -173,6 +179,10 @@ class FeatureScorer:
         n_jobs: threads aligning pairs of demonstrations in parallel.
         alpha: significance level of the p-value warnings.
         min_duration: demonstrations shorter than this (s) get a warning.
+
+    Raises:
+        ChoiceError: an unknown DTW ``backend`` (a ``ValueError`` too).
+        ArgumentError: ``n_jobs`` < 1 (a ``ValueError`` too).
     """
 
     def __init__(self, *, band: float | int | None = 0.1, backend: str = 'auto',
@@ -180,10 +190,10 @@ class FeatureScorer:
                  min_duration: float = 3.0) -> None:
         if backend not in BACKENDS:
             msg = f'unknown DTW backend {backend!r}; valid: {sorted(BACKENDS)}'
-            raise ValueError(msg)
+            raise ChoiceError(msg)
         if n_jobs < 1:
             msg = f'n_jobs must be >= 1, got {n_jobs}'
-            raise ValueError(msg)
+            raise ArgumentError(msg)
         self.band = band
         self.backend = backend
         self.normalize = normalize
@@ -192,6 +202,13 @@ class FeatureScorer:
         self.min_duration = float(min_duration)
 
     def fit(self, demos: Sequence[Demonstration]) -> Self:
+        """Score every feature of ``demos`` (at least 2, the same robot and features): normalized,
+        aligned by DTW pairwise, correlated.
+
+        Raises:
+            DemoError: inconsistent demonstrations (:func:`~lfd_ros.core.demo.check_consistent`).
+            ScoringError: a demonstration with fewer than 3 samples.
+        """
         check_consistent(demos, min_demos=2)
         names = demos[0].feature_names
         demos = [d if d.feature_names == names else d.select(names) for d in demos]
