@@ -29,8 +29,10 @@ from lfd_ros.io.errors import BagError
 
 log = logging.getLogger(__name__)
 AUTO = 'auto'
-#: topics a demonstration cannot do without: the time base is cut to them when they end early
-ESSENTIAL_TOPICS = frozenset({'/joint_states', '/clock'})
+#: topics that may be left out of a recording in which they ended early: a hand's pose and
+#: twist (read from the joints instead), the wrenches and the IMU; any other topic (joints,
+#: grippers, object poses: the task parameters come from them) cuts the time base to its end
+LEAVABLE = re.compile(r'/lfd/\w+_hand/(?:pose|twist)|/lfd/wrench/\w+|/lfd/imu')
 #: a hand's Cartesian signals (recomputed from the joints when their topic ended early)
 HAND_SIGNAL = re.compile(r'/lfd/(\w+)_hand/(?:pose|twist)')
 
@@ -80,7 +82,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     # and twist are read from the joints instead (forward kinematics, below); a wrench or the
     # IMU is left out of this demonstration
     late = [str(t) for t in (meta.get('incomplete_end') or [])
-            if str(t) in wanted and str(t) not in ESSENTIAL_TOPICS]
+            if str(t) in wanted and LEAVABLE.fullmatch(str(t))]
     fk_hands = sorted({m.group(1) for t in late if (m := HAND_SIGNAL.fullmatch(t))})
     drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
     if drop and kinematics is None and fk_hands:
