@@ -56,6 +56,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from lfd_ros import topics
 from lfd_ros.core import validation as val
+from lfd_ros.core.skills.frames import frame_parameter
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import SkillPlan, TaskPlanner
 from lfd_ros.core.skills.recognition import TaskRecognizer
@@ -715,8 +716,8 @@ class SkillServerNode(Node):
             self._check_plan_size([float(s.duration) * scale for s in task.skills],
                                   self._plan_dt, f'task {task.name!r}')
             params = self.parameters(req.parameters, use_current=req.use_current_object_pose)
-            frames = {s.frame for s in task.skills} - {'world'}
-            missing = [f'{f}_pose' for f in sorted(frames) if f'{f}_pose' not in params]
+            needed = {frame_parameter(s.frame) for s in task.skills} - {None}
+            missing = sorted(k for k in needed if k is not None and k not in params)
             if missing:
                 raise RequestError(f'no {" and ".join(missing)}: give it or publish it on its '
                                    'topic')

@@ -57,6 +57,18 @@ def robot_task() -> tuple[object, dict, np.ndarray]:
     return learn_task(demos, n_basis=20), kw, p
 
 
+PATHS: dict[str, Path] = {}     # the module's files (the server fixture's library)
+
+
+def position_only(task):  # type: ignore[no-untyped-def]
+    """``task`` as ``<name>_xy`` with every task frame position-only (``goal:xy``...)."""
+    from dataclasses import replace
+    name = f'{task.name}_xy'
+    return replace(task, name=name, skills=[
+        replace(s, task=name, name=f'{name}/{s.name.split("/", 1)[1]}',
+                frame=s.frame if s.frame == 'world' else f'{s.frame}:xy') for s in task.skills])
+
+
 @pytest.fixture(scope='module')
 def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     """One skill_server process and one client node for the whole module."""
@@ -68,6 +80,7 @@ def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     task, kw, p = robot_task()
     library = tmp_path / 'lib.db'
     SkillStore(library).save_task(task)
+    PATHS['library'] = library
     bags = tmp_path / 'bags'
     from synthetic_demos import write_demo_bag
     for i in range(3):     # bags without an object pose topic: nothing to learn from
@@ -243,6 +256,14 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     bad = ExecuteTask.Goal(task='nope')
     out = run(bad, [])
     assert not out.result.success and "unknown task 'nope'" in out.result.message
+    # position-only frames are defined by the same parameters (object:xy by object_pose)
+    from lfd_ros.io.skill_store import SkillStore
+    store = SkillStore(PATHS['library'])
+    store.save_task(position_only(task))
+    xy = ExecuteTask.Goal(task='stick_grasp_xy')
+    xy.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
+    out = run(xy, [])
+    assert not out.result.success and 'no goal_pose:' in out.result.message, out.result.message
     missing = ExecuteTask.Goal(task='stick_grasp')
     missing.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
     out = run(missing, [])
@@ -253,6 +274,12 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     goal.parameters.object_pose = planar_pose(p[0] + 0.09, p[1] + 0.07)
     goal.parameters.goal_pose = planar_pose(p[0] + 0.13, p[1] + 0.17)
     feedback: list = []
+    xy.parameters.goal_pose = goal.parameters.goal_pose
+    out = run(xy, [])                                   # not refused: planned and sent
+    assert 'give it or publish it' not in out.result.message, out.result.message
+    assert received, out.result.message
+    received.clear()
+    store.delete_task('stick_grasp_xy')
     out = run(goal, feedback)
     # no robot here (no joint states, no gripper state): the first skill's end cannot be
     # measured, so the execution is judged failed there -- running out of time is not success

@@ -24,6 +24,13 @@ IDENTITY = np.array([0.0, 0, 0, 1, 0, 0, 0])
 POSITION_ONLY = ':xy'
 
 
+def frame_parameter(frame: str) -> str | None:
+    """The task parameter that defines ``frame`` (``object`` and ``object:xy``: ``object_pose``;
+    None for ``world``)."""
+    base = frame[:-len(POSITION_ONLY)] if frame.endswith(POSITION_ONLY) else frame
+    return None if base == 'world' else f'{base}_pose'
+
+
 def rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
     v = np.asarray(v, dtype=float)
