@@ -113,6 +113,8 @@ class SimBridgeNode(Node):
         self.declare_parameter('clock_rate', 100.0)     # /clock (Hz, at most the state rate)
         self.declare_parameter('viewer', False)   # MuJoCo's interactive viewer (needs a display)
         self.declare_parameter('limit_policy', 'refuse')  # trajectory targets beyond the limits
+        # nodes whose death stops the trajectory they sent (the arm holds): their heartbeats
+        self.declare_parameter('trajectory_senders', ['skill_server'])
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -214,6 +216,7 @@ class SimBridgeNode(Node):
         self._outcome_cls = TrajectoryOutcome
         self.outcome_pub = self.create_publisher(TrajectoryOutcome, TRAJECTORY_OUTCOME, 10)
         self._configure_trajectories()
+        self._watch_trajectory_senders()
         self.create_service(ResetSim, topics.SIM_RESET, self.reset_callback)
         self.create_service(SetBool, topics.SIM_PAUSE, self.pause_callback)
         self._ik_warned = 0.0
@@ -273,6 +276,65 @@ class SimBridgeNode(Node):
                                             goal_tolerance=tol, goal_time=goal_time)
         except LfdError as err:
             raise ValueError(str(err)) from None
+
+    def _watch_trajectory_senders(self) -> None:
+        """Watch the heartbeat (:mod:`lfd_ros.nodes.heartbeat`) of each node of
+        ``trajectory_senders``: when one dies (SIGKILL too: its lease runs out within about
+        0.5 s) while a trajectory it sent runs, the arm holds where it is (:meth:`_sender_lost`)
+        instead of finishing a motion nobody supervises any more. The liveliness events come
+        in the executor's thread and are queued for the simulation loop (no polling, no
+        per-message cost: nothing is ever published on a heartbeat)."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from std_msgs.msg import Empty
+
+        from lfd_ros.nodes import heartbeat
+        self.trajectory_senders = [str(n) for n in
+                                   self.get_parameter('trajectory_senders').value if n]
+        for name in self.trajectory_senders:
+            if not val.NODE_NAME_PATTERN.fullmatch(name):
+                msg = f'trajectory_senders: {name[:60]!r} is not a ROS node name'
+                raise ValueError(msg)
+        # who may have sent the running trajectory: the watched senders publishing on the
+        # trajectory topic when it was accepted (DDS does not say which writer sent a sample)
+        self._trajectory_from: set[str] = set()
+        self._sender_subs = []
+        for name in self.trajectory_senders:
+            def changed(event: object, name: str = name) -> None:
+                if getattr(event, 'alive_count_change', 0) < 0:    # a writer stopped living
+                    self._inbox.append(lambda: self._sender_lost(name))
+            self._sender_subs.append(self.create_subscription(
+                Empty, topics.heartbeat(name), lambda _msg: None, heartbeat.QOS,
+                event_callbacks=SubscriptionEventCallbacks(liveliness=changed)))
+
+    def _senders_of_trajectory(self) -> set[str]:
+        """The watched senders among the publishers of the trajectory topic (all watched
+        senders when the graph does not know yet: a trajectory arrived, so one publishes)."""
+        if not self.trajectory_senders:
+            return set()
+        topic = self.resolve_topic_name(topics.JOINT_TRAJECTORY)
+        try:
+            names = {info.node_name for info in
+                     self.command_node.get_publishers_info_by_topic(topic)}
+        except Exception:  # noqa: BLE001 - a graph query failing must not drop the command
+            names = set()
+        return (names & set(self.trajectory_senders)) or set(self.trajectory_senders)
+
+    def _sender_lost(self, name: str) -> None:
+        """``name`` lost its heartbeat: hold the arm if its trajectory is running (on the
+        simulation thread, from the inbox)."""
+        if name not in self._trajectory_from or not self.world.trajectory.active:
+            return
+        held = self.world.hold_trajectory()
+        self._trajectory_from = set()
+        text = (f'held: the sender of the running trajectory, {name}, is gone (its heartbeat '
+                f'ran out); {len(held)} joint(s) held where they are')
+        self.get_logger().warning(f'trajectory {text}')
+        msg = self._outcome_cls(arrived=False, message=text, end_time=self.sim_time,
+                                joint_names=held, position_errors=[float('nan')] * len(held),
+                                goal_tolerances=[0.0] * len(held))   # nan: not judged
+        msg.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9), type(msg.header.stamp))
+        msg.header.frame_id = FRAME
+        self.outcome_pub.publish(msg)
 
     def _apply_estop(self, engaged: bool) -> None:
         """Engaged: halt now (the trajectory dropped, every joint held where it is measured,
@@ -365,6 +427,7 @@ class SimBridgeNode(Node):
             traj = JointTrajectory(tuple(names), tuple(times), tuple(map(tuple, pos)),
                                    tuple(map(tuple, vel)), tuple(map(tuple, acc)), start)
             kind = self.world.set_trajectory(traj)
+            self._trajectory_from = self._senders_of_trajectory()
         except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
             self.get_logger().error(f'trajectory rejected: {val.error_message(err)}')
             return

@@ -20,7 +20,13 @@ evaluation option), ``object_topics`` (['/lfd/object/pose']: the PoseStamped top
 objects, from which each demonstration's task parameters are perceived), ``annotation_tolerance``
 (0.01 m: a bag's typed parameters farther than this from the perceived ones give a warning),
 ``execution_enabled`` ('auto': executions only while a ``sim_bridge`` is in the graph, i.e. in
-simulation; true / false: an operator's decision, settable at run time).
+simulation; true / false: an operator's decision, settable at run time), ``robot_node``
+('sim_bridge': the node that runs the trajectories; '' none).
+
+Node faults (issue 14): the server watches ``robot_node``'s heartbeat
+(:mod:`lfd_ros.nodes.heartbeat`); when it runs out (the node died, SIGKILL too) an execution in
+progress is aborted within about 0.6 s (the 0.5 s lease and one 50 ms poll) with a message
+naming the node, and no execution starts until the heartbeat is back (a respawned node).
 
 Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
 limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
@@ -128,6 +134,7 @@ class SkillServerNode(Node):
         from rcl_interfaces.msg import ParameterDescriptor
         self.declare_parameter('execution_enabled', 'auto',
                                ParameterDescriptor(dynamic_typing=True))
+        self.declare_parameter('robot_node', 'sim_bridge')
         p = {n: self.get_parameter(n).value for n in (
             'library', 'robot', 'hand', 'trajectory_topic', 'bag_roots', 'n_basis', 'rate', 'dt',
             'recognition_threshold', 'switch_threshold', 'include_gripper', 'segmentation',
@@ -222,6 +229,7 @@ class SkillServerNode(Node):
                                     goal_callback=self.goal_callback,
                                     cancel_callback=self.cancel_callback, callback_group=group)
         self._subscribe_execution_state(group)
+        self._watch_robot_node(group)
         problems = self.store.problems()
         for line in problems:
             self.get_logger().warning(f'skill library: {line}')
@@ -707,6 +715,43 @@ class SkillServerNode(Node):
             GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
             lambda *_: None, 1, raw=True)
 
+    def _watch_robot_node(self, group: Any) -> None:
+        """Liveliness events of ``robot_node``'s heartbeat (no polling: DDS reports the change,
+        in the executor's threads): each loss counts (``robot_losses``), an execution that saw
+        the count change stops."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from std_msgs.msg import Empty
+
+        from lfd_ros.nodes import heartbeat
+        self.robot_node = str(self.get_parameter('robot_node').value)
+        if self.robot_node and not val.NODE_NAME_PATTERN.fullmatch(self.robot_node):
+            raise ValueError(f'robot_node {self.robot_node[:60]!r} is not a ROS node name')
+        self.robot_losses = 0
+        self._robot_alive: bool | None = None   # None: its heartbeat not seen yet
+        if not self.robot_node:
+            return
+
+        def changed(event: Any) -> None:
+            alive = event.alive_count > 0
+            if event.alive_count_change < 0 and not alive:
+                self.robot_losses += 1
+                self.get_logger().warning(f'the robot node {self.robot_node} lost its '
+                                          'heartbeat: executions stop until it is back')
+            elif alive and self._robot_alive is False:
+                self.get_logger().info(f'the robot node {self.robot_node} is back')
+            self._robot_alive = alive
+        self._robot_heartbeat = self.create_subscription(
+            Empty, topics.heartbeat(self.robot_node), lambda _msg: None, heartbeat.QOS,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=changed),
+            callback_group=group)
+
+    def robot_lost(self) -> str | None:
+        """Why the robot node is gone (its heartbeat seen, then lost), else None."""
+        if self._robot_alive is False:
+            return (f'the robot node {self.robot_node} is not running (its heartbeat ran '
+                    'out)')
+        return None
+
     def hold(self, joints: list[str] | None = None) -> None:
         """Stop the arm (``joints``, default the server's hand's) where it is (a one-point
         trajectory at the measured position)."""
@@ -734,7 +779,8 @@ class SkillServerNode(Node):
                              hi=val.POSITION_TOLERANCE_MAX)
             val.check_number(req.orientation_tolerance, 'orientation_tolerance (rad)', lo=0.0,
                              hi=val.ORIENTATION_TOLERANCE_MAX)
-            refused = self.execution_allowed()
+            losses = self.robot_losses
+            refused = self.robot_lost() or self.execution_allowed()
             if refused:
                 raise RequestError(refused)
             task = self.load_task(req.task)
@@ -767,6 +813,9 @@ class SkillServerNode(Node):
         def stop() -> str | None:
             if self.stopping.is_set() or not rclpy.ok():
                 return 'the skill server is shutting down'
+            if self.robot_losses != losses:
+                return (f'the robot node {self.robot_node} was lost (its heartbeat ran out): '
+                        'execution aborted')
             if self.estopped():
                 return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
@@ -811,12 +860,19 @@ class SkillServerNode(Node):
         try:
             out = run.run(stop=stop, feedback=feedback)
         except Exception as err:  # noqa: BLE001 - e.g. a re-plan refused by the safety check
-            self.hold()
+            if not self.robot_lost():
+                self.hold()
             goal_handle.abort()
             result.success = False
             result.message = f'execution of {task.name!r} stopped: {val.error_message(err)}'
             self.get_logger().error(result.message)
             return result
+        if self.robot_losses != losses and out.status != 'stopped':
+            # the robot died while the end was judged: the state judged was stale, so the
+            # execution cannot have succeeded (nor failed on its own)
+            from lfd_ros.core.skills.execution import ExecutionResult
+            out = ExecutionResult('stopped', f'{stop()} (while judging the end)', out.skills,
+                                  out.skills_executed, out.goal_switches)
         if out.status == 'cancelled':
             goal_handle.canceled()
         elif out.success:
@@ -923,7 +979,9 @@ class _NodeRobot:
         self.node.traj_pub.publish(self.node.trajectory_msg(plan))
 
     def hold(self) -> None:
-        if not self.node.estopped():        # under the e-stop the controller holds already
+        # under the e-stop the controller holds already; without the robot node nobody
+        # listens, and the stale state must not reach a respawned one as a target
+        if not self.node.estopped() and not self.node.robot_lost():
             self.node.hold(self.planner.joints)
 
     def wait(self, seconds: float) -> None:

@@ -244,6 +244,12 @@ class TrajectoryController:
     def kind(self) -> str | None:
         return None if self._plan is None else self._plan.kind
 
+    @property
+    def active_joints(self) -> np.ndarray:
+        """Controlled-joint indices of the running trajectory (empty without one)."""
+        return (np.zeros(0, dtype=int) if self._plan is None
+                else np.asarray(self._plan.index, dtype=int))
+
     def cancel(self) -> None:
         self._plan = None
         self._goal = None

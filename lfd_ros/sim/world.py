@@ -218,6 +218,23 @@ class SimWorld:
                 self._grip_goal[hand] = cmd
                 self.q_cmd[self._grip_idx[hand]] = g.target(cmd)
 
+    def hold_trajectory(self) -> list[str]:
+        """Stop following the running trajectory (its sender is gone: JTC's hold on a lost
+        goal): each of its arm joints held at its measured position with zero velocity, a
+        gripper joint at its current command (a grasp keeps its grip); teleop and the other
+        joints untouched. Returns the joints held (empty without a running trajectory)."""
+        index = self.trajectory.active_joints
+        if not len(index):
+            return []
+        self.trajectory.cancel()
+        grippers = set(self._grip_idx.values())
+        for i in index:
+            j = int(self._act[i])
+            if j not in grippers:
+                self.q_cmd[j] = self.physics.data.qpos[self._act_qadr[i]]
+            self.qd_cmd[j] = 0.0
+        return [self.actuated[int(i)] for i in index]
+
     def actuated_positions(self) -> np.ndarray:
         """Measured positions of the actuated joints (``actuated`` order)."""
         return self.physics.data.qpos[self._act_qadr].copy()
