@@ -109,6 +109,7 @@ class FaultGraph:
         self.outcomes: list[tuple[float, Any]] = []
         self.recorder: Any = None
         self.feedback: list[tuple[float, Any]] = []
+        self.kills: list[tuple[float, str]] = []
         self._subscribe()
 
     # ---------------------------------------------------------------- watching
@@ -138,9 +139,9 @@ class FaultGraph:
                               lambda m: self.outcomes.append((time.monotonic(), m)), 10)
         n.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
                               lambda m: setattr(self, 'recorder', m), 1)
-        self.start_cli = n.create_client(StartRecording, topics.RECORDER_START)
-        self.stop_cli = n.create_client(StopRecording, topics.RECORDER_STOP)
-        self.list_cli = n.create_client(ListSkills, topics.LIST_SKILLS)
+        self._clients: dict[str, Any] = {}
+        self._types = {topics.RECORDER_START: StartRecording, topics.RECORDER_STOP: StopRecording,
+                       topics.LIST_SKILLS: ListSkills}
         self.action = ActionClient(n, ExecuteTask, topics.EXECUTE_TASK)
 
     def _joints(self, msg: Any) -> None:
@@ -190,7 +191,20 @@ class FaultGraph:
         pid = self.pid(name)
         t = time.monotonic()
         os.kill(pid, signal.SIGKILL)
+        self.kills.append((t, name))
         return t
+
+    def late_heartbeats(self) -> list[tuple[str, float]]:
+        """Heartbeats lost without a kill (a process starved past its lease on a loaded
+        machine): (node, seconds until it was back; inf: not back)."""
+        out = []
+        for i, (t, name, alive) in enumerate(self.events):
+            if alive or any(n == name and k <= t <= k + 3.0 for k, n in self.kills):
+                continue
+            back = next((t2 for t2, n2, a2 in self.events[i + 1:] if n2 == name and a2),
+                        float('inf'))
+            out.append((name, back - t))
+        return out
 
     def recovered(self, name: str, killed: float) -> Recovery | None:
         """How the graph came back after ``name`` was killed at ``killed`` (None: not yet).
@@ -223,34 +237,40 @@ class FaultGraph:
                          what=f'the graph healthy again after killing {name}')
 
     # ---------------------------------------------------------------- clients
-    def call(self, client: Any, request: Any, *, timeout: float = 10.0,
+    def call(self, service: str, request: Any, *, timeout: float = 10.0,
              tries: int = 6) -> Any:
-        """Call a service, again when no answer comes: a killed server lingers in discovery,
-        and a request sent before the new one matched is lost (a request that arrived is
-        answered)."""
+        """Call a service, again with a new client when no answer comes: a killed server
+        lingers in discovery, and a client of it may never reach the respawned server (Fast
+        DDS; ros2/ros2#502), while a new client matches the new server."""
         for attempt in range(tries):
+            client = self._clients.get(service)
+            if client is None:
+                client = self._clients[service] = self.node.create_client(
+                    self._types[service], service)
             try:
                 return call(self.node, client, request, timeout, spinner=self.executor)
             except ClientTimeoutError:
+                self.node.destroy_client(self._clients.pop(service))
                 if attempt == tries - 1:
                     raise
         raise AssertionError('unreachable')
 
     def list_skills(self) -> list[tuple[str, tuple[str, ...]]]:
         from lfd_msgs.srv import ListSkills
-        res = self.call(self.list_cli, ListSkills.Request())
+        res = self.call(topics.LIST_SKILLS, ListSkills.Request())
         assert res.success, res.message
         return sorted((t.name, tuple(s.name for s in t.skills)) for t in res.tasks)
 
     def start_recording(self, demo_id: str) -> Path:
         from lfd_msgs.srv import StartRecording
-        res = self.call(self.start_cli, StartRecording.Request(task='faults', demo_id=demo_id))
+        res = self.call(topics.RECORDER_START, StartRecording.Request(task='faults',
+                                                                       demo_id=demo_id))
         assert res.success, res.message
         return Path(res.bag_path)
 
     def stop_recording(self) -> Any:
         from lfd_msgs.srv import StopRecording
-        return self.call(self.stop_cli, StopRecording.Request())
+        return self.call(topics.RECORDER_STOP, StopRecording.Request())
 
     def recording(self, bag: Path, more_than: int = 0) -> bool:
         """The recorder's status: recording ``bag`` with more than ``more_than`` messages."""
@@ -292,3 +312,146 @@ class FaultGraph:
                 self.proc.terminate()
                 self.proc.wait(30)
         return int(self.proc.returncode)
+
+
+# ------------------------------------------------------------------------------- scenarios
+# each kills one node in one situation and measures; the test asserts, the benchmark prints
+
+ABORTED = 6                 # action_msgs/GoalStatus.STATUS_ABORTED
+DURATION_SCALE = 3.0        # the task 3x slower than demonstrated: skills of 2-4 s to kill in
+
+
+@dataclass(frozen=True)
+class RecorderKill:
+    """The recorder killed mid-recording."""
+
+    recovery: Recovery
+    lost: float             # s of the recording lost: sim time at the kill - the bag's last
+    kept: int               # joint states in the repaired bag
+    repaired: bool          # the bag says it was repaired
+
+
+@dataclass(frozen=True)
+class SimKill:
+    """sim_bridge killed during an execution."""
+
+    recovery: Recovery
+    aborted: float          # s from the kill to the action's result
+    status: int             # the goal's final status
+    success: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class ServerKill:
+    """skill_server killed during an execution."""
+
+    recovery: Recovery
+    held: float             # s from the kill to sim_bridge's hold (its outcome message)
+    moved: float            # rad the arm moved (max over joints) in the 0.5 s before the kill
+    drift: float            # rad it moved (max over joints) in the second after the hold
+    samples: int            # joint states in that second
+
+
+def execution_goal(task_name: str, p: np.ndarray) -> Any:
+    """An ExecuteTask goal for object and goal poses near the hand position ``p`` (the
+    synthetic task of test_skill_server.robot_task, reachable), slowed by DURATION_SCALE."""
+    from lfd_msgs.action import ExecuteTask
+    g = ExecuteTask.Goal(task=task_name, duration_scale=DURATION_SCALE)
+    for pose, (dx, dy) in ((g.parameters.object_pose, (0.09, 0.0)),
+                           (g.parameters.goal_pose, (0.13, 0.1))):
+        pose.position.x, pose.position.y, pose.position.z = p[0] + dx, p[1] + dy, p[2]
+        pose.orientation.w = 1.0
+    return g
+
+
+def kill_recorder_while_recording(g: FaultGraph, demo_id: str,
+                                  timeout: float = 90.0) -> RecorderKill:
+    """Start a recording, SIGKILL the recorder after 1.5 s, wait for the graph and the
+    repaired bag; what was lost."""
+    from lfd_ros.io.bags import custom_data, read_bag
+    bag = g.start_recording(demo_id)
+    g.wait(lambda: g.recording(bag, 500), 30, what='the recording under way')
+    g.wait(lambda: g.recorder.duration > 1.5, 30, what='1.5 s recorded')
+    killed = g.kill('recorder')
+    at_kill, _ = g.fresh_q(killed)      # the sim time of the first sample after the kill
+    rec = g.wait_recovered('recorder', killed, timeout)
+    g.wait(lambda: (bag / 'metadata.yaml').exists(), 30, what='the killed bag repaired')
+    stamps = [m.data.header.stamp.sec + m.data.header.stamp.nanosec * 1e-9
+              for m in read_bag(bag, topics=[topics.JOINT_STATES])]
+    repaired = bool(custom_data(bag).get('recording', {}).get('repaired'))
+    return RecorderKill(rec, at_kill - stamps[-1] if stamps else float('inf'), len(stamps),
+                        repaired)
+
+
+def kill_while_recording(g: FaultGraph, name: str, bag: Path,
+                         timeout: float = 90.0) -> Recovery:
+    """SIGKILL ``name`` while ``bag`` records; the recovery, once the recording went on
+    (200 more messages)."""
+    killed = g.kill(name)
+    rec = g.wait_recovered(name, killed, timeout)
+    n = g.recorder.messages
+    g.wait(lambda: g.recording(bag, n + 200), 30,
+           what=f'the recording going on after killing {name}')
+    return rec
+
+
+def _wait_running(g: FaultGraph, skill: int, at_least: float) -> None:
+    """Until the feedback shows skill ``skill`` running with ``at_least`` of the task done."""
+    def running() -> bool:
+        return any(fb.skill_index == skill and fb.progress >= at_least for _t, fb in g.feedback)
+    g.wait(running, 60, what=f'skill {skill} of the execution running')
+
+
+def kill_sim_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0) -> SimKill:
+    """Start an execution, SIGKILL sim_bridge while its first skill runs; its end."""
+    _handle, result = g.execute(goal)
+    _wait_running(g, 0, 0.05)
+    killed = g.kill('sim_bridge')
+    g.wait(result.done, 30, what='the execution to end')
+    aborted = time.monotonic() - killed
+    out = result.result()
+    rec = g.wait_recovered('sim_bridge', killed, timeout)
+    return SimKill(rec, aborted, int(out.status), bool(out.result.success), out.result.message)
+
+
+def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
+    """Send ``goal`` until an execution runs (a server that has not yet seen a respawned
+    sim_bridge refuses it: 'not running'); its result future."""
+    for _attempt in range(tries):
+        _handle, result = g.execute(goal)
+        g.wait(lambda: result.done() or g.feedback, 60, what='the execution to start')
+        if not result.done():
+            return result
+        refused = result.result().result.message
+        assert 'not running' in refused, refused
+        pause = time.monotonic() + 0.5
+        g.wait(lambda: time.monotonic() > pause, 5, what='a moment')
+    msg = f'no execution started in {tries} tries'
+    raise AssertionError(msg)
+
+
+def kill_server_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0) -> ServerKill:
+    """Start an execution, SIGKILL skill_server 0.5 s into its first skill's motion; how the
+    arm was held."""
+    start_execution(g, goal)
+    _wait_running(g, 0, 0.05)
+    g.samples = []
+    g.wait(lambda: len(g.samples) > 5 and g.samples[-1][0] - g.samples[0][0] > 0.5, 10,
+           what='half a second of the moving arm')
+    n_outcomes = len(g.outcomes)
+    killed = g.kill('skill_server')
+
+    def held() -> float | None:
+        return next((t for t, m in g.outcomes[n_outcomes:] if 'skill_server' in m.message
+                     and not m.arrived), None)
+    try:
+        t_held = g.wait(held, 10, what='sim_bridge holding the arm')
+        g.wait(lambda: g.samples[-1][0] > t_held + 1.05, 10, what='a second of the held arm')
+    finally:
+        samples, g.samples = g.samples, None
+    before = [q for t, q in samples if t <= killed]
+    after = np.array([q for t, q in samples if t > t_held + 0.05])
+    rec = g.wait_recovered('skill_server', killed, timeout)
+    return ServerKill(rec, t_held - killed, float(np.max(np.abs(before[-1] - before[0]))),
+                      float(np.max(np.abs(after - after[0]))), len(after))

@@ -35,6 +35,13 @@ are rejected; targets beyond the joint limits are refused (``limit_policy`` 'ref
 or clipped ('clip', logged); ``constraints.goal_time`` and ``constraints.<joint>.goal`` (JTC's
 parameters) judge each finished trajectory, reported on ``/lfd/joint_trajectory/outcome``
 (lfd_msgs/TrajectoryOutcome). Commands are bounded (points, joints) and never fatal.
+
+Node faults (issue 14): when a node of ``trajectory_senders`` (['skill_server']) dies while a
+trajectory it sent runs, its heartbeat (:mod:`lfd_ros.nodes.heartbeat`) runs out and the arm
+holds where it is (the trajectory's joints at their measured positions, a gripper at its
+command: JTC's hold on a lost goal), within about 1 s (the 0.5 s lease and ``sender_grace``,
+0.5 s, for a heartbeat late under load); it is logged and reported on
+``/lfd/joint_trajectory/outcome`` (``arrived`` false, the message naming the sender).
 """
 
 from __future__ import annotations
@@ -115,6 +122,7 @@ class SimBridgeNode(Node):
         self.declare_parameter('limit_policy', 'refuse')  # trajectory targets beyond the limits
         # nodes whose death stops the trajectory they sent (the arm holds): their heartbeats
         self.declare_parameter('trajectory_senders', ['skill_server'])
+        self.declare_parameter('sender_grace', 0.5)   # s a lost heartbeat may take to come back
         gp = self.get_parameter
         self.rate = float(gp('rate').value)
         self.rtf = float(gp('real_time_factor').value)
@@ -281,9 +289,11 @@ class SimBridgeNode(Node):
         """Watch the heartbeat (:mod:`lfd_ros.nodes.heartbeat`) of each node of
         ``trajectory_senders``: when one dies (SIGKILL too: its lease runs out within about
         0.5 s) while a trajectory it sent runs, the arm holds where it is (:meth:`_sender_lost`)
-        instead of finishing a motion nobody supervises any more. The liveliness events come
-        in the executor's thread and are queued for the simulation loop (no polling, no
-        per-message cost: nothing is ever published on a heartbeat)."""
+        instead of finishing a motion nobody supervises any more. A heartbeat that comes back
+        within ``sender_grace`` s was late, not dead (a starved process on a loaded machine:
+        seen back within 0.3 s), and changes nothing. The liveliness events come in the
+        executor's thread and are queued for the simulation loop (no polling, no per-message
+        cost: nothing is ever published on a heartbeat)."""
         from rclpy.event_handler import SubscriptionEventCallbacks
         from std_msgs.msg import Empty
 
@@ -297,11 +307,24 @@ class SimBridgeNode(Node):
         # who may have sent the running trajectory: the watched senders publishing on the
         # trajectory topic when it was accepted (DDS does not say which writer sent a sample)
         self._trajectory_from: set[str] = set()
+        self.sender_grace = float(self.get_parameter('sender_grace').value)
+        if not self.sender_grace >= 0:
+            msg = f'sender_grace must be >= 0 s, got {self.sender_grace}'
+            raise ValueError(msg)
+        self._sender_alive: dict[str, bool] = {}
+        self._sender_lost_at: dict[str, float] = {}   # a lost heartbeat, in its grace period
         self._sender_subs = []
         for name in self.trajectory_senders:
             def changed(event: object, name: str = name) -> None:
-                if getattr(event, 'alive_count_change', 0) < 0:    # a writer stopped living
-                    self._inbox.append(lambda: self._sender_lost(name))
+                alive = getattr(event, 'alive_count', 0) > 0
+                was = self._sender_alive.get(name)
+                self._sender_alive[name] = alive
+                if alive and was is None:
+                    self.get_logger().info(f'trajectory sender {name}: heartbeat seen')
+                if getattr(event, 'alive_count_change', 0) < 0 and not alive:
+                    self.get_logger().info(f'trajectory sender {name}: heartbeat lost')
+                    lost = time.monotonic()
+                    self._inbox.append(lambda: self._sender_lost_at.setdefault(name, lost))
             self._sender_subs.append(self.create_subscription(
                 Empty, topics.heartbeat(name), lambda _msg: None, heartbeat.QOS,
                 event_callbacks=SubscriptionEventCallbacks(liveliness=changed)))
@@ -319,9 +342,22 @@ class SimBridgeNode(Node):
             names = set()
         return (names & set(self.trajectory_senders)) or set(self.trajectory_senders)
 
+    def _check_senders(self) -> None:
+        """Each lost heartbeat whose grace period is over: back (late) or lost (dead)."""
+        now = time.monotonic()
+        for name, lost in list(self._sender_lost_at.items()):
+            if self._sender_alive.get(name):
+                del self._sender_lost_at[name]
+                if name in self._trajectory_from and self.world.trajectory.active:
+                    self.get_logger().info(f'{name}\'s heartbeat was late ({now - lost:.2f} s), '
+                                           'not lost: its trajectory goes on')
+            elif now - lost >= self.sender_grace:
+                del self._sender_lost_at[name]
+                self._sender_lost(name)
+
     def _sender_lost(self, name: str) -> None:
         """``name`` lost its heartbeat: hold the arm if its trajectory is running (on the
-        simulation thread, from the inbox)."""
+        simulation thread)."""
         if name not in self._trajectory_from or not self.world.trajectory.active:
             return
         held = self.world.hold_trajectory()
@@ -627,6 +663,8 @@ class SimBridgeNode(Node):
                 if taken is None:
                     break
                 apply(taken[0], int(taken[1].get('source_timestamp', 0)))
+        if self._sender_lost_at:
+            self._check_senders()
         self._last_check = self.sim_time
         self._check_outcome()
 

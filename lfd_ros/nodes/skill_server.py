@@ -24,9 +24,12 @@ simulation; true / false: an operator's decision, settable at run time), ``robot
 ('sim_bridge': the node that runs the trajectories; '' none).
 
 Node faults (issue 14): the server watches ``robot_node``'s heartbeat
-(:mod:`lfd_ros.nodes.heartbeat`); when it runs out (the node died, SIGKILL too) an execution in
-progress is aborted within about 0.6 s (the 0.5 s lease and one 50 ms poll) with a message
-naming the node, and no execution starts until the heartbeat is back (a respawned node).
+(:mod:`lfd_ros.nodes.heartbeat`); the robot is *gone* when its heartbeat ran out (the node died,
+SIGKILL too) and no joint state came for ``ROBOT_SILENT_S`` (0.5 s): a heartbeat alone can run
+out under CPU starvation while the node lives (seen on a loaded 2-core machine, back within
+~0.2 s), its joint states (500 Hz) then still come. An execution in progress whose robot is gone
+is aborted within about 0.6 s of the death (the 0.5 s lease or silence, one 50 ms poll) with a
+message naming the node, and no execution starts until it is back (a respawned node).
 
 Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
 limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
@@ -45,6 +48,7 @@ window is compared on each task's own features).
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -84,6 +88,7 @@ SIM_DISCOVERY_S = 5.0
 
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
+ROBOT_SILENT_S = 0.5    # s without a joint state that confirm a lost robot heartbeat
 _log_error = lambda node: node.get_logger().error  # noqa: E731 - unexpected errors, logged
 
 
@@ -186,6 +191,7 @@ class SkillServerNode(Node):
         # subscriptions keep the latest sample (depth 1) on a helper node that no executor
         # spins, and _latest takes it when read (no per-message cost at all: DDS overwrites)
         self._raw: dict[str, bytes] = {}
+        self._fresh: dict[str, float] = {}      # monotonic time a new sample was taken
         self._decoded: dict[str, Any] = {}
         self._state_lock = threading.Lock()
         self._state_node = rclpy.create_node(
@@ -289,8 +295,8 @@ class SkillServerNode(Node):
                 lambda *_: None, 1, raw=True)
         return key
 
-    def _latest(self, key: str, cls: Any) -> Any:
-        """The latest message of stream ``key``, deserialized once (None before the first)."""
+    def _take(self, key: str) -> None:
+        """Take the pending sample of stream ``key`` (raw; when it came: ``_fresh``)."""
         sub = self._state_subs[key]
         with self._state_lock:
             while True:
@@ -299,6 +305,11 @@ class SkillServerNode(Node):
                 if taken is None:
                     break
                 self._raw[key] = taken[0]
+                self._fresh[key] = time.monotonic()
+
+    def _latest(self, key: str, cls: Any) -> Any:
+        """The latest message of stream ``key``, deserialized once (None before the first)."""
+        self._take(key)
         data = self._raw.get(key)
         if data is None:
             return None
@@ -717,8 +728,8 @@ class SkillServerNode(Node):
 
     def _watch_robot_node(self, group: Any) -> None:
         """Liveliness events of ``robot_node``'s heartbeat (no polling: DDS reports the change,
-        in the executor's threads): each loss counts (``robot_losses``), an execution that saw
-        the count change stops."""
+        in the executor's threads); :meth:`robot_lost` confirms a loss by the joint states'
+        silence."""
         from rclpy.event_handler import SubscriptionEventCallbacks
         from std_msgs.msg import Empty
 
@@ -726,7 +737,6 @@ class SkillServerNode(Node):
         self.robot_node = str(self.get_parameter('robot_node').value)
         if self.robot_node and not val.NODE_NAME_PATTERN.fullmatch(self.robot_node):
             raise ValueError(f'robot_node {self.robot_node[:60]!r} is not a ROS node name')
-        self.robot_losses = 0
         self._robot_alive: bool | None = None   # None: its heartbeat not seen yet
         if not self.robot_node:
             return
@@ -734,9 +744,8 @@ class SkillServerNode(Node):
         def changed(event: Any) -> None:
             alive = event.alive_count > 0
             if event.alive_count_change < 0 and not alive:
-                self.robot_losses += 1
                 self.get_logger().warning(f'the robot node {self.robot_node} lost its '
-                                          'heartbeat: executions stop until it is back')
+                                          'heartbeat (gone if its joint states stop too)')
             elif alive and self._robot_alive is False:
                 self.get_logger().info(f'the robot node {self.robot_node} is back')
             self._robot_alive = alive
@@ -746,11 +755,16 @@ class SkillServerNode(Node):
             callback_group=group)
 
     def robot_lost(self) -> str | None:
-        """Why the robot node is gone (its heartbeat seen, then lost), else None."""
-        if self._robot_alive is False:
-            return (f'the robot node {self.robot_node} is not running (its heartbeat ran '
-                    'out)')
-        return None
+        """Why the robot node is gone (its heartbeat seen, then lost, and no joint state for
+        ``ROBOT_SILENT_S``), else None. Cheap: a take of the depth-1 joint state stream."""
+        if self._robot_alive is not False:
+            return None
+        self._take('joints')
+        silent = time.monotonic() - self._fresh.get('joints', -math.inf)
+        if silent < ROBOT_SILENT_S:
+            return None         # a heartbeat late under load: the node still publishes
+        return (f'the robot node {self.robot_node} is not running (its heartbeat ran out, no '
+                f'joint state for {min(silent, 999):.1f} s)')
 
     def hold(self, joints: list[str] | None = None) -> None:
         """Stop the arm (``joints``, default the server's hand's) where it is (a one-point
@@ -779,7 +793,6 @@ class SkillServerNode(Node):
                              hi=val.POSITION_TOLERANCE_MAX)
             val.check_number(req.orientation_tolerance, 'orientation_tolerance (rad)', lo=0.0,
                              hi=val.ORIENTATION_TOLERANCE_MAX)
-            losses = self.robot_losses
             refused = self.robot_lost() or self.execution_allowed()
             if refused:
                 raise RequestError(refused)
@@ -813,9 +826,9 @@ class SkillServerNode(Node):
         def stop() -> str | None:
             if self.stopping.is_set() or not rclpy.ok():
                 return 'the skill server is shutting down'
-            if self.robot_losses != losses:
-                return (f'the robot node {self.robot_node} was lost (its heartbeat ran out): '
-                        'execution aborted')
+            lost = self.robot_lost()
+            if lost:
+                return f'{lost}: execution aborted'
             if self.estopped():
                 return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
@@ -867,12 +880,6 @@ class SkillServerNode(Node):
             result.message = f'execution of {task.name!r} stopped: {val.error_message(err)}'
             self.get_logger().error(result.message)
             return result
-        if self.robot_losses != losses and out.status != 'stopped':
-            # the robot died while the end was judged: the state judged was stale, so the
-            # execution cannot have succeeded (nor failed on its own)
-            from lfd_ros.core.skills.execution import ExecutionResult
-            out = ExecutionResult('stopped', f'{stop()} (while judging the end)', out.skills,
-                                  out.skills_executed, out.goal_switches)
         if out.status == 'cancelled':
             goal_handle.canceled()
         elif out.success:
