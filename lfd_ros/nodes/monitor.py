@@ -71,10 +71,8 @@ class MonitorNode(Node):
         self.create_service(ReportStatus, topics.REPORT_STATUS, self.report_callback)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._recorder: RecorderStatus | None = None
-        # volatile: matches the recorder's (volatile) status publisher; transient local did
-        # not match it, and the recorder's diagnostics never came
         self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
-                                 1)
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         # sensor rates from depth-1 subscriptions on a helper node that no executor spins: the
         # timer takes the latest sample's sequence number and stamp once per period
         self._rate_node = rclpy.create_node(

@@ -178,7 +178,11 @@ class RecorderNode(Node):
         self.stream_node = rclpy.create_node(
             f'_{self.get_name()}_streams', context=self.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)
-        self.status_pub = self.create_publisher(RecorderStatus, topics.RECORDER_STATUS, 10)
+        # transient local: the monitor (and any late subscriber) gets the latest status; it
+        # subscribes transient local, which a volatile publisher never matched
+        self.status_pub = self.create_publisher(
+            RecorderStatus, topics.RECORDER_STATUS,
+            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.start_srv = self.create_service(StartRecording, topics.RECORDER_START,
                                              self.start_callback)
         self.stop_srv = self.create_service(StopRecording, topics.RECORDER_STOP,

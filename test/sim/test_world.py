@@ -125,3 +125,29 @@ def test_halt_stops_a_running_trajectory_from_the_next_control_step() -> None:
     w.step(1500)                                  # 1.5 s: the trajectory would have gone on
     assert abs(float(w.actuated_positions()[j]) - moving) < 0.05
     assert abs(float(w.physics.data.qvel[w._act_dadr[j]])) < 0.05
+
+
+def test_hold_trajectory_holds_its_joints_and_keeps_the_grip() -> None:
+    """A trajectory whose sender is gone (node faults): its arm joints held where they are
+    measured, its gripper joint at its command, the other commands untouched; nothing to hold
+    without a trajectory."""
+    from lfd_ros.sim.trajectory import JointTrajectory
+    w = SimWorld('default')
+    assert w.hold_trajectory() == []
+    j = w.actuated.index('R_ELBOW_P')
+    grip = w.joint_names.index(w.robot.grippers['right'].joint)
+    left = w.joint_names.index('L_ELBOW_P')
+    q0 = float(w.actuated_positions()[j])
+    w.set_trajectory(JointTrajectory(('R_ELBOW_P', 'R_GRIPPER'), (2.0,),
+                                     ((q0 + 1.0, 0.01),)))
+    w.step(500)
+    moving = float(w.actuated_positions()[j])
+    assert moving > q0 + 0.15
+    grip_cmd, left_cmd = float(w.q_cmd[grip]), float(w.q_cmd[left])
+    assert w.hold_trajectory() == ['R_ELBOW_P', 'R_GRIPPER']
+    assert not w.trajectory.active
+    assert w.q_cmd[w._act[j]] == pytest.approx(moving)       # measured, not the command
+    assert float(w.q_cmd[grip]) == grip_cmd and float(w.q_cmd[left]) == left_cmd
+    w.step(1500)          # the trajectory would have gone on for 1.5 s more
+    assert abs(float(w.actuated_positions()[j]) - moving) < 0.02
+    assert w.hold_trajectory() == []
