@@ -79,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
                 rec = kill_recorder_while_recording(g, f'killed_{r}')
                 healthy['recorder, recording'].append(rec.recovery.healthy)
                 extra['recorder: recording lost'].append(rec.lost)
+                extra['recorder: lost, to the sample after'].append(rec.lost_upper)
                 bag = g.start_recording(f'survives_{r}')
                 g.wait(lambda bag=bag: g.recording(bag, 200), 30, what='the recording')
                 for name in OTHERS:
@@ -103,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{key:34s} {statistics.median(values):18.2f} {worst:7.2f} '
               f'{worst / HEALTHY_S:14.2f}')
     targets = {'recorder: recording lost': LOST_S,
+               'recorder: lost, to the sample after': LOST_S,
                'sim_bridge: execution aborted after': ABORT_S}
     print()
     for key, values in extra.items():

@@ -326,7 +326,10 @@ class RecorderKill:
     """The recorder killed mid-recording."""
 
     recovery: Recovery
-    lost: float             # s of the recording lost: sim time at the kill - the bag's last
+    lost: float             # s of the recording lost: the sim time of the newest joint state
+                            # just before the kill - that of the repaired bag's last one
+    lost_upper: float       # the same from the first joint state taken after the kill (an
+                            # upper bound: includes this client's own delay)
     kept: int               # joint states in the repaired bag
     repaired: bool          # the bag says it was repaired
 
@@ -373,15 +376,16 @@ def kill_recorder_while_recording(g: FaultGraph, demo_id: str,
     bag = g.start_recording(demo_id)
     g.wait(lambda: g.recording(bag, 500), 30, what='the recording under way')
     g.wait(lambda: g.recorder.duration > 1.5, 30, what='1.5 s recorded')
+    before, _ = g.fresh_q(time.monotonic())     # the newest sample, taken just now
     killed = g.kill('recorder')
-    at_kill, _ = g.fresh_q(killed)      # the sim time of the first sample after the kill
+    after, _ = g.fresh_q(killed)
     rec = g.wait_recovered('recorder', killed, timeout)
     g.wait(lambda: (bag / 'metadata.yaml').exists(), 30, what='the killed bag repaired')
     stamps = [m.data.header.stamp.sec + m.data.header.stamp.nanosec * 1e-9
               for m in read_bag(bag, topics=[topics.JOINT_STATES])]
     repaired = bool(custom_data(bag).get('recording', {}).get('repaired'))
-    return RecorderKill(rec, at_kill - stamps[-1] if stamps else float('inf'), len(stamps),
-                        repaired)
+    last = stamps[-1] if stamps else -float('inf')
+    return RecorderKill(rec, before - last, after - last, len(stamps), repaired)
 
 
 def kill_while_recording(g: FaultGraph, name: str, bag: Path,

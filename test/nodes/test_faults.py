@@ -97,7 +97,8 @@ def test_sigkill_of_each_node_during_a_recording(graph: tuple[FaultGraph, Any, A
     # the recorder killed mid-recording: its respawn repairs the bag, at most 1 s lost
     out = kill_recorder_while_recording(g, 'killed')
     _check(out.recovery)
-    print(f'recorder: {out.lost:.3f} s of the recording lost (target {LOST_S:g} s), '
+    print(f'recorder: {out.lost:.3f} s of the recording lost (target {LOST_S:g} s; '
+          f'{out.lost_upper:.3f} s counted to the first sample after the kill), '
           f'{out.kept} joint states kept')
     assert out.kept and out.repaired, out
     assert out.lost <= LOST_S, out
