@@ -331,7 +331,9 @@ class SimBridgeNode(Node):
 
     def _senders_of_trajectory(self) -> set[str]:
         """The watched senders among the publishers of the trajectory topic (all watched
-        senders when the graph does not know yet: a trajectory arrived, so one publishes)."""
+        senders when the graph lists none yet: a trajectory arrived, so one publishes). With
+        several publishers a trajectory is taken as every watched one's (DDS does not say
+        which writer sent a sample)."""
         if not self.trajectory_senders:
             return set()
         topic = self.resolve_topic_name(topics.JOINT_TRAJECTORY)
@@ -340,7 +342,13 @@ class SimBridgeNode(Node):
                      self.command_node.get_publishers_info_by_topic(topic)}
         except Exception:  # noqa: BLE001 - a graph query failing must not drop the command
             names = set()
-        return (names & set(self.trajectory_senders)) or set(self.trajectory_senders)
+        senders = names & set(self.trajectory_senders) if names else set(self.trajectory_senders)
+        unseen = sorted(n for n in senders if not self._sender_alive.get(n))
+        if unseen:
+            self.get_logger().warning(
+                f'trajectory from {", ".join(unseen)}, whose heartbeat is not seen yet: its '
+                'death is noticed only once it is')
+        return senders
 
     def _check_senders(self) -> None:
         """Each lost heartbeat whose grace period is over: back (late) or lost (dead)."""
