@@ -242,6 +242,11 @@ class SkillServerNode(Node):
         self.get_logger().info(f'skill library {self.store.path}: '
                                f'{len(self.store.task_names())} task(s); robot '
                                f'{self.robot.name}, {self.hand} hand')
+        # the DMP rollout's filter (scipy.signal: 0.6 s of CPU to import) loads in the
+        # background once the node is up, not in its start-up (a respawn is ready sooner)
+        import importlib
+        threading.Thread(target=importlib.import_module, args=('scipy.signal',),
+                         name='warm_imports', daemon=True).start()
 
     # ------------------------------------------------------------------ topics
     def _description_subscription(self) -> None:

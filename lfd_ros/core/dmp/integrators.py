@@ -31,7 +31,6 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
-from scipy.signal import lfilter
 
 FloatArray = NDArray[np.float64]
 
@@ -58,6 +57,8 @@ def _foh(alpha_z: float, beta_z: float, tau: float, dt: float) -> tuple[FloatArr
 def exact_rollout(e0: FloatArray, z0: FloatArray, forcing: FloatArray, *, alpha_z: float,
                   beta_z: float, tau: float, dt: float) -> tuple[FloatArray, FloatArray]:
     """Exact rollout of ``e = y - g`` and ``z`` at ``t_k = k dt`` given ``f(t_k)`` (n, d)."""
+    from scipy.signal import lfilter   # here, not at import: 0.6 s of every node's start
+
     ad, b0, b1 = _foh(float(alpha_z), float(beta_z), float(tau), float(dt))
     tr = ad[0, 0] + ad[1, 1]
     det = ad[0, 0] * ad[1, 1] - ad[0, 1] * ad[1, 0]
