@@ -25,11 +25,12 @@ simulation; true / false: an operator's decision, settable at run time), ``robot
 
 Node faults (issue 14): the server watches ``robot_node``'s heartbeat
 (:mod:`lfd_ros.nodes.heartbeat`); the robot is *gone* when its heartbeat ran out (the node died,
-SIGKILL too) and no joint state came for ``ROBOT_SILENT_S`` (0.5 s): a heartbeat alone can run
-out under CPU starvation while the node lives (seen on a loaded 2-core machine, back within
-~0.2 s), its joint states (500 Hz) then still come. An execution in progress whose robot is gone
-is aborted within about 0.6 s of the death (the 0.5 s lease or silence, one 50 ms poll) with a
-message naming the node, and no execution starts until it is back (a respawned node).
+SIGKILL too) and no joint state came for ``ROBOT_SILENT_S`` (0.4 s): a heartbeat alone can run
+out under CPU starvation while the node lives (seen on a loaded 2-core machine, mostly back
+within 0.3 s), its joint states (500 Hz) then mostly still come. An execution in progress whose
+robot is gone is aborted within about a second of the death (0.8-1.0 s measured: the 0.5 s
+lease, one 50 ms poll, the result's way back) with a message naming the node, and no execution
+starts until it is back (a respawned node).
 
 Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
 limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
@@ -88,7 +89,7 @@ SIM_DISCOVERY_S = 5.0
 
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
-ROBOT_SILENT_S = 0.5    # s without a joint state that confirm a lost robot heartbeat
+ROBOT_SILENT_S = 0.4    # s without a joint state that confirm a lost robot heartbeat
 _log_error = lambda node: node.get_logger().error  # noqa: E731 - unexpected errors, logged
 
 
