@@ -34,7 +34,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from lfd_ros.core.kinematics import Kinematics, matrix_to_quat_wxyz
 from lfd_ros.sim.errors import DemonstrationError
@@ -122,6 +121,10 @@ class _Motion:
 
     def __init__(self, points: np.ndarray, duration: float, t0: float,
                  hesitation: tuple[float, float] | None = None) -> None:
+        # here, not at import: sim_bridge imports this module for ready_configuration only,
+        # and scipy.interpolate is 0.3 s of its start
+        from scipy.interpolate import make_interp_spline
+
         pts = np.asarray(points, dtype=float)
         seg = np.linalg.norm(np.diff(pts[:, :3], axis=0), axis=1) + 0.02 * np.abs(
             np.diff(pts[:, 3]))
