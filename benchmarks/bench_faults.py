@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                 healthy['skill_server, execution'].append(server.recovery.healthy)
                 extra['skill_server: arm held after'].append(server.held)
                 drift.append(server.drift)
+                extra['skill_server: held arm came to rest within (rad)'].append(server.stopping)
                 print(f'round {r + 1}/{args.rounds} done ({load()})')
         finally:
             g.close()
@@ -111,10 +112,11 @@ def main(argv: list[str] | None = None) -> int:
         worst = max(values)
         target = targets.get(key)
         ratio = f'ratio to {target:g} s: {worst / target:.2f}' if target else '(no target)'
-        print(f'{key:38s} median {statistics.median(values):.3f} s, worst {worst:.3f} s, '
-              f'{ratio}')
+        unit = 'rad' if key.endswith('(rad)') else 's'
+        print(f'{key:38s} median {statistics.median(values):.3f} {unit}, worst {worst:.3f} '
+              f'{unit}, {ratio}')
     print(f'{"skill_server: held arm moved":38s} worst {max(drift) * 1000:.2f} mrad in the '
-          'second after the hold')
+          'second after it came to rest (0.1 s of sim time after the hold)')
     return 0
 
 

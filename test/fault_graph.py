@@ -105,7 +105,8 @@ class FaultGraph:
         self.q: np.ndarray | None = None        # the arm's latest joint positions
         self.q_stamp = 0.0                      # its sim time
         self.q_received = 0.0                   # monotonic time it was taken
-        self.samples: list[tuple[float, np.ndarray]] | None = None  # recorded while a list
+        # (monotonic time, sim time, q) of each arm sample taken, recorded while a list
+        self.samples: list[tuple[float, float, np.ndarray]] | None = None
         self.outcomes: list[tuple[float, Any]] = []
         self.recorder: Any = None
         self.feedback: list[tuple[float, Any]] = []
@@ -153,7 +154,7 @@ class FaultGraph:
         self.q_stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.q_received = now
         if self.samples is not None:
-            self.samples.append((now, self.q))
+            self.samples.append((now, self.q_stamp, self.q))
 
     def spin(self) -> None:
         self.executor.spin_once(timeout_sec=0.02)
@@ -278,14 +279,26 @@ class FaultGraph:
         return bool(s is not None and s.recording and Path(s.bag_path) == bag
                     and s.messages > more_than)
 
-    def execute(self, goal: Any) -> tuple[Any, Any]:
-        """Send an ExecuteTask goal (accepted); its handle and result future."""
+    def execute(self, goal: Any, tries: int = 3) -> tuple[Any, Any]:
+        """Send an ExecuteTask goal (accepted); its handle and result future. Without an
+        answer, again with a new action client (a killed server lingers, see :meth:`call`)."""
+        from lfd_msgs.action import ExecuteTask
+        from rclpy.action import ActionClient
+
         from lfd_ros.client import send_goal
         self.feedback = []
-        handle = send_goal(self.node, self.action, goal, spinner=self.executor,
-                           accept_timeout=30.0,
-                           feedback=lambda m: self.feedback.append((time.monotonic(),
-                                                                    m.feedback)))
+        for attempt in range(tries):
+            try:
+                handle = send_goal(self.node, self.action, goal, spinner=self.executor,
+                                   accept_timeout=20.0,
+                                   feedback=lambda m: self.feedback.append((time.monotonic(),
+                                                                            m.feedback)))
+                break
+            except ClientTimeoutError:
+                if attempt == tries - 1:
+                    raise
+                self.action.destroy()
+                self.action = ActionClient(self.node, ExecuteTask, topics.EXECUTE_TASK)
         assert handle.accepted
         return handle, handle.get_result_async()
 
@@ -352,8 +365,13 @@ class ServerKill:
     recovery: Recovery
     held: float             # s from the kill to sim_bridge's hold (its outcome message)
     moved: float            # rad the arm moved (max over joints) in the 0.5 s before the kill
-    drift: float            # rad it moved (max over joints) in the second after the hold
+    stopping: float         # rad it moved (max over joints) in the first HOLD_SETTLE_S of sim
+                            # time after the hold (coming to rest from its speed)
+    drift: float            # rad it moved (max over joints) in the second of sim time after
     samples: int            # joint states in that second
+
+
+HOLD_SETTLE_S = 0.1         # s of sim time a held arm has to come to rest
 
 
 def execution_goal(task_name: str, p: np.ndarray) -> Any:
@@ -400,17 +418,23 @@ def kill_while_recording(g: FaultGraph, name: str, bag: Path,
     return rec
 
 
-def _wait_running(g: FaultGraph, skill: int, at_least: float) -> None:
-    """Until the feedback shows skill ``skill`` running with ``at_least`` of the task done."""
+def _wait_running(g: FaultGraph, result: Any, skill: int, at_least: float) -> None:
+    """Until the feedback shows skill ``skill`` running with ``at_least`` of the task done;
+    AssertionError when the execution ends first."""
     def running() -> bool:
-        return any(fb.skill_index == skill and fb.progress >= at_least for _t, fb in g.feedback)
+        return result.done() or any(fb.skill_index == skill and fb.progress >= at_least
+                                    for _t, fb in g.feedback)
     g.wait(running, 60, what=f'skill {skill} of the execution running')
+    if result.done():
+        out = result.result()
+        msg = f'the execution ended before it ran: {out.status} {out.result.message}'
+        raise AssertionError(msg)
 
 
 def kill_sim_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0) -> SimKill:
     """Start an execution, SIGKILL sim_bridge while its first skill runs; its end."""
-    _handle, result = g.execute(goal)
-    _wait_running(g, 0, 0.05)
+    result = start_execution(g, goal)
+    _wait_running(g, result, 0, 0.05)
     killed = g.kill('sim_bridge')
     g.wait(result.done, 30, what='the execution to end')
     aborted = time.monotonic() - killed
@@ -428,7 +452,7 @@ def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
         if not result.done():
             return result
         refused = result.result().result.message
-        assert 'not running' in refused, refused
+        assert 'not running' in refused or 'no sim_bridge' in refused, refused
         pause = time.monotonic() + 0.5
         g.wait(lambda: time.monotonic() > pause, 5, what='a moment')
     msg = f'no execution started in {tries} tries'
@@ -438,24 +462,32 @@ def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
 def kill_server_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0) -> ServerKill:
     """Start an execution, SIGKILL skill_server 0.5 s into its first skill's motion; how the
     arm was held."""
-    start_execution(g, goal)
-    _wait_running(g, 0, 0.05)
+    result = start_execution(g, goal)
+    _wait_running(g, result, 0, 0.05)
     g.samples = []
     g.wait(lambda: len(g.samples) > 5 and g.samples[-1][0] - g.samples[0][0] > 0.5, 10,
            what='half a second of the moving arm')
     n_outcomes = len(g.outcomes)
     killed = g.kill('skill_server')
 
-    def held() -> float | None:
-        return next((t for t, m in g.outcomes[n_outcomes:] if 'skill_server' in m.message
-                     and not m.arrived), None)
+    def held() -> tuple[float, float] | None:
+        """(monotonic time received, sim time held) of sim_bridge's hold."""
+        return next(((t, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+                     for t, m in g.outcomes[n_outcomes:]
+                     if 'skill_server' in m.message and not m.arrived), None)
     try:
-        t_held = g.wait(held, 10, what='sim_bridge holding the arm')
-        g.wait(lambda: g.samples[-1][0] > t_held + 1.05, 10, what='a second of the held arm')
+        t_held, sim_held = g.wait(held, 10, what='sim_bridge holding the arm')
+        end = sim_held + HOLD_SETTLE_S + 1.0
+        g.wait(lambda: g.samples[-1][1] > end, 20, what='a second of the held arm')
     finally:
         samples, g.samples = g.samples, None
-    before = [q for t, q in samples if t <= killed]
-    after = np.array([q for t, q in samples if t > t_held + 0.05])
+    before = [q for t, _s, q in samples if t <= killed]
+    at_hold = [q for _t, s, q in samples if s <= sim_held]
+    settling = np.array([q for _t, s, q in samples
+                         if sim_held < s <= sim_held + HOLD_SETTLE_S])
+    after = np.array([q for _t, s, q in samples if sim_held + HOLD_SETTLE_S < s <= end])
     rec = g.wait_recovered('skill_server', killed, timeout)
+    q_hold = at_hold[-1] if at_hold else after[0]
     return ServerKill(rec, t_held - killed, float(np.max(np.abs(before[-1] - before[0]))),
+                      float(np.max(np.abs(settling - q_hold))) if len(settling) else 0.0,
                       float(np.max(np.abs(after - after[0]))), len(after))

@@ -36,7 +36,7 @@ from fault_graph import (ABORTED, HEALTHY_S, LOST_S, FaultGraph, Recovery,  # no
                          kill_while_recording, snapshot_library)
 
 ABORT_S = 1.0               # target: an execution whose sim_bridge died aborted within ~1 s
-HOLD_TOLERANCE = 0.01       # rad: the arm's joints stay this close for a second once held
+HOLD_TOLERANCE = 0.01       # rad: the arm's joints stay this close for a second once at rest
 
 
 @pytest.fixture(scope='module')
@@ -133,8 +133,9 @@ def test_sigkill_during_an_execution(graph: tuple[FaultGraph, Any, Any]) -> None
     # holds where it is (sim_bridge stops following the trajectory of the dead sender)
     server = kill_server_while_executing(g, execution_goal(task.name, p))
     print(f'skill_server killed during an execution: the arm moved {server.moved * 1000:.1f} '
-          f'mrad in the 0.5 s before; held {server.held:.2f} s after the kill, then moved '
-          f'{server.drift * 1000:.2f} mrad in the next second')
+          f'mrad in the 0.5 s before; held {server.held:.2f} s after the kill, came to rest '
+          f'within {server.stopping * 1000:.1f} mrad, then moved {server.drift * 1000:.2f} mrad '
+          f'in the next second ({server.samples} samples)')
     assert server.moved > 5 * HOLD_TOLERANCE, server      # it was following the trajectory
     assert server.samples >= 10, server
     assert server.drift <= HOLD_TOLERANCE, server
