@@ -5,8 +5,8 @@ Each node is killed with SIGKILL during a recording (sim_bridge, recorder, segme
 feature_scorer, skill_server, lfd_monitor), and the nodes an execution involves during an
 execution (sim_bridge, skill_server). After every kill: the graph is healthy again (every
 heartbeat alive, the monitor's graph status all ok) within the 5 s target, asserted with a
-margin that grows with the machine's load (a respawned node's interpreter start and imports,
-1.5-2 s of CPU, dominate and slow down in proportion; :func:`load_factor`); the measured times
+margin that grows with the machine's load (a respawned node's interpreter start and imports
+dominate and slow down in proportion; :func:`load_factor`); the measured times
 print (``-s``) against the target. The monitor reported the death;
 the skill library's rows are unchanged (ListSkills, and the SQLite file's integrity and rows);
 the killed recording's bag is repaired with at most 1 s lost; an execution whose sim_bridge dies
