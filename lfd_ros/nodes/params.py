@@ -468,3 +468,9 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
+
+
+def node_names(names: tuple[str, ...] | list[str]) -> bool:
+    """Every non-empty entry is a ROS node name (``[A-Za-z_][A-Za-z0-9_]*``)."""
+    from lfd_ros.core.validation import NODE_NAME_PATTERN
+    return all(NODE_NAME_PATTERN.fullmatch(str(n)) for n in names if n)

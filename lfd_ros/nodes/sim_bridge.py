@@ -35,6 +35,13 @@ are rejected; targets beyond the joint limits are refused (``limit_policy`` 'ref
 or clipped ('clip', logged); ``constraints.goal_time`` and ``constraints.<joint>.goal`` (JTC's
 parameters) judge each finished trajectory, reported on ``/lfd/joint_trajectory/outcome``
 (lfd_msgs/TrajectoryOutcome). Commands are bounded (points, joints) and never fatal.
+
+Node faults (issue 14): when a node of ``trajectory_senders`` (['skill_server']) dies while a
+trajectory it sent runs, its heartbeat (:mod:`lfd_ros.nodes.heartbeat`) runs out and the arm
+holds where it is (the trajectory's joints at their measured positions, a gripper at its
+command: JTC's hold on a lost goal), within about 1 s (the 0.5 s lease and ``sender_grace``,
+0.5 s, for a heartbeat late under load); it is logged and reported on
+``/lfd/joint_trajectory/outcome`` (``arrived`` false, the message naming the sender).
 """
 
 from __future__ import annotations
@@ -177,6 +184,7 @@ class SimBridgeNode(Node):
         self._outcome_cls = TrajectoryOutcome
         self.outcome_pub = self.create_publisher(TrajectoryOutcome, TRAJECTORY_OUTCOME, 10)
         self._configure_trajectories()
+        self._watch_trajectory_senders()
         self.create_service(ResetSim, topics.SIM_RESET, self.reset_callback)
         self.create_service(SetBool, topics.SIM_PAUSE, self.pause_callback)
         self._ik_warned = 0.0
@@ -240,6 +248,93 @@ class SimBridgeNode(Node):
                                             goal_tolerance=tol, goal_time=goal_time)
         except LfdError as err:
             raise params.ParameterError(str(err)) from None
+
+    def _watch_trajectory_senders(self) -> None:
+        """Watch the heartbeat (:mod:`lfd_ros.nodes.heartbeat`) of each node of
+        ``trajectory_senders``: when one dies (SIGKILL too: its lease runs out within about
+        0.5 s) while a trajectory it sent runs, the arm holds where it is (:meth:`_sender_lost`)
+        instead of finishing a motion nobody supervises any more. A heartbeat that comes back
+        within ``sender_grace`` s was late, not dead (a starved process on a loaded machine:
+        seen back within 0.3 s), and changes nothing. The liveliness events come in the
+        executor's thread and are queued for the simulation loop (no polling, no per-message
+        cost: nothing is ever published on a heartbeat)."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from std_msgs.msg import Empty
+
+        from lfd_ros.nodes import heartbeat
+        self.trajectory_senders = [str(n) for n in self.params.trajectory_senders if n]
+        # who may have sent the running trajectory: the watched senders publishing on the
+        # trajectory topic when it was accepted (DDS does not say which writer sent a sample)
+        self._trajectory_from: set[str] = set()
+        self.sender_grace = self.params.sender_grace      # node names and range: the spec
+        self._sender_alive: dict[str, bool] = {}
+        self._sender_lost_at: dict[str, float] = {}   # a lost heartbeat, in its grace period
+        self._sender_subs = []
+        for name in self.trajectory_senders:
+            def changed(event: object, name: str = name) -> None:
+                alive = getattr(event, 'alive_count', 0) > 0
+                was = self._sender_alive.get(name)
+                self._sender_alive[name] = alive
+                if alive and was is None:
+                    self.get_logger().info(f'trajectory sender {name}: heartbeat seen')
+                if getattr(event, 'alive_count_change', 0) < 0 and not alive:
+                    self.get_logger().info(f'trajectory sender {name}: heartbeat lost')
+                    lost = time.monotonic()
+                    self._inbox.append(lambda: self._sender_lost_at.setdefault(name, lost))
+            self._sender_subs.append(self.create_subscription(
+                Empty, topics.heartbeat(name), lambda _msg: None, heartbeat.QOS,
+                event_callbacks=SubscriptionEventCallbacks(liveliness=changed)))
+
+    def _senders_of_trajectory(self) -> set[str]:
+        """The watched senders among the publishers of the trajectory topic (all watched
+        senders when the graph lists none yet: a trajectory arrived, so one publishes). With
+        several publishers a trajectory is taken as every watched one's (DDS does not say
+        which writer sent a sample)."""
+        if not self.trajectory_senders:
+            return set()
+        topic = self.resolve_topic_name(topics.JOINT_TRAJECTORY)
+        try:
+            names = {info.node_name for info in
+                     self.command_node.get_publishers_info_by_topic(topic)}
+        except Exception:  # noqa: BLE001 - a graph query failing must not drop the command
+            names = set()
+        senders = names & set(self.trajectory_senders) if names else set(self.trajectory_senders)
+        unseen = sorted(n for n in senders if not self._sender_alive.get(n))
+        if unseen:
+            self.get_logger().warning(
+                f'trajectory from {", ".join(unseen)}, whose heartbeat is not seen yet: its '
+                'death is noticed only once it is')
+        return senders
+
+    def _check_senders(self) -> None:
+        """Each lost heartbeat whose grace period is over: back (late) or lost (dead)."""
+        now = time.monotonic()
+        for name, lost in list(self._sender_lost_at.items()):
+            if self._sender_alive.get(name):
+                del self._sender_lost_at[name]
+                if name in self._trajectory_from and self.world.trajectory.active:
+                    self.get_logger().info(f'{name}\'s heartbeat was late ({now - lost:.2f} s), '
+                                           'not lost: its trajectory goes on')
+            elif now - lost >= self.sender_grace:
+                del self._sender_lost_at[name]
+                self._sender_lost(name)
+
+    def _sender_lost(self, name: str) -> None:
+        """``name`` lost its heartbeat: hold the arm if its trajectory is running (on the
+        simulation thread)."""
+        if name not in self._trajectory_from or not self.world.trajectory.active:
+            return
+        held = self.world.hold_trajectory()
+        self._trajectory_from = set()
+        text = (f'held: the sender of the running trajectory, {name}, is gone (its heartbeat '
+                f'ran out); {len(held)} joint(s) held where they are')
+        self.get_logger().warning(f'trajectory {text}')
+        msg = self._outcome_cls(arrived=False, message=text, end_time=self.sim_time,
+                                joint_names=held, position_errors=[float('nan')] * len(held),
+                                goal_tolerances=[0.0] * len(held))   # nan: not judged
+        msg.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9), type(msg.header.stamp))
+        msg.header.frame_id = FRAME
+        self.outcome_pub.publish(msg)
 
     def _apply_estop(self, engaged: bool) -> None:
         """Engaged: halt now (the trajectory dropped, every joint held where it is measured,
@@ -321,6 +416,7 @@ class SimBridgeNode(Node):
             traj = JointTrajectory(tuple(names), tuple(times), tuple(map(tuple, pos)),
                                    tuple(map(tuple, vel)), tuple(map(tuple, acc)), start)
             kind = self.world.set_trajectory(traj)
+            self._trajectory_from = self._senders_of_trajectory()
         except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
             self.get_logger().error(f'trajectory rejected: {val.error_message(err)}')
             return
@@ -520,6 +616,8 @@ class SimBridgeNode(Node):
                 if taken is None:
                     break
                 apply(taken[0], int(taken[1].get('source_timestamp', 0)))
+        if self._sender_lost_at:
+            self._check_senders()
         self._last_check = self.sim_time
         self._check_outcome()
 

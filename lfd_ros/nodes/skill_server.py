@@ -15,6 +15,15 @@ README, generated from it); ``execution_enabled`` ('auto': executions only while
 is in the graph, i.e. in simulation; true / false: an operator's decision) is settable at run
 time.
 
+Node faults (issue 14): the server watches ``robot_node``'s heartbeat
+(:mod:`lfd_ros.nodes.heartbeat`); the robot is *gone* when its heartbeat ran out (the node died,
+SIGKILL too) and no joint state came for ``ROBOT_SILENT_S`` (0.4 s): a heartbeat alone can run
+out under CPU starvation while the node lives (seen on a loaded 2-core machine, mostly back
+within 0.3 s), its joint states (500 Hz) then mostly still come. An execution in progress whose
+robot is gone is aborted within about a second of the death (0.8-1.0 s measured: the 0.5 s
+lease, one 50 ms poll, the result's way back) with a message naming the node, and no execution
+starts until it is back (a respawned node).
+
 Boundary and safety (issue 14): every request is validated first (lfd_ros.core.validation; the
 limits are in msg_defs/), an unexpected error is answered as success=false naming it; the e-stop
 ``/lfd/estop`` (std_msgs/Bool, transient local) refuses executions and stops a running one (the
@@ -32,6 +41,7 @@ window is compared on each task's own features).
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -73,6 +83,7 @@ SIM_DISCOVERY_S = 5.0
 
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
+ROBOT_SILENT_S = 0.4    # s without a joint state that confirm a lost robot heartbeat
 _log_error = lambda node: node.get_logger().error  # noqa: E731 - unexpected errors, logged
 
 
@@ -145,6 +156,7 @@ class SkillServerNode(Node):
         # subscriptions keep the latest sample (depth 1) on a helper node that no executor
         # spins, and _latest takes it when read (no per-message cost at all: DDS overwrites)
         self._raw: dict[str, bytes] = {}
+        self._fresh: dict[str, float] = {}      # monotonic time a new sample was taken
         self._decoded: dict[str, Any] = {}
         self._state_lock = threading.Lock()
         self._state_node = rclpy.create_node(
@@ -188,12 +200,18 @@ class SkillServerNode(Node):
                                     goal_callback=self.goal_callback,
                                     cancel_callback=self.cancel_callback, callback_group=group)
         self._subscribe_execution_state(group)
+        self._watch_robot_node(group)
         problems = self.store.problems()
         for line in problems:
             self.get_logger().warning(f'skill library: {line}')
         self.get_logger().info(f'skill library {self.store.path}: '
                                f'{len(self.store.task_names())} task(s); robot '
                                f'{self.robot.name}, {self.hand} hand')
+        # the DMP rollout's filter (scipy.signal: 0.6 s of CPU to import) loads in the
+        # background once the node is up, not in its start-up (a respawn is ready sooner)
+        import importlib
+        threading.Thread(target=importlib.import_module, args=('scipy.signal',),
+                         name='warm_imports', daemon=True).start()
 
     # ------------------------------------------------------------------ topics
     def _description_subscription(self) -> None:
@@ -247,8 +265,8 @@ class SkillServerNode(Node):
                 lambda *_: None, 1, raw=True)
         return key
 
-    def _latest(self, key: str, cls: Any) -> Any:
-        """The latest message of stream ``key``, deserialized once (None before the first)."""
+    def _take(self, key: str) -> None:
+        """Take the pending sample of stream ``key`` (raw; when it came: ``_fresh``)."""
         sub = self._state_subs[key]
         with self._state_lock:
             while True:
@@ -257,6 +275,11 @@ class SkillServerNode(Node):
                 if taken is None:
                     break
                 self._raw[key] = taken[0]
+                self._fresh[key] = time.monotonic()
+
+    def _latest(self, key: str, cls: Any) -> Any:
+        """The latest message of stream ``key``, deserialized once (None before the first)."""
+        self._take(key)
         data = self._raw.get(key)
         if data is None:
             return None
@@ -681,6 +704,57 @@ class SkillServerNode(Node):
             GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
             lambda *_: None, 1, raw=True)
 
+    def _watch_robot_node(self, group: Any) -> None:
+        """Liveliness events of ``robot_node``'s heartbeat (no polling: DDS reports the change,
+        in the executor's threads); :meth:`robot_lost` confirms a loss by the joint states'
+        silence."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from std_msgs.msg import Empty
+
+        from lfd_ros.nodes import heartbeat
+        self.robot_node = self.params.robot_node          # a node name or '': the spec
+        self._robot_alive: bool | None = None   # None: its heartbeat not seen yet
+        #: how many times the robot node started again (a new heartbeat writer after one was
+        #: seen: a respawn after its death); an execution that sees it change aborts
+        self.robot_restarts = 0
+        self.robot_lost_at = -math.inf          # monotonic time its heartbeat was last lost
+        if not self.robot_node:
+            return
+
+        def changed(event: Any) -> None:
+            alive = event.alive_count > 0
+            if event.alive_count_change < 0 and not alive:
+                self.robot_lost_at = time.monotonic()
+                self.get_logger().warning(f'the robot node {self.robot_node} lost its '
+                                          'heartbeat (gone if its joint states stop too)')
+            elif alive and self._robot_alive is False:
+                self.get_logger().info(f'the robot node {self.robot_node} is back')
+            if (event.alive_count_change > 0 and event.not_alive_count_change >= 0
+                    and self._robot_alive is False):
+                # a writer that was not there before (a late heartbeat of the same writer
+                # comes back from not-alive: not_alive_count_change -1): the node restarted
+                self.robot_restarts += 1
+            self._robot_alive = alive
+        self._robot_heartbeat = self.create_subscription(
+            Empty, topics.heartbeat(self.robot_node), lambda _msg: None, heartbeat.QOS,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=changed),
+            callback_group=group)
+
+    def robot_lost(self) -> str | None:
+        """Why the robot node is gone (its heartbeat seen, then lost, and no joint state for
+        ``ROBOT_SILENT_S``), else None. Cheap: a take of the depth-1 joint state stream."""
+        if self._robot_alive is not False:
+            return None
+        self._take('joints')
+        last = self._fresh.get('joints', -math.inf)
+        if last > self.robot_lost_at + 0.05:
+            return None         # joint states after the loss: a late heartbeat, or a new node
+        silent = time.monotonic() - last
+        if silent < ROBOT_SILENT_S:
+            return None         # a heartbeat late under load: the node still publishes
+        return (f'the robot node {self.robot_node} is not running (its heartbeat ran out, no '
+                f'joint state for {min(silent, 999):.1f} s)')
+
     def hold(self, joints: list[str] | None = None) -> None:
         """Stop the arm (``joints``, default the server's hand's) where it is (a one-point
         trajectory at the measured position)."""
@@ -708,7 +782,7 @@ class SkillServerNode(Node):
                              hi=val.POSITION_TOLERANCE_MAX)
             val.check_number(req.orientation_tolerance, 'orientation_tolerance (rad)', lo=0.0,
                              hi=val.ORIENTATION_TOLERANCE_MAX)
-            refused = self.execution_allowed()
+            refused = self.robot_lost() or self.execution_allowed()
             if refused:
                 raise RequestError(refused)
             task = self.load_task(req.task)
@@ -738,9 +812,24 @@ class SkillServerNode(Node):
             result.message = val.error_message(err)
             return result
 
+        restarts = getattr(self, 'robot_restarts', 0)
+        started = time.monotonic()
+
+        def restarted() -> bool:
+            """The robot node died during this execution and a new one runs (its heartbeat
+            lost after the start, then a new heartbeat writer)."""
+            return (getattr(self, 'robot_restarts', 0) != restarts
+                    and getattr(self, 'robot_lost_at', -math.inf) > started)
+
         def stop() -> str | None:
             if self.stopping.is_set() or not rclpy.ok():
                 return 'the skill server is shutting down'
+            lost = self.robot_lost()
+            if lost:
+                return f'{lost}: execution aborted'
+            if restarted():
+                return (f'the robot node {self.robot_node} died and started again during the '
+                        'execution: execution aborted')
             if self.estopped():
                 return f'emergency stop ({topics.ESTOP})'
             return 'cancel' if goal_handle.is_cancel_requested else None
@@ -785,7 +874,8 @@ class SkillServerNode(Node):
         try:
             out = run.run(stop=stop, feedback=feedback)
         except Exception as err:  # noqa: BLE001 - e.g. a re-plan refused by the safety check
-            self.hold()
+            if not self.robot_lost():
+                self.hold()
             goal_handle.abort()
             result.success = False
             result.message = f'execution of {task.name!r} stopped: {val.error_message(err)}'
@@ -799,6 +889,9 @@ class SkillServerNode(Node):
             goal_handle.abort()
         result.success = out.success
         result.message = out.message
+        if not out.success and restarted():
+            result.message = (f'the robot node {self.robot_node} died and started again during '
+                              f'the execution: {out.message}')
         result.skills_executed = out.skills_executed
         result.outcome.success = out.success
         result.outcome.message = out.message
@@ -897,7 +990,9 @@ class _NodeRobot:
         self.node.traj_pub.publish(self.node.trajectory_msg(plan))
 
     def hold(self) -> None:
-        if not self.node.estopped():        # under the e-stop the controller holds already
+        # under the e-stop the controller holds already; without the robot node nobody
+        # listens, and the stale state must not reach a respawned one as a target
+        if not self.node.estopped() and not self.node.robot_lost():
             self.node.hold(self.planner.joints)
 
     def wait(self, seconds: float) -> None:

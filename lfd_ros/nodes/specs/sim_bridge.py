@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, Range, param
+from lfd_ros.nodes.params import NON_NEGATIVE, NodeParams, POSITIVE, Range, node_names, param
 from lfd_ros.nodes.specs._checks import POSE7, pose7_or_placeholder
 
 #: ``lfd_ros.sim.trajectory.LIMIT_POLICIES`` (a test keeps them equal)
@@ -50,6 +50,12 @@ class SimBridgeParams(NodeParams):
     viewer: bool = param(False, "MuJoCo's interactive viewer (needs a display)")
     limit_policy: str = param('refuse', 'trajectory targets beyond the joint limits: refused '
                                         'or clipped', choices=LIMIT_POLICIES)
+    trajectory_senders: tuple[str, ...] = param(['skill_server'], 'nodes whose death (their '
+                                                'heartbeat lost) stops the trajectory they '
+                                                'sent: the arm holds',
+                                                check=node_names, expect='ROS node names')
+    sender_grace: float = param(0.5, 'how long a lost heartbeat may take to come back before '
+                                     'the arm holds', unit='s', range=NON_NEGATIVE)
     camera_rate: float = param(0.0, 'head camera rate in simulation time (0: off)', unit='Hz',
                                range=NON_NEGATIVE)
     camera_width: int = param(320, 'head camera image width', unit='px', range=Range(1, 4096))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, Range, param
+from lfd_ros.nodes.params import NON_NEGATIVE, NodeParams, POSITIVE, Range, node_names, param
 from lfd_ros.topics import JOINT_TRAJECTORY, OBJECT_POSE
 
 #: ``lfd_ros.core.skills.learning.SEGMENTATIONS`` (a test keeps them equal)
@@ -64,5 +64,9 @@ class SkillServerParams(NodeParams):
                                            "operator's decision", read_only=False,
                                    dynamic_typing=True, check=execution_switch,
                                    expect="true, false or 'auto'")
+    robot_node: str = param('sim_bridge', "the node that runs the trajectories: its death "
+                                          "aborts an execution ('': not watched)",
+                            check=lambda v: not v or node_names((v,)), expect="a ROS node "
+                            "name or ''")
     robot_description: str = param('', "a URDF: the model and limits ('': the robot's model "
                                        'until one arrives on /robot_description)')
