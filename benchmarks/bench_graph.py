@@ -293,7 +293,9 @@ def main() -> int:
 
     # 1. sim_bridge alone (the reference)
     data = yaml.safe_load(description.read_text())
-    data['nodes'] = [n for n in data['nodes'] if n['name'] == 'sim_bridge']
+    # the ROS 2 YAML launch format: keep the arguments and the sim_bridge node
+    data['launch'] = [e for e in data['launch']
+                      if 'node' not in e or e['node'].get('name') == 'sim_bridge']
     alone = work / 'sim_alone.yaml'
     alone.write_text(yaml.safe_dump(data))
     launch = Launch(alone, work, [s for s in sets if s.startswith('sim_bridge.')])
