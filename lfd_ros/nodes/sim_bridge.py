@@ -281,6 +281,15 @@ class SimBridgeNode(Node):
                     self.get_logger().info(f'trajectory sender {name}: heartbeat lost')
                     lost = time.monotonic()
                     self._inbox.append(lambda: self._sender_lost_at.setdefault(name, lost))
+                elif (was is False and getattr(event, 'alive_count_change', 0) > 0
+                      and getattr(event, 'not_alive_count_change', 0) >= 0):
+                    # a heartbeat writer that was not there (a late one comes back from
+                    # not-alive): the sender died and a new one started (a respawn quicker
+                    # than sender_grace), so its trajectory is orphaned
+                    def restarted() -> None:
+                        self._sender_lost_at.pop(name, None)
+                        self._sender_lost(name)
+                    self._inbox.append(restarted)
             self._sender_subs.append(self.create_subscription(
                 Empty, topics.heartbeat(name), lambda _msg: None, heartbeat.QOS,
                 event_callbacks=SubscriptionEventCallbacks(liveliness=changed)))

@@ -892,6 +892,14 @@ class SkillServerNode(Node):
         if not out.success and restarted():
             result.message = (f'the robot node {self.robot_node} died and started again during '
                               f'the execution: {out.message}')
+        elif not out.success and getattr(self, 'robot_node', ''):
+            # judged on a measurement that stopped coming (the heartbeat's loss may not be
+            # reported yet on a loaded machine): say so rather than blame the skill
+            self._take('joints')
+            silent = time.monotonic() - self._fresh.get('joints', math.inf)
+            if silent >= ROBOT_SILENT_S:      # (never measured: nothing stopped coming)
+                result.message = (f'the robot node {self.robot_node} sent no joint state for '
+                                  f'{min(silent, 999):.1f} s (died?): {out.message}')
         result.skills_executed = out.skills_executed
         result.outcome.success = out.success
         result.outcome.message = out.message
