@@ -29,10 +29,11 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-# Not yet reliable enough for every `make test`: on the merged tree 5 of 9 runs at load 3-5
-# passed; the failures were a hold of the arm not seen within 10 s after skill_server's kill,
-# and a ListSkills reply lost after a respawn (Fast DDS clients after a server restart,
-# ros2/ros2#502). Run it with LFD_FAULT_TESTS=1 (and benchmarks/bench_faults.py).
+# Not yet reliable enough for every `make test`: 4 of 4 runs passed on a quiet machine, 4 of 6
+# with a CPU-bound process competing (an execution's end not seen within 30 s; before the last
+# fixes also a hold not seen after skill_server's kill, and a ListSkills reply lost after a
+# respawn: Fast DDS clients after a server restart, ros2/ros2#502). Run it with
+# LFD_FAULT_TESTS=1 (and benchmarks/bench_faults.py).
 if os.environ.get('LFD_FAULT_TESTS') != '1':
     pytest.skip('fault injection is opt-in (LFD_FAULT_TESTS=1): not yet reliable under load',
                 allow_module_level=True)
