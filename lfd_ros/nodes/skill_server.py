@@ -740,13 +740,17 @@ class SkillServerNode(Node):
             event_callbacks=SubscriptionEventCallbacks(liveliness=changed),
             callback_group=group)
 
+    def _last_joint_state(self) -> float:
+        """Monotonic time the latest joint state came (-inf: none yet)."""
+        self._take('joints')
+        return self._fresh.get('joints', -math.inf)
+
     def robot_lost(self) -> str | None:
         """Why the robot node is gone (its heartbeat seen, then lost, and no joint state for
         ``ROBOT_SILENT_S``), else None. Cheap: a take of the depth-1 joint state stream."""
         if self._robot_alive is not False:
             return None
-        self._take('joints')
-        last = self._fresh.get('joints', -math.inf)
+        last = self._last_joint_state()
         if last > self.robot_lost_at + 0.05:
             return None         # joint states after the loss: a late heartbeat, or a new node
         silent = time.monotonic() - last
@@ -812,14 +816,13 @@ class SkillServerNode(Node):
             result.message = val.error_message(err)
             return result
 
-        restarts = getattr(self, 'robot_restarts', 0)
+        restarts = self.robot_restarts
         started = time.monotonic()
 
         def restarted() -> bool:
             """The robot node died during this execution and a new one runs (its heartbeat
             lost after the start, then a new heartbeat writer)."""
-            return (getattr(self, 'robot_restarts', 0) != restarts
-                    and getattr(self, 'robot_lost_at', -math.inf) > started)
+            return self.robot_restarts != restarts and self.robot_lost_at > started
 
         def stop() -> str | None:
             if self.stopping.is_set() or not rclpy.ok():
@@ -892,12 +895,12 @@ class SkillServerNode(Node):
         if not out.success and restarted():
             result.message = (f'the robot node {self.robot_node} died and started again during '
                               f'the execution: {out.message}')
-        elif not out.success and getattr(self, 'robot_node', ''):
+        elif not out.success and self.robot_node:
             # judged on a measurement that stopped coming (the heartbeat's loss may not be
             # reported yet on a loaded machine): say so rather than blame the skill
-            self._take('joints')
-            silent = time.monotonic() - self._fresh.get('joints', math.inf)
-            if silent >= ROBOT_SILENT_S:      # (never measured: nothing stopped coming)
+            last = self._last_joint_state()
+            silent = time.monotonic() - last
+            if last > -math.inf and silent >= ROBOT_SILENT_S:   # (never measured: not died)
                 result.message = (f'the robot node {self.robot_node} sent no joint state for '
                                   f'{min(silent, 999):.1f} s (died?): {out.message}')
         result.skills_executed = out.skills_executed

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -105,6 +106,17 @@ def test_missing_bag_and_empty_folder(tmp_path: Path) -> None:
         load_task(tmp_path / 'empty')
 
 
+def assert_hand_is_fk(demo: Any, kin: Any, i: int) -> None:
+    """The right hand's position at sample ``i`` is the forward kinematics of the joints."""
+    q = np.zeros(len(kin.joint_names))
+    for k, j in enumerate(kin.joint_names):
+        if demo.has(f'joint/{j}/position'):
+            q[k] = demo.column(f'joint/{j}/position')[i]
+    pos, _ = kin.fk(q, 'right')
+    np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
+                               atol=1e-9)
+
+
 def test_forward_kinematics_of_the_robot_when_cartesian_topics_are_missing(
         tmp_path: Path) -> None:
     robots = pytest.importorskip('lfd_ros.sim.robots')
@@ -121,14 +133,7 @@ def test_forward_kinematics_of_the_robot_when_cartesian_topics_are_missing(
     demo = load_demonstration(path)  # kinematics='auto': the robot named in the metadata
     for hand in hands:
         assert demo.has(f'{hand}_hand/position_x') and demo.has(f'{hand}_hand/orientation_w')
-    q = np.zeros(len(kin.joint_names))
-    i = demo.n_samples // 2
-    for k, j in enumerate(kin.joint_names):
-        if demo.has(f'joint/{j}/position'):
-            q[k] = demo.column(f'joint/{j}/position')[i]
-    pos, _ = kin.fk(q, 'right')
-    np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
-                               atol=1e-9)
+    assert_hand_is_fk(demo, kin, demo.n_samples // 2)
 
 
 def test_a_hand_topic_that_ended_early_is_read_from_the_joints(tmp_path: Path) -> None:
@@ -158,14 +163,7 @@ def test_a_hand_topic_that_ended_early_is_read_from_the_joints(tmp_path: Path) -
     demo = load_demonstration(path)
     assert demo.t[-1] > 1.9, demo.t[-1]           # not cut at 0.5 s
     assert not demo.has('wrench/left_hand/force_x')
-    q = np.zeros(len(kin.joint_names))
-    i = demo.n_samples - 5                        # after the pose stream ended
-    for k, j in enumerate(kin.joint_names):
-        if demo.has(f'joint/{j}/position'):
-            q[k] = demo.column(f'joint/{j}/position')[i]
-    pos, _ = kin.fk(q, 'right')
-    np.testing.assert_allclose([demo.column(f'right_hand/position_{c}')[i] for c in 'xyz'], pos,
-                               atol=1e-9)
+    assert_hand_is_fk(demo, kin, demo.n_samples - 5)   # after the pose stream ended
     # with a complete recording of the same task: the features every one has
     both = load_task([path, whole])
     assert both[0].feature_names == both[1].feature_names

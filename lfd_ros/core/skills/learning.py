@@ -291,9 +291,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     # gripper (the selection decides which hand, and what recognition compares): cut on a
     # selection of velocities (the feature scorer's on a loaded machine's demonstrations),
     # the grasp and the release were lost and no execution succeeded (0 of 6; 6 of 6 so)
-    grip_feature = [f'{hand}_hand/gripper_opening'] if all(
-        d.has(f'{hand}_hand/gripper_opening') for d in demos) else []
-    cutting = [*position, *grip_feature]
+    has_gripper = all(d.has(f'{hand}_hand/gripper_opening') for d in demos)
+    cutting = [*position, *([f'{hand}_hand/gripper_opening'] if has_gripper else [])]
     method = 'given' if changepoints is not None else SEGMENTATION_NAMES[segmentation]
     if changepoints is None:
         changepoints = SEGMENTATIONS[segmentation](demos, cutting)
@@ -302,7 +301,6 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                                   [d.n_samples for d in demos], min_samples)
     n_seg = len(bounds[0]) + 1
     grips = gripper_command(demos, hand)
-    has_gripper = all(d.has(f'{hand}_hand/gripper_opening') for d in demos)
     gripped = any(float(g.max()) >= 0.5 for g in grips)
     labels = segment_labels(demos, bounds, grips, perceived, has_gripper and gripped,
                             contact_only=has_gripper and not gripped)
