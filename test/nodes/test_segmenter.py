@@ -23,6 +23,8 @@ from lfd_ros.core.metrics import f_measure
 FEATURES = '["right_hand/position_x", "right_hand/position_y", "right_hand/position_z"]'
 
 
+def _stamp_s(event: ChangepointEvent) -> float:
+    return event.header.stamp.sec + event.header.stamp.nanosec * 1e-9
 
 
 def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node) -> None:
@@ -58,15 +60,21 @@ def test_live_stream_detection_and_services(tmp_path: Path, start_node, ros_node
         pace = time.monotonic() + 0.004               # ~250 Hz: a live stream, not a burst
         while time.monotonic() < pace:
             rclpy.spin_once(node, timeout_sec=0.001)
-    wait_for(lambda: any(abs(e.sample_index - change) <= 5 for e in events), 90, step=spin,
-             what='a changepoint event near sample 200')
-    ev = next(e for e in events if abs(e.sample_index - change) <= 5)
+    # Judged by the event's stamp (the change is at 12.0 s), not by its sample index: the
+    # index counts from the first sample the node received, and the first few samples of a
+    # stream can be lost while DDS discovery completes on the segmenter's side (the publisher
+    # matched the subscription before the subscription matched the publisher).
+    change_s = 10.0 + change / 100.0
+    near = lambda e: abs(_stamp_s(e) - change_s) <= 0.05  # noqa: E731
+    wait_for(lambda: any(near(e) for e in events), 90, step=spin,
+             what='a changepoint event near 12.0 s (sample 200)')
+    ev = next(e for e in events if near(e))
     assert ev.delay_samples >= 5 and ev.map_run_length >= ev.delay_samples
     assert list(ev.features) == ['right_hand/position_x', 'right_hand/position_y',
                                  'right_hand/position_z']
-    assert ev.header.stamp.sec == 10 + ev.sample_index // 100
+    assert -5 <= change - ev.sample_index <= 100     # index = 200 - samples lost at the start
     assert ev.detection_latency.sec > 0 or ev.detection_latency.nanosec > 0
-    assert len([e for e in events if e.sample_index < 190]) == 0   # no false alarm before
+    assert not [e for e in events if _stamp_s(e) < change_s - 0.1]   # no false alarm before
     wait_for(lambda: segments, 10, step=spin, what='a closed segment')
     assert segments[0].start_index == 0 and segments[0].end_index == ev.sample_index
 
