@@ -98,9 +98,10 @@ class CartesianDMP:
 
     def __init__(self, n_basis: int = 50, *, alpha_z: float = 25.0, alpha_x: float = 4.6,
                  widths: str = 'paper', regularization: float = 1e-8,
-                 integrator: str = 'exact') -> None:
+                 integrator: str = 'exact', start_term: bool = False) -> None:
         self.dmp = DMP(n_basis, alpha_z=alpha_z, alpha_x=alpha_x, widths=widths,
-                       regularization=regularization, integrator=integrator)
+                       regularization=regularization, integrator=integrator,
+                       start_term=start_term)
         self.n_basis = n_basis
 
     @property

@@ -13,10 +13,32 @@ Eq. (1) is used), the rows of Eq. (8) of every demonstration are stacked and the
 the regularized least-squares problem
 :math:`(\Phi^T\Phi / n + \lambda I) W = \Phi^T F / n` (one column per dimension).
 
+With ``start_term=True`` the transformation system carries the start term of Eq. (2) of [3]_
+(Hoffmann et al. [4]_),
+
+.. math::
+
+    \tau^2 \ddot y = \alpha_z\left(\beta_z (g - y) - \tau \dot y\right)
+    - \alpha_z \beta_z (g - y_0)\, x + f(x),
+
+so that the spring's pull towards the goal, :math:`\alpha_z\beta_z (g - y_0)` at the start, is
+cancelled by a term that scales with the *rollout's own* start and goal, and the forcing term
+holds only the movement's shape. Learning inverts the same equation,
+:math:`f_d = \tau_j^2 \ddot y_d - \alpha_z(\beta_z (g_j - y_d) - \tau_j \dot y_d)
++ \alpha_z\beta_z (g_j - y_{0,j})\, x`. Without it (the paper's Eq. (1)), the forcing learned
+from a demonstration holds :math:`-\alpha_z\beta_z (g_j - y_{0,j})` early on, and a rollout
+whose start lies much nearer its goal than the demonstrations' first moves *away* from the goal
+by about the demonstrated distance.
+
 References
 ----------
 .. [1] Task learning through teleoperation (the project's paper), Sec. II-B.
 .. [2] A. J. Ijspeert et al., "Dynamical movement primitives", Neural Computation 25(2), 2013.
+.. [3] P. Pastor, H. Hoffmann, T. Asfour, S. Schaal, "Learning and generalization of motor
+   skills by learning from demonstration", ICRA 2009, Eq. (2).
+.. [4] H. Hoffmann, P. Pastor, D.-H. Park, S. Schaal, "Biologically-inspired dynamical systems
+   for movement generation: automatic real-time goal adaptation and obstacle avoidance",
+   ICRA 2009.
 """
 
 from __future__ import annotations
@@ -62,6 +84,7 @@ class DMPState:
     g_target: FloatArray
     tau: float
     ydd: FloatArray = field(default_factory=lambda: np.zeros(0))
+    y0: FloatArray = field(default_factory=lambda: np.zeros(0))   # the rollout's start
 
     @property
     def yd(self) -> FloatArray:
@@ -140,6 +163,8 @@ class DMP:
     widths : basis width rule, a key of :data:`lfd_ros.core.dmp.basis.WIDTHS`.
     regularization : ridge coefficient :math:`\lambda` of the least-squares fit.
     integrator : ``'exact'`` (vectorized, open loop) or a key of ``STEPPERS``.
+    start_term : the start term of Eq. (2) of [3]_ (see the module docstring): the forcing
+        term then holds the shape only, and a rollout from another start keeps it.
 
     Raises:
         ChoiceError: an unknown ``integrator`` (the message lists the valid ones; a ``ValueError``
@@ -149,7 +174,7 @@ class DMP:
 
     def __init__(self, n_basis: int = 50, *, alpha_z: float = 25.0, alpha_x: float = 4.6,
                  widths: str = 'paper', regularization: float = 1e-8,
-                 integrator: str = 'exact') -> None:
+                 integrator: str = 'exact', start_term: bool = False) -> None:
         if integrator not in INTEGRATORS:
             msg = f'unknown integrator {integrator!r}; valid: {list(INTEGRATORS)}'
             raise ChoiceError(msg)
@@ -163,6 +188,7 @@ class DMP:
         self.widths = widths
         self.regularization = float(regularization)
         self.integrator = integrator
+        self.start_term = bool(start_term)
         self.basis = BasisFunctions.make(n_basis, self.alpha_x, widths)
 
     # ------------------------------------------------------------------ learning
@@ -176,9 +202,10 @@ class DMP:
             yd = np.gradient(yj, tj, axis=0, edge_order=2)
             ydd = np.gradient(yd, tj, axis=0, edge_order=2)
             g = yj[-1]
+            x = np.exp(-self.alpha_x * tj / tau)
             fd = tau ** 2 * ydd - self.alpha_z * (self.beta_z * (g - yj) - tau * yd)
-            phis.append(self.basis.design(np.exp(-self.alpha_x * tj / tau)))
-            fds.append(fd)
+            fds.append(fd - self._start_drive(x, g, yj[0]))
+            phis.append(self.basis.design(x))
         phi = np.concatenate(phis)
         fd_all = np.concatenate(fds)
         n = phi.shape[0]
@@ -200,6 +227,14 @@ class DMP:
         """Eq. (4): the forcing term at phases ``x``, shape (n, n_dims)."""
         self._check_fitted()
         return self.basis.design(np.asarray(x, dtype=float)) @ self.weights_
+
+    def _start_drive(self, x: ArrayLike, g: FloatArray, y0: FloatArray) -> FloatArray:
+        """The start term of Eq. (2) of [3]_, :math:`-\\alpha_z\\beta_z (g - y_0) x`, at
+        phases ``x`` (n,) -> (n, n_dims); zeros without ``start_term``."""
+        xs = np.atleast_1d(np.asarray(x, dtype=float))
+        if not self.start_term:
+            return np.zeros((xs.shape[0], np.shape(g)[-1]))
+        return -self.alpha_z * self.beta_z * xs[:, None] * (np.asarray(g) - np.asarray(y0))
 
     def set_weights(self, weights: ArrayLike, *, y0: ArrayLike, g: ArrayLike, tau: float,
                     n_demonstrations: int = 0) -> Self:
@@ -244,9 +279,10 @@ class DMP:
         y = self.y0_.copy() if y0 is None else y0
         gg = self.g_.copy() if g is None else g
         z = np.zeros(self.n_dims_) if v0 is None else tau * v0
-        f = self.forcing(np.array([1.0]))[0]
+        f = self.forcing(np.array([1.0]))[0] + self._start_drive(1.0, gg, y)[0]
         ydd = (self.alpha_z * (self.beta_z * (gg - y) - z) + f) / tau ** 2
-        return DMPState(t=0.0, x=1.0, y=y, z=z, g=gg, g_target=gg.copy(), tau=tau, ydd=ydd)
+        return DMPState(t=0.0, x=1.0, y=y, z=z, g=gg, g_target=gg.copy(), tau=tau, ydd=ydd,
+                        y0=y.copy())
 
     def _deriv(self, state: DMPState, *, measured: FloatArray | None,
                phase_stopping: PhaseStopping | None, goal_switching: GoalSwitching | None,
@@ -254,11 +290,14 @@ class DMP:
         d = self.n_dims_
         tau = state.tau
         g_target = state.g_target
+        y0 = state.y0 if state.y0.shape == state.y.shape else state.y
 
         def deriv(s: FloatArray) -> FloatArray:
             x, y, z, g = s[0], s[1:1 + d], s[1 + d:1 + 2 * d], s[1 + 2 * d:]
             rate = 1.0 if phase_stopping is None else phase_stopping.factor(measured, y)
             f = self.basis.design(np.array([x])) @ self.weights_
+            if self.start_term:
+                f = f + self._start_drive(x, g, y0)
             acc = self.alpha_z * (self.beta_z * (g - y) - z) + f[0]
             if obstacles is not None:
                 acc = acc + obstacles.term(y)
@@ -333,7 +372,7 @@ class DMP:
                        or obstacles is not None)
         if name == 'exact' and not closed_loop:
             x = np.exp(-self.alpha_x * t / state.tau)
-            f = self.forcing(x)
+            f = self.forcing(x) + self._start_drive(x, state.g, state.y0)
             e, z = exact_rollout(state.y - state.g, state.z, f, alpha_z=self.alpha_z,
                                  beta_z=self.beta_z, tau=state.tau, dt=dt)
             y = e + state.g

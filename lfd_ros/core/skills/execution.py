@@ -303,6 +303,10 @@ class TaskExecution:
                              f'failed ({err}); running the plan made at the start')
                     plan = planned
             q_start = self._q(fallback=q_prev)
+            if plan.shape < 1.0:
+                self.log(f'{plan.skill.name}: the path with its learned shape is not reachable '
+                         f'here; planned with {plan.shape:.0%} of the shape (same start, goal '
+                         'and duration)')
             self.robot.send(plan)
             t0 = self.robot.now()
             offset = 0.0          # time of the running plan's start within the skill

@@ -55,6 +55,14 @@ from lfd_ros.core.skills.frames import (check_pose, compose, frame_from_vector, 
 from lfd_ros.core.skills.task import Skill
 
 FloatArray = NDArray[np.float64]
+
+#: how much of a skill's learned shape (its forcing term) a plan keeps, tried in this order
+#: when a path is unreachable: with the DMPs' start term (``Skill.start_term``) a smaller
+#: forcing term keeps the start, the goal and the timing and only flattens the path towards
+#: the straight, critically damped one from the start to the goal -- a via-movement (a reach
+#: that rose above the table) whose learned detour leaves the arm's workspace when the object
+#: lies much nearer the hand than in the demonstrations
+SHAPES = (1.0, 0.5, 0.0)
 #: the least spread (x m, y m, yaw rad) of a frame's parameters that counts as variation in
 #: the regression: about what perception resolves (a perceived yaw that only jitters does not
 #: steer it)
@@ -225,15 +233,19 @@ def skill_goal(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -
 
 
 def generalized_dmp(skill: Skill, parameters: Mapping[str, Sequence[float]] | None, *,
-                    k: int | None = None) -> DMP | CartesianDMP:
+                    k: int | None = None, shape: float = 1.0) -> DMP | CartesianDMP:
+    """The skill's DMP for task ``parameters``: its forcing weights regressed on them
+    (:func:`regress_weights`), times ``shape`` (1: the learned shape; 0: none, the DMP's
+    critically damped spring from start to goal, see :data:`SHAPES`)."""
     if parameters is None:
-        return skill.dmp()
-    theta = parameter_theta(skill, parameters)
-    floor: FloatArray | None = np.tile(PARAMETER_FLOOR, len(skill.parameter_frames))
-    if floor is not None and floor.shape[0] != skill.demo_parameters.shape[1]:
-        floor = None
-    return skill.dmp(regress_weights(skill.demo_weights, skill.demo_parameters, theta, k=k,
-                                     floor=floor))
+        w = skill.weights
+    else:
+        theta = parameter_theta(skill, parameters)
+        floor: FloatArray | None = np.tile(PARAMETER_FLOOR, len(skill.parameter_frames))
+        if floor is not None and floor.shape[0] != skill.demo_parameters.shape[1]:
+            floor = None
+        w = regress_weights(skill.demo_weights, skill.demo_parameters, theta, k=k, floor=floor)
+    return skill.dmp(w if shape == 1.0 else shape * w)
 
 
 def plan_cartesian(skill: Skill, *, start: FloatArray | None = None,
@@ -258,10 +270,10 @@ def plan_cartesian(skill: Skill, *, start: FloatArray | None = None,
 
 def rollout_in_frame(skill: Skill, *, start: FloatArray | None, goal: FloatArray | None,
                      parameters: Mapping[str, Sequence[float]] | None,
-                     duration: float | None, dt: float, t_end: float | None = None
-                     ) -> CartesianTrajectory:
+                     duration: float | None, dt: float, t_end: float | None = None,
+                     shape: float = 1.0) -> CartesianTrajectory:
     frame = skill_frame(skill, parameters)
-    dmp = generalized_dmp(skill, parameters)
+    dmp = generalized_dmp(skill, parameters, shape=shape)
     assert isinstance(dmp, CartesianDMP)
     s_rel = None if start is None else relative(frame, check_pose('start', start))
     g_rel = skill.goal_relative if goal is None else relative(frame, check_pose('goal', goal))

@@ -54,6 +54,12 @@ POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'ori
                  'orientation_y', 'orientation_z')
 
 
+#: the skills' DMPs carry the start term (Eq. (2) of Pastor et al. 2009, see
+#: lfd_ros.core.dmp.discrete): their forcing terms hold each movement's shape, not the
+#: demonstrated distance, so a skill started much nearer its goal than in the demonstrations
+#: (an object close to the hand) does not first move away from it
+START_TERM = True
+
 #: the least change of the gripper opening (m) that is a gripper opening or closing; less is
 #: the fingers giving under a contact (a push with the open hand)
 GRIPPER_TRAVEL = 0.015
@@ -326,8 +332,9 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                 switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
         frame, goal_rel = choose_frame([y[-1] for y in ys], params, frames)
         ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, ys)]
-        dmp = CartesianDMP(n_basis).fit(ts, ys)
-        demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_ for t, y in zip(ts, ys)])
+        dmp = CartesianDMP(n_basis, start_term=START_TERM).fit(ts, ys)
+        demo_w = np.array([CartesianDMP(n_basis, start_term=START_TERM).fit(t, y).weights_
+                           for t, y in zip(ts, ys)])
         skills.append(Skill(
             name=f'{name}/{s:02d}_{labels[s]}', task=name, index=s, space='cartesian',
             dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
@@ -335,7 +342,8 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             gripper_switch=float(np.mean(switches)) if 2 * len(switches) >= len(demos)
             else -1.0, weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
             demo_weights=demo_w, demo_parameters=theta, hand=hand,
-            parameter_frames=parameter_frames, signals=signals, segmentation=method))
+            parameter_frames=parameter_frames, signals=signals, segmentation=method,
+            start_term=START_TERM))
     return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(feats),
                 n_demonstrations=len(demos), learned_at=time.time(),
                 templates=[np.column_stack([d.column(f) for f in feats]) for d in demos],

@@ -19,10 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
-from lfd_ros.core.skills.errors import SkillError
+from lfd_ros.core.skills.errors import SkillError, UnreachableError
 from lfd_ros.core.skills.frames import check_pose, relative
-from lfd_ros.core.skills.generalize import (generalized_dmp, rollout_in_frame, skill_frame,
-                                            skill_goal, to_world)
+from lfd_ros.core.skills.generalize import (SHAPES, generalized_dmp, rollout_in_frame,
+                                            skill_frame, skill_goal, to_world)
 from lfd_ros.core.skills.joint_plan import JointPlan, cartesian_to_joint
 from lfd_ros.core.skills.task import Skill, Task
 
@@ -43,6 +43,7 @@ class SkillPlan:
     duration: float                # tau used
     goal: FloatArray
     parameters: Parameters | None = None   # the task parameters it was planned for
+    shape: float = 1.0             # the fraction of the learned shape kept (generalize.SHAPES)
 
     def phase(self, t: float) -> float:
         """DMP phase at time ``t`` (s) of the skill, Eq. (3): exp(-alpha_x t / tau)."""
@@ -85,10 +86,16 @@ class TaskPlanner:
         """Plan ``skill`` from the joint state ``q_start`` to ``goal`` (default: from the task
         ``parameters``): its generalized Cartesian path and the joint trajectory that follows it.
 
+        When the path with the skill's learned shape is unreachable and the skill's DMP has the
+        start term, the shape is flattened (:data:`~lfd_ros.core.skills.generalize.SHAPES`):
+        the same start, goal and duration on a straighter path; the plan's ``shape`` says how
+        much of it was kept.
+
         Raises:
             SkillError: a skill that is not Cartesian or is for the other hand, a non-finite
                 duration, a bad start state or goal, or parameters that lack the skill's frame.
-            UnreachableError: a pose of the plan the hand cannot reach (a ``SkillError`` too).
+            UnreachableError: a pose of the plan the hand cannot reach with any of the shapes
+                (the error of the learned shape; a ``SkillError`` too).
         """
         if skill.space != 'cartesian':
             msg = f'skill {skill.name!r}: only Cartesian skills are planned, got {skill.space}'
@@ -106,13 +113,22 @@ class TaskPlanner:
         g = check_pose('goal', goal) if goal is not None else skill_goal(skill, parameters)
         pos, quat = self.kin.fk(q0, self.hand)
         start = np.concatenate([pos, quat])
-        tr = rollout_in_frame(skill, start=start, goal=g, parameters=parameters,
-                              duration=tau, dt=step, t_end=tau + self.settle)
-        return self._finish(skill, tr.t, tr.poses, q0, tau, g, max_samples, parameters)
+        first: UnreachableError | None = None
+        for shape in SHAPES if skill.start_term else SHAPES[:1]:
+            tr = rollout_in_frame(skill, start=start, goal=g, parameters=parameters,
+                                  duration=tau, dt=step, t_end=tau + self.settle, shape=shape)
+            try:
+                return self._finish(skill, tr.t, tr.poses, q0, tau, g, max_samples, parameters,
+                                    shape=shape)
+            except UnreachableError as err:
+                first = first or err
+        assert first is not None
+        raise first
 
     def _finish(self, skill: Skill, t: FloatArray, poses: FloatArray, q0: FloatArray,
                 tau: float, goal: FloatArray, max_samples: int = 0,
-                parameters: Parameters | None = None, min_factor: float = 1.0) -> SkillPlan:
+                parameters: Parameters | None = None, min_factor: float = 1.0,
+                shape: float = 1.0) -> SkillPlan:
         if max_samples and len(t) > max_samples:
             t, poses = t[:max_samples], poses[:max_samples]
         jp = cartesian_to_joint(self.kin, self.hand, t, poses, q0, joints=self.joints,
@@ -128,7 +144,7 @@ class TaskPlanner:
         grip = g0 + (g1 - g0) * s
         return SkillPlan(skill=skill, t=jp.t, poses=poses, joints=jp, q_end=q_end,
                          gripper=grip, duration=tau * jp.retime_factor, goal=goal,
-                         parameters=parameters)
+                         parameters=parameters, shape=shape)
 
     def plan_task(self, task: Task, q_start: Any, *, parameters: Parameters | None = None,
                   duration_scale: float = 1.0) -> list[SkillPlan]:
@@ -165,7 +181,7 @@ class TaskPlanner:
         skill = plan.skill
         new_goal = skill_goal(skill, parameters)
         frame = skill_frame(skill, plan.parameters)     # the running plan's frame
-        dmp = generalized_dmp(skill, plan.parameters)
+        dmp = generalized_dmp(skill, plan.parameters, shape=plan.shape)
         assert isinstance(dmp, CartesianDMP)
         q0 = self.check_q(q_start)
         factor = plan.joints.retime_factor
@@ -182,4 +198,4 @@ class TaskPlanner:
         k_old = min(int(np.searchsorted(plan.t, t_switch - 1e-9)), len(plan.t) - 1)
         q_seed[idx] = plan.joints.q[k_old]
         return self._finish(skill, tr.t[k:] - tr.t[k], tr.poses[k:], q_seed, tau, new_goal,
-                            parameters=plan.parameters, min_factor=factor)
+                            parameters=plan.parameters, min_factor=factor, shape=plan.shape)

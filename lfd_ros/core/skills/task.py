@@ -51,6 +51,9 @@ class Skill:
     parameter_frames: tuple[str, ...] = ('object', 'goal')
     signals: tuple[str, ...] = ()  # the recorded features the skill reproduces
     segmentation: str = ''         # how the skill was cut ('bocpd', 'ground_truth', 'given')
+    # the DMPs' start term (Eq. (2) of Pastor et al. 2009, lfd_ros.core.dmp.discrete); False in
+    # libraries stored before it existed
+    start_term: bool = False
 
     @property
     def n_demonstrations(self) -> int:
@@ -61,10 +64,11 @@ class Skill:
         w = self.weights if weights is None else weights
         if self.space == 'cartesian':
             c = CartesianDMP(self.n_basis, alpha_z=self.alpha_z, alpha_x=self.alpha_x,
-                             widths=self.widths)
+                             widths=self.widths, start_term=self.start_term)
             return c.set_weights(w, y0=self.start, g=self.goal, tau=self.duration,
                                  n_demonstrations=self.n_demonstrations)
-        d = DMP(self.n_basis, alpha_z=self.alpha_z, alpha_x=self.alpha_x, widths=self.widths)
+        d = DMP(self.n_basis, alpha_z=self.alpha_z, alpha_x=self.alpha_x, widths=self.widths,
+                start_term=self.start_term)
         return d.set_weights(w, y0=self.start, g=self.goal, tau=self.duration,
                              n_demonstrations=self.n_demonstrations)
 
@@ -81,7 +85,8 @@ class Skill:
                 'hand': self.hand, 'gripper_switch': self.gripper_switch,
                 'alpha_z': self.alpha_z, 'alpha_x': self.alpha_x,
                 'widths': self.widths, 'parameter_frames': list(self.parameter_frames),
-                'signals': list(self.signals), 'segmentation': self.segmentation}
+                'signals': list(self.signals), 'segmentation': self.segmentation,
+                'start_term': self.start_term}
 
     @classmethod
     def from_parts(cls, meta: dict[str, Any], arrays: dict[str, FloatArray]) -> Skill:
@@ -97,7 +102,8 @@ class Skill:
                    widths=meta.get('widths', 'paper'),
                    parameter_frames=tuple(meta.get('parameter_frames', ('object', 'goal'))),
                    signals=tuple(meta.get('signals', ())),
-                   segmentation=str(meta.get('segmentation', '')), **arrays)
+                   segmentation=str(meta.get('segmentation', '')),
+                   start_term=bool(meta.get('start_term', False)), **arrays)
 
 
 @dataclass

@@ -192,3 +192,40 @@ def test_obstacle_coupling_keeps_the_path_away() -> None:
     d_avoid = np.min(np.linalg.norm(avoid.y - obstacle, axis=1))
     assert d_free < 0.05 < d_avoid
     np.testing.assert_allclose(avoid.y[-1], dmp.g_, atol=1e-2)
+
+
+def test_start_term_keeps_the_shape_for_a_start_near_the_goal() -> None:
+    """Eq. (2) of Pastor et al. 2009: the spring's pull at the start is cancelled by a term of
+    the rollout's own start and goal, so a rollout that starts next to its goal runs away from
+    it far less than with the paper's Eq. (1), whose forcing term holds the demonstrated
+    distance (measured: about 29 % against 68 % of the demonstrated distance here)."""
+    t = np.linspace(0.0, 1.0, 1000)
+    y = (0.6 * (10 * t ** 3 - 15 * t ** 4 + 6 * t ** 5))[:, None]      # min jerk, 0 -> 0.6
+    plain = DMP(30).fit(t, y)
+    start = DMP(30, start_term=True).fit(t, y)
+    for dmp in (plain, start):   # both reproduce the demonstration itself
+        tr = dmp.rollout(dt=t[1] - t[0], t_end=1.2)
+        assert np.max(np.abs(tr.y[:, 0] - np.interp(tr.t, t, y[:, 0]))) < 0.02 * 0.6
+    near = y[-1] - 0.03                     # 5 % of the way from the goal
+    back = {}
+    for name, dmp in (('plain', plain), ('start', start)):
+        path = dmp.rollout(start=near, goal=y[-1], dt=0.001, t_end=1.5).y[:, 0]
+        back[name] = float(near[0] - path.min())     # how far it runs away from the goal
+        assert abs(path[-1] - 0.6) < 0.01
+    assert back['plain'] > 0.5 * 0.6
+    assert back['start'] < 0.5 * back['plain']
+
+
+def test_start_term_integrators_agree_and_zero_weights_are_the_spring() -> None:
+    t, y = min_jerk_demo(d=3, seed=4)
+    dmp = DMP(25, start_term=True).fit(t, y)
+    start, goal = y[0] + 0.2, y[-1] - 0.1
+    exact = dmp.rollout(start=start, goal=goal, dt=0.001)
+    stepped = dmp.rollout(start=start, goal=goal, dt=0.001, integrator='rk4')
+    np.testing.assert_allclose(exact.y, stepped.y, atol=2e-3)
+    # no forcing: start term alone -- from rest, the path stays on the segment start..goal
+    flat = DMP(25, start_term=True).set_weights(np.zeros((25, 3)), y0=start, g=goal, tau=1.0)
+    path = flat.rollout(start=start, goal=goal, dt=0.001).y
+    u = (path - start) @ (goal - start) / np.dot(goal - start, goal - start)
+    np.testing.assert_allclose(path, start + np.outer(u, goal - start), atol=1e-9)
+    assert np.all(np.diff(u) >= -1e-9) and u[-1] > 0.95

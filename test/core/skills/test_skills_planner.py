@@ -82,3 +82,29 @@ def test_unreachable_and_bad_requests_are_refused(setup) -> None:  # type: ignor
         planner.plan_skill(task.skills[0], q[:3])
     with pytest.raises(SkillError, match='7 finite values'):
         planner.plan_skill(task.skills[0], q, goal=[0, 0, np.nan, 1, 0, 0, 0])
+
+
+def test_a_learned_shape_that_leaves_the_workspace_is_flattened(setup) -> None:  # type: ignore
+    """A path whose learned detour is unreachable is planned on a straighter path with the same
+    start, goal and duration (generalize.SHAPES), and says so; without the start term (or with
+    the goal itself unreachable) it is refused."""
+    from dataclasses import replace
+    kin, q, task, planner, kw, p = setup
+    skill = task.skills[0]
+    assert skill.start_term
+    plan = planner.plan_skill(skill, q)
+    assert plan.shape == 1.0
+    w = skill.weights.copy()
+    w[:, 2] += 2000.0                     # f_z = 2000 x: a detour ~1 m up, out of reach
+    detour = replace(skill, weights=w)
+    flat = planner.plan_skill(detour, q)
+    assert flat.shape < 1.0
+    np.testing.assert_allclose(flat.goal, plan.goal)
+    pos, _ = kin.fk(flat.q_end, 'right')
+    np.testing.assert_allclose(pos, plan.goal[:3], atol=5e-3)
+    assert float(np.max(flat.poses[:, 2])) < float(np.max(plan.poses[:, 2])) + 0.5
+    with pytest.raises(UnreachableError, match='not reachable'):
+        planner.plan_skill(replace(detour, start_term=False), q)
+    far = np.concatenate([p + [1.5, 0, 0], [1, 0, 0, 0]])
+    with pytest.raises(UnreachableError, match='not reachable'):
+        planner.plan_skill(detour, q, goal=far)
