@@ -18,6 +18,8 @@ it was applied). The ROS executor spins the services in a background thread; the
 work for the loop and wait for it, so the world is touched by one thread only. A state topic
 nobody subscribes to is neither computed nor published (checked every ``listen_period`` s); the
 state publishers keep ``history_depth`` samples, so a briefly starved subscriber loses nothing.
+The object and goal poses, which a real robot gets from its vision system, are published at
+``perception_rate`` (100 Hz by default, at most the state rate; the segmenter's rate).
 ``/clock`` is published at ``clock_rate`` (100 Hz by default, at most the state rate): every node
 on simulation time takes each /clock message in its executor, and 100 Hz is what they need
 (timers up to 100 Hz, stamps to 10 ms; the state messages carry their own exact stamps).
@@ -110,6 +112,8 @@ class SimBridgeNode(Node):
         clock_rate = p.clock_rate
         self.clock_period = 1.0 / clock_rate
         self._next_clock = 0.0
+        self.perception_period = 1.0 / p.perception_rate
+        self._next_perception = 0.0
         robot = load_robot(p.robot, jvrc1_dir=p.jvrc1_dir or None, floating=p.floating)
         scene = get_task(p.task).scene(robot) if p.task else scene_config(robot)
         self.world = SimWorld(robot, scene, max_qvel=p.max_velocity)
@@ -607,6 +611,11 @@ class SimBridgeNode(Node):
             t.flag('in_contact', g.in_contact)
             t.floats('grip_force', [g.grip_force])
             pub.publish(t.data())
+        now = self.sim_time
+        if now + 1e-9 < self._next_perception and \
+                now >= self._next_perception - 2 * self.perception_period:
+            return      # perception is slower (a reset that moved the time back: at once)
+        self._next_perception = now + self.perception_period - 1e-9
         if on(self.object_pub):
             obj = w.object_pose()
             self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))

@@ -80,6 +80,9 @@ from lfd_ros.nodes.specs.skill_server import SkillServerParams
 
 #: s an auto-enabled execution waits for a sim_bridge to be discovered before it is refused
 SIM_DISCOVERY_S = 5.0
+#: s a state stream read while unsubscribed (after the ``state_idle_timeout``) waits for its
+#: first sample
+FIRST_SAMPLE_S = 0.5
 
 
 RequestError = val.RequestError     # a request the skill server refuses (the message says why)
@@ -152,9 +155,12 @@ class SkillServerNode(Node):
         self._lock = threading.Lock()
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self._joints: dict[str, float] = {}
-        # the robot's state streams at up to 1 kHz, and the server reads it only to plan: the
-        # subscriptions keep the latest sample (depth 1) on a helper node that no executor
-        # spins, and _latest takes it when read (no per-message cost at all: DDS overwrites)
+        # the robot's state streams at up to 1 kHz, and the server reads it only to plan and
+        # execute: a stream is subscribed when it is first read (waiting up to FIRST_SAMPLE_S
+        # for its first sample) and released after state_idle_timeout unread,
+        # so an idle server costs the robot's driver no reader; while subscribed, a depth-1
+        # subscription on a helper node that no executor spins keeps the latest sample, taken
+        # when read (no per-message cost in this process: DDS overwrites)
         self._raw: dict[str, bytes] = {}
         self._fresh: dict[str, float] = {}      # monotonic time a new sample was taken
         self._decoded: dict[str, Any] = {}
@@ -164,12 +170,15 @@ class SkillServerNode(Node):
             start_parameter_services=False, enable_rosout=False)
         group = ReentrantCallbackGroup()
         self.traj_pub = self.create_publisher(JointTrajectory, p.trajectory_topic, 10)
-        self._state_subs = {
-            key: self._state_node.create_subscription(
-                cls, self.resolve_topic_name(topic), lambda *_: None, 1, raw=True)
+        self._streams: dict[str, tuple[Any, str]] = {
+            key: (cls, self.resolve_topic_name(topic))
             for key, cls, topic in (('joints', JointState, topics.JOINT_STATES),
                                     ('object', PoseStamped, topics.OBJECT_POSE),
                                     ('goal', PoseStamped, topics.GOAL_POSE))}
+        self._state_subs: dict[str, Any] = {}       # the streams subscribed now, + the e-stop
+        self._used: dict[str, float] = {}           # monotonic time each stream was last read
+        self.state_idle_timeout = p.state_idle_timeout
+        self.create_timer(min(5.0, p.state_idle_timeout / 4), self._release_idle_streams)
         # sim time, read on demand: with use_sim_time the latest /clock is taken when the time
         # is read (a depth-1 subscription like the state's) instead of a TimeSource handling
         # every /clock message (100 Hz: ~9 % of a core idle); the node's own clock stays wall
@@ -179,8 +188,7 @@ class SkillServerNode(Node):
             from rosgraph_msgs.msg import Clock
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
             self._clock_type = Clock
-            self._state_subs['clock'] = self._state_node.create_subscription(
-                Clock, self.resolve_topic_name(topics.CLOCK), lambda *_: None, 1, raw=True)
+            self._streams['clock'] = (Clock, self.resolve_topic_name(topics.CLOCK))
         # the feature selection of each task (transient local: the latest one of the scorer)
         self.selections: dict[str, tuple[str, ...]] = {}
         self.create_subscription(
@@ -258,24 +266,58 @@ class SkillServerNode(Node):
         if hand == self.hand:
             return 'gripper'
         key = f'gripper_{hand}'
-        if key not in self._state_subs:
+        if key not in self._streams:
             from lfd_msgs.msg import GripperState
-            self._state_subs[key] = self._state_node.create_subscription(
-                GripperState, self.resolve_topic_name(topics.gripper_state(hand)),
-                lambda *_: None, 1, raw=True)
+            self._streams[key] = (GripperState,
+                                  self.resolve_topic_name(topics.gripper_state(hand)))
         return key
 
     def _take(self, key: str) -> None:
-        """Take the pending sample of stream ``key`` (raw; when it came: ``_fresh``)."""
-        sub = self._state_subs[key]
+        """Take the pending sample of stream ``key`` (raw; when it came: ``_fresh``); a
+        stream not subscribed now is subscribed, and its first sample awaited for up to
+        ``FIRST_SAMPLE_S`` (discovery and one period of the publisher)."""
+        now = time.monotonic()
         with self._state_lock:
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                self._raw[key] = taken[0]
-                self._fresh[key] = time.monotonic()
+            sub = self._state_subs.get(key)
+            fresh = sub is None
+            if fresh:
+                cls, topic = self._streams[key]
+                sub = self._state_node.create_subscription(cls, topic, lambda *_: None, 1,
+                                                           raw=True)
+                self._state_subs[key] = sub
+            self._used[key] = now
+            if self._drain(key, sub) or not fresh:
+                return
+        while time.monotonic() - now < FIRST_SAMPLE_S and not self.stopping.is_set():
+            time.sleep(0.005)
+            with self._state_lock:
+                if self._state_subs.get(key) is not sub or self._drain(key, sub):
+                    return
+
+    def _drain(self, key: str, sub: Any) -> bool:
+        """Take every pending sample of ``sub`` into stream ``key``; whether one came."""
+        got = False
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return got
+            self._raw[key] = taken[0]
+            self._fresh[key] = time.monotonic()
+            got = True
+
+    def _release_idle_streams(self) -> None:
+        """Unsubscribe the state streams not read for ``state_idle_timeout`` (their samples
+        go: a stream read again is taken fresh)."""
+        now = time.monotonic()
+        with self._state_lock:
+            for key in [k for k in self._state_subs if k in self._streams]:
+                if now - self._used.get(key, now) > self.state_idle_timeout:
+                    self._state_node.destroy_subscription(self._state_subs.pop(key))
+                    for cache in (self._raw, self._fresh, self._decoded):
+                        cache.pop(key, None)
+                    if key == 'joints':
+                        self._joints.clear()
 
     def _latest(self, key: str, cls: Any) -> Any:
         """The latest message of stream ``key``, deserialized once (None before the first)."""
@@ -700,9 +742,8 @@ class SkillServerNode(Node):
             Bool, self.resolve_topic_name(topics.ESTOP), lambda *_: None,
             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                        reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        self._state_subs['gripper'] = self._state_node.create_subscription(
-            GripperState, self.resolve_topic_name(topics.gripper_state(self.hand)),
-            lambda *_: None, 1, raw=True)
+        self._streams['gripper'] = (GripperState,
+                                    self.resolve_topic_name(topics.gripper_state(self.hand)))
 
     def _watch_robot_node(self, group: Any) -> None:
         """Liveliness events of ``robot_node``'s heartbeat (no polling: DDS reports the change,

@@ -143,6 +143,25 @@ def test_publishes_every_state_topic(client: Client) -> None:
     assert abs(client.seen[topics.IMU].linear_acceleration.z - 9.81) < 0.1  # fixed base
 
 
+def test_object_and_goal_poses_at_the_perception_rate(client: Client) -> None:
+    """The object and goal poses come at ``perception_rate`` (100 Hz), the state at 500 Hz."""
+    stamps: dict[str, list[float]] = {topics.OBJECT_POSE: [], topics.JOINT_STATES: []}
+    subs = [client.node.create_subscription(
+        cls, topic, lambda m, t=topic: stamps[t].append(conv.stamp_to_sec(m.header.stamp)), 100)
+        for topic, cls in ((topics.OBJECT_POSE, PoseStamped), (topics.JOINT_STATES, JointState))]
+    try:
+        wait_for(lambda: len(stamps[topics.OBJECT_POSE]) >= 30, 30, step=client.spin,
+                 what='30 object poses')
+    finally:
+        for sub in subs:
+            client.node.destroy_subscription(sub)
+    obj = np.diff(stamps[topics.OBJECT_POSE])
+    js = np.diff(stamps[topics.JOINT_STATES])
+    assert obj.min() > 0.0095, obj                    # never faster than 100 Hz
+    assert np.median(obj) < 0.0105, obj               # and 100 Hz when nothing is lost
+    assert js.min() < 0.0025, js                      # the state: 500 Hz
+
+
 def test_linear_trajectory_and_unnamed_joints_hold(client: Client) -> None:
     _reset(client)
     shoulder = client.position('R_SHOULDER_P')

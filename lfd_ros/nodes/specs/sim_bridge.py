@@ -47,6 +47,9 @@ class SimBridgeParams(NodeParams):
                                  range=POSITIVE)
     clock_rate: float = param(100.0, '/clock rate (at most the state rate)', unit='Hz',
                               range=POSITIVE)
+    perception_rate: float = param(100.0, 'rate of the object and goal poses (at most the '
+                                   'state rate): what a vision system gives a real robot',
+                                   unit='Hz', range=POSITIVE)
     viewer: bool = param(False, "MuJoCo's interactive viewer (needs a display)")
     limit_policy: str = param('refuse', 'trajectory targets beyond the joint limits: refused '
                                         'or clipped', choices=LIMIT_POLICIES)

@@ -70,3 +70,7 @@ class SkillServerParams(NodeParams):
                             "name or ''")
     robot_description: str = param('', "a URDF: the model and limits ('': the robot's model "
                                        'until one arrives on /robot_description)')
+    state_idle_timeout: float = param(20.0, 'a robot state stream (joints, object and goal '
+                                      'poses, gripper, /clock) is unsubscribed after this '
+                                      'long unread, and subscribed again when read',
+                                      unit='s', range=POSITIVE)
