@@ -156,8 +156,11 @@ class SegmenterNode(Node):
         self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
                                  10)
         self.n_errors = 0
-        self.restart()
+        # the sweep runs only while a stream is subscribed: idle, the node has no timer (each
+        # wake of the executor costs ~1 ms of Python: 50 Hz of them were 5 % of a core)
         self.take_timer = self.create_timer(take_period, self.take_callback)
+        self.take_timer.cancel()
+        self.restart()
         if not self.follow_recorder:
             self.subscribe_streams()
         self.get_logger().info(
@@ -192,11 +195,15 @@ class SegmenterNode(Node):
                                                            lambda *_: None, 500,
                                                            raw=True)
                 self.streams[topic] = (sub, cls, msgtype)
+        if self.streams and self.take_timer.is_canceled():
+            self.take_timer.reset()
 
     def unsubscribe_streams(self, keep: tuple[str, ...] | None = None) -> None:
         for topic in list(self.streams):
             if keep is None or topic not in keep:
                 self.stream_node.destroy_subscription(self.streams.pop(topic)[0])
+        if not self.streams:
+            self.take_timer.cancel()
 
     def take_callback(self) -> None:
         """Take every queued sensor message; feed the ones the time base needs."""

@@ -34,7 +34,8 @@ class RecorderParams(NodeParams):
                                 range=Range(0.0, 1.0, low_open=True))
     status_period: float = param(0.5, 'period of /lfd/recorder/status', unit='s',
                                  range=POSITIVE)
-    take_period: float = param(0.02, 'period of the sweep that takes the queued messages',
+    take_period: float = param(0.05, 'period of the sweep that takes the queued messages '
+                                     '(each wake of the executor costs ~1 ms of Python)',
                                unit='s', range=Range(0.0, 0.5, low_open=True))
     match_timeout: float = param(5.0, 'a start fails when a topic is still unmatched after '
                                       'this long', unit='s', range=POSITIVE)
