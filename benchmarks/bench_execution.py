@@ -22,6 +22,7 @@ import argparse
 import time
 
 from bench_skills import record_demo
+
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.sim.runner import run_execution

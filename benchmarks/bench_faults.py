@@ -37,9 +37,16 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 230))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
-from fault_graph import (HEALTHY_S, LOST_S, FaultGraph, execution_goal,  # noqa: E402
-                         kill_recorder_while_recording, kill_server_while_executing,
-                         kill_sim_while_executing, kill_while_recording)
+from fault_graph import (  # noqa: E402
+    HEALTHY_S,
+    LOST_S,
+    FaultGraph,
+    execution_goal,
+    kill_recorder_while_recording,
+    kill_server_while_executing,
+    kill_sim_while_executing,
+    kill_while_recording,
+)
 
 ABORT_S = 1.0       # an execution whose sim_bridge died: aborted within ~1 s
 OTHERS = ('segmenter', 'feature_scorer', 'lfd_monitor', 'skill_server', 'sim_bridge')

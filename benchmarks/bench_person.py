@@ -134,7 +134,7 @@ def main() -> None:
     parser.add_argument('--basis', type=int, default=30)
     parser.add_argument('--ground-truth', action='store_true',
                         help='EVALUATION CONTROL: learn from the held-aside phases and '
-                        'configured poses instead (not a person\'s recording)')
+                        "configured poses instead (not a person's recording)")
     parser.add_argument('--all', action='store_true',
                         help='learn from failed demonstrations too (default: successful only)')
     args = parser.parse_args()

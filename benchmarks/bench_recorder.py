@@ -166,6 +166,7 @@ class Driver:
 
         from lfd_msgs.msg import RecorderStatus
         from lfd_msgs.srv import StartRecording, StopRecording
+
         from lfd_ros import topics
         self.rclpy = rclpy
         rclpy.init()

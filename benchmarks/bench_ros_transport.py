@@ -22,7 +22,7 @@ import numpy as np
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 230))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-TRIGGER_SERVER = '''
+TRIGGER_SERVER = """
 import rclpy
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -37,9 +37,9 @@ try:
     rclpy.spin(node)
 except BaseException:
     pass
-'''
+"""
 
-JOINT_PUBLISHER = '''
+JOINT_PUBLISHER = """
 import sys, time
 import rclpy
 from rclpy.node import Node
@@ -75,7 +75,7 @@ for _ in range(20):
     done.publish(UInt64(data=sent))
     time.sleep(0.05)
 print(f"published {sent} in {elapsed:.2f} s", flush=True)
-'''
+"""
 
 
 def spin_until(node: object, predicate: object, timeout: float) -> bool:
@@ -106,10 +106,10 @@ def round_trips(node: object, client: object, request: object, calls: int) -> np
 
 
 def bench_services(calls: int) -> None:
-    import rclpy
-    from lfd_msgs.srv import GetHealth
     from rclpy.node import Node
     from std_srvs.srv import Trigger
+
+    from lfd_msgs.srv import GetHealth
 
     from lfd_ros import topics
 
@@ -136,7 +136,6 @@ def bench_services(calls: int) -> None:
 
 
 def bench_stream(seconds: float, rate: float = 1000.0, n_joints: int = 44) -> None:
-    import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState

@@ -31,9 +31,14 @@ import numpy as np
 import ruptures as rpt
 
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
-from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmenterConfig, diff_mask,
-                                             robust_noise, segment_demonstration,
-                                             sensory_events)
+from lfd_ros.core.bocpd.segmentation import (
+    OnlineSegmenter,
+    SegmenterConfig,
+    diff_mask,
+    robust_noise,
+    segment_demonstration,
+    sensory_events,
+)
 from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
@@ -47,8 +52,8 @@ FALLBACK = ('right_hand/linear_velocity_x', 'right_hand/linear_velocity_y',
 
 def load(folder: Path) -> tuple[list[Demonstration], str]:
     try:
-        from lfd_ros.io.demos import load_task
         from lfd_ros.io.bags import find_bags
+        from lfd_ros.io.demos import load_task
         if find_bags(folder):
             demos = [d for d in load_task(folder) if d.phases is not None]
             if demos:

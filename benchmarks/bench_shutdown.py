@@ -101,9 +101,9 @@ class Client:
     def load(self, node: str) -> Callable[[], None]:
         """Start loading ``node``; returns the function that ends the load."""
         from geometry_msgs.msg import PoseStamped, Twist
-        from lfd_msgs.srv import GetHealth, ListSkills, ScoreFeatures, SegmentBag, \
-            StartRecording
         from sensor_msgs.msg import JointState
+
+        from lfd_msgs.srv import GetHealth, ListSkills, ScoreFeatures, SegmentBag, StartRecording
 
         from lfd_ros import topics
         n = self.node

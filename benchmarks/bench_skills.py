@@ -39,8 +39,16 @@ from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.core.skills.task import Task
 from lfd_ros.sim.runner import observe, prepare, run_demo
-from lfd_ros.sim.task import (PHASES, ConfigRanges, OutcomeMonitor, TaskConfig, default_configs,
-                              observed_phase, outside_configs, random_configs)
+from lfd_ros.sim.task import (
+    PHASES,
+    ConfigRanges,
+    OutcomeMonitor,
+    TaskConfig,
+    default_configs,
+    observed_phase,
+    outside_configs,
+    random_configs,
+)
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.world import SimWorld
 
@@ -137,7 +145,7 @@ def main() -> None:
                         help='score the demonstrations first and learn with the feature '
                         'selection (what the skill server gets from /lfd/feature_selection)')
     parser.add_argument('--strip', action='store_true',
-                        help='with --bags: drop the bags\' metadata parameters and phases')
+                        help="with --bags: drop the bags' metadata parameters and phases")
     args = parser.parse_args()
     import os
     print(f'uptime: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} '
@@ -147,8 +155,9 @@ def main() -> None:
     hand = world.robot.grasp_hand
     t0 = time.perf_counter()
     if args.bags:
-        from lfd_ros.io.demos import load_task
         from dataclasses import replace
+
+        from lfd_ros.io.demos import load_task
         demos = load_task(args.bags)
         if args.strip:
             demos = [replace(d, parameters={}, phases=None, phase_names=()) for d in demos]

@@ -40,8 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from lfd_ros.core.bocpd.segmentation import SegmenterConfig, segment_signal
-from lfd_ros.core.bocpd.series import (SeriesConfig, prepare_series, segment_series,
-                                       series_detector)
+from lfd_ros.core.bocpd.series import SeriesConfig, prepare_series, segment_series, series_detector
 from lfd_ros.core.bocpd.synthetic_series import FAMILIES, synthetic_series
 from lfd_ros.core.metrics import covering, f_measure
 
@@ -180,7 +179,7 @@ def main() -> None:
     print(f'TCPD subset: {len(real)} annotated series ({DATA.name}); F1 (margin 5) and covering, '
           'mean over series')
     rows: dict[str, dict[str, list[tuple[float, float, int]]]] = {m: {} for m in methods}
-    times = {m: 0.0 for m in methods}
+    times = dict.fromkeys(methods, 0.0)
     for name, item in real.items():
         x = np.array([[np.nan if v is None else v for v in r] for r in item['series']], float)
         group = ('multi' if item['n_dim'] > 1 else 'uni') + '/' + item['split']

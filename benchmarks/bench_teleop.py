@@ -238,6 +238,7 @@ def main() -> None:
                     help='m beyond the hand for a target to carry the command')
     args = ap.parse_args()
     import rclpy
+
     from lfd_msgs.srv import StartRecording, StopRecording
 
     tmp = Path(tempfile.mkdtemp(prefix='bench_teleop_'))

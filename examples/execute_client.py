@@ -20,10 +20,11 @@ import sys
 
 import rclpy
 from geometry_msgs.msg import Pose
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.srv import ListSkills
 from rclpy.action import ActionClient
 from rclpy.node import Node
+
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.srv import ListSkills
 
 from lfd_ros import topics
 from lfd_ros.client import ClientTimeoutError, call, goal_result, send_goal

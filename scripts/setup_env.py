@@ -25,7 +25,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -223,13 +222,13 @@ def link_scripts() -> None:
 
 def write_env_script() -> None:
     script = ROOT / 'lfd_env.sh'
-    text = f'''# lfd_ros environment (written by scripts/setup_env.py). Source it: . lfd_env.sh
+    text = f"""# lfd_ros environment (written by scripts/setup_env.py). Source it: . lfd_env.sh
 . "{VENV}/bin/activate"
 export AMENT_PREFIX_PATH="{VENV}"
 export CMAKE_PREFIX_PATH="{VENV}"
 export RMW_IMPLEMENTATION="${{RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}}"
 export MUJOCO_GL="${{MUJOCO_GL:-egl}}"
-'''
+"""
     if not script.exists() or script.read_text() != text:
         script.write_text(text)
 

@@ -115,13 +115,14 @@ class FaultGraph:
 
     # ---------------------------------------------------------------- watching
     def _subscribe(self) -> None:
-        from lfd_msgs.action import ExecuteTask
-        from lfd_msgs.msg import GraphStatus, RecorderStatus, TrajectoryOutcome
-        from lfd_msgs.srv import ListSkills, StartRecording, StopRecording
         from rclpy.action import ActionClient
         from rclpy.event_handler import SubscriptionEventCallbacks
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Empty
+
+        from lfd_msgs.action import ExecuteTask
+        from lfd_msgs.msg import GraphStatus, RecorderStatus, TrajectoryOutcome
+        from lfd_msgs.srv import ListSkills, StartRecording, StopRecording
 
         from lfd_ros.nodes import heartbeat
         n = self.node
@@ -282,8 +283,9 @@ class FaultGraph:
     def execute(self, goal: Any, tries: int = 3) -> tuple[Any, Any]:
         """Send an ExecuteTask goal (accepted); its handle and result future. Without an
         answer, again with a new action client (a killed server lingers, see :meth:`call`)."""
-        from lfd_msgs.action import ExecuteTask
         from rclpy.action import ActionClient
+
+        from lfd_msgs.action import ExecuteTask
 
         from lfd_ros.client import send_goal
         self.feedback = []

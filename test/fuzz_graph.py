@@ -94,9 +94,9 @@ class FuzzGraph:
     def __init__(self, tmp: Path) -> None:
         import rclpy
         from rclpy.node import Node
+        from test_skill_server import robot_task
 
         from lfd_ros.io.skill_store import SkillStore
-        from test_skill_server import robot_task
         self.tmp = tmp
         bags = tmp / 'bags'
         (bags / 'garbage').mkdir(parents=True, exist_ok=True)
@@ -131,15 +131,26 @@ class FuzzGraph:
 
     def _make_clients(self) -> None:
         from geometry_msgs.msg import PoseStamped
-        from lfd_msgs.action import ExecuteTask
-        from lfd_msgs.srv import (GetHealth, LearnTask, ListSkills, PlanSkill, RecognizeTask,
-                                  ReportStatus, ResetSim, ScoreFeatures, SegmentBag,
-                                  StartRecording, StopRecording)
         from rclpy.action import ActionClient
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool, Float64
         from trajectory_msgs.msg import JointTrajectory
+
+        from lfd_msgs.action import ExecuteTask
+        from lfd_msgs.srv import (
+            GetHealth,
+            LearnTask,
+            ListSkills,
+            PlanSkill,
+            RecognizeTask,
+            ReportStatus,
+            ResetSim,
+            ScoreFeatures,
+            SegmentBag,
+            StartRecording,
+            StopRecording,
+        )
 
         from lfd_ros import topics
         n = self.node

@@ -86,6 +86,7 @@ def publishing(ros_node: object) -> Callable[[], bool]:
     """A predicate: a running monitor has published /lfd/graph_status to this test (a live
     process, not a participant of an earlier one still in DDS discovery)."""
     import rclpy
+
     from lfd_msgs.msg import GraphStatus
 
     from lfd_ros import topics

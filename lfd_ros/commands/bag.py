@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +53,7 @@ def info(path: Path, *, as_json: bool) -> int:
                                      for t, (ty, n) in meta.topics.items()},
                           'custom_data': meta.custom_data}, indent=2, sort_keys=True))
         return 0
-    start = datetime.fromtimestamp(meta.start_ns / 1e9, tz=timezone.utc)
+    start = datetime.fromtimestamp(meta.start_ns / 1e9, tz=UTC)
     size = sum(f.stat().st_size for f in path.iterdir() if f.is_file())
     print(f'bag:       {meta.path}')
     print(f'storage:   {meta.storage}, {size / 1e6:.1f} MB')

@@ -70,7 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--rate', type=float, default=500.0,
                         help='state publishing rate of the simulation, Hz (default 500)')
     parser.add_argument('--compress', action='store_true',
-                        help='zstd-compress the bags\' MCAP chunks')
+                        help="zstd-compress the bags' MCAP chunks")
     parser.add_argument('--no-recorder', action='store_true', help='do not start a recorder')
     parser.add_argument('--style', choices=STYLES, default='scripted',
                         help='operator style: scripted (phase by phase) or continuous '
@@ -115,7 +115,7 @@ def _write_truth(record: dict[str, object], style: str) -> None:
     """The ground truth of one demonstration, beside its bag (written whole or not at all)."""
     path = truth_path(str(record['bag_path']))
     truth = {'note': 'ground truth for scoring only; not part of the recording',
-             'style': style, 'time_base': 'simulation time, s (the bag\'s message stamps)',
+             'style': style, 'time_base': "simulation time, s (the bag's message stamps)",
              **{k: v for k, v in record.items() if k != 'bag_path'}}
     tmp = path.with_name(path.name + '.tmp')
     tmp.write_text(json.dumps(truth, indent=1, default=float))

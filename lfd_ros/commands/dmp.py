@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--start', type=float, nargs='+', metavar='V')
     parser.add_argument('--goal', type=float, nargs='+', metavar='V')
     parser.add_argument('--dt', type=float, default=0.0,
-                        help='output period (s); default: the first demonstration\'s')
+                        help="output period (s); default: the first demonstration's")
     parser.add_argument('--duration', type=float, default=0.0,
                         help='tau (s); default: the mean demonstrated duration')
     parser.add_argument('--widths', choices=sorted(WIDTHS), default='paper')

@@ -65,11 +65,12 @@ def skill_lines(result: Any) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     import rclpy
     from geometry_msgs.msg import PoseStamped
+    from rclpy.action import ActionClient
+    from rclpy.node import Node
+
     from lfd_msgs.action import ExecuteTask
     from lfd_msgs.msg import GripperState
     from lfd_msgs.srv import ResetSim
-    from rclpy.action import ActionClient
-    from rclpy.node import Node
 
     from lfd_ros.nodes import conversions as conv
     from lfd_ros.sim.episode import Episode, GripperSample, LatestState

@@ -314,11 +314,12 @@ class Recording:
     def __init__(self, args: argparse.Namespace) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped
-        from lfd_msgs.msg import DemoPhase, GripperState, RecorderStatus
-        from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.parameter import Parameter
+
+        from lfd_msgs.msg import DemoPhase, GripperState, RecorderStatus
+        from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
 
         from lfd_ros import topics
         from lfd_ros.nodes import conversions as conv
@@ -389,6 +390,7 @@ class Recording:
 
     def _params(self, cfg: dict[str, Any]) -> Any:
         from geometry_msgs.msg import Pose
+
         from lfd_msgs.msg import TaskParameters
         p = TaskParameters()
         p.object_pose = self.conv.array_to_pose(cfg['object_pose'], Pose)
@@ -489,8 +491,9 @@ class Recording:
     def _scripted(self, term: Terminal, cfg: dict[str, Any], i: int) -> dict[str, Any]:
         import numpy as np
         from geometry_msgs.msg import Pose, PoseStamped
-        from lfd_msgs.msg import DemoPhase
         from std_msgs.msg import Float64
+
+        from lfd_msgs.msg import DemoPhase
 
         from lfd_ros.sim.demonstrator import Observation, StickGraspDemonstrator, Variation
         from lfd_ros.sim.robots import load_robot

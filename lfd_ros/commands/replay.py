@@ -138,8 +138,9 @@ def run(args: argparse.Namespace) -> int:
     plan = [(bag, bag_topics(bag, args.topics)) for bag in bags]
 
     import rclpy
-    from lfd_msgs.srv import RecognizeTask
     from std_srvs.srv import Trigger
+
+    from lfd_msgs.srv import RecognizeTask
 
     from lfd_ros import topics as names
 

@@ -11,13 +11,13 @@ from lfd_ros.core.selection import SELECTIONS, score_and_select
 from lfd_ros.io.demos import load_task
 
 NAME = 'score'
-HELP = 'score the features of a task\'s demonstrations (DTW + weighted correlation)'
+HELP = "score the features of a task's demonstrations (DTW + weighted correlation)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bags', nargs='+', help='a task folder of bags, or bag directories')
     parser.add_argument('--method', choices=SELECTIONS, default='threshold',
-                        help='selection: the paper\'s T x best rule, or the surrogate test '
+                        help="selection: the paper's T x best rule, or the surrogate test "
                              'with FDR control (both are reported)')
     parser.add_argument('--threshold', type=float, default=0.0,
                         help='T of the threshold rule (0.9) or q of the FDR (0.05)')

@@ -25,9 +25,13 @@ import numpy as np
 
 from lfd_ros.commands import CommandError
 from lfd_ros.core.bocpd.models import MODELS
+from lfd_ros.core.bocpd.segmentation import (
+    DETECTORS,
+    SegmenterConfig,
+    segment_demonstration,
+    segment_signal,
+)
 from lfd_ros.core.bocpd.series import segment_series
-from lfd_ros.core.bocpd.segmentation import (DETECTORS, SegmenterConfig, segment_demonstration,
-                                             segment_signal)
 
 NAME = 'segment'
 HELP = 'segment a demonstration bag, or a plain series, with BOCPD/BOCPDMS'

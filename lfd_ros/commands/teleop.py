@@ -134,9 +134,10 @@ def run(args: argparse.Namespace) -> int:
     import tty
 
     import rclpy
-    from lfd_msgs.msg import RecorderStatus
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+
+    from lfd_msgs.msg import RecorderStatus
 
     from lfd_ros import topics
     from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace

@@ -573,7 +573,7 @@ def cartesian_features(t: np.ndarray, feature_names: Sequence[str], features: np
     jn = list(kinematics.joint_names)
     cols = [index.get(f'joint/{j}/position') for j in jn]
     if all(c is None for c in cols):
-        msg = 'no joint position feature matches the kinematic model\'s joints'
+        msg = "no joint position feature matches the kinematic model's joints"
         raise FeatureError(msg)
     q = np.zeros((len(t), len(jn)))
     for k, c in enumerate(cols):

@@ -113,5 +113,5 @@ def check_plan(t: Sequence[float], poses: Any, limits: SafetyLimits, what: str =
         k = int(np.argmax(speed))
         if speed[k] > limits.max_hand_speed:
             msg = (f'{what}: the hand would move at {speed[k]:.2f} m/s at t = {tt[k]:.2f} s, '
-                   f'above the robot\'s max_hand_speed {limits.max_hand_speed:g} m/s')
+                   f"above the robot's max_hand_speed {limits.max_hand_speed:g} m/s")
             raise SafetyError(msg)

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 from typing import Self
 
 import numpy as np
+
 # scipy.special, not scipy.stats: 0.4 s less CPU in every start of a node that scores
 from scipy.special import stdtr
 

@@ -43,6 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+
 # scipy.special, not scipy.stats: 0.4 s less CPU in every start of a node that scores
 from scipy.special import stdtr
 

@@ -22,8 +22,13 @@ import numpy as np
 
 from lfd_ros.core.demo import Demonstration, check_consistent
 from lfd_ros.core.errors import CoreError, DemoError
-from lfd_ros.core.features import (DEFAULT_RATE, StreamCollector, cartesian_features,
-                                   is_feature_topic, resample)
+from lfd_ros.core.features import (
+    DEFAULT_RATE,
+    StreamCollector,
+    cartesian_features,
+    is_feature_topic,
+    resample,
+)
 from lfd_ros.io.bags import bag_info, custom_data, find_bags, read_bag
 from lfd_ros.io.errors import BagError
 

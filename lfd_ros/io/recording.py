@@ -36,7 +36,7 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +87,7 @@ def bag_path_for(root: str | Path, task: str, demo_id: str = '', *,
         check_name(demo_id, 'demo_id')
     else:
         demo_id = f'{next_index(task_dir, task):03d}'
-    stamp = (now or datetime.now(timezone.utc)).strftime('%Y%m%d-%H%M%S')
+    stamp = (now or datetime.now(UTC)).strftime('%Y%m%d-%H%M%S')
     path = task_dir / f'{task}_{demo_id}_{stamp}'
     if path.exists():
         msg = f'bag {path} already exists'

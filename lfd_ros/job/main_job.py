@@ -44,19 +44,25 @@ from typing import Any
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.msg import (ChangepointEvent, DemoOutcome, DemoPhase, FeatureSelection,
-                          GripperState, RecorderStatus)
-from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
 from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import (
+    ChangepointEvent,
+    DemoOutcome,
+    DemoPhase,
+    FeatureSelection,
+    GripperState,
+    RecorderStatus,
+)
+from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
+
 from lfd_ros import topics
 from lfd_ros.errors import LfdError
-from lfd_ros.launcher import (Graph, LaunchDescription, NodeSpec, find_description,
-                              load_description)
+from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec, find_description, load_description
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.tasks import DEFAULT_TASK, get_task

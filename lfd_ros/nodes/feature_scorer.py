@@ -16,20 +16,20 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from lfd_msgs.msg import FeatureScore, FeatureSelection
-from lfd_msgs.srv import ScoreFeatures
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from lfd_msgs.msg import FeatureScore, FeatureSelection
+from lfd_msgs.srv import ScoreFeatures
+
 from lfd_ros import topics
 from lfd_ros.core import validation as val
-from lfd_ros.nodes import params, runtime
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
+from lfd_ros.io.demos import load_task
 from lfd_ros.io.errors import PathError
 from lfd_ros.io.paths import resolve_in_roots
-from lfd_ros.io.demos import load_task
+from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.feature_scorer import FeatureScorerParams
 
 

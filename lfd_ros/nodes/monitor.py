@@ -27,12 +27,13 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
-from lfd_msgs.srv import GetHealth, ReportStatus
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from std_msgs.msg import Empty
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from std_msgs.msg import Empty
+
+from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
+from lfd_msgs.srv import GetHealth, ReportStatus
 
 import lfd_ros
 from lfd_ros import health, topics
@@ -158,7 +159,7 @@ class MonitorNode(Node):
             stale = [n for n in self._reports if n not in self._expected and n not in running]
             if not stale:
                 response.success = False
-                response.message = (f'the monitor keeps at most {val.STATUS_NODES_MAX} nodes\' '
+                response.message = (f"the monitor keeps at most {val.STATUS_NODES_MAX} nodes' "
                                     'reports and all are expected or running')
                 return response
             del self._reports[stale[0]]

@@ -443,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument('--markdown', action='store_true', help='print the parameter tables')
     group.add_argument('--write', metavar='FILE', help='update the tables in FILE')
-    group.add_argument('--check', metavar='FILE', help='exit 1 when FILE\'s tables differ')
+    group.add_argument('--check', metavar='FILE', help="exit 1 when FILE's tables differ")
     args = parser.parse_args(argv)
     if args.markdown:
         print(markdown())

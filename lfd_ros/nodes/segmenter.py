@@ -52,8 +52,6 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, RecorderStatus, Segment
-from lfd_msgs.srv import SegmentBag
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -61,17 +59,23 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
+from lfd_msgs.msg import ChangepointEvent, FeatureSelection, GripperState, RecorderStatus, Segment
+from lfd_msgs.srv import SegmentBag
+
 from lfd_ros import topics
-from lfd_ros.nodes import params, runtime
-from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
-from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmentationResult,
-                                             SegmenterConfig, segment_demonstration)
+from lfd_ros.core.bocpd.recursion import Detection
+from lfd_ros.core.bocpd.segmentation import (
+    OnlineSegmenter,
+    SegmentationResult,
+    SegmenterConfig,
+    segment_demonstration,
+)
 from lfd_ros.core.features import OnlineExtractor
 from lfd_ros.errors import LfdError
-from lfd_ros.nodes.conversions import ns_to_stamp, sec_to_stamp, stamp_to_ns
+from lfd_ros.nodes import params, runtime
+from lfd_ros.nodes.conversions import ns_to_stamp, sec_to_stamp
 from lfd_ros.nodes.specs.segmenter import SegmenterParams
-
 
 RECEIVE_HISTORY = 100_000
 

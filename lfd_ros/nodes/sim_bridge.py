@@ -55,8 +55,6 @@ from collections.abc import Callable
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Pose, PoseStamped, TwistStamped, WrenchStamped
-from lfd_msgs.msg import GripperState
-from lfd_msgs.srv import ResetSim
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -65,11 +63,13 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
+from lfd_msgs.msg import GripperState
+from lfd_msgs.srv import ResetSim
+
 from lfd_ros import LfdError, topics
 from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import head_camera, params
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import head_camera, params, runtime
 from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.nodes.runtime import StopRequest
 from lfd_ros.nodes.specs.sim_bridge import SimBridgeParams
@@ -77,8 +77,8 @@ from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
-from lfd_ros.sim.tasks import get_task
 from lfd_ros.sim.snapshots import Snapshotter
+from lfd_ros.sim.tasks import get_task
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.viewer import open_viewer
 from lfd_ros.sim.world import SimWorld
@@ -322,7 +322,7 @@ class SimBridgeNode(Node):
             if self._sender_alive.get(name):
                 del self._sender_lost_at[name]
                 if name in self._trajectory_from and self.world.trajectory.active:
-                    self.get_logger().info(f'{name}\'s heartbeat was late ({now - lost:.2f} s), '
+                    self.get_logger().info(f"{name}'s heartbeat was late ({now - lost:.2f} s), "
                                            'not lost: its trajectory goes on')
             elif now - lost >= self.sender_grace:
                 del self._sender_lost_at[name]

@@ -52,9 +52,6 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Pose, PoseStamped
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.msg import FeatureSelection, SkillDescription, TaskDescription
-from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 from nav_msgs.msg import Path as PathMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -63,6 +60,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import FeatureSelection, SkillDescription, TaskDescription
+from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 
 from lfd_ros import topics
 from lfd_ros.core import validation as val
@@ -441,7 +442,7 @@ class SkillServerNode(Node):
             name = request.task or val.check_name(demos[0].task, "the bags' task name")
             if not request.task and name in self.store.task_names():
                 raise RequestError(
-                    f'no task name given and the library already has the bags\' task {name!r}: '
+                    f"no task name given and the library already has the bags' task {name!r}: "
                     f'name the task (task={name!r} replaces it)')
             features, source = self.learning_features(request, name)
             task = learn_task(demos, task=request.task or None, n_basis=n_basis,
@@ -694,8 +695,9 @@ class SkillServerNode(Node):
         """The executing hand's GripperState: the execution judges the gripper from it (a
         depth-1 subscription taken when read, as the other state streams); the e-stop
         (transient local, taken when read: every poll of an execution)."""
-        from lfd_msgs.msg import GripperState
         from std_msgs.msg import Bool
+
+        from lfd_msgs.msg import GripperState
         self._state_subs['estop'] = self._state_node.create_subscription(
             Bool, self.resolve_topic_name(topics.ESTOP), lambda *_: None,
             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,

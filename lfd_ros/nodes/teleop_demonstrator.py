@@ -21,23 +21,24 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Pose, PoseStamped
-from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
-from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
 from std_msgs.msg import Float64
 
+from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
+from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
+
 from lfd_ros import LfdError, topics
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.teleop_demonstrator import TeleopDemonstratorParams
 from lfd_ros.sim.demonstrator import Command, Variation
+from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.person_demo import Operator, make_operator
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
-from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
 from lfd_ros.sim.tasks import TASKS
 

@@ -33,9 +33,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
-from lfd_msgs.srv import StartRecording, StopRecording
 import rclpy
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -43,15 +42,22 @@ from rclpy.task import Future
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
+from lfd_msgs.srv import StartRecording, StopRecording
+
 from lfd_ros import topics
 from lfd_ros.core.teleop_input import (
-    GripperToggle, JoyMapping, TargetIntegrator, VelocityCommand, Workspace, default_workspace,
-    twist_command)
+    GripperToggle,
+    JoyMapping,
+    TargetIntegrator,
+    VelocityCommand,
+    Workspace,
+    default_workspace,
+    twist_command,
+)
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.teleop_device import TeleopDeviceParams
-
 
 
 def discard_bag(path: str | Path) -> bool:

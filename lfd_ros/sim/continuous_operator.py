@@ -66,8 +66,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from lfd_ros.sim.demonstrator import (Command, Geometry, Observation, _hand_yaw, grasp_yaw,
-                                      min_jerk, side_grasp_quat)
+from lfd_ros.sim.demonstrator import (
+    Command,
+    Geometry,
+    Observation,
+    _hand_yaw,
+    grasp_yaw,
+    min_jerk,
+    side_grasp_quat,
+)
 from lfd_ros.sim.errors import DemonstrationError
 from lfd_ros.sim.scene import quat_yaw
 from lfd_ros.sim.task import PHASES, TaskConfig

@@ -68,7 +68,7 @@ def _last_at(times: np.ndarray, t: float) -> int:
 def track_from_bag(bag: str | Path) -> StateTrack:
     """Read the joint states and the object and goal poses of a recorded bag."""
     from lfd_ros.io.bags import read_bag
-    from lfd_ros.nodes import conversions as conv   # ROS-free (message attributes only)
+    from lfd_ros.nodes import conversions as conv  # ROS-free (message attributes only)
     names: list[str] | None = None
     jt, jq, ot, op, gt, gp = [], [], [], [], [], []
     for m in read_bag(bag, topics=['/joint_states', '/lfd/object/pose', '/lfd/goal/pose']):

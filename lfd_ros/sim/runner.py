@@ -14,8 +14,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lfd_ros.core.skills.execution import (ExecutionConfig, ExecutionResult,
-                                           GripperMeasurement, TaskExecution)
+from lfd_ros.core.skills.execution import (
+    ExecutionConfig,
+    ExecutionResult,
+    GripperMeasurement,
+    TaskExecution,
+)
 from lfd_ros.core.skills.planner import SkillPlan, TaskPlanner
 from lfd_ros.core.skills.task import Task
 from lfd_ros.errors import LfdError

@@ -254,7 +254,7 @@ def _drop_above_root(robot: ET.Element, root_link: str) -> None:
     """Remove the links above ``root_link`` (a massless ``base_link`` and its fixed joint)."""
     links = {ln.get('name'): ln for ln in robot.findall('link')}
     if root_link not in links:
-        msg = f'the URDF has no link {root_link!r} (the config\'s urdf.root_link)'
+        msg = f"the URDF has no link {root_link!r} (the config's urdf.root_link)"
         raise RobotConfigError(msg)
     parent_of = {_end(j, 'child'): j for j in robot.findall('joint')}
     cur = root_link

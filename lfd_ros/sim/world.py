@@ -100,8 +100,8 @@ class SimWorld:
         self.teleop = CartesianTeleop(self.kin, self.robot.arms)
         self.gripper_rate = float(gripper_rate)
         self._grip_idx = {h: index[g.joint] for h, g in self.robot.grippers.items()}
-        self._grip_cmd = {h: 0.0 for h in self.robot.grippers}
-        self._grip_goal = {h: 0.0 for h in self.robot.grippers}
+        self._grip_cmd = dict.fromkeys(self.robot.grippers, 0.0)
+        self._grip_goal = dict.fromkeys(self.robot.grippers, 0.0)
         self._finger_geoms = {h: self._geoms_of(g.fingers) for h, g in self.robot.grippers.items()}
         robot_bodies = {int(m.jnt_bodyid[j]) for j in jid} | {self.physics.body_id(cfg.base_body)}
         self._robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in

@@ -163,7 +163,7 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
     if errors:
         sec.paragraphs.append(
             'Reproduction of each demonstration by the learned task, planned for that '
-            'demonstration\'s stick and goal poses (hand path, symmetric mean closest-point '
+            "demonstration's stick and goal poses (hand path, symmetric mean closest-point "
             'distance): '
             f'median error {errors.get("median_error_m", float("nan")) * 1000:.1f} mm, '
             f'{errors.get("median_error_pct", float("nan")):.2f} % of the motion range.')

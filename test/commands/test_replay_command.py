@@ -8,12 +8,12 @@ import time
 from pathlib import Path
 
 import rclpy
+from conftest import wait_for
 from geometry_msgs.msg import PoseStamped
-from lfd_msgs.msg import GripperState
 from rosgraph_msgs.msg import Clock
 from segment_bags import write_stick_grasp_bag
 
-from conftest import wait_for
+from lfd_msgs.msg import GripperState
 
 
 def test_replay_republishes_with_clock(tmp_path: Path, ros_node) -> None:

@@ -57,8 +57,9 @@ def test_learn_skills_plan(tmp_path: Path, capsys) -> None:  # type: ignore[no-u
     assert code == 2 and 'no such file' in err
 
     # plan needs a task the default robot can reach: the synthetic one around its hand
-    from lfd_ros.io.skill_store import SkillStore
     from test_skill_server import robot_task
+
+    from lfd_ros.io.skill_store import SkillStore
     task, kw, p = robot_task()
     SkillStore(lib).save_task(task)
     out = tmp_path / 'traj.csv'
@@ -78,8 +79,9 @@ def test_learn_skills_plan(tmp_path: Path, capsys) -> None:  # type: ignore[no-u
 
 def test_execute_through_the_skill_server(tmp_path: Path, start_node,  # type: ignore
                                           capsys) -> None:
-    from lfd_ros.io.skill_store import SkillStore
     from test_skill_server import robot_task
+
+    from lfd_ros.io.skill_store import SkillStore
     task, kw, p = robot_task()
     lib = tmp_path / 'lib.db'
     SkillStore(lib).save_task(task)

@@ -8,9 +8,9 @@ import fcntl
 import os
 import re
 import struct
-import termios
 import subprocess
 import sys
+import termios
 import threading
 import time
 from collections.abc import Iterator
@@ -23,8 +23,9 @@ rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
-from lfd_msgs.msg import GripperState  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
+
+from lfd_msgs.msg import GripperState  # noqa: E402
 
 from lfd_ros import topics  # noqa: E402
 from lfd_ros.commands.teleop import parse_keys, per_topic_rates  # noqa: E402

@@ -10,8 +10,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lfd_ros.core.dtw import (BACKENDS, DTW, DTWError, band_radius, c_available, dtw,
-                              dtw_batch, dtw_reference)
+from lfd_ros.core.dtw import (
+    BACKENDS,
+    DTW,
+    DTWError,
+    band_radius,
+    c_available,
+    dtw,
+    dtw_batch,
+    dtw_reference,
+)
 
 BANDS = [None, 0, 1, 3, 0.25]
 FAST = ['numpy', pytest.param('c', marks=pytest.mark.skipif(not c_available(),

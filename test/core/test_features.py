@@ -10,9 +10,16 @@ from synthetic_demos import demo_messages, write_demo_bag
 
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.errors import FeatureError
-from lfd_ros.core.features import (Normalizer, OnlineExtractor, angular_velocity,
-                                   cartesian_features, extract, message_features, normalize,
-                                   quaternion_continuity)
+from lfd_ros.core.features import (
+    Normalizer,
+    OnlineExtractor,
+    angular_velocity,
+    cartesian_features,
+    extract,
+    message_features,
+    normalize,
+    quaternion_continuity,
+)
 
 ARM_XML = """
 <mujoco>
@@ -135,8 +142,9 @@ def test_rclpy_messages_give_the_same_rows_as_rosbags_messages() -> None:
     """The live segmenter feeds rclpy messages: same features, message type read from them."""
     pytest.importorskip('sensor_msgs.msg')
     from builtin_interfaces.msg import Time
-    from lfd_msgs.msg import DemoPhase, GripperState
     from sensor_msgs.msg import JointState
+
+    from lfd_msgs.msg import DemoPhase, GripperState
 
     from lfd_ros.core.features import msgtype_of
     ros_msgs = []

@@ -10,9 +10,7 @@ import pytest
 from lfd_ros.core.errors import KinematicsError
 from lfd_ros.core.kinematics import Kinematics
 from lfd_ros.sim import scene
-from lfd_ros.sim.robots import load_robot
-
-from lfd_ros.sim.robots import jvrc1_dir
+from lfd_ros.sim.robots import jvrc1_dir, load_robot
 
 needs_jvrc1 = pytest.mark.skipif(jvrc1_dir() is None, reason='JVRC1 model not found')
 

@@ -7,8 +7,12 @@ import math
 import pytest
 
 from lfd_ros.core.errors import RobotDescriptionError
-from lfd_ros.core.limits import (override_mimics, override_position_limits, parse_urdf_limits,
-                                 parse_urdf_mimics)
+from lfd_ros.core.limits import (
+    override_mimics,
+    override_position_limits,
+    parse_urdf_limits,
+    parse_urdf_mimics,
+)
 
 URDF = """<robot name="toy">
   <link name="a"/><link name="b"/><link name="c"/><link name="d"/><link name="e"/>

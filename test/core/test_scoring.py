@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import stats
 from synthetic_demos import known_answer_demos
 
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.dtw import c_available, dtw_batch
 from lfd_ros.core.errors import DemoError
 from lfd_ros.core.scoring import FeatureScorer, aligned_correlation, score_features
-from scipy import stats
 
 
 @pytest.fixture(scope='module')

@@ -8,8 +8,13 @@ from synthetic_demos import known_answer_demos
 
 from lfd_ros.core.errors import ScoringError
 from lfd_ros.core.scoring import FeatureScorer
-from lfd_ros.core.selection import (SELECTIONS, benjamini_hochberg, permutation_selection,
-                                    select_features, threshold_selection)
+from lfd_ros.core.selection import (
+    SELECTIONS,
+    benjamini_hochberg,
+    permutation_selection,
+    select_features,
+    threshold_selection,
+)
 
 
 @pytest.fixture(scope='module')

@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from lfd_ros.core.errors import SegmentationError
-from lfd_ros.core.sensory import (SensoryEvent, SensoryFilter, contact_events, continuation,
-                                  gripper_events, motion_events, pair_pauses)
+from lfd_ros.core.sensory import (
+    SensoryEvent,
+    SensoryFilter,
+    contact_events,
+    continuation,
+    gripper_events,
+    motion_events,
+    pair_pauses,
+)
 
 
 def test_gripper_and_contact_events() -> None:

@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 
 from lfd_ros.core.teleop_input import (
-    GripperToggle, JoyMapping, TargetIntegrator, TeleopError, VelocityCommand, Workspace,
-    default_workspace, twist_command, yaw_quat)
+    GripperToggle,
+    JoyMapping,
+    TargetIntegrator,
+    TeleopError,
+    VelocityCommand,
+    Workspace,
+    default_workspace,
+    twist_command,
+    yaw_quat,
+)
 
 BOX = Workspace((0.0, -0.5, 1.0), (0.8, 0.5, 1.6))
 Q0 = np.array([1.0, 0.0, 0.0, 0.0])

@@ -8,16 +8,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import wait_for
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lfd_ros.io import bags
 from lfd_ros.io.errors import BagError, RecordingError
-from lfd_ros.io.recording import (SIDECAR, RecordingWriter, SequenceTracker, bag_path_for,
-                                  check_name, stamp_gaps, stream_rates)
+from lfd_ros.io.recording import (
+    SIDECAR,
+    RecordingWriter,
+    SequenceTracker,
+    bag_path_for,
+    check_name,
+    stamp_gaps,
+    stream_rates,
+)
 from lfd_ros.io.repair import repair_bag
-
-from conftest import wait_for
 
 JS = 'sensor_msgs/msg/JointState'
 
@@ -245,7 +251,7 @@ def test_repair_refuses_what_is_not_a_bag(tmp_path: Path) -> None:
         repair_bag(tmp_path)
 
 
-FULL_DISK = r'''
+FULL_DISK = r"""
 import resource, signal, sys
 sys.path[:0] = [sys.argv[2], sys.argv[3]]
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
@@ -264,7 +270,7 @@ print('recording after error:', writer.recording)
 summary = writer.stop()
 print('summary error:', summary.error)
 print('written:', sum(summary.counts.values()))
-'''
+"""
 
 
 def test_a_full_disk_is_reported_not_raised(tmp_path: Path) -> None:

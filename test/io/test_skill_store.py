@@ -52,7 +52,7 @@ def test_round_trip_is_lossless(tmp_path: Path) -> None:
     assert len(store.load_task('t1').skills) == 2
     with pytest.raises(StoreError, match="unknown task 'nope'"):
         store.load_task('nope')
-    with pytest.raises(StoreError, match="unknown skill"):
+    with pytest.raises(StoreError, match='unknown skill'):
         store.find_skill('t1/09_s')
 
 

@@ -39,10 +39,19 @@ if os.environ.get('LFD_FAULT_TESTS') != '1':
                 allow_module_level=True)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fault_graph import (ABORTED, HEALTHY_S, LOST_S, FaultGraph, Recovery,  # noqa: E402
-                         execution_goal, kill_recorder_while_recording,
-                         kill_server_while_executing, kill_sim_while_executing,
-                         kill_while_recording, snapshot_library)
+from fault_graph import (  # noqa: E402
+    ABORTED,
+    HEALTHY_S,
+    LOST_S,
+    FaultGraph,
+    Recovery,
+    execution_goal,
+    kill_recorder_while_recording,
+    kill_server_while_executing,
+    kill_sim_while_executing,
+    kill_while_recording,
+    snapshot_library,
+)
 
 ABORT_S = 1.0               # target: an execution whose sim_bridge died aborted within ~1 s
 HOLD_TOLERANCE = 0.01       # rad: the arm's joints stay this close for a second once at rest

@@ -5,16 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import rclpy
-from lfd_msgs.msg import FeatureSelection
-from lfd_msgs.srv import ScoreFeatures
+from conftest import wait_for
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from synthetic_demos import write_demo_bag
 
-from conftest import wait_for
+from lfd_msgs.msg import FeatureSelection
+from lfd_msgs.srv import ScoreFeatures
+
 from lfd_ros import topics
 from lfd_ros.client import call
-
-
 
 
 def make_bags(root: Path) -> None:
@@ -85,7 +84,7 @@ def test_score_service_and_transient_local_selection(tmp_path: Path, start_node,
         (ScoreFeatures.Request(task_folder='single'), 'at least 2'),
         (ScoreFeatures.Request(task_folder='mixed'), 'different robots'),
         (ScoreFeatures.Request(task_folder='nan'), 'NaN'),
-        (ScoreFeatures.Request(task_folder='missing'), "lacks"),
+        (ScoreFeatures.Request(task_folder='missing'), 'lacks'),
         (ScoreFeatures.Request(task_folder='stick', method='vote'), 'valid'),
     ]
     for request, expected in bad:

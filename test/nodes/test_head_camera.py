@@ -15,8 +15,9 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
-from lfd_msgs.srv import StartRecording, StopRecording  # noqa: E402
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
+
+from lfd_msgs.srv import StartRecording, StopRecording  # noqa: E402
 
 from lfd_ros.core.features import is_feature_topic  # noqa: E402
 from lfd_ros.io.bags import bag_info, read_bag  # noqa: E402

@@ -6,17 +6,15 @@ import os
 import signal
 
 import rclpy
+from conftest import wait_for
+from rclpy.qos import DurabilityPolicy, QoSProfile
+
 from lfd_msgs.msg import GraphStatus, NodeStatus
 from lfd_msgs.srv import GetHealth, ReportStatus
-from rclpy.qos import DurabilityPolicy, QoSProfile
 
 import lfd_ros
 from lfd_ros import topics
 from lfd_ros.client import call
-
-from conftest import wait_for
-
-
 
 
 def test_health_and_status_over_dds(start_node, ros_node) -> None:
@@ -69,8 +67,9 @@ def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> No
     (a 50 Hz topic expected at 50 Hz is OK, expected at 200 Hz a warning, one never published
     stale) and the recorder's losses."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from lfd_msgs.msg import RecorderStatus
     from std_msgs.msg import Float64
+
+    from lfd_msgs.msg import RecorderStatus
 
     monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'period:=1.0', '-p',
                          'expected_nodes:=["lfd_monitor"]', '-p',

@@ -16,13 +16,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import ROOT, wait_for
 
 from lfd_ros.nodes import params
-from lfd_ros.nodes.params import (NON_NEGATIVE, POSITIVE, NodeParams, ParameterError, Range,
-                                  param)
+from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, ParameterError, Range, param
 from lfd_ros.nodes.specs import NODE_SPECS, SegmenterParams, SimBridgeParams
-
-from conftest import ROOT, wait_for
 
 
 @dataclass(frozen=True)
@@ -91,8 +89,13 @@ def test_spec_choices_and_defaults_equal_the_core_registries() -> None:
     from lfd_ros.core.selection import SELECTIONS
     from lfd_ros.core.skills.learning import SEGMENTATIONS
     from lfd_ros.io.skill_store import DEFAULT_PATH
-    from lfd_ros.nodes.specs import feature_scorer, segmenter, sim_bridge, skill_server
-    from lfd_ros.nodes.specs import teleop_demonstrator
+    from lfd_ros.nodes.specs import (
+        feature_scorer,
+        segmenter,
+        sim_bridge,
+        skill_server,
+        teleop_demonstrator,
+    )
     from lfd_ros.sim.continuous_operator import STYLES
     from lfd_ros.sim.tasks import TASK_NAMES
     from lfd_ros.sim.trajectory import LIMIT_POLICIES
@@ -102,14 +105,14 @@ def test_spec_choices_and_defaults_equal_the_core_registries() -> None:
     assert set(segmenter.MODELS) == set(MODELS)
     assert set(feature_scorer.SELECTIONS) == set(SELECTIONS)
     assert set(skill_server.SEGMENTATIONS) == set(SEGMENTATIONS)
-    assert skill_server.DEFAULT_LIBRARY == str(DEFAULT_PATH)
+    assert str(DEFAULT_PATH) == skill_server.DEFAULT_LIBRARY
     assert set(teleop_demonstrator.STYLES) == set(STYLES)
     from lfd_ros.nodes.specs import TeleopDemonstratorParams
     from lfd_ros.sim.task import TASK
     assert TeleopDemonstratorParams().task == TASK
     assert set(sim_bridge.TASKS) == {'', *TASK_NAMES}
     assert set(sim_bridge.LIMIT_POLICIES) == set(LIMIT_POLICIES)
-    assert segmenter.MIN_SEGMENT_S == SegmenterConfig().min_segment_s
+    assert SegmenterConfig().min_segment_s == segmenter.MIN_SEGMENT_S
     with pytest.raises(ParameterError, match="'filter_lag_s'"):
         SegmenterParams(filter_lag_s=0.4)
     assert SegmenterParams(filter_lag_s=0.4, sensory_filter=False).filter_lag_s == 0.4

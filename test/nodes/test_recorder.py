@@ -9,13 +9,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import wait_for
 
 from lfd_ros import topics
 from lfd_ros.io.bags import bag_info, custom_data, read_bag
 from lfd_ros.io.errors import BagError
 from lfd_ros.io.repair import repair_bag
-
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -26,10 +25,11 @@ class Client:
     """Publisher of a JointState stream plus service clients of the recorder, in the test."""
 
     def __init__(self, node: Any) -> None:
-        from lfd_msgs.msg import RecorderStatus
-        from lfd_msgs.srv import StartRecording, StopRecording
         from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
+
+        from lfd_msgs.msg import RecorderStatus
+        from lfd_msgs.srv import StartRecording, StopRecording
 
         self.node = node
         self.pub = node.create_publisher(JointState, topics.JOINT_STATES, QoSProfile(depth=2000))
@@ -104,6 +104,7 @@ def joint_positions(bag: Path) -> list[float]:
 def test_start_stop_burst_is_lossless(start_node: Callable[..., Any], client: Client,
                                       tmp_path: Path) -> None:
     from geometry_msgs.msg import Pose
+
     from lfd_msgs.msg import DemoOutcome, TaskParameters
 
     rec = start_recorder(start_node, tmp_path)

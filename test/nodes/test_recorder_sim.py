@@ -9,11 +9,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import wait_for
 
 from lfd_ros import topics
 from lfd_ros.io.bags import bag_info, read_bag
-
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 

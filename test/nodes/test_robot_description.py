@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 import rclpy
 import yaml
-from lfd_msgs.srv import PlanSkill
+from conftest import NodeProcess, wait_for
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
-from conftest import NodeProcess, wait_for
+from lfd_msgs.srv import PlanSkill
+
 from lfd_ros import topics
 from lfd_ros.core.limits import parse_urdf_limits
 from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC, robot_kinematics

@@ -6,7 +6,6 @@ max_hand_speed; a refused ResetSim leaves the clock alone; trajectory outcomes a
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path
@@ -15,9 +14,9 @@ from typing import Any
 import pytest
 import rclpy
 from builtin_interfaces.msg import Duration
+from conftest import NodeProcess, wait_for
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from conftest import NodeProcess, wait_for
 from lfd_ros import topics
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -28,13 +27,14 @@ class Sim:
     """A sim_bridge process and a client node that tracks the arm, the clock and reports."""
 
     def __init__(self, tmp: Path, *extra: str) -> None:
-        from lfd_msgs.msg import TrajectoryOutcome
-        from lfd_msgs.srv import ResetSim
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState, TimeReference
         from std_msgs.msg import Bool
         from trajectory_msgs.msg import JointTrajectory
+
+        from lfd_msgs.msg import TrajectoryOutcome
+        from lfd_msgs.srv import ResetSim
         self.proc = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.sim_bridge', '--ros-args',
                                  '-p', 'real_time_factor:=1.0', *extra], tmp / 'sim.log')
         rclpy.init()
@@ -170,11 +170,12 @@ def server(tmp_path: Path) -> Any:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'core' / 'skills'))
     from rclpy.action import ActionClient
     from rclpy.node import Node
+    from test_skill_server import robot_task
 
     from lfd_msgs.action import ExecuteTask
     from lfd_msgs.srv import PlanSkill
+
     from lfd_ros.io.skill_store import SkillStore
-    from test_skill_server import robot_task
     task, kw, p = robot_task()
     SkillStore(tmp_path / 'lib.db').save_task(task)
     # the default robot with a hand speed limit of 2 cm/s: every plan of the task exceeds it

@@ -8,13 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from conftest import wait_for
 from geometry_msgs.msg import PoseStamped
-from lfd_msgs.msg import ChangepointEvent, Segment
-from lfd_msgs.srv import SegmentBag
 from segment_bags import write_stick_grasp_bag
 from std_srvs.srv import Trigger
 
-from conftest import wait_for
+from lfd_msgs.msg import ChangepointEvent, Segment
+from lfd_msgs.srv import SegmentBag
+
 from lfd_ros import topics
 from lfd_ros.client import call
 from lfd_ros.core.bocpd.segmentation import OnlineSegmenter, SegmenterConfig

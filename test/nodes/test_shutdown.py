@@ -14,10 +14,10 @@ import sys
 import time
 from pathlib import Path
 
+from conftest import ROOT
+
 from lfd_ros.launcher import popen
 from lfd_ros.nodes import NODE_MODULES
-
-from conftest import ROOT
 
 ROUNDS = 4
 BAD_OUTPUT = ('Traceback', 'never retrieved', 'Segmentation fault')

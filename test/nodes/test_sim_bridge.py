@@ -16,12 +16,13 @@ rclpy = pytest.importorskip('rclpy')
 from builtin_interfaces.msg import Duration, Time  # noqa: E402
 from conftest import NodeProcess, wait_for  # noqa: E402
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped  # noqa: E402
-from lfd_msgs.msg import GripperState  # noqa: E402
-from lfd_msgs.srv import ResetSim  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+
+from lfd_msgs.msg import GripperState  # noqa: E402
+from lfd_msgs.srv import ResetSim  # noqa: E402
 
 from lfd_ros import topics  # noqa: E402
 from lfd_ros.nodes import conversions as conv  # noqa: E402

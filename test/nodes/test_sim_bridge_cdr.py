@@ -8,10 +8,11 @@ import pytest
 pytest.importorskip('rclpy')
 
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped  # noqa: E402
-from lfd_msgs.msg import GripperState  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
+
+from lfd_msgs.msg import GripperState  # noqa: E402
 
 from lfd_ros.nodes import sim_bridge_cdr as cdr  # noqa: E402
 

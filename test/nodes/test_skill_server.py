@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from conftest import wait_for
 from geometry_msgs.msg import Pose
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 from rclpy.action import ActionClient
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import wait_for
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
+
 from lfd_ros import topics
 from lfd_ros.client import call
 
@@ -72,9 +73,9 @@ def position_only(task):  # type: ignore[no-untyped-def]
 @pytest.fixture(scope='module')
 def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     """One skill_server process and one client node for the whole module."""
+    from conftest import NodeProcess
     from rclpy.node import Node
 
-    from conftest import NodeProcess
     from lfd_ros.io.skill_store import SkillStore
     tmp_path = tmp_path_factory.mktemp('skill_server')
     task, kw, p = robot_task()
@@ -333,8 +334,9 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
 
 
 def test_learning_uses_the_feature_selection(server) -> None:  # type: ignore[no-untyped-def]
-    from lfd_msgs.msg import FeatureSelection
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from lfd_msgs.msg import FeatureSelection
     node, clients, proc, task, kw, p = server
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
     pub = node.create_publisher(FeatureSelection, topics.FEATURE_SELECTION, QoSProfile(

@@ -19,10 +19,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import wait_for
 
 from lfd_ros import topics
-
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'benchmarks'))
@@ -32,9 +31,10 @@ def test_execute_task_in_simulation_over_dds(start_node: Callable[..., Any], ros
                                             tmp_path: Path) -> None:
     from bench_skills import record_demo
     from geometry_msgs.msg import PoseStamped
+    from rclpy.action import ActionClient
+
     from lfd_msgs.action import ExecuteTask
     from lfd_msgs.srv import ResetSim
-    from rclpy.action import ActionClient
 
     from lfd_ros.core.skills.learning import learn_task
     from lfd_ros.io.skill_store import SkillStore

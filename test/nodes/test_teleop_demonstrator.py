@@ -12,6 +12,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
+
 from lfd_msgs.msg import DemoOutcome, DemoPhase  # noqa: E402
 
 from lfd_ros import topics  # noqa: E402

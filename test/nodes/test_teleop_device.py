@@ -16,8 +16,9 @@ rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped  # noqa: E402
-from lfd_msgs.msg import GripperState  # noqa: E402
 from sensor_msgs.msg import Joy  # noqa: E402
+
+from lfd_msgs.msg import GripperState  # noqa: E402
 
 from lfd_ros import topics  # noqa: E402
 from lfd_ros.nodes import conversions as conv  # noqa: E402

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from lfd_ros.sim.demonstrator import StickGraspDemonstrator, Variation, min_jerk
+from lfd_ros.sim.robots import jvrc1_dir
 from lfd_ros.sim.runner import run_demo
 from lfd_ros.sim.task import PHASES, OutcomeMonitor, default_configs
 from lfd_ros.sim.world import SimWorld
-
-from lfd_ros.sim.robots import jvrc1_dir
 
 needs_jvrc1 = pytest.mark.skipif(jvrc1_dir() is None, reason='JVRC1 model not found')
 

@@ -7,8 +7,12 @@ import pytest
 from scipy.interpolate import CubicHermiteSpline
 
 from lfd_ros.sim.errors import TrajectoryError
-from lfd_ros.sim.trajectory import JointTrajectory, TrajectoryController, evaluate, \
-    segment_coefficients
+from lfd_ros.sim.trajectory import (
+    JointTrajectory,
+    TrajectoryController,
+    evaluate,
+    segment_coefficients,
+)
 
 JOINTS = ['a', 'b', 'c']
 

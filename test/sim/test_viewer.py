@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import NodeProcess, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +38,7 @@ def display() -> Iterator[str]:
         proc.wait(10)
 
 
-PERTURB = r'''
+PERTURB = r"""
 import os, sys, numpy as np, mujoco
 from lfd_ros.sim.world import SimWorld
 from lfd_ros.sim.viewer import open_viewer
@@ -67,7 +66,7 @@ v.sync()
 print(f'markers={markers} lifted={lifted:.4f} cleared={np.abs(d.xfrc_applied).max():.3g} '
       f'syncs={v.syncs}', flush=True)
 os._exit(0)
-'''
+"""
 
 
 @needs_xvfb

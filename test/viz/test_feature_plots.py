@@ -8,8 +8,12 @@ import matplotlib.image as mpimg
 from synthetic_demos import known_answer_demos
 
 from lfd_ros.core.scoring import FeatureScorer
-from lfd_ros.viz.feature_plots import (plot_correlation_matrices, plot_score_histograms,
-                                       plot_skill_map, write_scoring_plots)
+from lfd_ros.viz.feature_plots import (
+    plot_correlation_matrices,
+    plot_score_histograms,
+    plot_skill_map,
+    write_scoring_plots,
+)
 
 
 def test_plots_written(tmp_path: Path) -> None:

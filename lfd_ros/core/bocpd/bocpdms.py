@@ -101,7 +101,7 @@ class BOCPDMS(_RunLengthDetector):
         """:math:`p(m_t \\mid x_{1:t})` of each model of the universe."""
         rec = self._require()
         _, pr, mi = rec.run_length_posterior()
-        out = {name: 0.0 for name in rec.names}
+        out = dict.fromkeys(rec.names, 0.0)
         for j, name in enumerate(rec.names):
             out[name] += float(pr[mi == j].sum())
         return out

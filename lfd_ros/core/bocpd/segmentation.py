@@ -23,8 +23,15 @@ from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import Preprocessor, RunningNormalizer, zscore
-from lfd_ros.core.sensory import (SensoryEvent, SensoryFilter, contact_events, gripper_events,
-                                  continuation, motion_events, pair_pauses)
+from lfd_ros.core.sensory import (
+    SensoryEvent,
+    SensoryFilter,
+    contact_events,
+    continuation,
+    gripper_events,
+    motion_events,
+    pair_pauses,
+)
 
 DETECTORS = ('bocpd', 'bocpdms')
 

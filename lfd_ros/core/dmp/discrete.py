@@ -31,8 +31,8 @@ from numpy.typing import ArrayLike, NDArray
 from lfd_ros.core.dmp.basis import BasisFunctions
 from lfd_ros.core.dmp.coupling import GoalSwitching, ObstacleAvoidance, PhaseStopping
 from lfd_ros.core.dmp.errors import DMPError, NotFittedError
-from lfd_ros.core.errors import ChoiceError
 from lfd_ros.core.dmp.integrators import INTEGRATORS, STEPPERS, exact_rollout
+from lfd_ros.core.errors import ChoiceError
 
 FloatArray = NDArray[np.float64]
 Measure = Callable[[float, FloatArray], FloatArray | None]

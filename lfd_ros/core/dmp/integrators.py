@@ -57,7 +57,7 @@ def _foh(alpha_z: float, beta_z: float, tau: float, dt: float) -> tuple[FloatArr
 def exact_rollout(e0: FloatArray, z0: FloatArray, forcing: FloatArray, *, alpha_z: float,
                   beta_z: float, tau: float, dt: float) -> tuple[FloatArray, FloatArray]:
     """Exact rollout of ``e = y - g`` and ``z`` at ``t_k = k dt`` given ``f(t_k)`` (n, d)."""
-    from scipy.signal import lfilter   # here, not at import: 0.6 s of every node's start
+    from scipy.signal import lfilter  # here, not at import: 0.6 s of every node's start
 
     ad, b0, b1 = _foh(float(alpha_z), float(beta_z), float(tau), float(dt))
     tr = ad[0, 0] + ad[1, 1]

@@ -47,11 +47,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lfd_ros.core.dmp import CartesianDMP, DMP
+from lfd_ros.core.dmp import DMP, CartesianDMP
 from lfd_ros.core.dmp.cartesian import CartesianTrajectory
 from lfd_ros.core.skills.errors import SkillError
-from lfd_ros.core.skills.frames import (check_pose, compose, frame_from_vector, frame_pose,
-                                       parameter_vector, relative)
+from lfd_ros.core.skills.frames import (
+    check_pose,
+    compose,
+    frame_from_vector,
+    frame_pose,
+    parameter_vector,
+    relative,
+)
 from lfd_ros.core.skills.task import Skill
 
 FloatArray = NDArray[np.float64]

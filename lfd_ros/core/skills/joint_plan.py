@@ -64,7 +64,7 @@ def check_workspace(kin: Any, hand: str, poses: FloatArray, q0: FloatArray,
     if dist[k] > reach + slack:
         msg = (f'pose {k} of {len(poses)} ({np.round(poses[k, :3], 3).tolist()}) is not '
                f'reachable by the {hand} hand: outside its workspace, {dist[k]:.3f} m from its '
-               f'arm\'s first joint {names[0]}, which reaches {reach:.3f} m '
+               f"arm's first joint {names[0]}, which reaches {reach:.3f} m "
                f'({dist[k] - reach:.3f} m too far)')
         raise UnreachableError(msg)
 

@@ -40,15 +40,20 @@ import numpy as np
 
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.dmp import CartesianDMP
-from lfd_ros.core.dmp.cartesian import mean_quaternion
 from lfd_ros.core.dmp import quaternion as quat
+from lfd_ros.core.dmp.cartesian import mean_quaternion
 from lfd_ros.core.errors import ChoiceError
 from lfd_ros.core.skills.errors import SkillError
 from lfd_ros.core.skills.frames import POSITION_ONLY, frame_pose, parameter_vector, relative
 from lfd_ros.core.skills.segments import match_segments
 from lfd_ros.core.skills.task import POSE_DIMENSIONS, Skill, Task
-from lfd_ros.core.skills.task_parameters import (DEFAULT_OBJECT_TOPICS, PerceivedParameters,
-                                                 candidate_frames, object_poses, perceive)
+from lfd_ros.core.skills.task_parameters import (
+    DEFAULT_OBJECT_TOPICS,
+    PerceivedParameters,
+    candidate_frames,
+    object_poses,
+    perceive,
+)
 
 POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
                  'orientation_y', 'orientation_z')

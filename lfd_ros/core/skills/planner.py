@@ -21,8 +21,13 @@ from numpy.typing import NDArray
 from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
 from lfd_ros.core.skills.errors import SkillError
 from lfd_ros.core.skills.frames import check_pose, relative
-from lfd_ros.core.skills.generalize import (generalized_dmp, rollout_in_frame, skill_frame,
-                                            skill_goal, to_world)
+from lfd_ros.core.skills.generalize import (
+    generalized_dmp,
+    rollout_in_frame,
+    skill_frame,
+    skill_goal,
+    to_world,
+)
 from lfd_ros.core.skills.joint_plan import JointPlan, cartesian_to_joint
 from lfd_ros.core.skills.task import Skill, Task
 

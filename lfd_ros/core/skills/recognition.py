@@ -133,7 +133,7 @@ class TaskRecognizer:
             scores[task] = min(window_distance(q, t, length=self.length) for t in temps)
         if not scores:
             wanted = sorted({f for v in self.features_.values() for f in v})[:8]
-            msg = (f'no task compares the window\'s {w.shape[1]} features '
+            msg = (f"no task compares the window's {w.shape[1]} features "
                    f'{(names or [])[:6]}' + (f'; the tasks compare {wanted}' if wanted else ''))
             raise SkillError(msg)
         best = min(scores, key=scores.__getitem__)

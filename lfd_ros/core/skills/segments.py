@@ -16,8 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-
 from scipy.spatial.distance import cdist
+
 from lfd_ros.core.skills.errors import SkillError
 
 IntArray = NDArray[np.int64]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lfd_ros.nodes.params import NON_NEGATIVE, NodeParams, POSITIVE, Range, node_names, param
+from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, Range, node_names, param
 from lfd_ros.nodes.specs._checks import POSE7, pose7_or_placeholder
 
 #: ``lfd_ros.sim.trajectory.LIMIT_POLICIES`` (a test keeps them equal)

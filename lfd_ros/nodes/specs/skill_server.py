@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from lfd_ros.nodes.params import NON_NEGATIVE, NodeParams, POSITIVE, Range, node_names, param
+from lfd_ros.nodes.params import NON_NEGATIVE, POSITIVE, NodeParams, Range, node_names, param
 from lfd_ros.topics import JOINT_TRAJECTORY, OBJECT_POSE
 
 #: ``lfd_ros.core.skills.learning.SEGMENTATIONS`` (a test keeps them equal)

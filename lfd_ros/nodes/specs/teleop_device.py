@@ -23,10 +23,10 @@ class TeleopDeviceParams(NodeParams):
     twist_topic: str = param('/spacenav/twist', 'geometry_msgs/Twist input (m/s, rad/s)')
     twist_stamped_topic: str = param('', "geometry_msgs/TwistStamped input (e.g. MoveIt "
                                          "Servo's ~/delta_twist_cmds)")
-    twist_scale_linear: float = param(1.0, 'scale of a Twist input\'s linear velocity')
-    twist_scale_angular: float = param(1.0, 'scale of a Twist input\'s angular velocity')
-    max_linear: float = param(0.3, 'the hand\'s speed limit', unit='m/s', range=POSITIVE)
-    max_yaw_rate: float = param(1.5, 'the hand\'s yaw rate limit', unit='rad/s',
+    twist_scale_linear: float = param(1.0, "scale of a Twist input's linear velocity")
+    twist_scale_angular: float = param(1.0, "scale of a Twist input's angular velocity")
+    max_linear: float = param(0.3, "the hand's speed limit", unit='m/s', range=POSITIVE)
+    max_yaw_rate: float = param(1.5, "the hand's yaw rate limit", unit='rad/s',
                                 range=POSITIVE)
     rate: float = param(100.0, 'target rate while a command is live', unit='Hz',
                         range=POSITIVE)
@@ -34,7 +34,7 @@ class TeleopDeviceParams(NodeParams):
                            range=POSITIVE)
     task: str = param('teleop', 'the task name of the recordings started by the record '
                                 'button')
-    workspace_lower: tuple[float, ...] = param([0.0], 'lower corner of the hand\'s workspace',
+    workspace_lower: tuple[float, ...] = param([0.0], "lower corner of the hand's workspace",
                                                check=xyz_or_placeholder, expect=XYZ)
-    workspace_upper: tuple[float, ...] = param([0.0], 'upper corner of the hand\'s workspace',
+    workspace_upper: tuple[float, ...] = param([0.0], "upper corner of the hand's workspace",
                                                check=xyz_or_placeholder, expect=XYZ)

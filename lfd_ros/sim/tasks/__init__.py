@@ -20,8 +20,14 @@ from lfd_ros.sim.demonstrator import Command, Observation, Variation
 from lfd_ros.sim.errors import SimError
 from lfd_ros.sim.robots import RobotConfig
 from lfd_ros.sim.scene import SceneConfig, scene_config
-from lfd_ros.sim.task import (ConfigRanges, Outcome, TaskConfig, default_configs,
-                              outside_configs, random_configs)
+from lfd_ros.sim.task import (
+    ConfigRanges,
+    Outcome,
+    TaskConfig,
+    default_configs,
+    outside_configs,
+    random_configs,
+)
 from lfd_ros.sim.tasks import box_push, stick_grasp
 
 

@@ -38,8 +38,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lfd_ros.sim.demonstrator import (Command, Observation, Variation, _hand_yaw, _Motion,
-                                      side_grasp_quat)
+from lfd_ros.sim.demonstrator import (
+    Command,
+    Observation,
+    Variation,
+    _hand_yaw,
+    _Motion,
+    side_grasp_quat,
+)
 from lfd_ros.sim.errors import DemonstrationError
 from lfd_ros.sim.task import ConfigRanges, Outcome, TaskConfig
 

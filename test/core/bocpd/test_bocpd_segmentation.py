@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 from lfd_ros.core.bocpd.errors import HyperparameterError, InputShapeError
-from lfd_ros.core.bocpd.segmentation import (OnlineSegmenter, SegmenterConfig, segment_demonstration,
-                                             segment_signal)
+from lfd_ros.core.bocpd.segmentation import (
+    OnlineSegmenter,
+    SegmenterConfig,
+    segment_demonstration,
+    segment_signal,
+)
 from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 
 SEL = ('right_hand/linear_velocity_x', 'right_hand/linear_velocity_y',

@@ -7,8 +7,7 @@ import pytest
 
 from lfd_ros.core.bocpd.errors import InputShapeError
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
-from lfd_ros.core.bocpd.segmentation import (SegmenterConfig, segment_demonstration,
-                                             sensory_events)
+from lfd_ros.core.bocpd.segmentation import SegmenterConfig, segment_demonstration, sensory_events
 from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 
 

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 
 from lfd_ros.core.bocpd.errors import HyperparameterError, InputShapeError
-from lfd_ros.core.bocpd.series import (SeriesConfig, hampel, merge_short, segment_series,
-                                       standardize)
+from lfd_ros.core.bocpd.series import (
+    SeriesConfig,
+    hampel,
+    merge_short,
+    segment_series,
+    standardize,
+)
 from lfd_ros.core.bocpd.synthetic_series import FAMILIES, synthetic_series
 
 

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from lfd_ros.core.dmp import DMP, DMPError, GoalSwitching, NotFittedError, ObstacleAvoidance
-from lfd_ros.core.dmp import PhaseStopping
+from lfd_ros.core.dmp import (
+    DMP,
+    DMPError,
+    GoalSwitching,
+    NotFittedError,
+    ObstacleAvoidance,
+    PhaseStopping,
+)
 from lfd_ros.core.dmp.basis import WIDTHS, BasisFunctions, centres
 
 

@@ -7,8 +7,12 @@ import pytest
 
 from lfd_ros.core.dmp import DMP
 from lfd_ros.core.dmp.errors import DMPError, NotFittedError
-from lfd_ros.core.dmp.multi import (ConditionalDMP, align_demonstrations, dtw_path,
-                                    mean_dtw_distance)
+from lfd_ros.core.dmp.multi import (
+    ConditionalDMP,
+    align_demonstrations,
+    dtw_path,
+    mean_dtw_distance,
+)
 
 
 def family(a: float, n: int = 250, speed: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

@@ -15,8 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lfd_ros.core.skills.execution import (ExecutionConfig, GripperMeasurement, TaskExecution,
-                                           gripper_state, orientation_error)
+from lfd_ros.core.skills.execution import (
+    ExecutionConfig,
+    GripperMeasurement,
+    TaskExecution,
+    gripper_state,
+    orientation_error,
+)
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.sim.episode import reset_world
 from lfd_ros.sim.runner import SimRobot, episode_for, run_execution

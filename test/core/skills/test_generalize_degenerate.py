@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic_task import demo
 
 from lfd_ros.core.skills import SkillError
 from lfd_ros.core.skills.generalize import choose_model, plan_cartesian, regress_weights
 from lfd_ros.core.skills.learning import learn_task
-
-from synthetic_task import demo
 
 OFFSET = np.array([0.0, 0.30])        # the goal from the object, the same in every demo
 

@@ -28,7 +28,7 @@ def motion(kind: str, rng: np.random.Generator, n: int = 300) -> np.ndarray:
 
 def recognizer(rng: np.random.Generator, **kw: float) -> TaskRecognizer:
     temps = {k: [motion(k, rng) for _ in range(6)] for k in ('grasp', 'push')}
-    return TaskRecognizer(**kw).fit(temps, {k: NAMES for k in temps})
+    return TaskRecognizer(**kw).fit(temps, dict.fromkeys(temps, NAMES))
 
 
 def test_held_out_motions_are_recognized_and_others_rejected() -> None:

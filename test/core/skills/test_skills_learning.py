@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic_task import GRASP_REL, PLACE_REL, demo, grid_demos
 
 from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills import SkillError
@@ -11,8 +12,6 @@ from lfd_ros.core.skills.frames import compose, inverse, relative, yaw_quat
 from lfd_ros.core.skills.generalize import plan_cartesian, regress_weights, skill_goal
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.segments import match_segments
-
-from synthetic_task import GRASP_REL, PLACE_REL, demo, grid_demos
 
 
 def test_frames_round_trip() -> None:

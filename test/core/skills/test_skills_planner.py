@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic_task import demo, grid_demos
 
 from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills import SkillError, UnreachableError
 from lfd_ros.core.skills.frames import compose
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
-
-from synthetic_task import demo, grid_demos
 
 
 @pytest.fixture(scope='module')

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic_task import grid_demos
 
 from lfd_ros.core.skills import SkillError, UnreachableError
 from lfd_ros.core.skills.joint_plan import cartesian_to_joint
 from lfd_ros.core.skills.recognition import TaskRecognizer
-
-from synthetic_task import grid_demos
 
 
 def test_recognizes_known_task_and_reports_unknown() -> None:

@@ -7,13 +7,16 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from synthetic_task import GRASP_REL, OBJECT_NAMES, demo, grid_demos
 
 from lfd_ros.core.skills.frames import compose, yaw_quat
 from lfd_ros.core.skills.learning import choose_frame, feature_hand, learn_task, segment_label
-from lfd_ros.core.skills.task_parameters import (TaskParameterError, candidate_frames,
-                                                 object_prefixes, perceive)
-
-from synthetic_task import GRASP_REL, OBJECT_NAMES, demo, grid_demos
+from lfd_ros.core.skills.task_parameters import (
+    TaskParameterError,
+    candidate_frames,
+    object_prefixes,
+    perceive,
+)
 
 
 def without(d, prefix: str):  # type: ignore[no-untyped-def]
