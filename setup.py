@@ -1,4 +1,5 @@
-"""ament_python package lfd_ros (colcon on a native Jazzy install, or pip into the project venv)."""
+"""ament_python package lfd_ros (colcon on a native Jazzy install, or pip into the project
+venv)."""
 
 from glob import glob
 

@@ -84,9 +84,9 @@ def versus_reference(n: int = 5000, seed: int = 1, repeats: int = 2) -> None:
           f'(best of {repeats} alternated runs)')
     print(f'  bayesian_changepoint_detection: {best_ref:8.3f} s  '
           f'({best_ref / n * 1e6:8.1f} us/sample)')
-    for label, t, ours_map, d in (('pruned', min(t_ours), ours_map, det),
-                                  ('no pruning', t_full, full_map, full)):
-        agree = float(np.mean(ours_map == ref_map))
+    for label, t, run_map, d in (('pruned', min(t_ours), ours_map, det),
+                                 ('no pruning', t_full, full_map, full)):
+        agree = float(np.mean(run_map == ref_map))
         print(f'  lfd_ros BOCPD ({label:10s}): {t:8.3f} s  ({t / n * 1e6:8.1f} us/sample)  '
               f'speed-up {best_ref / t:7.1f}x  MAP run length agrees on {agree:6.1%} of samples  '
               f'changepoints {d.predict()}')

@@ -61,7 +61,7 @@ def main() -> None:
             dtai.distance_fast(series[a][f], series[b][f], window=window, use_pruning=False)
     times['dtaidistance distance only'] = time.perf_counter() - t0
     err = max(float(np.max(np.abs(res.distances - np.array([r[1] for r in rr]))))
-              for name in results for res, rr in zip(results[name], ref))
+              for name in results for res, rr in zip(results[name], ref, strict=False))
     base = times['dtaidistance path']
     for name, t in times.items():
         print(f'  {name:<28} {t:7.2f} s  {t / len(pairs) / d * 1e3:6.2f} ms/series pair  '

@@ -47,7 +47,7 @@ def main() -> int:
         print(f'  {name:11s} ' + '  '.join(f'{k} {v}' for k, v in sorted(cnt.items())))
     for line in stats.unclean:
         print(f'  ! {line}')
-    print(f'graph afterwards: {"healthy" if not problems else problems}; exit codes {codes}')
+    print(f'graph afterwards: {problems if problems else "healthy"}; exit codes {codes}')
     print('uptime:', subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip())
     ok = (c['crash'] == 0 and c['hang'] == 0 and c['unclean'] == 0 and not problems)
     return 0 if ok else 1

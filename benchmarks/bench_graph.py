@@ -30,6 +30,7 @@ windows, ``--demos 2``. ``uptime`` is printed beside every table (the load is pa
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import signal
@@ -62,10 +63,8 @@ def cpu_seconds(pid: int) -> float:
 def children(pid: int) -> list[int]:
     out: list[int] = []
     for task in Path(f'/proc/{pid}/task').iterdir():
-        try:
+        with contextlib.suppress(OSError):
             out += [int(c) for c in (task / 'children').read_text().split()]
-        except OSError:
-            pass
     return out
 
 
@@ -124,10 +123,8 @@ def sample(pids: dict[str, int], seconds: float,
 
     def read() -> None:
         for n, p in pids.items():
-            try:
+            with contextlib.suppress(OSError):  # exited: keep its last reading
                 last[n] = cpu_seconds(p)
-            except OSError:
-                pass    # exited: keep its last reading
     if during is None:
         time.sleep(seconds)
     else:
@@ -229,7 +226,7 @@ class Probe:
             return {'sent': sent, 'applied': 0}
         lat = sorted((a - s) / 1e6 for s, a in applied)
         times = sorted(a for _, a in applied)
-        gaps = [(b - a) / 1e6 for a, b in zip(times, times[1:])]
+        gaps = [(b - a) / 1e6 for a, b in zip(times, times[1:], strict=False)]
 
         def q(p: float) -> float:
             return lat[min(len(lat) - 1, int(p * len(lat)))]

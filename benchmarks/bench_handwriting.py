@@ -144,15 +144,16 @@ def main() -> None:
     if quick:
         return
     loo: dict[str, list[float]] = {m: [] for m in methods}
-    for name, (dt, demos) in shapes.items():
+    for dt, demos in shapes.values():
         for k in range(7):
             r = evaluate([d for j, d in enumerate(demos) if j != k], demos[k], dt)
             for m in methods:
                 loo[m].append(r[m])
     n_cases = len(loo['mp mean-fit'])
+    better = sum(a < b for a, b in zip(loo['lfd conditional'], loo['mp mean-fit'], strict=False))
     print(f'leave-one-out, all {n_cases} cases: ' + ', '.join(
         f'{m} {np.mean(loo[m]):.3f} mm' for m in methods) + '; conditional better than mp in '
-        f'{sum(a < b for a, b in zip(loo["lfd conditional"], loo["mp mean-fit"]))}/{n_cases}')
+        f'{better}/{n_cases}')
 
 
 if __name__ == '__main__':

@@ -65,7 +65,7 @@ def segmentation_f1(runs: Sequence[PersonDemo], changepoints: Sequence[Sequence[
                     margin_s: float = 0.25) -> list[float]:
     return [f_measure({0: r.truth_changepoints()}, cps,
                       margin=int(round(margin_s * (r.demo.rate or 100.0))))
-            for r, cps in zip(runs, changepoints)]
+            for r, cps in zip(runs, changepoints, strict=False)]
 
 
 def run_style(world: SimWorld, style: str, args: argparse.Namespace) -> dict[str, object]:

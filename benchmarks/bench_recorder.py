@@ -265,7 +265,7 @@ def run_recorder(driver: Driver, duration: float, compress: bool, work: Path) ->
         rec.wait(30)
     bag = Path(res.bag_path)
     size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
-    recorded = dict(zip(res.topics, res.message_counts))
+    recorded = dict(zip(res.topics, res.message_counts, strict=False))
     return {'published': published, 'recorded': recorded, 'dropped': int(res.dropped),
             'load': os.getloadavg()[0],
             'cpu': (cpu1 - cpu0) / (t1 - t0), 'size_per_min': size / published['elapsed'] * 60,

@@ -71,7 +71,8 @@ def synthetic_task(n_demos: int = 9, *, rate: float = 100.0, seed: int = 0,
                 x[:, f] = rng.standard_normal(n)
         demos.append(Demonstration(name=f'demo_{k}', task='bench', robot='jvrc1',
                                    t=np.arange(n) / rate, features=x, feature_names=names,
-                                   outcome={'kinds': dict(zip(names, kinds.tolist()))}))
+                                   outcome={'kinds': dict(zip(names, kinds.tolist(),
+                                                              strict=False))}))
     return demos
 
 

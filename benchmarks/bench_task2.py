@@ -72,7 +72,7 @@ def main() -> None:
     task = learn_task(demos, hand=hand, changepoints=cps)
     t_learn = time.perf_counter() - t1
     f1 = [f_measure({0: r.truth_changepoints()}, c, margin=int(round(0.25 * (r.demo.rate or 100))))
-          for r, c in zip(kept, cps)]
+          for r, c in zip(kept, cps, strict=False)]
     print(f'  learned {len(task.skills)} skills: ' + ', '.join(
         f'{s.name.split("/")[1]}[{s.frame}]' for s in task.skills), flush=True)
     planner = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)

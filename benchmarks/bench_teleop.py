@@ -40,6 +40,7 @@ Run: ``. ./lfd_env.sh && python benchmarks/bench_teleop.py [--baseline REV]``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import subprocess
@@ -137,10 +138,8 @@ class Probe:
         self.thread.start()
 
     def _spin(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # shut down under the spin
             self.executor.spin()
-        except Exception:   # shut down under the spin
-            pass
 
     def _target(self, msg: Any, info: dict[str, int]) -> None:
         with self.lock:

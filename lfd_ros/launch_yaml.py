@@ -193,7 +193,8 @@ def to_description(data: Any, source: str, *,
             node['respawn_delay'] = float(_substitute(body['respawn_delay'], args, where))
         nodes.append(node)
     if given:
-        msg = f'{source}: launch arguments {sorted(given)} are not declared; declared: {sorted(args)}'
+        msg = (f'{source}: launch arguments {sorted(given)} are not declared; '
+               f'declared: {sorted(args)}')
         raise LaunchFileError(msg)
     if not nodes:
         msg = f'{source}: no node entries'

@@ -18,14 +18,16 @@ and remappings::
 Each node runs as ``python -m MODULE --ros-args -r __node:=NAME -p k:=v ...`` with its output in
 ``LOG_DIR/NAME.log``. SIGINT/SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL after a
 grace period). A node with ``respawn`` is restarted when it exits (its log continues, the launcher
-says so), unless it exited with status 2 (a bad parameter: restarting cannot help); any other required node that exits stops the graph and the launcher exits non-zero,
-naming the node, its exit status and the tail of its log.
+says so), unless it exited with status 2 (a bad parameter: restarting cannot help); any other
+required node that exits stops the graph and the launcher exits non-zero, naming the node, its exit
+status and the tail of its log.
 
 No rclpy here: the launcher only manages processes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -279,10 +281,8 @@ class Graph:
             if not alive:
                 break
             for proc in alive:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     proc.send_signal(sig)
-                except ProcessLookupError:
-                    pass
             deadline = time.monotonic() + (grace if sig != signal.SIGKILL else 5.0)
             while time.monotonic() < deadline and any(p.poll() is None for p in alive):
                 time.sleep(0.05)
@@ -306,7 +306,8 @@ class Graph:
                 if dead is not None:
                     name, code = dead
                     self.say(f'[launch] node {name} died with exit status {code}; stopping the '
-                             f'graph. Last lines of {self.logs[name]}:\n{log_tail(self.logs[name])}')
+                             f'graph. Last lines of {self.logs[name]}:\n'
+                             f'{log_tail(self.logs[name])}')
                     self.stop()
                     return 1
                 self.respawn()

@@ -1,8 +1,8 @@
 """Topic and service names of the lfd_ros graph (ROS-free constants, shared by nodes and core).
 
-Per-hand and per-sensor names are built with the helpers below from names that come from the robot
-config (``lfd_ros/sim/robots/*.yaml``): hands are ``right`` and ``left``; wrench sensors are named by
-the config (``right_hand``, ``left_hand``, ``right_foot``, ``left_foot`` on JVRC1).
+Per-hand and per-sensor names are built with the helpers below from names that come from the
+robot config (``lfd_ros/sim/robots/*.yaml``): hands are ``right`` and ``left``; wrench sensors are
+named by the config (``right_hand``, ``left_hand``, ``right_foot``, ``left_foot`` on JVRC1).
 
 | topic | type | publisher |
 |---|---|---|

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Print the venv's installed PyPI distributions as pins, for requirements.txt.
 
-``pip freeze`` also lists the egg-info records that the ros-jazzy wheels carry for the ROS packages
-inside them (``action_msgs==2.0.3`` ...), which are not on PyPI; only ``.dist-info`` records are real
-distributions. Run with the venv's Python: ``.venv/bin/python scripts/freeze_requirements.py``.
+``pip freeze`` also lists the egg-info records that the ros-jazzy wheels carry for the ROS
+packages inside them (``action_msgs==2.0.3`` ...), which are not on PyPI; only ``.dist-info``
+records are real distributions. Run with the venv's Python:
+``.venv/bin/python scripts/freeze_requirements.py``.
 """
 
 import importlib.metadata as md

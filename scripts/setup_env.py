@@ -180,7 +180,8 @@ def build_msgs() -> None:
     BUILD.mkdir(parents=True, exist_ok=True)
     env = ros_env()
     cmake = str(VENV / 'bin' / 'cmake')
-    run([cmake, str(src), f'-DCMAKE_INSTALL_PREFIX={VENV}', f'-DPython3_EXECUTABLE={venv_python()}',
+    run([cmake, str(src), f'-DCMAKE_INSTALL_PREFIX={VENV}',
+         f'-DPython3_EXECUTABLE={venv_python()}',
          '-DCMAKE_BUILD_TYPE=Release', '-DBUILD_TESTING=OFF', '-Wno-dev'],
         log=BUILD / 'configure.log', what='configuring lfd_msgs', env=env, cwd=BUILD)
     jobs = str(os.cpu_count() or 2)

@@ -450,13 +450,13 @@ def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
     sim_bridge refuses it: 'not running'); its result future."""
     for _attempt in range(tries):
         _handle, result = g.execute(goal)
-        g.wait(lambda: result.done() or g.feedback, 60, what='the execution to start')
+        g.wait(lambda r=result: r.done() or g.feedback, 60, what='the execution to start')
         if not result.done():
             return result
         refused = result.result().result.message
         assert 'not running' in refused or 'no sim_bridge' in refused, refused
         pause = time.monotonic() + 0.5
-        g.wait(lambda: time.monotonic() > pause, 5, what='a moment')
+        g.wait(lambda p=pause: time.monotonic() > p, 5, what='a moment')
     msg = f'no execution started in {tries} tries'
     raise AssertionError(msg)
 

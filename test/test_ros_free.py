@@ -1,4 +1,5 @@
-"""The core (lfd_ros/core, lfd_ros/sim) never imports rclpy: checked on the source and at import."""
+"""The core (lfd_ros/core, lfd_ros/sim) never imports rclpy: checked on the source and at
+import."""
 
 from __future__ import annotations
 

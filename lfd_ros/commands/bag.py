@@ -63,7 +63,8 @@ def info(path: Path, *, as_json: bool) -> int:
     width = max((len(t) for t in meta.topics), default=5)
     rates, lost, source = topic_rates(path, meta)
     print(f'topics ({source}; "lost": counted by the recorder):')
-    print(f'  {"topic":<{width}}  {"count":>9}  {"rate Hz":>9}  {"expected":>9}  {"lost":>6}  type')
+    print(f'  {"topic":<{width}}  {"count":>9}  {"rate Hz":>9}  {"expected":>9}  {"lost":>6}'
+          '  type')
     for topic, (msgtype, count) in sorted(meta.topics.items()):
         r = rates.get(topic, {})
         got = f'{r["achieved"]:9.1f}' if 'achieved' in r else f'{"-":>9}'

@@ -18,7 +18,8 @@ HELP = 'start nodes from a ROS 2 YAML launch file (launch/*.launch.yaml); Ctrl-C
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('description', type=Path,
-                        help='launch file (ROS 2 YAML launch format, e.g. launch/graph.launch.yaml)')
+                        help='launch file (ROS 2 YAML launch format, e.g. '
+                             'launch/graph.launch.yaml)')
     parser.add_argument('launch_args', nargs='*', metavar='NAME:=VALUE',
                         help='launch arguments, as for ros2 launch (e.g. robot:=jvrc1)')
     parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',

@@ -11,11 +11,15 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lfd_ros.commands import CommandError
 from lfd_ros.io.skill_store import DEFAULT_PATH, SkillStore
+
+if TYPE_CHECKING:
+    from lfd_ros.core.skills.planner import TaskPlanner
 
 NAME = 'plan'
 HELP = 'plan a skill or a task for new object/goal poses as a joint trajectory'
@@ -52,7 +56,7 @@ def table_parameters(robot: str, obj: list[float] | None, goal: list[float] | No
     return params
 
 
-def make_planner(robot_name: str, ready: bool):  # type: ignore[no-untyped-def]
+def make_planner(robot_name: str, ready: bool) -> tuple[TaskPlanner, np.ndarray]:
     from lfd_ros.core.kinematics import Kinematics
     from lfd_ros.core.skills.planner import TaskPlanner
     from lfd_ros.sim.demonstrator import ready_configuration

@@ -38,7 +38,7 @@ HELP = 'record N demonstrations of a task, episode by episode (keep / re-record 
 INPUTS = ('keyboard', 'device', 'scripted')
 
 
-class Interrupted(Exception):
+class Interrupted(Exception):  # noqa: N818 - control flow (the session ends), not an error
     """The person ended the session (Esc, Ctrl-C, SIGTERM)."""
 
 
@@ -266,7 +266,7 @@ def episode(rec: Recording, term: Terminal, session: Session, path: Path,
             say(f'episode {i + 1}/{args.episodes}: recording in {end - time.monotonic():.0f} s',
                 end='')
             rec.spin(0.1)
-            if ESC in term.keys():
+            if ESC in term.keys():  # noqa: SIM118 - the key presses read now, not a dict
                 raise Interrupted
         bag = rec.start(cfg, i)
         session.in_progress = bag
@@ -296,7 +296,7 @@ def ask(rec: Recording, term: Terminal, i: int, n: int, bag: str) -> str:
     say(f'episode {i + 1}/{n} recorded ({bag}): [k]eep (Enter), [r]e-record, [d]iscard '
         '(Backspace), Esc quit', end='')
     while True:
-        for key in term.keys():
+        for key in term.keys():  # noqa: SIM118 - the key presses read now
             if key in ('k', ENTER):
                 return 'keep'
             if key == 'r':
@@ -469,7 +469,7 @@ class Recording:
         t0 = time.monotonic()
         last = 0.0
         while True:
-            for key in term.keys():
+            for key in term.keys():  # noqa: SIM118 - the key presses read now
                 if key == ESC:
                     raise Interrupted
                 if key == ENTER:
@@ -543,7 +543,7 @@ class Recording:
         phase = cmd.phase
         last_draw, done_at = 0.0, None
         while True:
-            for key in term.keys():
+            for key in term.keys():  # noqa: SIM118 - the key presses read now
                 if key == ESC:
                     raise Interrupted
             self.spin(0.01)

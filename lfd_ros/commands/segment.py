@@ -7,9 +7,10 @@ most probable model and, when the bag holds ground-truth phases, F1 (0.25 s marg
 covering. ``lfd segment --series FILE.csv|FILE.npy`` segments a plain series (one column per
 feature, several columns = multivariate; a CSV with or without a header row, comma, semicolon,
 tab or space separated, empty or ``nan`` cells skipped, columns without any number such as dates
-left out) and prints the changepoint indices as JSON. A plain series has no rate and no typical phase length, so by default its priors come from
-the series itself (:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the
-length, robust noise prior, mean / AR(1) / linear-trend universe, outliers and too-short
+left out) and prints the changepoint indices as JSON. A plain series has no rate and no typical
+phase length, so by default its priors come from the series itself
+(:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the length, robust noise
+prior, mean / AR(1) / linear-trend universe, outliers and too-short
 segments removed); ``--lam`` (with ``--rate``), ``--detector`` or ``--model`` select the
 demonstration detector instead, with those settings.
 """
@@ -156,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
                           lam_s=1.5 if args.lam is None else args.lam,
                           preprocess='raw' if args.raw else 'zscore',
                           sensory=not args.no_sensory,
-                          **(dict(motion=False, confirm=False, add_motion=False)
+                          **({'motion': False, 'confirm': False, 'add_motion': False}
                              if args.no_motion else {}))
     if args.series is not None:
         x = load_series(args.series)

@@ -13,6 +13,7 @@ drops (its total while recording, its per-topic counts after each stop).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import select
 import sys
@@ -53,10 +54,8 @@ def parse_keys(data: bytes) -> list[str]:
         elif c == b' ':
             keys.append(SPACE)
         else:
-            try:
+            with contextlib.suppress(UnicodeDecodeError):
                 keys.append(c.decode().lower())
-            except UnicodeDecodeError:
-                pass
         i += 1
     return keys
 
@@ -104,7 +103,7 @@ def per_topic_rates(topics: list[str], counts: list[int], duration: float, dropp
     """The recorder's per-topic rates of a stopped recording, highest first."""
     if duration <= 0:
         return f'{sum(counts)} msgs, dropped {dropped}'
-    pairs = sorted(zip(topics, counts), key=lambda p: -p[1])
+    pairs = sorted(zip(topics, counts, strict=False), key=lambda p: -p[1])
     body = ' '.join(f'{t} {c / duration:.0f}Hz' for t, c in pairs)
     return f'{duration:.1f} s dropped {dropped}: {body}'
 

@@ -262,7 +262,6 @@ def _dtaidistance_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW
         msg = 'the dtaidistance backend needs the dtaidistance package'
         raise DTWError(msg) from None
     d, n = X.shape
-    m = Y.shape[1]
     window = None if r is None else r + 1
     paths = []
     dist = np.empty(d)
@@ -281,7 +280,7 @@ def _dtaidistance_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW
 
 
 def _reference_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
-    results = [dtw_reference(x, y, band=r) for x, y in zip(X, Y)]
+    results = [dtw_reference(x, y, band=r) for x, y in zip(X, Y, strict=False)]
     lengths = np.array([len(p) for _, p in results], dtype=np.int64)
     ii = np.zeros((len(results), int(lengths.max())), dtype=np.int64)
     jj = np.zeros_like(ii)

@@ -24,7 +24,8 @@ class SegmentationError(CoreError):
 
 
 class KinematicsError(CoreError):
-    """A kinematic model cannot be built or queried (unknown frame or joint, bad vector size...)."""
+    """A kinematic model cannot be built or queried (unknown frame or joint, bad vector
+    size...)."""
 
 
 class RobotDescriptionError(KinematicsError):

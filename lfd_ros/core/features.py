@@ -658,7 +658,7 @@ class Normalizer:
         return [self.transform(d) for d in demos]
 
     def constant_features(self) -> tuple[str, ...]:
-        return tuple(n for n, c in zip(self.feature_names_, self.constant_) if c)
+        return tuple(n for n, c in zip(self.feature_names_, self.constant_, strict=False) if c)
 
 
 def normalize(demos: Sequence[Demonstration], *, eps: float = 1e-6, rtol: float = 1e-6

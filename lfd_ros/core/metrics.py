@@ -108,7 +108,7 @@ def partition_from_cps(locations: Iterable[int], n_obs: int) -> list[tuple[int, 
         msg = f'changepoint indices must be >= 0, got {cps[0]}'
         raise SegmentationError(msg)
     bounds = [0] + [c for c in cps if 0 < c < n_obs] + [n_obs]
-    return list(zip(bounds[:-1], bounds[1:]))
+    return list(zip(bounds[:-1], bounds[1:], strict=False))
 
 
 def _cover_single(pred: list[tuple[int, int]], truth: list[tuple[int, int]], n_obs: int) -> float:
@@ -117,10 +117,7 @@ def _cover_single(pred: list[tuple[int, int]], truth: list[tuple[int, int]], n_o
         best = 0.0
         for s, e in pred:
             inter = min(b, e) - max(a, s)
-            if inter <= 0:
-                ov = 0.0
-            else:
-                ov = inter / ((b - a) + (e - s) - inter)
+            ov = 0.0 if inter <= 0 else inter / (b - a + (e - s) - inter)
             best = max(best, ov)
         c += (b - a) * best
     c /= n_obs

@@ -151,7 +151,7 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
         x = demo.features if demo.feature_names == names else demo.select(names).features
         factor = max(1, int(round(demo.rate / test_rate))) if demo.rate > 0 else 1
         series.append(np.ascontiguousarray(_decimate(x, factor).T))  # (d, n)
-    short = [demo.name for demo, s in zip(demos, series) if s.shape[1] < 10]
+    short = [demo.name for demo, s in zip(demos, series, strict=False) if s.shape[1] < 10]
     if short:
         msg = (f'demonstration(s) {short} have fewer than 10 samples at {test_rate:g} Hz: '
                'too short for the permutation test')
@@ -221,13 +221,13 @@ def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None
         ScoringError: 'permutation' without the demonstrations, or the selection's own checks.
     """
     if method == 'threshold':
-        return threshold_selection(scores, threshold=DEFAULT_T if not threshold else threshold,
+        return threshold_selection(scores, threshold=threshold or DEFAULT_T,
                                    score=score)
     if method == 'permutation':
         if demos is None:
             msg = 'the permutation selection needs the demonstrations'
             raise ScoringError(msg)
-        return permutation_selection(scores, demos, q=DEFAULT_Q if not threshold else threshold,
+        return permutation_selection(scores, demos, q=threshold or DEFAULT_Q,
                                      seed=seed, score=score, **kwargs)  # type: ignore[arg-type]
     msg = f'unknown selection method {method!r}; valid: {list(SELECTIONS)}'
     raise ChoiceError(msg)

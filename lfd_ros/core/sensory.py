@@ -13,7 +13,8 @@ between two movements is where a teleoperator ends one sub-task and begins the n
 3. **confirms**: with ``require_confirmation``, drops changepoints that no event supports;
 4. **merges** changepoints less than ``min_segment`` samples after the first of their group
    into one (groups taken left to right): the mean of its events of the ``add_kinds`` (the
-   events that mark phase changes), else of its other event-anchored ones, else the earliest; and drops those closer than ``min_segment`` to either end or to the previous one.
+   events that mark phase changes), else of its other event-anchored ones, else the earliest;
+   and drops those closer than ``min_segment`` to either end or to the previous one.
 
 All indices are sample indices; a changepoint is the first sample of a new segment.
 """

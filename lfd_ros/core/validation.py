@@ -12,6 +12,7 @@ field in ``msg_defs/`` (the ``.srv`` and ``.action`` files); they are module con
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import re
@@ -267,10 +268,7 @@ def check_features(names: Sequence[str], what: str = 'features') -> list[str]:
 def error_message(err: BaseException) -> str:
     """A reply's message for ``err``: its text (a KeyError's without the quotes it adds), or
     the exception's type name for an unexpected error; cut to :data:`REPLY_MESSAGE_MAX`."""
-    if isinstance(err, KeyError) and err.args:
-        text = str(err.args[0])
-    else:
-        text = str(err)
+    text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)
     from lfd_ros.errors import LfdError
     if not isinstance(err, (LfdError, ValueError, KeyError)) or not text:
         text = f'internal error: {type(err).__name__}' + (f': {text}' if text else '')
@@ -296,10 +294,8 @@ def answer_errors(log: Callable[[Any], Callable[[str], None]] | None = None) -> 
                 fresh.success = False
                 fresh.message = error_message(err)
                 if log is not None and fresh.message.startswith('internal error'):
-                    try:
+                    with contextlib.suppress(Exception):  # logging must not fail the reply
                         log(self)(f'{fn.__name__}: {fresh.message}')
-                    except Exception:  # noqa: BLE001, S110 - logging must not fail the reply
-                        pass
                 return fresh
         return wrapper  # type: ignore[return-value]
     return decorate

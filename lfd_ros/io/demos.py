@@ -4,9 +4,10 @@ A demonstration bag holds the robot's topics (see :mod:`lfd_ros.topics`), the gr
 (``/lfd/demo_phase``, scripted demonstrations only: for scoring) and, in its metadata
 (``custom_data['lfd']``), the task, demo id, robot, the recording request's task parameters
 (annotations only: learning perceives the parameters from the object pose topics,
-:mod:`lfd_ros.core.skills.task_parameters`) and outcome. The feature extraction itself is :mod:`lfd_ros.core.features`; when the bag
-lacks the Cartesian hand signals they are computed from the joints by forward kinematics, if the
-robot's model is available (:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.robots`).
+:mod:`lfd_ros.core.skills.task_parameters`) and outcome. The feature extraction itself is
+:mod:`lfd_ros.core.features`; when the bag lacks the Cartesian hand signals they are computed from
+the joints by forward kinematics, if the robot's model is available
+(:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.robots`).
 """
 
 from __future__ import annotations

@@ -29,6 +29,7 @@ which at 8 000 messages/s starved the executor thread.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import shutil
@@ -403,11 +404,10 @@ class RecordingWriter:
             self._state.error = self._state.error or f'bag writer did not finish in {timeout} s'
         self._thread = None
         path, self._path = self._path, None
-        summary = RecordingSummary(path=path, counts=dict(self._state.counts),
+        return RecordingSummary(path=path, counts=dict(self._state.counts),
                                    duration=self.duration, dropped=self.dropped,
                                    error=self._state.error, lost=self.lost,
                                    published=self.published, skipped=dict(self._state.gaps))
-        return summary
 
     # -- writer thread -------------------------------------------------------------------
     def _write_sidecar(self) -> None:
@@ -495,7 +495,5 @@ class RecordingWriter:
         finally:
             self._bag = None
         if self._path is not None:
-            try:
+            with contextlib.suppress(OSError):
                 (self._path / SIDECAR).unlink()
-            except OSError:
-                pass

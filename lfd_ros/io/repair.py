@@ -186,9 +186,10 @@ def interrupted_bags(root: str | Path) -> list[Path]:
 def repair_interrupted(bags: list[Path], *, quiet_s: float = 2.0, now: float | None = None,
                        ) -> tuple[list[RepairReport], list[Path], list[tuple[Path, str]]]:
     """Repair each interrupted bag of ``bags`` (from :func:`interrupted_bags`) whose files have
-    not changed for ``quiet_s`` seconds (a live recorder flushes at least every second, so a bag that is still being
-    written is left alone). Returns the reports, the bags left for later (still changing) and
-    the bags that could not be repaired, with the reason; it raises nothing for one bad bag.
+    not changed for ``quiet_s`` seconds (a live recorder flushes at least every second, so a bag
+    that is still being written is left alone). Returns the reports, the bags left for later (still
+    changing) and the bags that could not be repaired, with the reason; it raises nothing for one
+    bad bag.
     """
     import time as _time
     now = _time.time() if now is None else now

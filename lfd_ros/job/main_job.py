@@ -1,4 +1,5 @@
-"""The main job, end to end, over the real graph: demonstrations -> skills -> generalized execution.
+"""The main job, end to end, over the real graph: demonstrations -> skills -> generalized
+execution.
 
 Stages (each timed; progress on the terminal):
 

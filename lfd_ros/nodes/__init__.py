@@ -3,9 +3,10 @@
 In a node process (``python -m lfd_ros.nodes.<node>`` or its console script) this package is
 imported before the node's heavy modules (rclpy, MuJoCo, ...), so it holds SIGINT/SIGTERM from
 here on: a stop during those imports is recorded, and the runtime then leaves at once with
-exit 0 (nothing ran yet) instead of a ``KeyboardInterrupt`` traceback. A process started with SIGINT/SIGTERM blocked
-(:func:`lfd_ros.launcher.popen` does so for node commands) keeps a signal sent during the
-interpreter's own start-up pending until this package unblocks it, so it is honoured too.
+exit 0 (nothing ran yet) instead of a ``KeyboardInterrupt`` traceback. A process started with
+SIGINT/SIGTERM blocked (:func:`lfd_ros.launcher.popen` does so for node commands) keeps a signal
+sent during the interpreter's own start-up pending until this package unblocks it, so it is
+honoured too.
 In any other process it does nothing.
 """
 

@@ -100,7 +100,7 @@ def poses_to_path(poses: Any, t: Any, start_ns: int, frame_id: str, cls: Any,
     msg = cls()
     msg.header.frame_id = frame_id
     msg.header.stamp = ns_to_stamp(start_ns, time_cls)
-    for pose, tk in zip(np.asarray(poses, dtype=float), np.asarray(t, dtype=float)):
+    for pose, tk in zip(np.asarray(poses, dtype=float), np.asarray(t, dtype=float), strict=False):
         ps = pose_stamped_cls()
         ps.header.frame_id = frame_id
         ps.header.stamp = ns_to_stamp(start_ns + round(float(tk) * NS), time_cls)

@@ -34,7 +34,7 @@ from lfd_ros.nodes.specs.feature_scorer import FeatureScorerParams
 
 
 def selection_msg(result: TaskScoring, task: str, stamp: Any) -> FeatureSelection:
-    scores, sel = result.scores, result.selection
+    sel = result.selection
     msg = FeatureSelection()
     msg.header.stamp = stamp
     msg.task = task

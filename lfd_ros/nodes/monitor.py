@@ -2,8 +2,8 @@
 
 Nodes report their state with the ``/lfd/report_status`` service (lfd_msgs/ReportStatus); the
 monitor also watches the ROS graph for the lfd_ros nodes it expects. It answers ``/lfd/health``
-(lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and on
-every report, so launchers and other robot software can wait for the graph and see what failed.
+(lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and
+on every report, so launchers and other robot software can wait for the graph and see what failed.
 
 A node that dies is seen within about half a second, even when killed: every node started by
 the node runtime has a DDS heartbeat (:mod:`lfd_ros.nodes.heartbeat`), and the monitor publishes

@@ -310,7 +310,7 @@ def declare(node: Any, spec: type[S], *, on_change: ChangeHook | None = None) ->
     values = {f.name: declare_one(node, f.name, f.default, info) for f, info in items}
     current = [spec(**values)]
     node.add_on_set_parameters_callback(
-        _on_set_callback(dict((f.name, (f, info)) for f, info in items), current, on_change))
+        _on_set_callback({f.name: (f, info) for f, info in items}, current, on_change))
     return current[0]
 
 

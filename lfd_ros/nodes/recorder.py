@@ -11,8 +11,9 @@ seconds after matching): the bag is complete from the reply on. A topic still un
 way until every stamped stream has reached the latest stamp any of them has (at most
 ``stop_timeout`` s: a reliable transport may still be repairing a backlog after a starved
 moment; topics still behind are named in the log and in the metadata, ``incomplete_end``),
-closes the bag and drops the subscriptions. The event topics (``/lfd/demo_phase``, ``/lfd/demo_outcome``) stay subscribed
-(they carry a message per phase, and must not miss the first one).
+closes the bag and drops the subscriptions. The event topics (``/lfd/demo_phase``,
+``/lfd/demo_outcome``) stay subscribed (they carry a message per phase, and must not miss the first
+one).
 
 Taking: the stream subscriptions belong to a helper node that no executor spins; a timer every
 ``take_period`` s takes every queued message of every subscription

@@ -31,6 +31,7 @@ the default disposition.
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import threading
@@ -94,10 +95,8 @@ class StopRequest:
         self.reason = reason
         self._flag = True
         for wake in list(self._wake):
-            try:
+            with contextlib.suppress(Exception):  # the waiter polls the flag anyway
                 wake()
-            except Exception:  # noqa: BLE001, S110 - the waiter polls the flag anyway
-                pass
 
     def on_request(self, wake: Callable[[], None]) -> None:
         """Call ``wake()`` when the stop is requested (e.g. ``executor.wake``: thread-safe)."""
@@ -273,9 +272,9 @@ def run(factory: Callable[[], N], name: str, args: list[str] | None = None, *,
     ``threads``: 1 a single-threaded executor, more a multi-threaded one. ``loop(node, stop)``
     runs in the main thread while the executor spins in another and must return soon after
     ``stop.is_set()``; its return value is the exit code (None: 0). ``on_start(node, stop)``
-    runs before the executor starts (e.g. to give the node the stop request). ``on_stop(node, reason)``
-    runs after the executor stopped, before the nodes are destroyed. ``helper_nodes(node)``:
-    the node's other nodes (not in the executor), destroyed with it.
+    runs before the executor starts (e.g. to give the node the stop request).
+    ``on_stop(node, reason)`` runs after the executor stopped, before the nodes are destroyed.
+    ``helper_nodes(node)``: the node's other nodes (not in the executor), destroyed with it.
     """
     runtime = NodeRuntime(factory, name, threads=threads, loop=loop, on_start=on_start,
                           on_stop=on_stop,

@@ -22,8 +22,8 @@ state publishers keep ``history_depth`` samples, so a briefly starved subscriber
 on simulation time takes each /clock message in its executor, and 100 Hz is what they need
 (timers up to 100 Hz, stamps to 10 ms; the state messages carry their own exact stamps).
 ``real_time_factor`` can be changed at run time (``ros2 param set`` or any SetParameters call),
-e.g. to run an unattended execution faster than real time. Simulation time stays monotonic across resets (the world restarts at 0; the node
-adds an offset).
+e.g. to run an unattended execution faster than real time. Simulation time stays monotonic
+across resets (the world restarts at 0; the node adds an offset).
 On divergence the node logs the error, resets the world and goes on; it never publishes the bad
 state.
 

@@ -297,7 +297,8 @@ class SkillServerNode(Node):
         msg = self._latest('joints', JointState)
         if msg is not None:
             names, pos, _, _ = conv.joint_state_to_arrays(msg)
-            self._joints.update({n: float(v) for n, v in zip(names, pos) if np.isfinite(v)})
+            self._joints.update({n: float(v) for n, v in zip(names, pos, strict=False)
+                                 if np.isfinite(v)})
         return self._joints
 
     @property
@@ -343,7 +344,7 @@ class SkillServerNode(Node):
         if unknown:
             raise RequestError(f'start_state names joints the robot lacks: {unknown[:5]}')
         q = self.current_q()
-        for n, v in zip(start.name, start.position):
+        for n, v in zip(start.name, start.position, strict=False):
             if not np.isfinite(v):
                 raise RequestError(f'start_state position of {n} is not finite')
             q[self.kin.joint_names.index(n)] = float(v)

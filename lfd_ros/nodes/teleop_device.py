@@ -92,7 +92,7 @@ def scene_workspace(robot: str = 'default', jvrc1_dir: str | None = None,
         chain = [anchors[0], anchors[elbow], anchors[-1],
                  data.site_xpos[model.site(cfg.ee_site[hand]).id].copy()]
         shoulder = chain[0]
-        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:])))
+        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:], strict=False)))
     return default_workspace(scene.table_height, scene.table_center, scene.table_half_size,
                              shoulder, reach)
 

@@ -12,11 +12,11 @@ The robot config adds what a URDF does not name: the hands' arm joints and end-e
 from __future__ import annotations
 
 from lfd_ros.core.kinematics import Kinematics
+from lfd_ros.sim.robots import RobotConfig
+from lfd_ros.sim.scene import robot_xml
 
 #: where a robot's URDF is published (std_msgs/String, transient local), as in ROS 2
 ROBOT_DESCRIPTION_TOPIC = '/robot_description'
-from lfd_ros.sim.robots import RobotConfig
-from lfd_ros.sim.scene import robot_xml
 
 
 def robot_kinematics(robot: RobotConfig, *, urdf: str | None = None) -> Kinematics:

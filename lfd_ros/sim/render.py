@@ -149,7 +149,7 @@ class SceneRenderer:
               object_pose: Sequence[float] | None, goal_pose: Sequence[float] | None
               ) -> np.ndarray:
         d = self.data
-        for name, value in zip(joint_names, q):
+        for name, value in zip(joint_names, q, strict=False):
             adr = self._qadr.get(name)
             if adr is not None and np.isfinite(value):
                 d.qpos[adr] = value

@@ -12,6 +12,7 @@ window ends the loop. Without a display :func:`check_display` raises one clear
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Mapping
@@ -127,10 +128,8 @@ class LiveViewer:
         handlers (``glfw.terminate``) while that daemon thread still renders (GLXBadDrawable,
         SIGSEGV at exit)."""
         import threading
-        try:
+        with contextlib.suppress(Exception):  # the window is already gone
             self.handle.close()
-        except Exception:  # noqa: BLE001 - the window is already gone
-            pass
         for thread in threading.enumerate():
             if '_launch_internal' in thread.name and thread is not threading.current_thread():
                 thread.join(timeout)

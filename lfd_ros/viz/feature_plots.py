@@ -62,7 +62,7 @@ def plot_correlation_matrices(scores: FeatureScores, features: Sequence[str],
     for ax in axes.ravel()[len(feats):]:
         ax.axis('off')
     im = None
-    for ax, name in zip(axes.ravel(), feats):
+    for ax, name in zip(axes.ravel(), feats, strict=False):
         im = ax.imshow(scores.correlation_matrix(name), vmin=-1.0, vmax=1.0, cmap='coolwarm')
         ax.set_title(name, fontsize=7)
         n = len(scores.demo_names)

@@ -111,7 +111,7 @@ def segmentation_section(report: Report, results: dict[str, Any],
     sec.tables.append((['bag', 'offline F1', 'offline covering', 'offline changepoints',
                         'live F1', 'live covering', 'live changepoints'], rows))
     selected = results.get('features', {}).get('selected', [])[:4]
-    for demo, b in list(zip(demos, offline))[:3]:
+    for demo, b in list(zip(demos, offline, strict=False))[:3]:
         names = [n for n in selected if demo.has(n)]
         if not names:
             continue
@@ -172,13 +172,13 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
     if shown:
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
         for demo in shown:
-            for ax, col in zip(axes, cols):
+            for ax, col in zip(axes, cols, strict=False):
                 line, = ax.plot(demo.t, demo.column(col), lw=1, label=f'{demo.name} (demo)')
                 rep = reproductions.get(demo.name)
                 if rep is not None and len(rep):
                     ax.plot(rep[:, 0], rep[:, 1 + cols.index(col)], lw=1.2, ls='--',
                             color=line.get_color(), label=f'{demo.name} (DMP)')
-        for ax, col in zip(axes, cols):
+        for ax, col in zip(axes, cols, strict=False):
             ax.set_title(col)
             ax.set_xlabel('time (s)')
         axes[0].legend(fontsize=6)
@@ -209,7 +209,7 @@ def generalization_section(report: Report, results: dict[str, Any]) -> None:
     paths = [r for r in runs if r.get('object_path')]
     if paths:
         fig, ax = plt.subplots(figsize=(5.5, 5))
-        for i, r in enumerate(paths[:8]):
+        for _i, r in enumerate(paths[:8]):
             p = np.asarray(r['object_path'])
             line, = ax.plot(p[:, 0], p[:, 1], lw=1, label=f'#{runs.index(r)}'
                             f' {"ok" if r["success"] else "fail"}')

@@ -1,5 +1,5 @@
-"""``lfd record TASK --episodes N`` against a real sim_bridge and recorder over DDS, driven through a
-pseudo-terminal: keep / discard / re-record yield exactly the kept bags; an interrupted session
+"""``lfd record TASK --episodes N`` against a real sim_bridge and recorder over DDS, driven through
+a pseudo-terminal: keep / discard / re-record yield exactly the kept bags; an interrupted session
 resumes where it stopped; the scripted teleoperator records without a terminal."""
 
 from __future__ import annotations

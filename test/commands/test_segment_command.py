@@ -28,7 +28,7 @@ def test_segment_bag_with_ground_truth(tmp_path: Path) -> None:
     # the phases come from the DemoPhase stamps through the resampling: within one sample
     truth = demo.phase_boundaries()
     assert len(doc['ground_truth']) == len(truth)
-    assert all(abs(a - b) <= 1 for a, b in zip(doc['ground_truth'], truth))
+    assert all(abs(a - b) <= 1 for a, b in zip(doc['ground_truth'], truth, strict=False))
     assert doc['f1'] > 0.7 and doc['covering'] > 0.6
     assert [s['start'] for s in doc['segments'][1:]] == doc['changepoints']
     text = lfd('segment', str(bag), '--features', *SEL)

@@ -127,9 +127,9 @@ def test_bad_input_errors() -> None:
 def test_constant_features_skipped_exactly() -> None:
     demos = known_answer_demos(3, seed=5)
     a = FeatureScorer(band=0.1).fit(demos).scores_
+    aligned = [x.features for x in FeatureScorer().fit(demos).demos_]
     b = FeatureScorer(band=0.1, normalize=False).fit(
-        [d.with_features(f) for d, f in zip(demos, [x.features for x in
-                                                    FeatureScorer().fit(demos).demos_])]
+        [d.with_features(f) for d, f in zip(demos, aligned, strict=False)]
     ).scores_  # same normalized data, every feature aligned
     np.testing.assert_allclose(a.distance, b.distance, atol=1e-12)
     np.testing.assert_allclose(a.correlation, b.correlation, atol=1e-12)

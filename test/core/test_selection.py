@@ -26,7 +26,7 @@ def test_threshold_rule(scorer: FeatureScorer) -> None:
     s = scorer.scores_
     sel = threshold_selection(s, threshold=0.9)
     best = s.weighted.max()
-    expected = {n for n, v in zip(s.feature_names, s.weighted) if v >= 0.9 * best}
+    expected = {n for n, v in zip(s.feature_names, s.weighted, strict=False) if v >= 0.9 * best}
     assert set(sel.features) == expected
     assert sel.features[0] == s.ranked_names()[0]
     assert 'noise' not in sel and 'still' not in sel

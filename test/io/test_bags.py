@@ -1,4 +1,5 @@
-"""Round trips of rosbag2 bags through lfd_ros.io.bags: standard and lfd_msgs types, both storages."""
+"""Round trips of rosbag2 bags through lfd_ros.io.bags: standard and lfd_msgs types, both
+storages."""
 
 from __future__ import annotations
 

@@ -73,7 +73,7 @@ def test_sequence_tracker_separates_publishers() -> None:
     tracker = SequenceTracker()
     a = [1000 + k for k in range(50) if k not in (10, 11, 30)]  # publisher started long ago
     b = [1 + k for k in range(50) if k != 20]
-    for x, y in zip(a, b):  # interleaved
+    for x, y in zip(a, b, strict=False):  # interleaved
         tracker.update(x)
         tracker.update(y)
     for rest in a[len(b):] + b[len(a):]:

@@ -26,7 +26,8 @@ from lfd_ros.nodes.head_camera import COMPRESSED, IMAGE, INFO  # noqa: E402
 
 
 def test_features_ignore_images() -> None:
-    for topic, t in ((IMAGE, 'sensor_msgs/msg/Image'), (COMPRESSED, 'sensor_msgs/msg/CompressedImage'),
+    for topic, t in ((IMAGE, 'sensor_msgs/msg/Image'),
+                     (COMPRESSED, 'sensor_msgs/msg/CompressedImage'),
                      (INFO, 'sensor_msgs/msg/CameraInfo')):
         assert not is_feature_topic(topic, t)
     assert is_feature_topic('/joint_states', 'sensor_msgs/msg/JointState')

@@ -120,7 +120,7 @@ def test_start_stop_burst_is_lossless(start_node: Callable[..., Any], client: Cl
     client.wait_recorded(N_BURST)
     res = client.stop(outcome=DemoOutcome(success=True, message='placed', place_error=0.01))
     assert res.success, res.message
-    counts = dict(zip(res.topics, res.message_counts))
+    counts = dict(zip(res.topics, res.message_counts, strict=False))
     assert counts[topics.JOINT_STATES] == N_BURST
     assert res.dropped == 0
     assert 0.5 < res.duration < 5.0
@@ -255,10 +255,10 @@ def test_subscribes_only_while_recording_and_starts_matched(
     assert list(status.lost_counts) == [0] * len(status.lost_topics)
     res = client.stop()
     assert res.success, res.message
-    counts = dict(zip(res.topics, res.message_counts))
+    counts = dict(zip(res.topics, res.message_counts, strict=False))
     assert counts[topics.JOINT_STATES] == 300
-    lost = dict(zip(res.topics, res.lost_counts))
-    published = dict(zip(res.topics, res.published_counts))
+    lost = dict(zip(res.topics, res.lost_counts, strict=False))
+    published = dict(zip(res.topics, res.published_counts, strict=False))
     assert lost[topics.JOINT_STATES] == 0 and published[topics.JOINT_STATES] == 300
     assert joint_positions(Path(res.bag_path)) == [float(k) for k in range(300)]
     meta = custom_data(Path(res.bag_path))['recording']

@@ -41,8 +41,8 @@ def _library(tmp_path: Path) -> tuple[Path, str]:
     for n, v in robot.home.items():
         q[kin.joint_names.index(n)] = v
     p, o = kin.fk(q, 'right')
-    kw = dict(home=np.concatenate([p, o]), grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
-              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    kw = {'home': np.concatenate([p, o]), 'grasp_rel': np.concatenate([[0.0, 0.0, 0.05], o]),
+          'place_rel': np.concatenate([[0.0, 0.0, 0.05], o]), 'height': p[2]}
     demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04),
                        goal_base=(p[0] + 0.1, p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
     task = learn_task(demos, n_basis=20)

@@ -58,7 +58,7 @@ class Sim:
                  60, step=self.spin, what='the simulation')
 
     def _joints(self, m: Any) -> None:
-        self.q.update(zip(m.name, m.position))
+        self.q.update(zip(m.name, m.position, strict=False))
         self.t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
     def spin(self) -> None:
@@ -160,7 +160,7 @@ def test_a_refused_reset_leaves_the_clock_alone(sim: Sim) -> None:
         wait_for(fut.done, 10, step=sim.spin, what='the reset answer')
         assert not fut.result().success and 'off the table' in fut.result().message
     sim.run_for(0.5)
-    steps = [b[0] - a[0] for a, b in zip(sim.clock, sim.clock[1:])]
+    steps = [b[0] - a[0] for a, b in zip(sim.clock, sim.clock[1:], strict=False)]
     assert steps and max(steps) < 0.3, max(steps)       # no jump of the clock
 
 

@@ -37,7 +37,7 @@ def test_divergence_is_reported_and_reset(tmp_path: Path) -> None:
         wait_for(lambda: abs(c.position('R_ELBOW_P') - home) < 0.01, 30, step=c.spin,
                  what='the arm back at home after the reset')
         assert np.all(np.isfinite(np.asarray(c.js.position)))
-        assert all(b >= a for a, b in zip(clocks, clocks[1:]))           # monotonic
+        assert all(b >= a for a, b in zip(clocks, clocks[1:], strict=False))           # monotonic
         assert proc.alive()
     finally:
         c.close()

@@ -51,8 +51,8 @@ def robot_task() -> tuple[object, dict, np.ndarray]:
         if n in kin.joint_names:
             q[kin.joint_names.index(n)] = v
     p, o = kin.fk(q, 'right')
-    kw = dict(home=np.concatenate([p, o]), grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
-              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    kw = {'home': np.concatenate([p, o]), 'grasp_rel': np.concatenate([[0.0, 0.0, 0.05], o]),
+          'place_rel': np.concatenate([[0.0, 0.0, 0.05], o]), 'height': p[2]}
     demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04),
                        goal_base=(p[0] + 0.1, p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
     return learn_task(demos, n_basis=20), kw, p
@@ -141,7 +141,7 @@ def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-
     assert len(reply.trajectory.points) > 100 and len(reply.cartesian_path.poses) > 100
     times = [pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9
              for pt in reply.trajectory.points]
-    assert all(b > a for a, b in zip(times, times[1:]))
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
 
     cases = [
         (PlanSkill.Request(skill='stick_grasp/09_none'), 'unknown skill'),

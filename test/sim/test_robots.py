@@ -74,7 +74,8 @@ def test_floating_base_option() -> None:
     assert z_float < 0.84          # a free upper body falls: the base is not welded
 
 
-@pytest.mark.parametrize('name', ['default', 'jvrc1_urdf', pytest.param('jvrc1', marks=needs_jvrc1)])
+@pytest.mark.parametrize('name', ['default', 'jvrc1_urdf',
+                                  pytest.param('jvrc1', marks=needs_jvrc1)])
 def test_kinematics_from_mjcf_path_matches_the_simulation(name: str) -> None:
     """Other stages build Kinematics from ``robot.mjcf_path``: same frames as the simulation."""
     from lfd_ros.core.kinematics import Kinematics

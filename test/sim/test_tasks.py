@@ -83,7 +83,7 @@ def test_scripted_pushes_succeed_and_the_box_is_perceived_without_a_grip(push_de
     assert all(r.outcome.success for r in push_demos), [r.outcome.message for r in push_demos]
     demos = [r.demo for r in push_demos]
     assert all(d.phases is None and not d.parameters for d in demos)
-    for r, p in zip(push_demos, perceive(demos, hands=['right'])):
+    for r, p in zip(push_demos, perceive(demos, hands=['right']), strict=False):
         # the box where the hand first touched it, and where it came to rest (truth aside)
         assert np.linalg.norm(p.primary_track.grasp_pose[:2]
                               - np.asarray(r.config.object_pose[:2])) < 0.01

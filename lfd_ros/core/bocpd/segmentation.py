@@ -114,9 +114,9 @@ class SegmenterConfig:
     def make_detector(self, rate: float, *, noise: np.ndarray | None = None
                       ) -> _RunLengthDetector:
         lam = max(self.lam_s * rate, 2.0)
-        common = dict(lam=lam, threshold=self.threshold, max_hypotheses=self.max_hypotheses,
-                      min_delay=self.min_delay, empirical_bayes=self.empirical_bayes,
-                      n_init=self.n_init)
+        common = {'lam': lam, 'threshold': self.threshold, 'max_hypotheses': self.max_hypotheses,
+                  'min_delay': self.min_delay, 'empirical_bayes': self.empirical_bayes,
+                  'n_init': self.n_init}
         if self.detector == 'bocpd':
             return BOCPD(model=self.model, model_params=self.model_params, **common)
         if isinstance(self.b0, str):
@@ -234,7 +234,7 @@ def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
     """Segments of the filtered changepoints, each with the model covering most of it."""
     bounds = [0, *cps, n]
     out = []
-    for s, e in zip(bounds[:-1], bounds[1:]):
+    for s, e in zip(bounds[:-1], bounds[1:], strict=False):
         best, model = -1, ''
         for sp in spans:
             ov = min(e, sp.end) - max(s, sp.start)

@@ -39,7 +39,7 @@ def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,
                'retreat': goal + back + up}
     pieces, phases, grip = [], [], []
     pos = start
-    for k, (ph, d) in enumerate(zip(PHASES, durs)):
+    for k, (ph, d) in enumerate(zip(PHASES, durs, strict=False)):
         n = max(int(round(d * rate)), 2)
         tau = np.arange(1, n + 1) / n
         tgt = targets[ph] + rng.normal(0, 0.01, 3)

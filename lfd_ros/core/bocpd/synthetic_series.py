@@ -30,14 +30,14 @@ def _changepoints(rng: np.random.Generator, n: int, k: int) -> list[int]:
     for _ in range(200):
         cps = sorted(int(c) for c in rng.integers(gap, n - gap + 1, k))
         bounds = [0, *cps, n]
-        if all(b - a >= gap for a, b in zip(bounds[:-1], bounds[1:])):
+        if all(b - a >= gap for a, b in zip(bounds[:-1], bounds[1:], strict=False)):
             return cps
     return [n // 2]
 
 
 def _segments(cps: list[int], n: int) -> list[tuple[int, int]]:
     bounds = [0, *cps, n]
-    return list(zip(bounds[:-1], bounds[1:]))
+    return list(zip(bounds[:-1], bounds[1:], strict=False))
 
 
 def synthetic_series(family: str, rng: np.random.Generator, n: int, *,

@@ -343,7 +343,7 @@ class DMP:
         changes = sorted(((float(tc), check_vector('new goal', gc, self.n_dims_))
                           for tc, gc in goal_changes), key=lambda c: c[0])
         ys, zs, xs, accs = [state.y], [state.z], [state.x], [state.ydd]
-        for k in range(1, n):
+        for _k in range(1, n):
             while changes and changes[0][0] <= state.t + 1e-12:
                 state.g_target = changes.pop(0)[1]  # type: ignore[assignment]
             meas = measure(state.t, state.y) if measure is not None else None

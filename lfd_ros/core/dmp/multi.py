@@ -118,7 +118,7 @@ def align_demonstrations(t: Sequence[ArrayLike], y: Sequence[ArrayLike], *,
     t_common = t_ref / t_ref[-1] * dur
     ref_sub, ref_step = subs[reference]
     out = []
-    for j, (tj, yj) in enumerate(demos):
+    for j, (_tj, yj) in enumerate(demos):
         if j == reference:
             out.append(yj.copy())
             continue
@@ -187,7 +187,7 @@ class ConditionalDMP:
         weights = np.stack([DMP(self.dmp.n_basis, alpha_z=self.dmp.alpha_z,
                                 alpha_x=self.dmp.alpha_x, widths=self.dmp.widths,
                                 regularization=self.dmp.regularization).fit(tj, yj).weights_
-                            for tj, yj in zip(ts, ys)])            # (k, N, d)
+                            for tj, yj in zip(ts, ys, strict=False)])            # (k, N, d)
         k, nb, d = weights.shape
         starts = np.array([yj[0] for yj in ys])
         goals = np.array([yj[-1] for yj in ys])

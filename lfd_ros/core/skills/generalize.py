@@ -90,8 +90,8 @@ def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta
     n = w.shape[0]
     if n == 1:
         return w[0].copy()
-    opts = dict(k=k, bandwidth=bandwidth, ridge=ridge, min_spread=min_spread,
-                extrapolate=extrapolate, floor=None if floor is None else tuple(floor))
+    opts = {'k': k, 'bandwidth': bandwidth, 'ridge': ridge, 'min_spread': min_spread,
+            'extrapolate': extrapolate, 'floor': None if floor is None else tuple(floor)}
     if model == 'auto':
         model = choose_model(w, p, **opts)
     y = w.reshape(n, -1)

@@ -143,7 +143,7 @@ def merge_short_segments(bounds: list[list[int]], lengths: Sequence[int],
     bounds = [list(b) for b in bounds]
     while bounds and bounds[0]:
         worst, where = None, None
-        for j, (b, n) in enumerate(zip(bounds, lengths)):
+        for j, (b, n) in enumerate(zip(bounds, lengths, strict=False)):
             edges = [0, *b, n]
             for s in range(len(edges) - 1):
                 size = edges[s + 1] - edges[s]
@@ -221,7 +221,7 @@ def segment_labels(demos: Sequence[Demonstration], bounds: Sequence[Sequence[int
     demonstrations (ties: the first demonstration's); with ``contact_only`` (the gripper never
     closed: the object was touched, not grasped) in the words of :data:`CONTACT_WORDS`."""
     per_demo = []
-    for d, b, g, p in zip(demos, bounds, grips, perceived):
+    for d, b, g, p in zip(demos, bounds, grips, perceived, strict=False):
         tr = p.primary_track
         obj = object_poses(d, tr.prefix)
         if has_gripper:
@@ -330,9 +330,10 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             if g[0] != g[-1]:           # the gripper opens or closes in this segment
                 switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
         frame, goal_rel = choose_frame([y[-1] for y in ys], params, frames)
-        ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, ys)]
+        ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, ys, strict=False)]
         dmp = CartesianDMP(n_basis).fit(ts, ys)
-        demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_ for t, y in zip(ts, ys)])
+        demo_w = np.array([CartesianDMP(n_basis).fit(t, y).weights_
+                           for t, y in zip(ts, ys, strict=False)])
         skills.append(Skill(
             name=f'{name}/{s:02d}_{labels[s]}', task=name, index=s, space='cartesian',
             dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
@@ -364,7 +365,8 @@ def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[Mapping[str, A
     found: dict[str, tuple[float, float, np.ndarray]] = {}
     best: tuple[float, str, np.ndarray] | None = None
     for frame in cands:
-        rel = np.array([relative(frame_pose(frame, p), e) for p, e in zip(parameters, ends)])
+        rel = np.array([relative(frame_pose(frame, p), e)
+                        for p, e in zip(parameters, ends, strict=False)])
         spread = float(np.mean(np.var(rel[:, :3], axis=0)))
         if frame == 'world':
             spread *= 1.0 + 1e-6  # ties go to a task frame

@@ -324,7 +324,7 @@ def perceive(demos: Sequence[Demonstration], *,
         raise TaskParameterError(msg)
     primary = moving[0]
     out = []
-    for d, t in zip(demos, tracks):
+    for d, t in zip(demos, tracks, strict=False):
         p = PerceivedParameters(d.name, d.source, tuple(t[k] for k in common), primary)
         warn = annotation_warnings(d, p.parameters(), tolerance=tolerance)
         out.append(PerceivedParameters(p.demo, p.source, p.objects, primary, tuple(warn)))

@@ -28,7 +28,7 @@ def test_live_filter_matches_the_offline_filter_and_never_takes_back() -> None:
     assert all(i - c >= 150 for c, i in final if i < demo.n_samples)   # 1.5 s late, not less
     # the same changepoints as the offline filter, within a few samples
     assert len(cps) == len(offline), (cps, offline)
-    assert max(abs(a - b) for a, b in zip(cps, offline)) <= 3, (cps, offline)
+    assert max(abs(a - b) for a, b in zip(cps, offline, strict=False)) <= 3, (cps, offline)
     # and near the truth, like the offline segmentation of the same demonstration
     res = segment_demonstration(demo, config=cfg)
     assert res.f1 is not None and res.f1 >= 0.8

@@ -17,7 +17,8 @@ from lfd_ros.core.bocpd.synthetic_series import FAMILIES, synthetic_series
 
 
 def near(cps: list[int], truth: list[int], tol: int = 5) -> bool:
-    return len(cps) == len(truth) and all(abs(a - b) <= tol for a, b in zip(cps, truth))
+    return len(cps) == len(truth) and all(abs(a - b) <= tol
+                                          for a, b in zip(cps, truth, strict=True))
 
 
 @pytest.mark.parametrize('seed', range(4))
@@ -110,8 +111,8 @@ def test_missing_values_and_shapes() -> None:
     assert np.allclose(np.nanmedian(standardize(x[:, None])), 0.0)
     with pytest.raises(InputShapeError, match='non-empty'):
         segment_series(np.zeros((0, 2)))
-    for bad in (dict(ar_orders=()), dict(expected_changes=0.0), dict(lam=0.5), dict(a0=0.0),
-                dict(min_segment=-1), dict(prior_precision=-1.0)):
+    for bad in ({'ar_orders': ()}, {'expected_changes': 0.0}, {'lam': 0.5}, {'a0': 0.0},
+                {'min_segment': -1}, {'prior_precision': -1.0}):
         with pytest.raises(HyperparameterError):
             SeriesConfig(**bad)
     assert SeriesConfig().hazard_lam(300) == pytest.approx(100.0)

@@ -72,7 +72,7 @@ def test_execution_is_judged_and_succeeds_in_the_simulation(learned) -> None:  #
     assert ex.success, ex.message
     assert run.outcome.success, run.outcome.message          # the stick's own state
     assert [o.name for o in ex.skills] == [s.name for s in task.skills]
-    for o, s in zip(ex.skills, task.skills):
+    for o, s in zip(ex.skills, task.skills, strict=False):
         assert o.position_error <= o.position_tolerance, o.describe()
         assert o.gripper_measured == ('closed' if s.gripper_end >= 0.5 else 'open')
     assert {o.gripper_measured for o in ex.skills} == {'open', 'closed'}

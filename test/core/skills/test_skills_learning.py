@@ -30,7 +30,7 @@ def test_match_segments_agrees_on_count_and_carries_changepoints() -> None:
     noisy[2] = noisy[2][:-1]                        # a missed one
     out = match_segments(feats, noisy)
     assert all(len(b) == 3 for b in out)
-    for b, tb in zip(out, truth):
+    for b, tb in zip(out, truth, strict=False):
         assert np.max(np.abs(np.array(b) - tb)) <= 12, (b, tb)
 
 

@@ -27,8 +27,8 @@ def setup():  # type: ignore[no-untyped-def]
     p, o = kin.fk(q, 'right')
     home = np.concatenate([p, o])
     # a small task around the hand's home pose, same orientation throughout
-    kw = dict(home=home, grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
-              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    kw = {'home': home, 'grasp_rel': np.concatenate([[0.0, 0.0, 0.05], o]),
+          'place_rel': np.concatenate([[0.0, 0.0, 0.05], o]), 'height': p[2]}
     demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04), goal_base=(p[0] + 0.1,
                        p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
     task = learn_task(demos, n_basis=20)
@@ -51,7 +51,7 @@ def test_plans_the_whole_task_to_new_parameters(setup) -> None:  # type: ignore
         assert np.all(np.abs(pl.joints.qd) <= kin.velocity_limit[idx] + 1e-9)
         assert np.all(np.diff(pl.joints.t) > 0)
     # consecutive skills are continuous in joint space
-    for a, b in zip(plans, plans[1:]):
+    for a, b in zip(plans, plans[1:], strict=False):
         assert np.max(np.abs(a.joints.q[-1] - b.joints.q[0])) < 0.05
 
 

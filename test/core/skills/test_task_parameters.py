@@ -26,7 +26,7 @@ def without(d, prefix: str):  # type: ignore[no-untyped-def]
 
 def test_perceived_poses_are_the_object_and_its_goal() -> None:
     demos = grid_demos(9)
-    for d, p in zip(demos, perceive(demos)):
+    for d, p in zip(demos, perceive(demos), strict=False):
         tr = p.primary_track
         assert tr.moved and tr.hand == 'right' and p.primary == 'object'
         np.testing.assert_allclose(tr.grasp_pose, d.parameters['object_pose'], atol=1e-6)
@@ -47,7 +47,7 @@ def test_noise_and_no_gripper_signal() -> None:
         cols = [d.index(n) for n in OBJECT_NAMES[:3]]
         x[:, cols] += rng.normal(0, 0.001, (d.n_samples, 3))      # 1 mm perception noise
         noisy.append(without(d.with_features(x), 'right_hand/gripper'))
-    for d, p in zip(demos, perceive(noisy)):
+    for d, p in zip(demos, perceive(noisy), strict=False):
         tr = p.primary_track
         # without a gripper the grasp is where the object starts moving, the release where it
         # stops: the poses still within a few mm
@@ -70,7 +70,7 @@ def test_no_object_stream_or_no_motion_is_an_error_naming_the_bag() -> None:
         learn_task([d])
     still = grid_demos(1)[0]
     x = still.features.copy()
-    for j, n in enumerate(OBJECT_NAMES):
+    for _j, n in enumerate(OBJECT_NAMES):
         x[:, still.index(n)] = x[0, still.index(n)]
     still = replace(still.with_features(x), source='/bags/t/demo_8')
     with pytest.raises(TaskParameterError, match=r'/bags/t/demo_8.*no object moved'):
@@ -94,7 +94,7 @@ def test_annotations_far_from_the_perceived_ones_warn() -> None:
     # the annotations change nothing else: the same skills as without any
     bare = learn_task([replace(d, parameters={}) for d in demos], n_basis=10,
                       segmentation='ground_truth')
-    for a, b in zip(task.skills, bare.skills):
+    for a, b in zip(task.skills, bare.skills, strict=False):
         assert a.frame == b.frame
         np.testing.assert_allclose(a.goal_relative, b.goal_relative, atol=1e-9)
         np.testing.assert_allclose(a.demo_parameters, b.demo_parameters, atol=1e-12)
@@ -175,6 +175,6 @@ def test_the_selection_names_the_hand_and_is_stored() -> None:
     sel = ['right_hand/position_z', 'right_hand/gripper_opening', 'object/position_z']
     task = learn_task(demos, n_basis=10, features=sel)
     assert task.features == tuple(sel) and task.hand == 'right'
-    assert all(t.shape == (d.n_samples, 3) for t, d in zip(task.templates, demos))
+    assert all(t.shape == (d.n_samples, 3) for t, d in zip(task.templates, demos, strict=False))
     with pytest.raises(Exception, match='none of the selected features'):
         learn_task(demos, features=['nope/x'])

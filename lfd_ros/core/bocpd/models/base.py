@@ -79,7 +79,7 @@ class ObservationModel(ABC):
         """The prior's statistics of one row (name -> array), after :meth:`initialize`."""
         return {k: np.array(v) for k, v in self._prior.items()}
 
-    def _check_features(self, n_features: int) -> None:
+    def _check_features(self, n_features: int) -> None:  # noqa: B027 - optional hook
         """Raise if the model cannot handle ``n_features`` (default: any)."""
 
     def reset_row(self, i: int) -> None:
