@@ -243,8 +243,8 @@ def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
         active &= (i > 0) | (j > 0)
         if not active.any():
             break
-        k = i + j
-        code = dirs[k, i - los[k], cols]
+        diag_k = i + j  # each pair's anti-diagonal
+        code = dirs[diag_k, i - los[diag_k], cols]
         i = i - (active & (code != 2))
         j = j - (active & (code != 1))
         step += 1

@@ -292,9 +292,9 @@ def _phase_labels(t_abs: np.ndarray, events: list[tuple[float, int, str]]
         names[idx] = names[idx] or name
     names = [n or f'phase_{i}' for i, n in enumerate(names)]
     times = np.array([e[0] for e in events])
-    idx = np.array([e[1] for e in events])
+    phase_idx = np.array([e[1] for e in events])
     pos = np.searchsorted(times, t_abs, side='right') - 1
-    phases = idx[np.clip(pos, 0, None)]  # samples before the first event: first phase
+    phases = phase_idx[np.clip(pos, 0, None)]  # samples before the first event: first phase
     return phases.astype(int), tuple(names)
 
 

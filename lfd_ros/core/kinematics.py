@@ -61,7 +61,7 @@ class IKResult:
     iterations: int
 
 
-def quat_wxyz_to_matrix(quat: Sequence[float]) -> np.ndarray:
+def quat_wxyz_to_matrix(quat: Sequence[float] | np.ndarray) -> np.ndarray:
     """Unit quaternion ``[w, x, y, z]`` -> 3x3 rotation matrix.
 
     Raises:
@@ -72,7 +72,8 @@ def quat_wxyz_to_matrix(quat: Sequence[float]) -> np.ndarray:
     if not np.isfinite(n) or n < 1e-9:
         msg = f'quaternion {list(quat)} has no direction (norm {n})'
         raise KinematicsError(msg)
-    return pin.Quaternion(w / n, x / n, y / n, z / n).toRotationMatrix()
+    result: np.ndarray = pin.Quaternion(w / n, x / n, y / n, z / n).toRotationMatrix()
+    return result
 
 
 def matrix_to_quat_wxyz(rot: np.ndarray) -> np.ndarray:
@@ -208,7 +209,8 @@ class Kinematics:
         return self
 
     def gravity_torque(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Joint torques holding ``q`` against gravity (``pinocchio.computeGeneralizedGravity``)."""
+        """Joint torques holding ``q`` against gravity
+        (``pinocchio.computeGeneralizedGravity``)."""
         arr = self._check_q(q)
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, arr))
 
@@ -335,7 +337,8 @@ class Kinematics:
         rot = self.world.rotation
         return np.vstack([rot @ jac[:3], rot @ jac[3:]])
 
-    def ik(self, hand: str, pos: Sequence[float], quat_wxyz: Sequence[float] | None,
+    def ik(self, hand: str, pos: Sequence[float] | np.ndarray,
+           quat_wxyz: Sequence[float] | np.ndarray | None,
            q0: Sequence[float] | np.ndarray, *, joints: Sequence[str] | None = None,
            max_iterations: int = 100, pos_tolerance: float = 1e-4,
            rot_tolerance: float = 1e-3, rot_weight: float = 0.5, damping: float = 1e-2,

@@ -112,9 +112,11 @@ class RunningNormalizer:
         self.mean_ = self.mean_ + delta / self.n_
         self.m2_ = self.m2_ + delta * (v - self.mean_)
         if self.n_ <= self.warmup or self.n_ < 2:
-            return (v - self.mean_) / self.initial_std
-        std = np.sqrt(np.maximum(self.m2_ / (self.n_ - 1), self.min_std ** 2))
-        return (v - self.mean_) / std
+            std: np.ndarray | float = self.initial_std
+        else:
+            std = np.sqrt(np.maximum(self.m2_ / (self.n_ - 1), self.min_std ** 2))
+        result: np.ndarray = (v - self.mean_) / std
+        return result
 
 
 class Preprocessor:

@@ -83,7 +83,8 @@ class SafetyLimits:
                 f'speed <= {self.max_hand_speed:g} m/s')
 
 
-def check_plan(t: Sequence[float], poses: Any, limits: SafetyLimits, what: str = 'plan') -> None:
+def check_plan(t: Sequence[float] | np.ndarray, poses: Any, limits: SafetyLimits,
+               what: str = 'plan') -> None:
     """Raise SafetyError if the hand path leaves the workspace or moves too fast.
 
     Raises:

@@ -115,7 +115,8 @@ def _decimate(x: np.ndarray, factor: int) -> np.ndarray:
     n = (len(x) // factor) * factor
     if n == 0:
         return x[:1]
-    return x[:n].reshape(n // factor, factor, -1).mean(axis=1)
+    result: np.ndarray = x[:n].reshape(n // factor, factor, -1).mean(axis=1)
+    return result
 
 
 def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration], *,

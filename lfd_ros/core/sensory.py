@@ -35,7 +35,7 @@ EVENT_KINDS = ('gripper_close', 'gripper_closed', 'gripper_open', 'gripper_opene
 class SensoryEvent(NamedTuple):
     """A discrete sensory event at sample ``index``; ``kind`` in :data:`EVENT_KINDS`."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # a field named like tuple.index
     kind: str
 
 

@@ -72,7 +72,7 @@ class Workspace:
             msg = f'workspace radius must be > 0, got {self.radius}'
             raise TeleopError(msg)
 
-    def clamp(self, p: Sequence[float]) -> np.ndarray:
+    def clamp(self, p: Sequence[float] | np.ndarray) -> np.ndarray:
         """Alternating projections onto the box and the ball (convex sets: converges to a point
         of their intersection when it is not empty)."""
         q = np.clip(np.asarray(p, float), self.lower, self.upper)
@@ -146,7 +146,8 @@ def _axis(axes: Sequence[float], index: int | None, deadzone: float) -> float:
 
 @dataclass
 class JoyMapping:
-    """Joy axes/buttons -> :class:`VelocityCommand` and :class:`Buttons` (teleop_twist_joy style)."""
+    """Joy axes/buttons -> :class:`VelocityCommand` and :class:`Buttons` (teleop_twist_joy
+    style)."""
 
     axis_linear: dict[str, int] = field(default_factory=lambda: {'x': 1, 'y': 0, 'z': 4})
     scale_linear: dict[str, float] = field(default_factory=lambda: {'x': 0.1, 'y': 0.1,
@@ -242,7 +243,8 @@ class JoyMapping:
                                                                          Buttons]:
         """One Joy sample -> command and button presses (rising edges since the last sample)."""
         enabled = (not self.require_enable_button
-                   or (0 <= self.enable_button < len(buttons) and bool(buttons[self.enable_button])))
+                   or (0 <= self.enable_button < len(buttons)
+                       and bool(buttons[self.enable_button])))
         lin = tuple(_axis(axes, self.axis_linear.get(a), self.deadzone)
                     * self.scale_linear.get(a, 0.0) for a in AXES)
         yaw = _axis(axes, self.axis_angular.get('yaw'), self.deadzone) \
@@ -281,7 +283,7 @@ def twist_command(linear: Sequence[float], angular: Sequence[float], *, scale_li
     return VelocityCommand((float(v[0]), float(v[1]), float(v[2])), w, True)
 
 
-def quat_mul(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
+def quat_mul(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> np.ndarray:
     """Hamilton product of unit quaternions ``[w, x, y, z]``."""
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
@@ -354,7 +356,8 @@ class TargetIntegrator:
         self._yaw = 0.0
         self.active = False
 
-    def measured(self, position: Sequence[float], quat_wxyz: Sequence[float]) -> None:
+    def measured(self, position: Sequence[float] | np.ndarray,
+                 quat_wxyz: Sequence[float] | np.ndarray) -> None:
         q = np.asarray(quat_wxyz, float)
         self._measured = Target(np.asarray(position, float).copy(), q / np.linalg.norm(q))
 

@@ -46,8 +46,8 @@ HAND_SIGNAL = re.compile(r'/lfd/(\w+)_hand/(?:pose|twist)')
 def robot_kinematics(robot: str) -> tuple[Any, list[str]] | None:
     """``(Kinematics, hands)`` of a robot by name, or None when the model or modules are absent."""
     try:
-        from lfd_ros.core.kinematics import Kinematics  # type: ignore[import-not-found]
-        from lfd_ros.sim.robots import load_robot  # type: ignore[import-not-found]
+        from lfd_ros.core.kinematics import Kinematics
+        from lfd_ros.sim.robots import load_robot
     except ImportError:
         return None
     try:
@@ -89,7 +89,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     # IMU is left out of this demonstration
     late = [str(t) for t in (meta.get('incomplete_end') or [])
             if str(t) in wanted and LEAVABLE.fullmatch(str(t))]
-    fk_hands = sorted({m.group(1) for t in late if (m := HAND_SIGNAL.fullmatch(t))})
+    fk_hands = sorted({hm.group(1) for t in late if (hm := HAND_SIGNAL.fullmatch(t))})
     drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
     if drop and kinematics is None and fk_hands:
         drop = {t for t in drop if not HAND_SIGNAL.fullmatch(t)}

@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ CREATE INDEX IF NOT EXISTS skills_task ON skills(task, idx);
 
 def pack_arrays(arrays: dict[str, np.ndarray]) -> bytes:
     buf = io.BytesIO()
-    np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})  # type: ignore[arg-type]  # names, never allow_pickle
     return buf.getvalue()
 
 
@@ -79,7 +80,7 @@ class TaskSummary:
     features: tuple[str, ...]
     n_demonstrations: int
     learned_at: float
-    skills: tuple[dict, ...]   # each skill's metadata (name, space, frame, ...)
+    skills: tuple[dict[str, Any], ...]   # each skill's metadata (name, space, frame, ...)
 
 
 class SkillStore:
@@ -185,7 +186,7 @@ class SkillStore:
         bad = {p.split(':')[0] for p in self.problems()}
         with self._connect() as con:
             q = 'SELECT name, robot, features, n_demonstrations, learned_at FROM tasks'
-            args: tuple = ()
+            args: tuple[Any, ...] = ()
             if name:
                 q += ' WHERE name = ?'
                 args = (name,)

@@ -107,7 +107,8 @@ class HeadCamera:
             flags = self.renderer.scene.flags
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0      # cheap on a software GL
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-            return self.renderer.render()
+            result: np.ndarray = self.renderer.render()
+            return result
         finally:
             m.vis.global_.fovy = fovy
 

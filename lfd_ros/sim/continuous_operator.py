@@ -256,7 +256,8 @@ class ContinuousOperator:
         s = np.sin(2 * np.pi * freqs * t + phases)
         return self.style.tremor / math.sqrt(4.5) * (s @ dirs)
 
-    def _stroke_to(self, name: str, points: Sequence[Sequence[float]], t: float) -> _Stroke:
+    def _stroke_to(self, name: str, points: Sequence[Sequence[float] | np.ndarray],
+                   t: float) -> _Stroke:
         self._stroke = _Stroke(np.array(points, dtype=float), self._duration(name), t,
                                modulation=self._modulation(),
                                hesitation=self._hesitate.get(name))
@@ -283,7 +284,8 @@ class ContinuousOperator:
         side = float(self.rng.normal(0.0, 0.3))
         left = np.array([-fwd[1], fwd[0], 0.0])
         beyond = grasp + over * (fwd + 0.3 * side * left) - np.array([0, 0, 0.4 * over])
-        pts = [cur, [*mid, 0.5 * (cur[3] + yaw)], [*pre, yaw], [*near, yaw], [*beyond, yaw]]
+        pts: list[Sequence[float] | np.ndarray] = [
+            cur, [*mid, 0.5 * (cur[3] + yaw)], [*pre, yaw], [*near, yaw], [*beyond, yaw]]
         stroke = self._stroke_to('reach', pts, t)
         self._u_pre = float(stroke.knots[2])
         self._yaw = yaw
@@ -340,7 +342,8 @@ class ContinuousOperator:
     def _stick_target(self) -> np.ndarray:
         c = self._carry
         assert c is not None
-        return c.base + sum((s(s.u) for s in c.strokes.values()), np.zeros(4))
+        result: np.ndarray = c.base + sum((s(s.u) for s in c.strokes.values()), np.zeros(4))
+        return result
 
     def _hand_from_stick(self, p: np.ndarray) -> np.ndarray:
         """Hand (x, y, z, yaw) that holds the stick at ``p`` (x, y, z, yaw of the hand)."""
@@ -357,12 +360,13 @@ class ContinuousOperator:
         back = np.array([math.cos(cur[3]), math.sin(cur[3]), 0.0])
         out = cur[:3] - g.retreat * float(self.rng.uniform(0.8, 1.2)) * back + self._jit(0.5)
         up = out + np.array([0, 0, g.retreat_height]) + self._jit()
-        pts = [cur, [*(cur[:3] - 0.4 * g.retreat * back + [0, 0, 0.01]), cur[3]],
-               [*up, cur[3]]]
+        pts: list[Sequence[float] | np.ndarray] = [
+            cur, [*(cur[:3] - 0.4 * g.retreat * back + [0, 0, 0.01]), cur[3]], [*up, cur[3]]]
         self._stroke_to('withdraw', pts, t)
 
     # -------------------------------------------------------------------- run
-    def start(self, t: float, hand_position: Sequence[float], hand_quat: Sequence[float],
+    def start(self, t: float, hand_position: Sequence[float] | np.ndarray,
+              hand_quat: Sequence[float] | np.ndarray,
               obs: Observation) -> Command:
         """Begin at ``t`` from the hand's current pose."""
         pos = np.asarray(hand_position, dtype=float)

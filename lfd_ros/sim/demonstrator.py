@@ -283,7 +283,8 @@ class StickGraspDemonstrator:
             self._gripper = 0.0
 
     # -------------------------------------------------------------------- run
-    def start(self, t: float, hand_position: Sequence[float], hand_quat: Sequence[float],
+    def start(self, t: float, hand_position: Sequence[float] | np.ndarray,
+              hand_quat: Sequence[float] | np.ndarray,
               obs: Observation) -> Command:
         """Begin at ``t`` from the hand's current pose."""
         pos = np.asarray(hand_position, dtype=float)
@@ -334,7 +335,7 @@ def _rot2(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _hand_yaw(quat: Sequence[float]) -> float:
+def _hand_yaw(quat: Sequence[float] | np.ndarray) -> float:
     """Yaw of the hand's finger direction (its -z axis) projected on the floor."""
     w, x, y, z = (float(v) for v in quat)
     # third column of the rotation matrix = hand z axis in the world

@@ -20,13 +20,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from lfd_ros.sim.demonstrator import Observation, ready_configuration
 from lfd_ros.sim.errors import SimError
 from lfd_ros.sim.task import Outcome, OutcomeMonitor, TaskConfig
+
+if TYPE_CHECKING:
+    from lfd_ros.sim.tasks import Monitor
 
 #: grip force (N) from which touching fingers count as gripping (two fingers)
 GRIP_FORCE = 0.5
@@ -42,15 +45,20 @@ def fingers_touching(in_contact: bool, grip_force: float) -> int:
 
 
 class GripperView(Protocol):
-    opening: float
-    in_contact: bool
-    grip_force: float
+    @property
+    def opening(self) -> float: ...
+
+    @property
+    def in_contact(self) -> bool: ...
+
+    @property
+    def grip_force(self) -> float: ...
 
 
 class WorldView(Protocol):
     """What an episode reads: the stick's pose and one gripper's state."""
 
-    def object_pose(self) -> Sequence[float]: ...
+    def object_pose(self) -> Sequence[float] | np.ndarray: ...
 
     def gripper(self, hand: str) -> GripperView: ...
 
@@ -72,7 +80,7 @@ class LatestState:
         self._object: np.ndarray | None = None
         self._grippers: dict[str, GripperSample] = {}
 
-    def set_object(self, pose: Sequence[float]) -> None:
+    def set_object(self, pose: Sequence[float] | np.ndarray) -> None:
         self._object = np.asarray(pose, dtype=float)
 
     def set_gripper(self, hand: str, sample: GripperSample) -> None:
@@ -101,7 +109,7 @@ class Episode:
 
     def __init__(self, *, hand: str, rest_z: float, lift_threshold: float = 0.05,
                  place_tolerance: float = 0.03,
-                 monitor: Callable[..., OutcomeMonitor] | None = None) -> None:
+                 monitor: Callable[..., Monitor] | None = None) -> None:
         """``monitor(object_start, goal, rest_z)`` makes another task's judge (its success
         criterion, :mod:`lfd_ros.sim.tasks`); default: the stick grasp's."""
         self.monitor_factory = monitor
@@ -110,7 +118,7 @@ class Episode:
         self.lift_threshold = lift_threshold
         self.place_tolerance = place_tolerance
         self.config: TaskConfig | None = None
-        self.monitor: OutcomeMonitor | None = None
+        self.monitor: Monitor | None = None
         self.last: Observation | None = None
 
     def _read(self, world: WorldView) -> Observation:

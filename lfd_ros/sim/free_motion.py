@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from lfd_ros.sim.demonstrator import (
 )
 from lfd_ros.sim.errors import DemonstrationError
 from lfd_ros.sim.task import ConfigRanges, Outcome, TaskConfig
+
+if TYPE_CHECKING:
+    from lfd_ros.sim.tasks import TaskSpec
 
 NAME = 'free_motion'
 
@@ -105,7 +109,8 @@ class FreeMotionOperator:
         return Command(f'move_{self.phase_index}', self.phase_index, p[:3],
                        side_grasp_quat(float(p[3])), self._gripper, changed, self.done)
 
-    def start(self, t: float, hand_position: Sequence[float], hand_quat: Sequence[float],
+    def start(self, t: float, hand_position: Sequence[float] | np.ndarray,
+              hand_quat: Sequence[float] | np.ndarray,
               obs: Observation) -> Command:
         pos = np.asarray(hand_position, dtype=float)
         if pos.shape != (3,):
@@ -124,7 +129,7 @@ class FreeMotionOperator:
         return self._command(min(t, self._motion.end) if self.done else t, False)
 
 
-def free_motion_spec():  # noqa: ANN201 - a TaskSpec (imported late: the registry imports sim)
+def free_motion_spec() -> TaskSpec:  # TaskSpec imported late: the registry imports sim
     """The :class:`~lfd_ros.sim.tasks.TaskSpec` of free motions (not a task of the registry:
     for recording motions of no task), in the stick scene."""
     from lfd_ros.sim.tasks import TaskSpec

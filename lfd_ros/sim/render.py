@@ -164,7 +164,8 @@ class SceneRenderer:
             flags = self.renderer.scene.flags
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        return self.renderer.render()
+        result: np.ndarray = self.renderer.render()
+        return result
 
     def frames(self, track: StateTrack, fps: float) -> Iterator[np.ndarray]:
         n = int(np.floor((track.end - track.start) * fps)) + 1

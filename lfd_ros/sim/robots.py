@@ -252,7 +252,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
     grippers = {
         hand: Gripper(joint=g['joint'], open=float(g['open']), closed=float(g['closed']),
                       fingers=tuple(g['fingers']),
-                      opening_bodies=tuple(g['opening_bodies']),  # type: ignore[arg-type]
+                      opening_bodies=tuple(g['opening_bodies']),
                       opening_offset=float(g.get('opening_offset', 0.0)))
         for hand, g in raw['grippers'].items()}
     gains_raw = raw.get('gains', {})
@@ -263,8 +263,9 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         msg = f'robot {raw["name"]!r}: gains file {gains_file} does not exist'
         raise RobotConfigError(msg)
     imu = raw.get('imu')
-    extra = tuple(ExtraSite(s['name'], s['body'], tuple(float(v) for v in s['pos']))
-                  for s in raw.get('extra_sites', []))  # type: ignore[misc]
+    extra = tuple(ExtraSite(s['name'], s['body'],
+                            tuple(float(v) for v in s['pos']))  # type: ignore[arg-type]  # x y z
+                  for s in raw.get('extra_sites', []))
     cfg = RobotConfig(
         name=str(raw['name']),
         mjcf_path=_derived_mjcf(mjcf, extra) if extra else mjcf,

@@ -106,7 +106,7 @@ class SimRobot:
     steps the physics and calls ``on_step`` every 10 ms (e.g. an episode's ``observe``)."""
 
     def __init__(self, world: SimWorld, hand: str,
-                 on_step: Callable[[SimWorld], None] | None = None,
+                 on_step: Callable[[SimWorld], object] | None = None,
                  object_pose: Callable[[], np.ndarray | None] | None = None) -> None:
         self.world = world
         self.hand = hand

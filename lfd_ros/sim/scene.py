@@ -33,7 +33,7 @@ def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
-def quat_yaw(quat: Sequence[float]) -> float:
+def quat_yaw(quat: Sequence[float] | np.ndarray) -> float:
     """Yaw (rad) of a quaternion ``[w, x, y, z]`` (rotation about z of its x axis)."""
     w, x, y, z = (float(v) for v in quat)
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -69,7 +69,8 @@ class SceneConfig:
         if unknown:
             msg = f'unknown scene settings {unknown}; valid: {sorted(names)}'
             raise SceneError(msg)
-        conv = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        conv: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                                for k, v in values.items()}
         return replace(cls(), **conv)
 
     @property
@@ -87,7 +88,7 @@ class SceneConfig:
     def goal(self) -> tuple[float, ...]:
         return self.goal_pose or self.rest_pose(0.35, -0.10, 0.0)
 
-    def check_pose(self, pose: Sequence[float], what: str) -> tuple[float, ...]:
+    def check_pose(self, pose: Sequence[float] | np.ndarray, what: str) -> tuple[float, ...]:
         """Validate a pose on the table; returns it with a unit quaternion."""
         arr = np.asarray(pose, dtype=float)
         if arr.shape != (7,) or not np.all(np.isfinite(arr)):
@@ -157,7 +158,8 @@ def robot_xml(robot: RobotConfig) -> str:
     """MJCF text of the robot alone, as simulated (base mode, extra sites) — for Pinocchio."""
     spec = robot_spec(robot)
     spec.compile()
-    return spec.to_xml()
+    result: str = spec.to_xml()
+    return result
 
 
 def build_spec(robot: RobotConfig, scene: SceneConfig) -> mujoco.MjSpec:

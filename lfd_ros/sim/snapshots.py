@@ -38,7 +38,8 @@ class Snapshotter:
 
     def render(self) -> np.ndarray:
         self.renderer.update_scene(self.physics.data, self.camera)
-        return self.renderer.render()
+        result: np.ndarray = self.renderer.render()
+        return result
 
     def save(self) -> Path:
         """Render one frame and write it; returns its path."""

@@ -61,8 +61,9 @@ class CartesianTeleop:
             self._solution.pop(hand, None)
             self._last_time.pop(hand, None)
 
-    def set_target(self, hand: str, pos: Sequence[float], quat_wxyz: Sequence[float] | None,
-                   now: float, q_cmd: np.ndarray) -> IKResult:
+    def set_target(self, hand: str, pos: Sequence[float] | np.ndarray,
+                   quat_wxyz: Sequence[float] | np.ndarray | None, now: float,
+                   q_cmd: np.ndarray) -> IKResult:
         """Solve the target of ``hand``; ``q_cmd`` is the full commanded configuration now."""
         idx = self._index[hand]
         q0 = q_cmd.copy()

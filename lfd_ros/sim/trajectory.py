@@ -101,9 +101,8 @@ def _uniform(rows: Sequence[Sequence[float]], n_points: int, n_joints: int,
     return arr
 
 
-def validate(traj: JointTrajectory, joints: Sequence[str]) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray | None,
-                                                                   np.ndarray | None]:
+def validate(traj: JointTrajectory, joints: Sequence[str],
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Check ``traj`` against the controlled ``joints``; returns index, times, p, v, a arrays.
 
     Raises TrajectoryError with the first reason found.
@@ -148,7 +147,7 @@ def validate(traj: JointTrajectory, joints: Sequence[str]) -> tuple[np.ndarray, 
         msg = f'start time must be >= 0 (0 = now), got {traj.start_time}'
         raise TrajectoryError(msg)
     index = np.array([known[nm] for nm in names], dtype=int)
-    return index, times, pos, vel, acc  # type: ignore[return-value]
+    return index, times, pos, vel, acc
 
 
 def segment_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarray,
@@ -268,7 +267,8 @@ class TrajectoryController:
                    f'[{lo[j]:.4g}, {hi[j]:.4g}] (limit_policy refuse)')
             raise TrajectoryError(msg)
         self.clipped = tuple(names[j] for j in sorted(set(np.nonzero(out)[1].tolist())))
-        return np.clip(pos, lo, hi)
+        result: np.ndarray = np.clip(pos, lo, hi)
+        return result
 
     def set(self, traj: JointTrajectory, now: float, q_cmd: np.ndarray,
             qd_cmd: np.ndarray) -> str:

@@ -186,7 +186,7 @@ def _box_collision(elem: ET.Element, hull_file: Path) -> None:
     import trimesh
     from scipy.spatial.transform import Rotation
 
-    obb = trimesh.load(str(hull_file)).bounding_box_oriented
+    obb = trimesh.load(str(hull_file)).bounding_box_oriented  # type: ignore[attr-defined]  # a mesh
     xyz, rpy = _origin(elem.find('origin'))
     base = np.eye(4)
     base[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()   # URDF rpy: fixed axes
@@ -302,9 +302,9 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
         for elem in robot.findall(tag):
             robot.remove(elem)
     for elem in list(robot.iter()):
-        for child in list(elem):
-            if child.tag == 'sensor':
-                elem.remove(child)
+        for sub in list(elem):
+            if sub.tag == 'sensor':
+                elem.remove(sub)
     _drop_above_root(robot, src.root_link)
     # massless leaf links on fixed joints (sensor frames) become sites of their parent body
     links = {ln.get('name'): ln for ln in robot.findall('link')}

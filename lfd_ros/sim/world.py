@@ -135,9 +135,9 @@ class SimWorld:
         return np.clip(q, np.where(np.isfinite(self.kin.lower), self.kin.lower, -1e9),
                        np.where(np.isfinite(self.kin.upper), self.kin.upper, 1e9))
 
-    def reset(self, *, object_pose: Sequence[float] | None = None,
-              goal_pose: Sequence[float] | None = None,
-              q: Sequence[float] | None = None) -> None:
+    def reset(self, *, object_pose: Sequence[float] | np.ndarray | None = None,
+              goal_pose: Sequence[float] | np.ndarray | None = None,
+              q: Sequence[float] | np.ndarray | None = None) -> None:
         """Robot at home (or ``q``), stick and goal at the given poses (default: the scene's)."""
         obj = self.scene.check_pose(object_pose if object_pose is not None
                                     else self.scene.object(), 'object pose')
@@ -187,8 +187,8 @@ class SimWorld:
             self._grip_cmd[hand] = float(np.clip(now, 0.0, 1.0))
         self._grip_goal[hand] = float(np.clip(command, 0.0, 1.0))
 
-    def set_hand_target(self, hand: str, pos: Sequence[float],
-                        quat_wxyz: Sequence[float] | None = None) -> IKResult:
+    def set_hand_target(self, hand: str, pos: Sequence[float] | np.ndarray,
+                        quat_wxyz: Sequence[float] | np.ndarray | None = None) -> IKResult:
         """Cartesian target of ``hand``'s end-effector site (world frame), solved by IK."""
         if hand not in self.robot.arms:
             msg = f'unknown hand {hand!r}; valid: {sorted(self.robot.arms)}'
@@ -237,7 +237,8 @@ class SimWorld:
 
     def actuated_positions(self) -> np.ndarray:
         """Measured positions of the actuated joints (``actuated`` order)."""
-        return self.physics.data.qpos[self._act_qadr].copy()
+        result: np.ndarray = self.physics.data.qpos[self._act_qadr].copy()
+        return result
 
     def set_joint_targets(self, targets: dict[str, float]) -> None:
         """Hold the named joints at fixed targets (a step command)."""
@@ -282,9 +283,9 @@ class SimWorld:
             teleop.sample(now, q_cmd, qd_cmd)
             sample = trajectory.sample(now)
             if sample is not None:
-                idx, p, v, _ = sample
-                q_cmd[act[idx]] = p
-                qd_cmd[act[idx]] = v
+                rows, p, v, _ = sample
+                q_cmd[act[rows]] = p
+                qd_cmd[act[rows]] = v
             # tau = kp (q* - q) + kd (qd* - qd) + qfrc_bias, then clipped to the ctrl range
             np.subtract(q_cmd.take(act), d.qpos.take(qadr), out=tau)
             tau *= kp
@@ -361,10 +362,12 @@ class SimWorld:
 
     def object_pose(self) -> np.ndarray:
         """The stick's pose ``[x, y, z, qw, qx, qy, qz]``."""
-        return self.physics.data.qpos[self._stick_qadr:self._stick_qadr + 7].copy()
+        result: np.ndarray = self.physics.data.qpos[self._stick_qadr:self._stick_qadr + 7].copy()
+        return result
 
     def object_velocity(self) -> np.ndarray:
-        return self.physics.data.qvel[self._stick_dadr:self._stick_dadr + 6].copy()
+        result: np.ndarray = self.physics.data.qvel[self._stick_dadr:self._stick_dadr + 6].copy()
+        return result
 
     def goal_pose(self) -> np.ndarray:
         d = self.physics.data

@@ -83,6 +83,15 @@ class FusedRegressionRecursion:
             threshold outside [0, 1); ``max_hypotheses`` or ``min_delay`` below 1.
     """
 
+    # the hypotheses' arrays, one column per hypothesis (set by _rebuild)
+    w: np.ndarray
+    b: np.ndarray
+    vl: np.ndarray
+    tidx: np.ndarray
+    born: np.ndarray
+    start: np.ndarray
+    lv: np.ndarray
+
     def __init__(self, models: Sequence[ObservationModel], model_names: Sequence[str],
                  log_prior: np.ndarray, hazard: ConstantHazard, *, n_features: int,
                  threshold: float | None, max_run_length: int | None,
@@ -123,14 +132,14 @@ class FusedRegressionRecursion:
         for j, m in enumerate(self.models):
             m.initialize(d, 2)                  # validates the hyperparameters
             pr = m.prior()
-            v = pr['v']                         # (d, k_j, k_j)
-            self._v00[j] = v[:, 0, 0]
-            self._v11[j] = v[:, 1, 1] if v.shape[-1] > 1 else 1.0
+            v_prior = pr['v']                   # (d, k_j, k_j)
+            self._v00[j] = v_prior[:, 0, 0]
+            self._v11[j] = v_prior[:, 1, 1] if v_prior.shape[-1] > 1 else 1.0
             self._b2[j] = 2.0 * pr['b']
             self._a0[j] = float(pr['a'])
             if isinstance(m, LinearTrend):
                 self._inc[j] = 1.0 / m.time_scale
-            elif m.lags == 1:
+            elif isinstance(m, BayesianVAR) and m.lags == 1:  # fusable: VAR or trend
                 self._ar[j] = 1.0
         # new hypotheses: log H + log q(m) (first sample: log q(m)), minus the log(1 - H)
         # that the predictive tables carry for the growth of the older ones

@@ -73,7 +73,7 @@ class Detection(NamedTuple):
     probable model of the new segment; ``run_length``: MAP run length at detection.
     """
 
-    index: int
+    index: int  # type: ignore[assignment]  # a field named like tuple.index
     detected_at: int
     delay: int
     probability: float

@@ -114,9 +114,10 @@ class SegmenterConfig:
     def make_detector(self, rate: float, *, noise: np.ndarray | None = None
                       ) -> _RunLengthDetector:
         lam = max(self.lam_s * rate, 2.0)
-        common = {'lam': lam, 'threshold': self.threshold, 'max_hypotheses': self.max_hypotheses,
-                  'min_delay': self.min_delay, 'empirical_bayes': self.empirical_bayes,
-                  'n_init': self.n_init}
+        common: dict[str, Any] = {
+            'lam': lam, 'threshold': self.threshold, 'max_hypotheses': self.max_hypotheses,
+            'min_delay': self.min_delay, 'empirical_bayes': self.empirical_bayes,
+            'n_init': self.n_init}
         if self.detector == 'bocpd':
             return BOCPD(model=self.model, model_params=self.model_params, **common)
         if isinstance(self.b0, str):
@@ -192,7 +193,8 @@ def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
     with np.errstate(all='ignore'):
         mad = np.nanmedian(np.abs(d - np.nanmedian(d, axis=0)), axis=0)
     var = (1.4826 * np.nan_to_num(mad)) ** 2 / 2.0
-    return np.maximum(var, floor)
+    result: np.ndarray = np.maximum(var, floor)
+    return result
 
 
 def diff_mask(names: Sequence[str], config: SegmenterConfig) -> np.ndarray | bool:

@@ -151,7 +151,8 @@ def standardize(x: np.ndarray) -> np.ndarray:
         sd = np.nanstd(x, axis=0)
     med = np.nan_to_num(med)
     sd = np.where(np.isfinite(sd) & (sd > 1e-12), sd, 1.0)
-    return (x - med) / sd
+    result: np.ndarray = (x - med) / sd
+    return result
 
 
 def noise_variance(z: np.ndarray) -> np.ndarray:
@@ -161,7 +162,8 @@ def noise_variance(z: np.ndarray) -> np.ndarray:
     if len(d) < 2:
         return np.ones(z.shape[1])
     mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
-    return (1.4826 * mad) ** 2 / 2.0
+    result: np.ndarray = (1.4826 * mad) ** 2 / 2.0
+    return result
 
 
 def hampel(z: np.ndarray, k: float, half: int = 2) -> np.ndarray:

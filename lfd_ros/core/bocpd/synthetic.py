@@ -21,7 +21,8 @@ DURATIONS = (2.0, 1.2, 0.8, 1.0, 2.0, 1.2, 0.8, 1.5)
 
 
 def _min_jerk(tau: np.ndarray) -> np.ndarray:
-    return 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+    result: np.ndarray = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+    return result
 
 
 def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,

@@ -114,15 +114,15 @@ def synthetic_series(family: str, rng: np.random.Generator, n: int, *,
             x[a:b, 0] += level
             level += rng.choice([-1, 1]) * rng.uniform(2.0, 4.0) * amp
     else:  # multi
-        level = rng.normal(0, 1, d)
-        s = np.full(d, scale)
+        levels = rng.normal(0, 1, d)
+        scales = np.full(d, scale)
         for a, b in segs:
-            x[a:b] = level + s * rng.normal(0, 1, (b - a, d))
+            x[a:b] = levels + scales * rng.normal(0, 1, (b - a, d))
             which = rng.random(d) < 0.5
             if not which.any():
                 which[rng.integers(d)] = True
-            level = level + which * rng.choice([-1, 1], d) * rng.uniform(1.5, 3.0, d) * s
-            s = np.where(which & (rng.random(d) < 0.3), s * 2.5, s)
+            levels = levels + which * rng.choice([-1, 1], d) * rng.uniform(1.5, 3.0, d) * scales
+            scales = np.where(which & (rng.random(d) < 0.3), scales * 2.5, scales)
     return x, cps
 
 

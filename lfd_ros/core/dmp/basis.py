@@ -105,4 +105,5 @@ class BasisFunctions:
         r"""Rows of Eq. (8): :math:`\Psi_i(x_k) x_k / \sum_j \Psi_j(x_k)`, (n_samples, n_basis)."""
         x = np.asarray(x, dtype=float).reshape(-1)
         psi = self.psi(x)
-        return psi * (x / np.maximum(psi.sum(axis=1), 1e-300))[:, None]
+        result: FloatArray = psi * (x / np.maximum(psi.sum(axis=1), 1e-300))[:, None]
+        return result

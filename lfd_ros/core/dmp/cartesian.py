@@ -238,7 +238,7 @@ class CartesianDMP:
             xs.append(state.x)
         p = np.array(pos)
         q = np.array(ori)
-        t = np.arange(n) * dt
+        t = np.arange(n, dtype=np.float64) * dt
         return CartesianTrajectory(t=t, position=p, orientation=q,
                                    velocity=np.gradient(p, dt, axis=0),
                                    angular_velocity=angular_velocity(q, dt), x=np.array(xs))

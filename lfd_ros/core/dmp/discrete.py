@@ -327,7 +327,7 @@ class DMP:
             raise DMPError(msg)
         end = state.tau if t_end is None else float(t_end)
         n = int(round(end / dt)) + 1
-        t = np.arange(n) * dt
+        t = np.arange(n, dtype=np.float64) * dt
         name = integrator or self.integrator
         closed_loop = (phase_stopping is not None or bool(goal_changes)
                        or obstacles is not None)

@@ -73,8 +73,10 @@ def dtw_path(a: FloatArray, b: FloatArray) -> tuple[float, NDArray[np.int64]]:
 
 def mean_dtw_distance(a: ArrayLike, b: ArrayLike) -> float:
     """DTW cost divided by the warping path's length: the mean distance of matched points."""
-    a2 = np.asarray(a, dtype=float).reshape(len(a), -1)
-    b2 = np.asarray(b, dtype=float).reshape(len(b), -1)
+    a2 = np.asarray(a, dtype=float)
+    a2 = a2.reshape(len(a2), -1)
+    b2 = np.asarray(b, dtype=float)
+    b2 = b2.reshape(len(b2), -1)
     total, path = dtw_path(a2, b2)
     return total / len(path)
 
@@ -204,7 +206,7 @@ class ConditionalDMP:
         if self.condition and k >= 3 and use.any():
             x = (feats[:, use] - self.feat_mean_[use]) / self.feat_scale_[use]
             x1 = np.hstack([np.ones((k, 1)), x])
-            best = (np.inf, None, None)
+            best: tuple[float, float | None, np.ndarray | None] = (np.inf, None, None)
             pen = np.eye(x1.shape[1])
             pen[0, 0] = 0.0
             probe = DMP(nb, alpha_z=self.dmp.alpha_z, alpha_x=self.dmp.alpha_x,
@@ -226,7 +228,9 @@ class ConditionalDMP:
                 if err < best[0]:
                     beta = np.linalg.solve(x1.T @ x1 + alpha * pen, x1.T @ wflat)
                     best = (err, alpha, beta)
-            _, self.alpha_, beta = best
+            _, alpha_best, beta_best = best
+            assert alpha_best is not None and beta_best is not None  # self.alphas is not empty
+            self.alpha_, beta = alpha_best, beta_best
             self.w_mean_ = beta[0]
             coef = np.zeros((feats.shape[1], nb * d))
             coef[use] = beta[1:] / self.feat_scale_[use][:, None]
@@ -256,7 +260,8 @@ class ConditionalDMP:
         if g is not None:
             f[d:] = g
         w = self.w_mean_ + (f - self.feat_mean_) @ self.coef_
-        return w.reshape(self.dmp.n_basis, d)
+        result: FloatArray = w.reshape(self.dmp.n_basis, d)
+        return result
 
     def rollout(self, start: ArrayLike | None = None, goal: ArrayLike | None = None, *,
                 duration: float | None = None, dt: float = 0.001, **kw: object) -> Trajectory:

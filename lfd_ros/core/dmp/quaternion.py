@@ -26,7 +26,8 @@ FloatArray = NDArray[np.float64]
 
 def normalize(q: ArrayLike) -> FloatArray:
     q = np.asarray(q, dtype=float)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    result: FloatArray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return result
 
 
 def conjugate(q: ArrayLike) -> FloatArray:
@@ -89,4 +90,5 @@ def make_continuous(q: ArrayLike) -> FloatArray:
 def angle_between(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """Rotation angle (rad) between unit quaternions ``a`` and ``b``."""
     d = np.abs(np.sum(normalize(a) * normalize(b), axis=-1))
-    return 2.0 * np.arccos(np.clip(d, -1.0, 1.0))
+    result: FloatArray = 2.0 * np.arccos(np.clip(d, -1.0, 1.0))
+    return result

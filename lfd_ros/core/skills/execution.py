@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -372,7 +372,7 @@ class TaskExecution:
 def with_tolerances(config: ExecutionConfig, position: float = 0.0,
                     orientation: float = 0.0) -> ExecutionConfig:
     """``config`` with the tolerances that are given (> 0) replaced."""
-    changes: dict[str, float] = {}
+    changes: dict[str, Any] = {}  # ExecutionConfig fields
     if position > 0:
         changes['position_tolerance'] = float(position)
     if orientation > 0:

@@ -89,14 +89,17 @@ def regress_weights(demo_weights: FloatArray, demo_parameters: FloatArray, theta
     p = np.asarray(demo_parameters, dtype=float).reshape(w.shape[0], -1)
     n = w.shape[0]
     if n == 1:
-        return w[0].copy()
-    opts = {'k': k, 'bandwidth': bandwidth, 'ridge': ridge, 'min_spread': min_spread,
-            'extrapolate': extrapolate, 'floor': None if floor is None else tuple(floor)}
+        result: FloatArray = w[0].copy()
+        return result
+    opts: dict[str, Any] = {
+        'k': k, 'bandwidth': bandwidth, 'ridge': ridge, 'min_spread': min_spread,
+        'extrapolate': extrapolate, 'floor': None if floor is None else tuple(floor)}
     if model == 'auto':
         model = choose_model(w, p, **opts)
     y = w.reshape(n, -1)
     if model == 'mean':
-        return y.mean(axis=0).reshape(w.shape[1:])
+        mean: FloatArray = y.mean(axis=0).reshape(w.shape[1:])
+        return mean
     if model == 'lwr':
         return _lwr(y, p, np.asarray(theta, dtype=float).reshape(-1), ridge=ridge,
                     floor=opts['floor']).reshape(w.shape[1:])
@@ -161,7 +164,8 @@ def _lwr(y: FloatArray, p: FloatArray, theta: FloatArray, *, k: int = 4, ridge: 
     sw = np.sqrt(kern)[:, None]
     a = (x * sw).T @ (x * sw) + ridge * np.diag([0.0] + [1.0] * d.shape[1])
     beta = np.linalg.lstsq(a, (x * sw).T @ (y[near] * sw), rcond=None)[0]
-    return beta[0]
+    result: FloatArray = beta[0]
+    return result
 
 
 def _local(y: FloatArray, p: FloatArray, theta: FloatArray, *, linear: bool,
@@ -183,7 +187,7 @@ def _local(y: FloatArray, p: FloatArray, theta: FloatArray, *, linear: bool,
     h = max(float(bandwidth) * float(np.median(dist)), 1e-9)
     kern = np.exp(-0.5 * (dist / h) ** 2) + 1e-12
     kern /= kern.sum()
-    ybar = kern @ y
+    ybar: FloatArray = kern @ y
     if not linear or len(near) < 3:
         return ybar
     dbar = kern @ d
@@ -199,7 +203,8 @@ def _local(y: FloatArray, p: FloatArray, theta: FloatArray, *, linear: bool,
     c = np.clip(-dbar @ v.T, lo - extrapolate * (hi - lo), hi + extrapolate * (hi - lo))
     a = (z * kern[:, None]).T @ z + ridge * np.eye(keep.size)
     beta = np.linalg.solve(a, (z * kern[:, None]).T @ (y - ybar))
-    return ybar + c @ beta
+    result: FloatArray = ybar + c @ beta
+    return result
 
 
 def skill_frame(skill: Skill, parameters: Mapping[str, Sequence[float]] | None) -> FloatArray:
@@ -216,7 +221,7 @@ def parameter_theta(skill: Skill, parameters: Mapping[str, Sequence[float]]) -> 
     ``parameters``; a frame the parameters lack (an object the request does not name) takes
     the demonstrations' mean."""
     mean = skill.demo_parameters.mean(axis=0)
-    out = mean.copy()
+    out: FloatArray = mean.copy()
     for i, f in enumerate(skill.parameter_frames):
         if f'{f}_pose' in parameters:
             out[3 * i:3 * i + 3] = parameter_vector(parameters, (f,))

@@ -166,13 +166,13 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
               f'{k}: {out[k, j]:.3f} ({by:.3f} beyond)'
         raise UnreachableError(msg)
     t = np.asarray(t, dtype=float)
-    qd = np.gradient(out, t, axis=0) if len(t) > 2 else np.zeros_like(out)
+    qd = np.asarray(np.gradient(out, t, axis=0)) if len(t) > 2 else np.zeros_like(out)
     vmax = kin.velocity_limit[idx] * margin
     note = ''
     ratio_v = np.abs(qd) / vmax if qd.size else np.zeros((0, len(names)))
     f_v = float(np.max(ratio_v)) if ratio_v.size else 0.0
     if f_v > 1.0:
-        k, j = np.unravel_index(int(np.argmax(ratio_v)), ratio_v.shape)
+        k, j = (int(v) for v in np.unravel_index(int(np.argmax(ratio_v)), ratio_v.shape))
         note = (f'joint {names[j]} would move at {abs(qd[k, j]):.2f} at sample {k}, its '
                 f'velocity limit {vmax[j] / margin:.2f}')
     f_e, note_e = effort_factor(kin, t, full, idx, names, margin)

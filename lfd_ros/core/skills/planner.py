@@ -74,15 +74,15 @@ class TaskPlanner:
         Raises:
             SkillError: not one position per joint of the robot, or non-finite positions.
         """
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.shape[0] != len(self.kin.joint_names):
-            msg = f'start state has {q.shape[0]} joints, the robot has ' \
+        q_arr: FloatArray = np.asarray(q, dtype=float).reshape(-1)
+        if q_arr.shape[0] != len(self.kin.joint_names):
+            msg = f'start state has {q_arr.shape[0]} joints, the robot has ' \
                   f'{len(self.kin.joint_names)}'
             raise SkillError(msg)
-        if not np.all(np.isfinite(q)):
+        if not np.all(np.isfinite(q_arr)):
             msg = 'start state has non-finite joint positions'
             raise SkillError(msg)
-        return q
+        return q_arr
 
     def plan_skill(self, skill: Skill, q_start: Any, *, parameters: Parameters | None = None,
                    goal: Any = None, duration: float | None = None,

@@ -324,8 +324,8 @@ def perceive(demos: Sequence[Demonstration], *,
         raise TaskParameterError(msg)
     primary = moving[0]
     out = []
-    for d, t in zip(demos, tracks, strict=False):
-        p = PerceivedParameters(d.name, d.source, tuple(t[k] for k in common), primary)
+    for d, found in zip(demos, tracks, strict=False):
+        p = PerceivedParameters(d.name, d.source, tuple(found[k] for k in common), primary)
         warn = annotation_warnings(d, p.parameters(), tolerance=tolerance)
         out.append(PerceivedParameters(p.demo, p.source, p.objects, primary, tuple(warn)))
     return out

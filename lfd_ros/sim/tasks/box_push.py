@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,8 +54,9 @@ NAME = 'box_push'
 PHASES = ('approach', 'contact', 'push', 'withdraw', 'retreat')
 
 #: the scene changes of the task (lfd_ros.sim.scene.SceneConfig fields)
-SCENE = {'stick_half_size': (0.035, 0.035, 0.035), 'stick_mass': 0.8,
-         'stick_friction': (0.5, 0.005, 0.0001), 'object_priority': 1, 'goal_marker': 'line'}
+SCENE: dict[str, Any] = {'stick_half_size': (0.035, 0.035, 0.035), 'stick_mass': 0.8,
+                         'stick_friction': (0.5, 0.005, 0.0001), 'object_priority': 1,
+                         'goal_marker': 'line'}
 
 #: where configurations are drawn (the demonstrated range)
 RANGES = ConfigRanges(x=(0.30, 0.36), y=(-0.28, -0.20), yaw=(-0.25, 0.25),

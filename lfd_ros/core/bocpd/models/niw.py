@@ -103,9 +103,9 @@ class NormalInverseWishart(ObservationModel):
         quad = np.einsum('ri,ri->r', pd, diff)               # delta' Psi^-1 delta
         dof = nu - d + 1.0
         ck = kappa / (kappa + 1.0)
-        lp = (gammaln(0.5 * (dof + d)) - gammaln(0.5 * dof) - 0.5 * d * np.log(math.pi)
-              + 0.5 * d * np.log(ck) - 0.5 * r['logdet'][:n]
-              - 0.5 * (dof + d) * np.log1p(ck * quad))
+        lp: np.ndarray = (gammaln(0.5 * (dof + d)) - gammaln(0.5 * dof) - 0.5 * d * np.log(math.pi)
+                          + 0.5 * d * np.log(ck) - 0.5 * r['logdet'][:n]
+                          - 0.5 * (dof + d) * np.log1p(ck * quad))
         self._cache = (diff, pd, quad, kappa.copy())
         return lp
 

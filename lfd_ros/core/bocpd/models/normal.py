@@ -119,7 +119,7 @@ class IndependentNormalGamma(ObservationModel):
         w *= tab[:, 4:5]
         w += r['beta'][:n]                          # the updated beta
         lnew = _sum(np.log(w), axis=1)
-        lp = tab[:, 0] + tab[:, 5] * r['lbeta'][:n] - tab[:, 1] * lnew
+        lp: np.ndarray = tab[:, 0] + tab[:, 5] * r['lbeta'][:n] - tab[:, 1] * lnew
         self._cache = (tab, diff, w, lnew)
         return lp
 

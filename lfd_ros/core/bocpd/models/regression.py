@@ -64,9 +64,10 @@ def student_t_logpdf(a: np.ndarray, b: np.ndarray, one_s: np.ndarray, e: np.ndar
     ``a`` (n,), ``b``, ``one_s`` (= 1 + s) and ``e`` (n, d); returns (n,).
     """
     q = 2.0 * b * one_s
-    return (n_features * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
-            - 0.5 * _sum(np.log(q), axis=1)
-            - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
+    lp: np.ndarray = (n_features * (gammaln(a + 0.5) - gammaln(a) - 0.5 * math.log(math.pi))
+                      - 0.5 * _sum(np.log(q), axis=1)
+                      - (a + 0.5) * _sum(np.log1p(e * e / q), axis=1))
+    return lp
 
 
 class BayesianVAR(ObservationModel):
