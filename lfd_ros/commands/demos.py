@@ -187,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
                 break
             for p in procs[:-1]:
                 if p.poll() is not None:
-                    msg = f'{p.args[2]} exited early (code {p.returncode}); see {log_dir}'
+                    module: str = p.args[2]  # type: ignore[index,assignment]  # _node's list
+                    msg = f'{module} exited early (code {p.returncode}); see {log_dir}'
                     raise CommandError(msg)
             if time.monotonic() > deadline:
                 msg = f'timed out after {timeout:.0f} s with {seen} of {args.count} ' \

@@ -103,14 +103,20 @@ def run(args: argparse.Namespace) -> int:
                 raise CommandError(f'simulation reset failed: {reply.message}')
         world = LatestState()
         goal_pose: dict[str, Any] = {'pose': None}
-        node.create_subscription(PoseStamped, topics.OBJECT_POSE, lambda m: world.set_object(
-            conv.pose_to_array(m.pose)), 10)
-        node.create_subscription(PoseStamped, topics.GOAL_POSE, lambda m: goal_pose.__setitem__(
-            'pose', conv.pose_to_array(m.pose)), 10)
-        node.create_subscription(GripperState, topics.gripper_state(hand),
-                                 lambda m: world.set_gripper(hand, GripperSample(
-                                     float(m.opening), bool(m.in_contact),
-                                     float(m.grip_force), float(m.command))), 10)
+
+        def object_callback(m: Any) -> None:
+            world.set_object(conv.pose_to_array(m.pose))
+
+        def goal_callback(m: Any) -> None:
+            goal_pose['pose'] = conv.pose_to_array(m.pose)
+
+        def gripper_callback(m: Any) -> None:
+            world.set_gripper(hand, GripperSample(float(m.opening), bool(m.in_contact),
+                                                  float(m.grip_force), float(m.command)))
+
+        node.create_subscription(PoseStamped, topics.OBJECT_POSE, object_callback, 10)
+        node.create_subscription(PoseStamped, topics.GOAL_POSE, goal_callback, 10)
+        node.create_subscription(GripperState, topics.gripper_state(hand), gripper_callback, 10)
         deadline = time.monotonic() + 3.0
         while in_sim and not world.has_object() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)

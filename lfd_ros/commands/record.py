@@ -343,9 +343,7 @@ class Recording:
         self.state: dict[str, Any] = {'object': None, 'object_t': -1.0, 'hand': None,
                                       'grip': None, 'status': None}
         n.create_subscription(PoseStamped, topics.OBJECT_POSE, self._object, 10)
-        n.create_subscription(PoseStamped, topics.hand_pose(args.hand),
-                              lambda m: self.state.__setitem__('hand',
-                                                               conv.pose_to_array(m.pose)), 10)
+        n.create_subscription(PoseStamped, topics.hand_pose(args.hand), self._hand, 10)
         n.create_subscription(GripperState, topics.gripper_state(args.hand),
                               lambda m: self.state.__setitem__('grip', m), 10)
         n.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
@@ -356,6 +354,9 @@ class Recording:
         self.gripper_pub = n.create_publisher(Float64, topics.teleop_gripper(args.hand), 10)
         self.bag = ''
         self.recording = False
+
+    def _hand(self, msg: Any) -> None:
+        self.state['hand'] = self.conv.pose_to_array(msg.pose)
 
     def _object(self, msg: Any) -> None:
         self.state['object'] = self.conv.pose_to_array(msg.pose)

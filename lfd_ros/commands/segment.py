@@ -21,6 +21,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -148,17 +149,17 @@ def run(args: argparse.Namespace) -> int:
         x = load_series(args.series)
         if not np.isfinite(x).any():
             raise CommandError(f'{args.series}: no finite value')
-        res = segment_series(x)
-        if res.n_skipped:
-            print(f'lfd segment: skipped {res.n_skipped} non-finite sample(s)', file=sys.stderr)
-        print(json.dumps(res.changepoints))
+        series = segment_series(x)
+        if series.n_skipped:
+            print(f'lfd segment: skipped {series.n_skipped} non-finite sample(s)', file=sys.stderr)
+        print(json.dumps(series.changepoints))
         return 0
+    no_motion: dict[str, Any] = ({'motion': False, 'confirm': False, 'add_motion': False}
+                                 if args.no_motion else {})
     cfg = SegmenterConfig(detector=args.detector or 'bocpdms', model=args.model or 'independent',
                           lam_s=1.5 if args.lam is None else args.lam,
                           preprocess='raw' if args.raw else 'zscore',
-                          sensory=not args.no_sensory,
-                          **({'motion': False, 'confirm': False, 'add_motion': False}
-                             if args.no_motion else {}))
+                          sensory=not args.no_sensory, **no_motion)
     if args.series is not None:
         x = load_series(args.series)
         cps, _, det = segment_signal(x, rate=args.rate, config=cfg)

@@ -162,7 +162,7 @@ class MainJob:
             'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf,
             'segmentation': config.segmentation},
             'task': config.task, 'task_description': self.spec.description}
-        self.node: Node | None = None
+        self.node: Node  # created in run(), after rclpy.init()
         self.episode: Episode | None = None
         self.graph: Graph | None = None
         self.live_events: list[dict[str, Any]] = []
@@ -531,7 +531,7 @@ class MainJob:
         from lfd_ros.io.demos import load_demonstration
 
         errors, pct = [], []
-        self.reproductions: dict[str, np.ndarray] = {}
+        self.reproductions = {}
         cols = [f'{self.cfg.hand}_hand/position_{a}' for a in 'xyz']
         for bag in find_bags(self.task_dir):
             params = custom_data(bag).get('parameters', {})

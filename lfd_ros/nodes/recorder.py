@@ -127,6 +127,7 @@ class RecorderNode(Node):
         regex = p.topic_regex or ('' if listed else DEFAULT_REGEX)
         self.topic_list = set(listed)
         self.topic_regex = re.compile(regex) if regex else None
+        self._regex_text = regex
         self.depth = p.depth
         self.bag_root = p.bag_root
         self.robot = p.robot
@@ -241,8 +242,9 @@ class RecorderNode(Node):
 
         def callback(data: bytes, info: dict[str, int]) -> None:
             self.message_callback(topic, msgtype, data, info, stamped)
-        self.events[topic] = (self.create_subscription(cls, topic, callback, 100, raw=True),
-                              msgtype, stamped)
+        # rclpy calls a two-argument callback with the message info too (not in its types)
+        sub = self.create_subscription(cls, topic, callback, 100, raw=True)  # type: ignore[arg-type]
+        self.events[topic] = (sub, msgtype, stamped)
 
     def discover(self) -> dict[str, str]:
         """The wanted stream topics on the graph now, with their types."""
@@ -298,7 +300,7 @@ class RecorderNode(Node):
                 unmatched = pending + [f'{t} (no publisher)' for t in missing]
                 if not self.streams:
                     unmatched.append('no topic on the graph matches '
-                                     f'{sorted(self.topic_list) or self.topic_regex.pattern}')
+                                     f'{sorted(self.topic_list) or self._regex_text}')
                 return unmatched, silent
             time.sleep(0.005)
 

@@ -44,6 +44,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 import lfd_ros.nodes as _nodes_package
@@ -230,7 +231,7 @@ class NodeRuntime(Generic[N]):
         return self._stop(node, executor, spinner, code, heartbeat_pub)
 
     def _stop(self, node: N, executor: Executor, spinner: Spinner, code: int,
-              heartbeat_pub: object) -> int:
+              heartbeat_pub: Publisher) -> int:
         spinner.join(self.drain_timeout + 5.0)
         if spinner.is_alive():
             print(f'{self.name}: a callback did not finish within {self.drain_timeout + 5:g} s '

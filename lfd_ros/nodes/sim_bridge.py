@@ -51,6 +51,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -118,7 +119,7 @@ class SimBridgeNode(Node):
         self._default_obj = list(p.object_pose) if len(p.object_pose) == 7 else None
         self._default_goal = list(p.goal_pose) if len(p.goal_pose) == 7 else None
         self._offset = 0.0
-        self._inbox: deque[Callable[[], None]] = deque()
+        self._inbox: deque[Callable[[], object]] = deque()
         self._reset_args: dict[str, object] = {}
         self._reset(self._default_obj, self._default_goal, p.ready)
         self.snapshots: Snapshotter | None = None
@@ -159,9 +160,9 @@ class SimBridgeNode(Node):
             start_parameter_services=False, enable_rosout=False)
         cmd = self.command_node.create_subscription
         res = self.resolve_topic_name
-        self._commands: list[tuple[object, Callable[[object, int], None]]] = [
+        self._commands: list[tuple[object, Callable[[Any, int], None]]] = [
             (cmd(JointTrajectoryMsg, res(topics.JOINT_TRAJECTORY), lambda *_: None, 10),
-             lambda m, _t: self._apply_trajectory(m))]   # type: ignore[arg-type]
+             lambda m, _t: self._apply_trajectory(m))]
         for hand in self.robot.arms:
             self._commands.append(
                 (cmd(PoseStamped, res(topics.teleop_target(hand)), lambda *_: None, 100),

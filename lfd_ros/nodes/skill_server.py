@@ -810,7 +810,8 @@ class SkillServerNode(Node):
             planner = self.planner_for(task.hand)
             self.gripper_key(planner.hand)
             stop_box: list[Any] = []     # the stop predicate, once defined below
-            run = TaskExecution(_StoppablePlanner(planner, lambda: stop_box[0]()),
+            # _StoppablePlanner stands in for the TaskPlanner (duck-typed)
+            run = TaskExecution(_StoppablePlanner(planner, lambda: stop_box[0]()),  # type: ignore[arg-type]
                                 task, params, _NodeRobot(self, planner), config,
                                 log=self.get_logger().info)
         except Exception as err:  # noqa: BLE001 - refused, with a message; the node lives

@@ -273,8 +273,8 @@ class TeleopDeviceNode(Node):
         ws = scene_workspace(p.robot, p.jvrc1_dir or None, p.hand)
         lo, hi = p.workspace_lower, p.workspace_upper
         if len(lo) == 3 or len(hi) == 3:
-            ws = Workspace(lo if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
-                           hi if len(hi) == 3 else ws.upper,  # type: ignore[arg-type]
+            ws = Workspace(lo if len(lo) == 3 else ws.lower,
+                           hi if len(hi) == 3 else ws.upper,
                            ws.center, ws.radius, ws.keep_out)
         self.mapping = JoyMapping.load(p.mapping) if p.mapping else JoyMapping()
         self.teleop = HandTeleop(self, p.hand, ws, rate=p.rate, timeout=p.timeout)
@@ -292,7 +292,7 @@ class TeleopDeviceNode(Node):
             inputs.append(f'Twist on {p.twist_topic}')
         if p.twist_stamped_topic:
             self.create_subscription(TwistStamped, p.twist_stamped_topic,
-                                     lambda m: self.twist_callback(m.twist), 10)
+                                     self.twist_stamped_callback, 10)
             inputs.append(f'TwistStamped on {p.twist_stamped_topic}')
         self.get_logger().info(f'{self.teleop.hand} hand from {", ".join(inputs) or "nothing"}; '
                                f'workspace {ws.lower} .. {ws.upper}')
@@ -314,6 +314,9 @@ class TeleopDeviceNode(Node):
         if events.discard:
             self.teleop.discard_last()
             self.get_logger().info(self.teleop.message)
+
+    def twist_stamped_callback(self, msg: TwistStamped) -> None:
+        self.twist_callback(msg.twist)
 
     def twist_callback(self, twist: Twist) -> None:
         try:

@@ -18,6 +18,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from lfd_ros.core.demo import Demonstration  # noqa: E402
 from lfd_ros.core.features import normalize  # noqa: E402
@@ -30,7 +31,7 @@ def _mean(values: Sequence[float]) -> float:
     return float(np.mean(vals)) if vals else float('nan')
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     fig.savefig(path, dpi=90, bbox_inches='tight')
     plt.close(fig)
 
