@@ -390,13 +390,8 @@ class Recording:
                 self.spin(0.05)
 
     def _params(self, cfg: dict[str, Any]) -> Any:
-        from geometry_msgs.msg import Pose
-
         from lfd_msgs.msg import TaskParameters
-        p = TaskParameters()
-        p.object_pose = self.conv.array_to_pose(cfg['object_pose'], Pose)
-        p.goal_pose = self.conv.array_to_pose(cfg['goal_pose'], Pose)
-        return p
+        return self.conv.task_parameters(cfg['object_pose'], cfg['goal_pose'], TaskParameters)
 
     def reset(self, cfg: dict[str, Any], *, ready: bool) -> None:
         from lfd_msgs.srv import ResetSim
@@ -491,7 +486,8 @@ class Recording:
 
     def _scripted(self, term: Terminal, cfg: dict[str, Any], i: int) -> dict[str, Any]:
         import numpy as np
-        from geometry_msgs.msg import Pose, PoseStamped
+        from builtin_interfaces.msg import Time
+        from geometry_msgs.msg import PoseStamped
         from std_msgs.msg import Float64
 
         from lfd_msgs.msg import DemoPhase
@@ -526,17 +522,14 @@ class Recording:
         t0 = time.monotonic()
 
         def send(cmd: Any, t: float) -> None:
-            msg = PoseStamped()
-            msg.header.stamp = self.conv.sec_to_stamp(t, type(msg.header.stamp))
-            msg.header.frame_id = 'world'
-            msg.pose = self.conv.array_to_pose([*cmd.position, *cmd.quat_wxyz], Pose)
+            stamp = self.conv.sec_to_stamp(t, Time)
+            msg = self.conv.array_to_pose_stamped([*cmd.position, *cmd.quat_wxyz], stamp,
+                                                  PoseStamped)
             self.target_pub.publish(msg)
             self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
             if cmd.phase_changed:
-                ph = DemoPhase(demo_id=config.demo_id, index=int(cmd.phase_index),
-                               phase=cmd.phase)
-                ph.header.stamp = msg.header.stamp
-                self.phase_pub.publish(ph)
+                self.phase_pub.publish(self.conv.demo_phase(config.demo_id, cmd.phase_index,
+                                                            cmd.phase, stamp, DemoPhase))
         t = now()
         hand = self.state['hand']
         cmd = demo.start(t, hand[:3], hand[3:], observe())

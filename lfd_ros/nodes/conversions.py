@@ -7,11 +7,15 @@ module imports no ROS package either.
 
 from __future__ import annotations
 
-from typing import Any
+import array
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from lfd_ros.nodes.errors import ConversionError
+
+if TYPE_CHECKING:
+    from lfd_ros.core.selection import TaskScoring
 
 NS = 1_000_000_000
 
@@ -48,6 +52,113 @@ def array_to_pose(values: Any, cls: Any) -> Any:
     pose.position.x, pose.position.y, pose.position.z = v[0], v[1], v[2]
     pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = v[3:7]
     return pose
+
+
+def array_to_pose_stamped(values: Any, stamp: Any, cls: Any, frame_id: str = 'world') -> Any:
+    """``[x, y, z, qw, qx, qy, qz]`` at ``stamp`` (a ``builtin_interfaces/Time``) ->
+    ``geometry_msgs/PoseStamped`` (``cls``) in ``frame_id``."""
+    msg = cls()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.pose = array_to_pose(values, type(msg.pose))
+    return msg
+
+
+def time_reference(stamp_ns: int, ref_ns: int, source: str, cls: Any) -> Any:
+    """``sensor_msgs/TimeReference`` (``cls``) stamped ``stamp_ns`` holding the time ``ref_ns``
+    of ``source`` (integer nanoseconds both)."""
+    msg = cls()
+    msg.header.stamp = ns_to_stamp(stamp_ns, type(msg.header.stamp))
+    msg.time_ref = ns_to_stamp(ref_ns, type(msg.time_ref))
+    msg.source = source
+    return msg
+
+
+def rgb_image(rgb: np.ndarray, stamp: Any, frame_id: str, cls: Any) -> Any:
+    """An ``(height, width, 3)`` uint8 RGB array -> ``sensor_msgs/Image`` (``cls``, rgb8)."""
+    msg = cls(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8', is_bigendian=0,
+              step=rgb.shape[1] * 3)
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    msg.data = array.array('B', rgb.tobytes())
+    return msg
+
+
+def jpeg_image(jpeg: bytes, stamp: Any, frame_id: str, cls: Any) -> Any:
+    """JPEG bytes -> ``sensor_msgs/CompressedImage`` (``cls``)."""
+    msg = cls(format='jpeg')
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    msg.data = array.array('B', jpeg)
+    return msg
+
+
+def camera_info(width: int, height: int, k: Any, p: Any, frame_id: str, cls: Any) -> Any:
+    """A distortion-free pinhole camera -> ``sensor_msgs/CameraInfo`` (``cls``): the 3x3
+    intrinsics ``k`` and 3x4 projection ``p`` (row-major, 9 and 12 values)."""
+    msg = cls(width=width, height=height, distortion_model='plumb_bob', d=[0.0] * 5, k=k,
+              r=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], p=p)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def task_parameters(object_pose: Any, goal_pose: Any, cls: Any) -> Any:
+    """The object and goal poses (``[x, y, z, qw, qx, qy, qz]`` each) ->
+    ``lfd_msgs/TaskParameters`` (``cls``)."""
+    msg = cls()
+    msg.object_pose = array_to_pose(object_pose, type(msg.object_pose))
+    msg.goal_pose = array_to_pose(goal_pose, type(msg.goal_pose))
+    return msg
+
+
+def demo_phase(demo_id: str, index: int, phase: str, stamp: Any, cls: Any) -> Any:
+    """``lfd_msgs/DemoPhase`` (``cls``): demonstration ``demo_id`` enters phase number
+    ``index`` named ``phase`` at ``stamp``."""
+    msg = cls(demo_id=demo_id, index=int(index), phase=phase)
+    msg.header.stamp = stamp
+    return msg
+
+
+def demo_outcome(demo_id: str, outcome: dict[str, Any], parameters: Any, stamp: Any,
+                 cls: Any) -> Any:
+    """``lfd_msgs/DemoOutcome`` (``cls``) of a scripted demonstration: ``outcome`` holds
+    ``success``, ``message``, ``max_lift`` and ``place_error``; ``parameters`` is its
+    ``lfd_msgs/TaskParameters``."""
+    msg = cls()
+    msg.header.stamp = stamp
+    msg.demo_id = demo_id
+    msg.success = bool(outcome['success'])
+    msg.message = str(outcome['message'])
+    msg.parameters = parameters
+    msg.max_lift = float(outcome['max_lift'])
+    msg.place_error = float(outcome['place_error'])
+    return msg
+
+
+def feature_scores(result: TaskScoring, cls: Any) -> list[Any]:
+    """Every feature's ``lfd_msgs/FeatureScore`` (``cls``), best first."""
+    s, chosen = result.scores, set(result.selection.features)
+    out = []
+    for k in s.ranking():
+        name = s.feature_names[k]
+        out.append(cls(name=name, correlation=float(s.correlation[k]),
+                       dtw_distance=float(s.distance_normalized[k]),
+                       weighted_score=float(s.weighted[k]), p_value=float(s.p_value[k]),
+                       constant=bool(s.constant[k]), selected=name in chosen))
+    return out
+
+
+def feature_selection(result: TaskScoring, task: str, stamp: Any, cls: Any,
+                      score_cls: Any) -> Any:
+    """The selection of ``result`` for ``task`` -> ``lfd_msgs/FeatureSelection`` (``cls``),
+    with every feature's score (``score_cls``)."""
+    sel = result.selection
+    msg = cls()
+    msg.header.stamp = stamp
+    msg.task = task
+    msg.method = sel.method
+    msg.threshold = float(sel.threshold)
+    msg.features = list(sel.features)
+    msg.scores = feature_scores(result, score_cls)
+    return msg
 
 
 def vector3_to_array(vec: Any) -> np.ndarray:

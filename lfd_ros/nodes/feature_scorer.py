@@ -29,33 +29,17 @@ from lfd_ros.errors import LfdError
 from lfd_ros.io.demos import load_task
 from lfd_ros.io.errors import PathError
 from lfd_ros.io.paths import resolve_in_roots
+from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.feature_scorer import FeatureScorerParams
 
 
 def selection_msg(result: TaskScoring, task: str, stamp: Any) -> FeatureSelection:
-    sel = result.selection
-    msg = FeatureSelection()
-    msg.header.stamp = stamp
-    msg.task = task
-    msg.method = sel.method
-    msg.threshold = float(sel.threshold)
-    msg.features = list(sel.features)
-    msg.scores = score_msgs(result)
-    return msg
+    return conv.feature_selection(result, task, stamp, FeatureSelection, FeatureScore)
 
 
 def score_msgs(result: TaskScoring) -> list[FeatureScore]:
-    s, chosen = result.scores, set(result.selection.features)
-    out = []
-    for k in s.ranking():
-        name = s.feature_names[k]
-        out.append(FeatureScore(name=name, correlation=float(s.correlation[k]),
-                                dtw_distance=float(s.distance_normalized[k]),
-                                weighted_score=float(s.weighted[k]),
-                                p_value=float(s.p_value[k]), constant=bool(s.constant[k]),
-                                selected=name in chosen))
-    return out
+    return conv.feature_scores(result, FeatureScore)
 
 
 class FeatureScorerNode(Node):

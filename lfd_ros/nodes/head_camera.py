@@ -17,13 +17,13 @@ image types: :func:`lfd_ros.core.features.is_feature_topic`).
 
 from __future__ import annotations
 
-import array
 import io
 from typing import Any
 
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
+from lfd_ros.nodes import conversions as conv
 from lfd_ros.sim.camera import HeadCamera
 
 FRAME = 'head_camera'
@@ -46,9 +46,7 @@ class HeadCameraPublisher:
         self.compressed_pub = node.create_publisher(CompressedImage, COMPRESSED, 5)
         self.info_pub = node.create_publisher(CameraInfo, INFO, 5)
         k = self.camera.intrinsics()
-        self.info = CameraInfo(width=k.width, height=k.height, distortion_model='plumb_bob',
-                               d=[0.0] * 5, k=k.k, r=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], p=k.p)
-        self.info.header.frame_id = FRAME
+        self.info = conv.camera_info(k.width, k.height, k.k, k.p, FRAME, CameraInfo)
         self._next = 0.0
         self.frames = 0
         node.get_logger().info(f'head camera: {width}x{height} at {rate:g} Hz on {IMAGE}')
@@ -63,19 +61,13 @@ class HeadCameraPublisher:
         stamp = self.info.header.stamp
         stamp.sec, stamp.nanosec = int(sec), int(nanosec)
         if self.image_pub.get_subscription_count():
-            img = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8',
-                        is_bigendian=0, step=rgb.shape[1] * 3)
-            img.header.stamp, img.header.frame_id = stamp, FRAME
-            img.data = array.array('B', rgb.tobytes())
-            self.image_pub.publish(img)
+            self.image_pub.publish(conv.rgb_image(rgb, stamp, FRAME, Image))
         if self.compressed_pub.get_subscription_count():
             from PIL import Image as PILImage
             buf = io.BytesIO()
             PILImage.fromarray(rgb).save(buf, format='JPEG', quality=self.quality)
-            msg = CompressedImage(format='jpeg')
-            msg.header.stamp, msg.header.frame_id = stamp, FRAME
-            msg.data = array.array('B', buf.getvalue())
-            self.compressed_pub.publish(msg)
+            self.compressed_pub.publish(conv.jpeg_image(buf.getvalue(), stamp, FRAME,
+                                                        CompressedImage))
         self.info_pub.publish(self.info)
         self.frames += 1
 

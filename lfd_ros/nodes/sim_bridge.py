@@ -354,11 +354,8 @@ class SimBridgeNode(Node):
         changed = engaged != self.estopped
         self.estopped = engaged
         if changed:
-            rep = TimeReference()
-            rep.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9),
-                                                type(rep.header.stamp))
-            rep.time_ref = conv.ns_to_stamp(round(self._last_check * 1e9), type(rep.time_ref))
-            rep.source = 'engaged' if engaged else 'cleared'
+            rep = conv.time_reference(round(self.sim_time * 1e9), round(self._last_check * 1e9),
+                                      'engaged' if engaged else 'cleared', TimeReference)
             self.estop_pub.publish(rep)
             if engaged:    # (rclpy: one severity per call site)
                 self.get_logger().warning(
@@ -448,11 +445,8 @@ class SimBridgeNode(Node):
             self._log_rejected(f'{hand} hand target rejected: {val.error_message(err)}')
             return
         if self.applied_pub.get_subscription_count():
-            rep = TimeReference()
-            rep.header.stamp = conv.ns_to_stamp(time.time_ns(), type(rep.header.stamp))
-            rep.time_ref = conv.ns_to_stamp(sent_ns, type(rep.time_ref))
-            rep.source = hand
-            self.applied_pub.publish(rep)
+            self.applied_pub.publish(conv.time_reference(time.time_ns(), sent_ns, hand,
+                                                         TimeReference))
         if self.viewer is not None:
             self.viewer.targets[hand] = pose
         now = time.monotonic()

@@ -20,7 +20,8 @@ import time
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseStamped
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -44,10 +45,7 @@ from lfd_ros.sim.tasks import TASKS
 
 
 def _params_msg(config: TaskConfig) -> TaskParameters:
-    msg = TaskParameters()
-    msg.object_pose = conv.array_to_pose(config.object_pose, Pose)
-    msg.goal_pose = conv.array_to_pose(config.goal_pose, Pose)
-    return msg
+    return conv.task_parameters(config.object_pose, config.goal_pose, TaskParameters)
 
 
 class TeleopDemonstratorNode(Node):
@@ -129,18 +127,13 @@ class TeleopDemonstratorNode(Node):
         return self.get_clock().now().nanoseconds / 1e9
 
     def _send(self, cmd: Command, now: float) -> None:
-        msg = PoseStamped()
-        msg.header.stamp = conv.sec_to_stamp(now, type(msg.header.stamp))
-        msg.header.frame_id = 'world'
-        msg.pose = conv.array_to_pose([*cmd.position, *cmd.quat_wxyz], Pose)
+        stamp = conv.sec_to_stamp(now, Time)
+        msg = conv.array_to_pose_stamped([*cmd.position, *cmd.quat_wxyz], stamp, PoseStamped)
         self.target_pub.publish(msg)
         self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
         if cmd.phase_changed and not self.as_person:
-            ph = DemoPhase()
-            ph.header.stamp = msg.header.stamp
-            ph.demo_id = self.configs[self.index].demo_id
-            ph.index = int(cmd.phase_index)
-            ph.phase = cmd.phase
+            ph = conv.demo_phase(self.configs[self.index].demo_id, cmd.phase_index, cmd.phase,
+                                 stamp, DemoPhase)
             self.phase_pub.publish(ph)
             self.get_logger().info(f'{ph.demo_id}: {cmd.phase}')
 
@@ -248,14 +241,8 @@ class TeleopDemonstratorNode(Node):
 
     def _finish_demo(self, outcome: dict[str, Any]) -> None:
         config = self.configs[min(self.index, len(self.configs) - 1)]
-        msg = DemoOutcome()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.demo_id = config.demo_id
-        msg.success = bool(outcome['success'])
-        msg.message = str(outcome['message'])
-        msg.parameters = _params_msg(config)
-        msg.max_lift = float(outcome['max_lift'])
-        msg.place_error = float(outcome['place_error'])
+        msg = conv.demo_outcome(config.demo_id, outcome, _params_msg(config),
+                                self.get_clock().now().to_msg(), DemoOutcome)
         self.outcome_pub.publish(msg)
         record = {'demo_id': config.demo_id, **outcome, **config.parameters()}
         if self.demo is not None:

@@ -193,11 +193,8 @@ class HandTeleop:
             self.timer.cancel()              # idle: nothing to integrate until a command
         if target is None:
             return
-        msg = PoseStamped()
-        msg.header.frame_id = 'world'
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.pose = conv.array_to_pose(np.concatenate([target.position, target.quat_wxyz]),
-                                      type(msg.pose))
+        msg = conv.array_to_pose_stamped(np.concatenate([target.position, target.quat_wxyz]),
+                                         self.node.get_clock().now().to_msg(), PoseStamped)
         self.target_pub.publish(msg)
         self.published += 1
 
