@@ -40,6 +40,7 @@ Run: ``. ./lfd_env.sh && python benchmarks/bench_teleop.py [--baseline REV]``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import subprocess
@@ -137,10 +138,8 @@ class Probe:
         self.thread.start()
 
     def _spin(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # shut down under the spin
             self.executor.spin()
-        except Exception:   # shut down under the spin
-            pass
 
     def _target(self, msg: Any, info: dict[str, int]) -> None:
         with self.lock:
@@ -238,6 +237,7 @@ def main() -> None:
                     help='m beyond the hand for a target to carry the command')
     args = ap.parse_args()
     import rclpy
+
     from lfd_msgs.srv import StartRecording, StopRecording
 
     tmp = Path(tempfile.mkdtemp(prefix='bench_teleop_'))

@@ -25,7 +25,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -181,7 +180,8 @@ def build_msgs() -> None:
     BUILD.mkdir(parents=True, exist_ok=True)
     env = ros_env()
     cmake = str(VENV / 'bin' / 'cmake')
-    run([cmake, str(src), f'-DCMAKE_INSTALL_PREFIX={VENV}', f'-DPython3_EXECUTABLE={venv_python()}',
+    run([cmake, str(src), f'-DCMAKE_INSTALL_PREFIX={VENV}',
+         f'-DPython3_EXECUTABLE={venv_python()}',
          '-DCMAKE_BUILD_TYPE=Release', '-DBUILD_TESTING=OFF', '-Wno-dev'],
         log=BUILD / 'configure.log', what='configuring lfd_msgs', env=env, cwd=BUILD)
     jobs = str(os.cpu_count() or 2)
@@ -223,13 +223,13 @@ def link_scripts() -> None:
 
 def write_env_script() -> None:
     script = ROOT / 'lfd_env.sh'
-    text = f'''# lfd_ros environment (written by scripts/setup_env.py). Source it: . lfd_env.sh
+    text = f"""# lfd_ros environment (written by scripts/setup_env.py). Source it: . lfd_env.sh
 . "{VENV}/bin/activate"
 export AMENT_PREFIX_PATH="{VENV}"
 export CMAKE_PREFIX_PATH="{VENV}"
 export RMW_IMPLEMENTATION="${{RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}}"
 export MUJOCO_GL="${{MUJOCO_GL:-egl}}"
-'''
+"""
     if not script.exists() or script.read_text() != text:
         script.write_text(text)
 

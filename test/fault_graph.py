@@ -115,13 +115,14 @@ class FaultGraph:
 
     # ---------------------------------------------------------------- watching
     def _subscribe(self) -> None:
-        from lfd_msgs.action import ExecuteTask
-        from lfd_msgs.msg import GraphStatus, RecorderStatus, TrajectoryOutcome
-        from lfd_msgs.srv import ListSkills, StartRecording, StopRecording
         from rclpy.action import ActionClient
         from rclpy.event_handler import SubscriptionEventCallbacks
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Empty
+
+        from lfd_msgs.action import ExecuteTask
+        from lfd_msgs.msg import GraphStatus, RecorderStatus, TrajectoryOutcome
+        from lfd_msgs.srv import ListSkills, StartRecording, StopRecording
 
         from lfd_ros.nodes import heartbeat
         n = self.node
@@ -282,8 +283,9 @@ class FaultGraph:
     def execute(self, goal: Any, tries: int = 3) -> tuple[Any, Any]:
         """Send an ExecuteTask goal (accepted); its handle and result future. Without an
         answer, again with a new action client (a killed server lingers, see :meth:`call`)."""
-        from lfd_msgs.action import ExecuteTask
         from rclpy.action import ActionClient
+
+        from lfd_msgs.action import ExecuteTask
 
         from lfd_ros.client import send_goal
         self.feedback = []
@@ -448,13 +450,13 @@ def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
     sim_bridge refuses it: 'not running'); its result future."""
     for _attempt in range(tries):
         _handle, result = g.execute(goal)
-        g.wait(lambda: result.done() or g.feedback, 60, what='the execution to start')
+        g.wait(lambda r=result: r.done() or g.feedback, 60, what='the execution to start')
         if not result.done():
             return result
         refused = result.result().result.message
         assert 'not running' in refused or 'no sim_bridge' in refused, refused
         pause = time.monotonic() + 0.5
-        g.wait(lambda: time.monotonic() > pause, 5, what='a moment')
+        g.wait(lambda p=pause: time.monotonic() > p, 5, what='a moment')
     msg = f'no execution started in {tries} tries'
     raise AssertionError(msg)
 

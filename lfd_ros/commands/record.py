@@ -38,7 +38,7 @@ HELP = 'record N demonstrations of a task, episode by episode (keep / re-record 
 INPUTS = ('keyboard', 'device', 'scripted')
 
 
-class Interrupted(Exception):
+class Interrupted(Exception):  # noqa: N818 - control flow (the session ends), not an error
     """The person ended the session (Esc, Ctrl-C, SIGTERM)."""
 
 
@@ -266,7 +266,7 @@ def episode(rec: Recording, term: Terminal, session: Session, path: Path,
             say(f'episode {i + 1}/{args.episodes}: recording in {end - time.monotonic():.0f} s',
                 end='')
             rec.spin(0.1)
-            if ESC in term.keys():
+            if ESC in term.keys():  # noqa: SIM118 - the key presses read now, not a dict
                 raise Interrupted
         bag = rec.start(cfg, i)
         session.in_progress = bag
@@ -296,7 +296,7 @@ def ask(rec: Recording, term: Terminal, i: int, n: int, bag: str) -> str:
     say(f'episode {i + 1}/{n} recorded ({bag}): [k]eep (Enter), [r]e-record, [d]iscard '
         '(Backspace), Esc quit', end='')
     while True:
-        for key in term.keys():
+        for key in term.keys():  # noqa: SIM118 - the key presses read now
             if key in ('k', ENTER):
                 return 'keep'
             if key == 'r':
@@ -314,11 +314,12 @@ class Recording:
     def __init__(self, args: argparse.Namespace) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped
-        from lfd_msgs.msg import DemoPhase, GripperState, RecorderStatus
-        from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.parameter import Parameter
+
+        from lfd_msgs.msg import DemoPhase, GripperState, RecorderStatus
+        from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
 
         from lfd_ros import topics
         from lfd_ros.nodes import conversions as conv
@@ -342,9 +343,7 @@ class Recording:
         self.state: dict[str, Any] = {'object': None, 'object_t': -1.0, 'hand': None,
                                       'grip': None, 'status': None}
         n.create_subscription(PoseStamped, topics.OBJECT_POSE, self._object, 10)
-        n.create_subscription(PoseStamped, topics.hand_pose(args.hand),
-                              lambda m: self.state.__setitem__('hand',
-                                                               conv.pose_to_array(m.pose)), 10)
+        n.create_subscription(PoseStamped, topics.hand_pose(args.hand), self._hand, 10)
         n.create_subscription(GripperState, topics.gripper_state(args.hand),
                               lambda m: self.state.__setitem__('grip', m), 10)
         n.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
@@ -355,6 +354,9 @@ class Recording:
         self.gripper_pub = n.create_publisher(Float64, topics.teleop_gripper(args.hand), 10)
         self.bag = ''
         self.recording = False
+
+    def _hand(self, msg: Any) -> None:
+        self.state['hand'] = self.conv.pose_to_array(msg.pose)
 
     def _object(self, msg: Any) -> None:
         self.state['object'] = self.conv.pose_to_array(msg.pose)
@@ -388,12 +390,8 @@ class Recording:
                 self.spin(0.05)
 
     def _params(self, cfg: dict[str, Any]) -> Any:
-        from geometry_msgs.msg import Pose
         from lfd_msgs.msg import TaskParameters
-        p = TaskParameters()
-        p.object_pose = self.conv.array_to_pose(cfg['object_pose'], Pose)
-        p.goal_pose = self.conv.array_to_pose(cfg['goal_pose'], Pose)
-        return p
+        return self.conv.task_parameters(cfg['object_pose'], cfg['goal_pose'], TaskParameters)
 
     def reset(self, cfg: dict[str, Any], *, ready: bool) -> None:
         from lfd_msgs.srv import ResetSim
@@ -467,7 +465,7 @@ class Recording:
         t0 = time.monotonic()
         last = 0.0
         while True:
-            for key in term.keys():
+            for key in term.keys():  # noqa: SIM118 - the key presses read now
                 if key == ESC:
                     raise Interrupted
                 if key == ENTER:
@@ -488,9 +486,11 @@ class Recording:
 
     def _scripted(self, term: Terminal, cfg: dict[str, Any], i: int) -> dict[str, Any]:
         import numpy as np
-        from geometry_msgs.msg import Pose, PoseStamped
-        from lfd_msgs.msg import DemoPhase
+        from builtin_interfaces.msg import Time
+        from geometry_msgs.msg import PoseStamped
         from std_msgs.msg import Float64
+
+        from lfd_msgs.msg import DemoPhase
 
         from lfd_ros.sim.demonstrator import Observation, StickGraspDemonstrator, Variation
         from lfd_ros.sim.robots import load_robot
@@ -522,17 +522,14 @@ class Recording:
         t0 = time.monotonic()
 
         def send(cmd: Any, t: float) -> None:
-            msg = PoseStamped()
-            msg.header.stamp = self.conv.sec_to_stamp(t, type(msg.header.stamp))
-            msg.header.frame_id = 'world'
-            msg.pose = self.conv.array_to_pose([*cmd.position, *cmd.quat_wxyz], Pose)
+            stamp = self.conv.sec_to_stamp(t, Time)
+            msg = self.conv.array_to_pose_stamped([*cmd.position, *cmd.quat_wxyz], stamp,
+                                                  PoseStamped)
             self.target_pub.publish(msg)
             self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
             if cmd.phase_changed:
-                ph = DemoPhase(demo_id=config.demo_id, index=int(cmd.phase_index),
-                               phase=cmd.phase)
-                ph.header.stamp = msg.header.stamp
-                self.phase_pub.publish(ph)
+                self.phase_pub.publish(self.conv.demo_phase(config.demo_id, cmd.phase_index,
+                                                            cmd.phase, stamp, DemoPhase))
         t = now()
         hand = self.state['hand']
         cmd = demo.start(t, hand[:3], hand[3:], observe())
@@ -540,7 +537,7 @@ class Recording:
         phase = cmd.phase
         last_draw, done_at = 0.0, None
         while True:
-            for key in term.keys():
+            for key in term.keys():  # noqa: SIM118 - the key presses read now
                 if key == ESC:
                     raise Interrupted
             self.spin(0.01)

@@ -7,9 +7,10 @@ most probable model and, when the bag holds ground-truth phases, F1 (0.25 s marg
 covering. ``lfd segment --series FILE.csv|FILE.npy`` segments a plain series (one column per
 feature, several columns = multivariate; a CSV with or without a header row, comma, semicolon,
 tab or space separated, empty or ``nan`` cells skipped, columns without any number such as dates
-left out) and prints the changepoint indices as JSON. A plain series has no rate and no typical phase length, so by default its priors come from
-the series itself (:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the
-length, robust noise prior, mean / AR(1) / linear-trend universe, outliers and too-short
+left out) and prints the changepoint indices as JSON. A plain series has no rate and no typical
+phase length, so by default its priors come from the series itself
+(:func:`lfd_ros.core.bocpd.series.segment_series`: hazard scaled with the length, robust noise
+prior, mean / AR(1) / linear-trend universe, outliers and too-short
 segments removed); ``--lam`` (with ``--rate``), ``--detector`` or ``--model`` select the
 demonstration detector instead, with those settings.
 """
@@ -20,14 +21,19 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from lfd_ros.commands import CommandError
 from lfd_ros.core.bocpd.models import MODELS
+from lfd_ros.core.bocpd.segmentation import (
+    DETECTORS,
+    SegmenterConfig,
+    segment_demonstration,
+    segment_signal,
+)
 from lfd_ros.core.bocpd.series import segment_series
-from lfd_ros.core.bocpd.segmentation import (DETECTORS, SegmenterConfig, segment_demonstration,
-                                             segment_signal)
 
 NAME = 'segment'
 HELP = 'segment a demonstration bag, or a plain series, with BOCPD/BOCPDMS'
@@ -143,17 +149,17 @@ def run(args: argparse.Namespace) -> int:
         x = load_series(args.series)
         if not np.isfinite(x).any():
             raise CommandError(f'{args.series}: no finite value')
-        res = segment_series(x)
-        if res.n_skipped:
-            print(f'lfd segment: skipped {res.n_skipped} non-finite sample(s)', file=sys.stderr)
-        print(json.dumps(res.changepoints))
+        series = segment_series(x)
+        if series.n_skipped:
+            print(f'lfd segment: skipped {series.n_skipped} non-finite sample(s)', file=sys.stderr)
+        print(json.dumps(series.changepoints))
         return 0
+    no_motion: dict[str, Any] = ({'motion': False, 'confirm': False, 'add_motion': False}
+                                 if args.no_motion else {})
     cfg = SegmenterConfig(detector=args.detector or 'bocpdms', model=args.model or 'independent',
                           lam_s=1.5 if args.lam is None else args.lam,
                           preprocess='raw' if args.raw else 'zscore',
-                          sensory=not args.no_sensory,
-                          **(dict(motion=False, confirm=False, add_motion=False)
-                             if args.no_motion else {}))
+                          sensory=not args.no_sensory, **no_motion)
     if args.series is not None:
         x = load_series(args.series)
         cps, _, det = segment_signal(x, rate=args.rate, config=cfg)

@@ -243,8 +243,8 @@ def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
         active &= (i > 0) | (j > 0)
         if not active.any():
             break
-        k = i + j
-        code = dirs[k, i - los[k], cols]
+        diag_k = i + j  # each pair's anti-diagonal
+        code = dirs[diag_k, i - los[diag_k], cols]
         i = i - (active & (code != 2))
         j = j - (active & (code != 1))
         step += 1
@@ -262,7 +262,6 @@ def _dtaidistance_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW
         msg = 'the dtaidistance backend needs the dtaidistance package'
         raise DTWError(msg) from None
     d, n = X.shape
-    m = Y.shape[1]
     window = None if r is None else r + 1
     paths = []
     dist = np.empty(d)
@@ -281,7 +280,7 @@ def _dtaidistance_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW
 
 
 def _reference_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
-    results = [dtw_reference(x, y, band=r) for x, y in zip(X, Y)]
+    results = [dtw_reference(x, y, band=r) for x, y in zip(X, Y, strict=False)]
     lengths = np.array([len(p) for _, p in results], dtype=np.int64)
     ii = np.zeros((len(results), int(lengths.max())), dtype=np.int64)
     jj = np.zeros_like(ii)

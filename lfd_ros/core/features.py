@@ -292,9 +292,9 @@ def _phase_labels(t_abs: np.ndarray, events: list[tuple[float, int, str]]
         names[idx] = names[idx] or name
     names = [n or f'phase_{i}' for i, n in enumerate(names)]
     times = np.array([e[0] for e in events])
-    idx = np.array([e[1] for e in events])
+    phase_idx = np.array([e[1] for e in events])
     pos = np.searchsorted(times, t_abs, side='right') - 1
-    phases = idx[np.clip(pos, 0, None)]  # samples before the first event: first phase
+    phases = phase_idx[np.clip(pos, 0, None)]  # samples before the first event: first phase
     return phases.astype(int), tuple(names)
 
 
@@ -573,7 +573,7 @@ def cartesian_features(t: np.ndarray, feature_names: Sequence[str], features: np
     jn = list(kinematics.joint_names)
     cols = [index.get(f'joint/{j}/position') for j in jn]
     if all(c is None for c in cols):
-        msg = 'no joint position feature matches the kinematic model\'s joints'
+        msg = "no joint position feature matches the kinematic model's joints"
         raise FeatureError(msg)
     q = np.zeros((len(t), len(jn)))
     for k, c in enumerate(cols):
@@ -658,7 +658,7 @@ class Normalizer:
         return [self.transform(d) for d in demos]
 
     def constant_features(self) -> tuple[str, ...]:
-        return tuple(n for n, c in zip(self.feature_names_, self.constant_) if c)
+        return tuple(n for n, c in zip(self.feature_names_, self.constant_, strict=False) if c)
 
 
 def normalize(demos: Sequence[Demonstration], *, eps: float = 1e-6, rtol: float = 1e-6

@@ -83,7 +83,8 @@ class SafetyLimits:
                 f'speed <= {self.max_hand_speed:g} m/s')
 
 
-def check_plan(t: Sequence[float], poses: Any, limits: SafetyLimits, what: str = 'plan') -> None:
+def check_plan(t: Sequence[float] | np.ndarray, poses: Any, limits: SafetyLimits,
+               what: str = 'plan') -> None:
     """Raise SafetyError if the hand path leaves the workspace or moves too fast.
 
     Raises:
@@ -113,5 +114,5 @@ def check_plan(t: Sequence[float], poses: Any, limits: SafetyLimits, what: str =
         k = int(np.argmax(speed))
         if speed[k] > limits.max_hand_speed:
             msg = (f'{what}: the hand would move at {speed[k]:.2f} m/s at t = {tt[k]:.2f} s, '
-                   f'above the robot\'s max_hand_speed {limits.max_hand_speed:g} m/s')
+                   f"above the robot's max_hand_speed {limits.max_hand_speed:g} m/s")
             raise SafetyError(msg)

@@ -4,9 +4,10 @@ A demonstration bag holds the robot's topics (see :mod:`lfd_ros.topics`), the gr
 (``/lfd/demo_phase``, scripted demonstrations only: for scoring) and, in its metadata
 (``custom_data['lfd']``), the task, demo id, robot, the recording request's task parameters
 (annotations only: learning perceives the parameters from the object pose topics,
-:mod:`lfd_ros.core.skills.task_parameters`) and outcome. The feature extraction itself is :mod:`lfd_ros.core.features`; when the bag
-lacks the Cartesian hand signals they are computed from the joints by forward kinematics, if the
-robot's model is available (:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.robots`).
+:mod:`lfd_ros.core.skills.task_parameters`) and outcome. The feature extraction itself is
+:mod:`lfd_ros.core.features`; when the bag lacks the Cartesian hand signals they are computed from
+the joints by forward kinematics, if the robot's model is available
+(:mod:`lfd_ros.core.kinematics`, :mod:`lfd_ros.sim.robots`).
 """
 
 from __future__ import annotations
@@ -22,8 +23,13 @@ import numpy as np
 
 from lfd_ros.core.demo import Demonstration, check_consistent
 from lfd_ros.core.errors import CoreError, DemoError
-from lfd_ros.core.features import (DEFAULT_RATE, StreamCollector, cartesian_features,
-                                   is_feature_topic, resample)
+from lfd_ros.core.features import (
+    DEFAULT_RATE,
+    StreamCollector,
+    cartesian_features,
+    is_feature_topic,
+    resample,
+)
 from lfd_ros.io.bags import bag_info, custom_data, find_bags, read_bag
 from lfd_ros.io.errors import BagError
 
@@ -40,8 +46,8 @@ HAND_SIGNAL = re.compile(r'/lfd/(\w+)_hand/(?:pose|twist)')
 def robot_kinematics(robot: str) -> tuple[Any, list[str]] | None:
     """``(Kinematics, hands)`` of a robot by name, or None when the model or modules are absent."""
     try:
-        from lfd_ros.core.kinematics import Kinematics  # type: ignore[import-not-found]
-        from lfd_ros.sim.robots import load_robot  # type: ignore[import-not-found]
+        from lfd_ros.core.kinematics import Kinematics
+        from lfd_ros.sim.robots import load_robot
     except ImportError:
         return None
     try:
@@ -83,7 +89,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     # IMU is left out of this demonstration
     late = [str(t) for t in (meta.get('incomplete_end') or [])
             if str(t) in wanted and LEAVABLE.fullmatch(str(t))]
-    fk_hands = sorted({m.group(1) for t in late if (m := HAND_SIGNAL.fullmatch(t))})
+    fk_hands = sorted({hm.group(1) for t in late if (hm := HAND_SIGNAL.fullmatch(t))})
     drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
     if drop and kinematics is None and fk_hands:
         drop = {t for t in drop if not HAND_SIGNAL.fullmatch(t)}

@@ -1,4 +1,5 @@
-"""The main job, end to end, over the real graph: demonstrations -> skills -> generalized execution.
+"""The main job, end to end, over the real graph: demonstrations -> skills -> generalized
+execution.
 
 Stages (each timed; progress on the terminal):
 
@@ -44,19 +45,25 @@ from typing import Any
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.msg import (ChangepointEvent, DemoOutcome, DemoPhase, FeatureSelection,
-                          GripperState, RecorderStatus)
-from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
 from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import (
+    ChangepointEvent,
+    DemoOutcome,
+    DemoPhase,
+    FeatureSelection,
+    GripperState,
+    RecorderStatus,
+)
+from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
+
 from lfd_ros import topics
 from lfd_ros.errors import LfdError
-from lfd_ros.launcher import (Graph, LaunchDescription, NodeSpec, find_description,
-                              load_description)
+from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec, find_description, load_description
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.tasks import DEFAULT_TASK, get_task
@@ -155,7 +162,7 @@ class MainJob:
             'outside': config.outside, 'seed': config.seed, 'rtf': config.rtf,
             'segmentation': config.segmentation},
             'task': config.task, 'task_description': self.spec.description}
-        self.node: Node | None = None
+        self.node: Node  # created in run(), after rclpy.init()
         self.episode: Episode | None = None
         self.graph: Graph | None = None
         self.live_events: list[dict[str, Any]] = []
@@ -524,7 +531,7 @@ class MainJob:
         from lfd_ros.io.demos import load_demonstration
 
         errors, pct = [], []
-        self.reproductions: dict[str, np.ndarray] = {}
+        self.reproductions = {}
         cols = [f'{self.cfg.hand}_hand/position_{a}' for a in 'xyz']
         for bag in find_bags(self.task_dir):
             params = custom_data(bag).get('parameters', {})

@@ -2,8 +2,8 @@
 
 Nodes report their state with the ``/lfd/report_status`` service (lfd_msgs/ReportStatus); the
 monitor also watches the ROS graph for the lfd_ros nodes it expects. It answers ``/lfd/health``
-(lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and on
-every report, so launchers and other robot software can wait for the graph and see what failed.
+(lfd_msgs/GetHealth) and publishes ``/lfd/graph_status`` (lfd_msgs/GraphStatus) once a second and
+on every report, so launchers and other robot software can wait for the graph and see what failed.
 
 A node that dies is seen within about half a second, even when killed: every node started by
 the node runtime has a DDS heartbeat (:mod:`lfd_ros.nodes.heartbeat`), and the monitor publishes
@@ -27,12 +27,13 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
-from lfd_msgs.srv import GetHealth, ReportStatus
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from std_msgs.msg import Empty
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from std_msgs.msg import Empty
+
+from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
+from lfd_msgs.srv import GetHealth, ReportStatus
 
 import lfd_ros
 from lfd_ros import health, topics
@@ -158,7 +159,7 @@ class MonitorNode(Node):
             stale = [n for n in self._reports if n not in self._expected and n not in running]
             if not stale:
                 response.success = False
-                response.message = (f'the monitor keeps at most {val.STATUS_NODES_MAX} nodes\' '
+                response.message = (f"the monitor keeps at most {val.STATUS_NODES_MAX} nodes' "
                                     'reports and all are expected or running')
                 return response
             del self._reports[stale[0]]

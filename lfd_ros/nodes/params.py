@@ -310,7 +310,7 @@ def declare(node: Any, spec: type[S], *, on_change: ChangeHook | None = None) ->
     values = {f.name: declare_one(node, f.name, f.default, info) for f, info in items}
     current = [spec(**values)]
     node.add_on_set_parameters_callback(
-        _on_set_callback(dict((f.name, (f, info)) for f, info in items), current, on_change))
+        _on_set_callback({f.name: (f, info) for f, info in items}, current, on_change))
     return current[0]
 
 
@@ -443,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument('--markdown', action='store_true', help='print the parameter tables')
     group.add_argument('--write', metavar='FILE', help='update the tables in FILE')
-    group.add_argument('--check', metavar='FILE', help='exit 1 when FILE\'s tables differ')
+    group.add_argument('--check', metavar='FILE', help="exit 1 when FILE's tables differ")
     args = parser.parse_args(argv)
     if args.markdown:
         print(markdown())

@@ -11,8 +11,9 @@ seconds after matching): the bag is complete from the reply on. A topic still un
 way until every stamped stream has reached the latest stamp any of them has (at most
 ``stop_timeout`` s: a reliable transport may still be repairing a backlog after a starved
 moment; topics still behind are named in the log and in the metadata, ``incomplete_end``),
-closes the bag and drops the subscriptions. The event topics (``/lfd/demo_phase``, ``/lfd/demo_outcome``) stay subscribed
-(they carry a message per phase, and must not miss the first one).
+closes the bag and drops the subscriptions. The event topics (``/lfd/demo_phase``,
+``/lfd/demo_outcome``) stay subscribed (they carry a message per phase, and must not miss the first
+one).
 
 Taking: the stream subscriptions belong to a helper node that no executor spins; a timer every
 ``take_period`` s takes every queued message of every subscription
@@ -126,6 +127,7 @@ class RecorderNode(Node):
         regex = p.topic_regex or ('' if listed else DEFAULT_REGEX)
         self.topic_list = set(listed)
         self.topic_regex = re.compile(regex) if regex else None
+        self._regex_text = regex
         self.depth = p.depth
         self.bag_root = p.bag_root
         self.robot = p.robot
@@ -240,8 +242,9 @@ class RecorderNode(Node):
 
         def callback(data: bytes, info: dict[str, int]) -> None:
             self.message_callback(topic, msgtype, data, info, stamped)
-        self.events[topic] = (self.create_subscription(cls, topic, callback, 100, raw=True),
-                              msgtype, stamped)
+        # rclpy calls a two-argument callback with the message info too (not in its types)
+        sub = self.create_subscription(cls, topic, callback, 100, raw=True)  # type: ignore[arg-type]
+        self.events[topic] = (sub, msgtype, stamped)
 
     def discover(self) -> dict[str, str]:
         """The wanted stream topics on the graph now, with their types."""
@@ -297,7 +300,7 @@ class RecorderNode(Node):
                 unmatched = pending + [f'{t} (no publisher)' for t in missing]
                 if not self.streams:
                     unmatched.append('no topic on the graph matches '
-                                     f'{sorted(self.topic_list) or self.topic_regex.pattern}')
+                                     f'{sorted(self.topic_list) or self._regex_text}')
                 return unmatched, silent
             time.sleep(0.005)
 

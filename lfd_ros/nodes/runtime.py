@@ -31,6 +31,7 @@ the default disposition.
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import threading
@@ -43,6 +44,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 import lfd_ros.nodes as _nodes_package
@@ -94,10 +96,8 @@ class StopRequest:
         self.reason = reason
         self._flag = True
         for wake in list(self._wake):
-            try:
+            with contextlib.suppress(Exception):  # the waiter polls the flag anyway
                 wake()
-            except Exception:  # noqa: BLE001, S110 - the waiter polls the flag anyway
-                pass
 
     def on_request(self, wake: Callable[[], None]) -> None:
         """Call ``wake()`` when the stop is requested (e.g. ``executor.wake``: thread-safe)."""
@@ -231,7 +231,7 @@ class NodeRuntime(Generic[N]):
         return self._stop(node, executor, spinner, code, heartbeat_pub)
 
     def _stop(self, node: N, executor: Executor, spinner: Spinner, code: int,
-              heartbeat_pub: object) -> int:
+              heartbeat_pub: Publisher) -> int:
         spinner.join(self.drain_timeout + 5.0)
         if spinner.is_alive():
             print(f'{self.name}: a callback did not finish within {self.drain_timeout + 5:g} s '
@@ -273,9 +273,9 @@ def run(factory: Callable[[], N], name: str, args: list[str] | None = None, *,
     ``threads``: 1 a single-threaded executor, more a multi-threaded one. ``loop(node, stop)``
     runs in the main thread while the executor spins in another and must return soon after
     ``stop.is_set()``; its return value is the exit code (None: 0). ``on_start(node, stop)``
-    runs before the executor starts (e.g. to give the node the stop request). ``on_stop(node, reason)``
-    runs after the executor stopped, before the nodes are destroyed. ``helper_nodes(node)``:
-    the node's other nodes (not in the executor), destroyed with it.
+    runs before the executor starts (e.g. to give the node the stop request).
+    ``on_stop(node, reason)`` runs after the executor stopped, before the nodes are destroyed.
+    ``helper_nodes(node)``: the node's other nodes (not in the executor), destroyed with it.
     """
     runtime = NodeRuntime(factory, name, threads=threads, loop=loop, on_start=on_start,
                           on_stop=on_stop,

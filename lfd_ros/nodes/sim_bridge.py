@@ -24,8 +24,8 @@ The object and goal poses, which a real robot gets from its vision system, are p
 on simulation time takes each /clock message in its executor, and 100 Hz is what they need
 (timers up to 100 Hz, stamps to 10 ms; the state messages carry their own exact stamps).
 ``real_time_factor`` can be changed at run time (``ros2 param set`` or any SetParameters call),
-e.g. to run an unattended execution faster than real time. Simulation time stays monotonic across resets (the world restarts at 0; the node
-adds an offset).
+e.g. to run an unattended execution faster than real time. Simulation time stays monotonic
+across resets (the world restarts at 0; the node adds an offset).
 On divergence the node logs the error, resets the world and goes on; it never publishes the bad
 state.
 
@@ -53,12 +53,11 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Pose, PoseStamped, TwistStamped, WrenchStamped
-from lfd_msgs.msg import GripperState
-from lfd_msgs.srv import ResetSim
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -67,11 +66,13 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
+from lfd_msgs.msg import GripperState
+from lfd_msgs.srv import ResetSim
+
 from lfd_ros import LfdError, topics
 from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import head_camera, params
-from lfd_ros.nodes import runtime
+from lfd_ros.nodes import head_camera, params, runtime
 from lfd_ros.nodes import sim_bridge_cdr as cdr
 from lfd_ros.nodes.runtime import StopRequest
 from lfd_ros.nodes.specs.sim_bridge import SimBridgeParams
@@ -79,8 +80,8 @@ from lfd_ros.sim.demonstrator import ready_configuration
 from lfd_ros.sim.errors import PhysicsError, SimError
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
-from lfd_ros.sim.tasks import get_task
 from lfd_ros.sim.snapshots import Snapshotter
+from lfd_ros.sim.tasks import get_task
 from lfd_ros.sim.trajectory import JointTrajectory
 from lfd_ros.sim.viewer import open_viewer
 from lfd_ros.sim.world import SimWorld
@@ -122,7 +123,7 @@ class SimBridgeNode(Node):
         self._default_obj = list(p.object_pose) if len(p.object_pose) == 7 else None
         self._default_goal = list(p.goal_pose) if len(p.goal_pose) == 7 else None
         self._offset = 0.0
-        self._inbox: deque[Callable[[], None]] = deque()
+        self._inbox: deque[Callable[[], object]] = deque()
         self._reset_args: dict[str, object] = {}
         self._reset(self._default_obj, self._default_goal, p.ready)
         self.snapshots: Snapshotter | None = None
@@ -163,9 +164,9 @@ class SimBridgeNode(Node):
             start_parameter_services=False, enable_rosout=False)
         cmd = self.command_node.create_subscription
         res = self.resolve_topic_name
-        self._commands: list[tuple[object, Callable[[object, int], None]]] = [
+        self._commands: list[tuple[object, Callable[[Any, int], None]]] = [
             (cmd(JointTrajectoryMsg, res(topics.JOINT_TRAJECTORY), lambda *_: None, 10),
-             lambda m, _t: self._apply_trajectory(m))]   # type: ignore[arg-type]
+             lambda m, _t: self._apply_trajectory(m))]
         for hand in self.robot.arms:
             self._commands.append(
                 (cmd(PoseStamped, res(topics.teleop_target(hand)), lambda *_: None, 100),
@@ -326,7 +327,7 @@ class SimBridgeNode(Node):
             if self._sender_alive.get(name):
                 del self._sender_lost_at[name]
                 if name in self._trajectory_from and self.world.trajectory.active:
-                    self.get_logger().info(f'{name}\'s heartbeat was late ({now - lost:.2f} s), '
+                    self.get_logger().info(f"{name}'s heartbeat was late ({now - lost:.2f} s), "
                                            'not lost: its trajectory goes on')
             elif now - lost >= self.sender_grace:
                 del self._sender_lost_at[name]
@@ -357,11 +358,8 @@ class SimBridgeNode(Node):
         changed = engaged != self.estopped
         self.estopped = engaged
         if changed:
-            rep = TimeReference()
-            rep.header.stamp = conv.ns_to_stamp(round(self.sim_time * 1e9),
-                                                type(rep.header.stamp))
-            rep.time_ref = conv.ns_to_stamp(round(self._last_check * 1e9), type(rep.time_ref))
-            rep.source = 'engaged' if engaged else 'cleared'
+            rep = conv.time_reference(round(self.sim_time * 1e9), round(self._last_check * 1e9),
+                                      'engaged' if engaged else 'cleared', TimeReference)
             self.estop_pub.publish(rep)
             if engaged:    # (rclpy: one severity per call site)
                 self.get_logger().warning(
@@ -451,11 +449,8 @@ class SimBridgeNode(Node):
             self._log_rejected(f'{hand} hand target rejected: {val.error_message(err)}')
             return
         if self.applied_pub.get_subscription_count():
-            rep = TimeReference()
-            rep.header.stamp = conv.ns_to_stamp(time.time_ns(), type(rep.header.stamp))
-            rep.time_ref = conv.ns_to_stamp(sent_ns, type(rep.time_ref))
-            rep.source = hand
-            self.applied_pub.publish(rep)
+            self.applied_pub.publish(conv.time_reference(time.time_ns(), sent_ns, hand,
+                                                         TimeReference))
         if self.viewer is not None:
             self.viewer.targets[hand] = pose
         now = time.monotonic()

@@ -33,9 +33,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
-from lfd_msgs.srv import StartRecording, StopRecording
 import rclpy
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -43,15 +42,22 @@ from rclpy.task import Future
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
+from lfd_msgs.srv import StartRecording, StopRecording
+
 from lfd_ros import topics
 from lfd_ros.core.teleop_input import (
-    GripperToggle, JoyMapping, TargetIntegrator, VelocityCommand, Workspace, default_workspace,
-    twist_command)
+    GripperToggle,
+    JoyMapping,
+    TargetIntegrator,
+    VelocityCommand,
+    Workspace,
+    default_workspace,
+    twist_command,
+)
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.teleop_device import TeleopDeviceParams
-
 
 
 def discard_bag(path: str | Path) -> bool:
@@ -86,7 +92,7 @@ def scene_workspace(robot: str = 'default', jvrc1_dir: str | None = None,
         chain = [anchors[0], anchors[elbow], anchors[-1],
                  data.site_xpos[model.site(cfg.ee_site[hand]).id].copy()]
         shoulder = chain[0]
-        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:])))
+        reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain, chain[1:], strict=False)))
     return default_workspace(scene.table_height, scene.table_center, scene.table_half_size,
                              shoulder, reach)
 
@@ -187,11 +193,8 @@ class HandTeleop:
             self.timer.cancel()              # idle: nothing to integrate until a command
         if target is None:
             return
-        msg = PoseStamped()
-        msg.header.frame_id = 'world'
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.pose = conv.array_to_pose(np.concatenate([target.position, target.quat_wxyz]),
-                                      type(msg.pose))
+        msg = conv.array_to_pose_stamped(np.concatenate([target.position, target.quat_wxyz]),
+                                         self.node.get_clock().now().to_msg(), PoseStamped)
         self.target_pub.publish(msg)
         self.published += 1
 
@@ -267,8 +270,8 @@ class TeleopDeviceNode(Node):
         ws = scene_workspace(p.robot, p.jvrc1_dir or None, p.hand)
         lo, hi = p.workspace_lower, p.workspace_upper
         if len(lo) == 3 or len(hi) == 3:
-            ws = Workspace(lo if len(lo) == 3 else ws.lower,  # type: ignore[arg-type]
-                           hi if len(hi) == 3 else ws.upper,  # type: ignore[arg-type]
+            ws = Workspace(lo if len(lo) == 3 else ws.lower,
+                           hi if len(hi) == 3 else ws.upper,
                            ws.center, ws.radius, ws.keep_out)
         self.mapping = JoyMapping.load(p.mapping) if p.mapping else JoyMapping()
         self.teleop = HandTeleop(self, p.hand, ws, rate=p.rate, timeout=p.timeout)
@@ -286,7 +289,7 @@ class TeleopDeviceNode(Node):
             inputs.append(f'Twist on {p.twist_topic}')
         if p.twist_stamped_topic:
             self.create_subscription(TwistStamped, p.twist_stamped_topic,
-                                     lambda m: self.twist_callback(m.twist), 10)
+                                     self.twist_stamped_callback, 10)
             inputs.append(f'TwistStamped on {p.twist_stamped_topic}')
         self.get_logger().info(f'{self.teleop.hand} hand from {", ".join(inputs) or "nothing"}; '
                                f'workspace {ws.lower} .. {ws.upper}')
@@ -308,6 +311,9 @@ class TeleopDeviceNode(Node):
         if events.discard:
             self.teleop.discard_last()
             self.get_logger().info(self.teleop.message)
+
+    def twist_stamped_callback(self, msg: TwistStamped) -> None:
+        self.twist_callback(msg.twist)
 
     def twist_callback(self, twist: Twist) -> None:
         try:

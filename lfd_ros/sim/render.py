@@ -68,7 +68,7 @@ def _last_at(times: np.ndarray, t: float) -> int:
 def track_from_bag(bag: str | Path) -> StateTrack:
     """Read the joint states and the object and goal poses of a recorded bag."""
     from lfd_ros.io.bags import read_bag
-    from lfd_ros.nodes import conversions as conv   # ROS-free (message attributes only)
+    from lfd_ros.nodes import conversions as conv  # ROS-free (message attributes only)
     names: list[str] | None = None
     jt, jq, ot, op, gt, gp = [], [], [], [], [], []
     for m in read_bag(bag, topics=['/joint_states', '/lfd/object/pose', '/lfd/goal/pose']):
@@ -149,7 +149,7 @@ class SceneRenderer:
               object_pose: Sequence[float] | None, goal_pose: Sequence[float] | None
               ) -> np.ndarray:
         d = self.data
-        for name, value in zip(joint_names, q):
+        for name, value in zip(joint_names, q, strict=False):
             adr = self._qadr.get(name)
             if adr is not None and np.isfinite(value):
                 d.qpos[adr] = value
@@ -164,7 +164,8 @@ class SceneRenderer:
             flags = self.renderer.scene.flags
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        return self.renderer.render()
+        result: np.ndarray = self.renderer.render()
+        return result
 
     def frames(self, track: StateTrack, fps: float) -> Iterator[np.ndarray]:
         n = int(np.floor((track.end - track.start) * fps)) + 1

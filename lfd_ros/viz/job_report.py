@@ -18,6 +18,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from lfd_ros.core.demo import Demonstration  # noqa: E402
 from lfd_ros.core.features import normalize  # noqa: E402
@@ -30,7 +31,7 @@ def _mean(values: Sequence[float]) -> float:
     return float(np.mean(vals)) if vals else float('nan')
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     fig.savefig(path, dpi=90, bbox_inches='tight')
     plt.close(fig)
 
@@ -111,7 +112,7 @@ def segmentation_section(report: Report, results: dict[str, Any],
     sec.tables.append((['bag', 'offline F1', 'offline covering', 'offline changepoints',
                         'live F1', 'live covering', 'live changepoints'], rows))
     selected = results.get('features', {}).get('selected', [])[:4]
-    for demo, b in list(zip(demos, offline))[:3]:
+    for demo, b in list(zip(demos, offline, strict=False))[:3]:
         names = [n for n in selected if demo.has(n)]
         if not names:
             continue
@@ -163,7 +164,7 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
     if errors:
         sec.paragraphs.append(
             'Reproduction of each demonstration by the learned task, planned for that '
-            'demonstration\'s stick and goal poses (hand path, symmetric mean closest-point '
+            "demonstration's stick and goal poses (hand path, symmetric mean closest-point "
             'distance): '
             f'median error {errors.get("median_error_m", float("nan")) * 1000:.1f} mm, '
             f'{errors.get("median_error_pct", float("nan")):.2f} % of the motion range.')
@@ -172,13 +173,13 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
     if shown:
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
         for demo in shown:
-            for ax, col in zip(axes, cols):
+            for ax, col in zip(axes, cols, strict=False):
                 line, = ax.plot(demo.t, demo.column(col), lw=1, label=f'{demo.name} (demo)')
                 rep = reproductions.get(demo.name)
                 if rep is not None and len(rep):
                     ax.plot(rep[:, 0], rep[:, 1 + cols.index(col)], lw=1.2, ls='--',
                             color=line.get_color(), label=f'{demo.name} (DMP)')
-        for ax, col in zip(axes, cols):
+        for ax, col in zip(axes, cols, strict=False):
             ax.set_title(col)
             ax.set_xlabel('time (s)')
         axes[0].legend(fontsize=6)
@@ -209,7 +210,7 @@ def generalization_section(report: Report, results: dict[str, Any]) -> None:
     paths = [r for r in runs if r.get('object_path')]
     if paths:
         fig, ax = plt.subplots(figsize=(5.5, 5))
-        for i, r in enumerate(paths[:8]):
+        for _i, r in enumerate(paths[:8]):
             p = np.asarray(r['object_path'])
             line, = ax.plot(p[:, 0], p[:, 1], lw=1, label=f'#{runs.index(r)}'
                             f' {"ok" if r["success"] else "fail"}')

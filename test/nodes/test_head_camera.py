@@ -15,8 +15,9 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from conftest import NodeProcess, wait_for  # noqa: E402
-from lfd_msgs.srv import StartRecording, StopRecording  # noqa: E402
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
+
+from lfd_msgs.srv import StartRecording, StopRecording  # noqa: E402
 
 from lfd_ros.core.features import is_feature_topic  # noqa: E402
 from lfd_ros.io.bags import bag_info, read_bag  # noqa: E402
@@ -25,7 +26,8 @@ from lfd_ros.nodes.head_camera import COMPRESSED, IMAGE, INFO  # noqa: E402
 
 
 def test_features_ignore_images() -> None:
-    for topic, t in ((IMAGE, 'sensor_msgs/msg/Image'), (COMPRESSED, 'sensor_msgs/msg/CompressedImage'),
+    for topic, t in ((IMAGE, 'sensor_msgs/msg/Image'),
+                     (COMPRESSED, 'sensor_msgs/msg/CompressedImage'),
                      (INFO, 'sensor_msgs/msg/CameraInfo')):
         assert not is_feature_topic(topic, t)
     assert is_feature_topic('/joint_states', 'sensor_msgs/msg/JointState')

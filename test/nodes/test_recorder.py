@@ -9,13 +9,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import wait_for
 
 from lfd_ros import topics
 from lfd_ros.io.bags import bag_info, custom_data, read_bag
 from lfd_ros.io.errors import BagError
 from lfd_ros.io.repair import repair_bag
-
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -26,10 +25,11 @@ class Client:
     """Publisher of a JointState stream plus service clients of the recorder, in the test."""
 
     def __init__(self, node: Any) -> None:
-        from lfd_msgs.msg import RecorderStatus
-        from lfd_msgs.srv import StartRecording, StopRecording
         from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
+
+        from lfd_msgs.msg import RecorderStatus
+        from lfd_msgs.srv import StartRecording, StopRecording
 
         self.node = node
         self.pub = node.create_publisher(JointState, topics.JOINT_STATES, QoSProfile(depth=2000))
@@ -104,6 +104,7 @@ def joint_positions(bag: Path) -> list[float]:
 def test_start_stop_burst_is_lossless(start_node: Callable[..., Any], client: Client,
                                       tmp_path: Path) -> None:
     from geometry_msgs.msg import Pose
+
     from lfd_msgs.msg import DemoOutcome, TaskParameters
 
     rec = start_recorder(start_node, tmp_path)
@@ -119,7 +120,7 @@ def test_start_stop_burst_is_lossless(start_node: Callable[..., Any], client: Cl
     client.wait_recorded(N_BURST)
     res = client.stop(outcome=DemoOutcome(success=True, message='placed', place_error=0.01))
     assert res.success, res.message
-    counts = dict(zip(res.topics, res.message_counts))
+    counts = dict(zip(res.topics, res.message_counts, strict=False))
     assert counts[topics.JOINT_STATES] == N_BURST
     assert res.dropped == 0
     assert 0.5 < res.duration < 5.0
@@ -254,10 +255,10 @@ def test_subscribes_only_while_recording_and_starts_matched(
     assert list(status.lost_counts) == [0] * len(status.lost_topics)
     res = client.stop()
     assert res.success, res.message
-    counts = dict(zip(res.topics, res.message_counts))
+    counts = dict(zip(res.topics, res.message_counts, strict=False))
     assert counts[topics.JOINT_STATES] == 300
-    lost = dict(zip(res.topics, res.lost_counts))
-    published = dict(zip(res.topics, res.published_counts))
+    lost = dict(zip(res.topics, res.lost_counts, strict=False))
+    published = dict(zip(res.topics, res.published_counts, strict=False))
     assert lost[topics.JOINT_STATES] == 0 and published[topics.JOINT_STATES] == 300
     assert joint_positions(Path(res.bag_path)) == [float(k) for k in range(300)]
     meta = custom_data(Path(res.bag_path))['recording']

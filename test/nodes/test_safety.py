@@ -6,7 +6,6 @@ max_hand_speed; a refused ResetSim leaves the clock alone; trajectory outcomes a
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path
@@ -15,9 +14,9 @@ from typing import Any
 import pytest
 import rclpy
 from builtin_interfaces.msg import Duration
+from conftest import NodeProcess, wait_for
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from conftest import NodeProcess, wait_for
 from lfd_ros import topics
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -28,13 +27,14 @@ class Sim:
     """A sim_bridge process and a client node that tracks the arm, the clock and reports."""
 
     def __init__(self, tmp: Path, *extra: str) -> None:
-        from lfd_msgs.msg import TrajectoryOutcome
-        from lfd_msgs.srv import ResetSim
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState, TimeReference
         from std_msgs.msg import Bool
         from trajectory_msgs.msg import JointTrajectory
+
+        from lfd_msgs.msg import TrajectoryOutcome
+        from lfd_msgs.srv import ResetSim
         self.proc = NodeProcess([sys.executable, '-m', 'lfd_ros.nodes.sim_bridge', '--ros-args',
                                  '-p', 'real_time_factor:=1.0', *extra], tmp / 'sim.log')
         rclpy.init()
@@ -58,7 +58,7 @@ class Sim:
                  60, step=self.spin, what='the simulation')
 
     def _joints(self, m: Any) -> None:
-        self.q.update(zip(m.name, m.position))
+        self.q.update(zip(m.name, m.position, strict=False))
         self.t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
     def spin(self) -> None:
@@ -160,7 +160,7 @@ def test_a_refused_reset_leaves_the_clock_alone(sim: Sim) -> None:
         wait_for(fut.done, 10, step=sim.spin, what='the reset answer')
         assert not fut.result().success and 'off the table' in fut.result().message
     sim.run_for(0.5)
-    steps = [b[0] - a[0] for a, b in zip(sim.clock, sim.clock[1:])]
+    steps = [b[0] - a[0] for a, b in zip(sim.clock, sim.clock[1:], strict=False)]
     assert steps and max(steps) < 0.3, max(steps)       # no jump of the clock
 
 
@@ -170,11 +170,12 @@ def server(tmp_path: Path) -> Any:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'core' / 'skills'))
     from rclpy.action import ActionClient
     from rclpy.node import Node
+    from test_skill_server import robot_task
 
     from lfd_msgs.action import ExecuteTask
     from lfd_msgs.srv import PlanSkill
+
     from lfd_ros.io.skill_store import SkillStore
-    from test_skill_server import robot_task
     task, kw, p = robot_task()
     SkillStore(tmp_path / 'lib.db').save_task(task)
     # the default robot with a hand speed limit of 2 cm/s: every plan of the task exceeds it

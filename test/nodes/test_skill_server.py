@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from conftest import wait_for
 from geometry_msgs.msg import Pose
-from lfd_msgs.action import ExecuteTask
-from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 from rclpy.action import ActionClient
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import wait_for
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
+
 from lfd_ros import topics
 from lfd_ros.client import call
 
@@ -50,8 +51,8 @@ def robot_task() -> tuple[object, dict, np.ndarray]:
         if n in kin.joint_names:
             q[kin.joint_names.index(n)] = v
     p, o = kin.fk(q, 'right')
-    kw = dict(home=np.concatenate([p, o]), grasp_rel=np.concatenate([[0.0, 0.0, 0.05], o]),
-              place_rel=np.concatenate([[0.0, 0.0, 0.05], o]), height=p[2])
+    kw = {'home': np.concatenate([p, o]), 'grasp_rel': np.concatenate([[0.0, 0.0, 0.05], o]),
+          'place_rel': np.concatenate([[0.0, 0.0, 0.05], o]), 'height': p[2]}
     demos = grid_demos(9, obj_base=(p[0] + 0.06, p[1] + 0.04),
                        goal_base=(p[0] + 0.1, p[1] + 0.14), step=0.02, yaw_step=0.0, **kw)
     return learn_task(demos, n_basis=20), kw, p
@@ -72,9 +73,9 @@ def position_only(task):  # type: ignore[no-untyped-def]
 @pytest.fixture(scope='module')
 def server(tmp_path_factory):  # type: ignore[no-untyped-def]
     """One skill_server process and one client node for the whole module."""
+    from conftest import NodeProcess
     from rclpy.node import Node
 
-    from conftest import NodeProcess
     from lfd_ros.io.skill_store import SkillStore
     tmp_path = tmp_path_factory.mktemp('skill_server')
     task, kw, p = robot_task()
@@ -140,7 +141,7 @@ def test_list_plan_and_their_errors(server) -> None:  # type: ignore[no-untyped-
     assert len(reply.trajectory.points) > 100 and len(reply.cartesian_path.poses) > 100
     times = [pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9
              for pt in reply.trajectory.points]
-    assert all(b > a for a, b in zip(times, times[1:]))
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
 
     cases = [
         (PlanSkill.Request(skill='stick_grasp/09_none'), 'unknown skill'),
@@ -333,8 +334,9 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
 
 
 def test_learning_uses_the_feature_selection(server) -> None:  # type: ignore[no-untyped-def]
-    from lfd_msgs.msg import FeatureSelection
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from lfd_msgs.msg import FeatureSelection
     node, clients, proc, task, kw, p = server
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
     pub = node.create_publisher(FeatureSelection, topics.FEATURE_SELECTION, QoSProfile(

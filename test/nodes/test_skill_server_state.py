@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from lfd_msgs.srv import PlanSkill
+from conftest import wait_for
 from sensor_msgs.msg import JointState
 
-from conftest import wait_for
+from lfd_msgs.srv import PlanSkill
+
 from lfd_ros import topics
 from lfd_ros.client import call
 

@@ -23,8 +23,15 @@ from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import Preprocessor, RunningNormalizer, zscore
-from lfd_ros.core.sensory import (SensoryEvent, SensoryFilter, contact_events, gripper_events,
-                                  continuation, motion_events, pair_pauses)
+from lfd_ros.core.sensory import (
+    SensoryEvent,
+    SensoryFilter,
+    contact_events,
+    continuation,
+    gripper_events,
+    motion_events,
+    pair_pauses,
+)
 
 DETECTORS = ('bocpd', 'bocpdms')
 
@@ -107,9 +114,10 @@ class SegmenterConfig:
     def make_detector(self, rate: float, *, noise: np.ndarray | None = None
                       ) -> _RunLengthDetector:
         lam = max(self.lam_s * rate, 2.0)
-        common = dict(lam=lam, threshold=self.threshold, max_hypotheses=self.max_hypotheses,
-                      min_delay=self.min_delay, empirical_bayes=self.empirical_bayes,
-                      n_init=self.n_init)
+        common: dict[str, Any] = {
+            'lam': lam, 'threshold': self.threshold, 'max_hypotheses': self.max_hypotheses,
+            'min_delay': self.min_delay, 'empirical_bayes': self.empirical_bayes,
+            'n_init': self.n_init}
         if self.detector == 'bocpd':
             return BOCPD(model=self.model, model_params=self.model_params, **common)
         if isinstance(self.b0, str):
@@ -185,7 +193,8 @@ def robust_noise(x: np.ndarray, *, floor: float = 1e-6) -> np.ndarray:
     with np.errstate(all='ignore'):
         mad = np.nanmedian(np.abs(d - np.nanmedian(d, axis=0)), axis=0)
     var = (1.4826 * np.nan_to_num(mad)) ** 2 / 2.0
-    return np.maximum(var, floor)
+    result: np.ndarray = np.maximum(var, floor)
+    return result
 
 
 def diff_mask(names: Sequence[str], config: SegmenterConfig) -> np.ndarray | bool:
@@ -227,7 +236,7 @@ def _label_segments(cps: Sequence[int], spans: Sequence[SegmentSpan],
     """Segments of the filtered changepoints, each with the model covering most of it."""
     bounds = [0, *cps, n]
     out = []
-    for s, e in zip(bounds[:-1], bounds[1:]):
+    for s, e in zip(bounds[:-1], bounds[1:], strict=False):
         best, model = -1, ''
         for sp in spans:
             ov = min(e, sp.end) - max(s, sp.start)

@@ -53,8 +53,8 @@ from numpy.typing import ArrayLike, NDArray
 from lfd_ros.core.dmp.basis import BasisFunctions
 from lfd_ros.core.dmp.coupling import GoalSwitching, ObstacleAvoidance, PhaseStopping
 from lfd_ros.core.dmp.errors import DMPError, NotFittedError
-from lfd_ros.core.errors import ChoiceError
 from lfd_ros.core.dmp.integrators import INTEGRATORS, STEPPERS, exact_rollout
+from lfd_ros.core.errors import ChoiceError
 
 FloatArray = NDArray[np.float64]
 Measure = Callable[[float, FloatArray], FloatArray | None]
@@ -366,7 +366,7 @@ class DMP:
             raise DMPError(msg)
         end = state.tau if t_end is None else float(t_end)
         n = int(round(end / dt)) + 1
-        t = np.arange(n) * dt
+        t = np.arange(n, dtype=np.float64) * dt
         name = integrator or self.integrator
         closed_loop = (phase_stopping is not None or bool(goal_changes)
                        or obstacles is not None)
@@ -382,7 +382,7 @@ class DMP:
         changes = sorted(((float(tc), check_vector('new goal', gc, self.n_dims_))
                           for tc, gc in goal_changes), key=lambda c: c[0])
         ys, zs, xs, accs = [state.y], [state.z], [state.x], [state.ydd]
-        for k in range(1, n):
+        for _k in range(1, n):
             while changes and changes[0][0] <= state.t + 1e-12:
                 state.g_target = changes.pop(0)[1]  # type: ignore[assignment]
             meas = measure(state.t, state.y) if measure is not None else None

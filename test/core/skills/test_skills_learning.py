@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic_task import GRASP_REL, PLACE_REL, demo, grid_demos
 
 from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills import SkillError
@@ -11,8 +12,6 @@ from lfd_ros.core.skills.frames import compose, inverse, relative, yaw_quat
 from lfd_ros.core.skills.generalize import plan_cartesian, regress_weights, skill_goal
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.segments import match_segments
-
-from synthetic_task import GRASP_REL, PLACE_REL, demo, grid_demos
 
 
 def test_frames_round_trip() -> None:
@@ -31,7 +30,7 @@ def test_match_segments_agrees_on_count_and_carries_changepoints() -> None:
     noisy[2] = noisy[2][:-1]                        # a missed one
     out = match_segments(feats, noisy)
     assert all(len(b) == 3 for b in out)
-    for b, tb in zip(out, truth):
+    for b, tb in zip(out, truth, strict=False):
         assert np.max(np.abs(np.array(b) - tb)) <= 12, (b, tb)
 
 
