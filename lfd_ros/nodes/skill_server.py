@@ -81,6 +81,8 @@ from lfd_ros.nodes.specs.skill_server import SkillServerParams
 
 #: s an auto-enabled execution waits for a sim_bridge to be discovered before it is refused
 SIM_DISCOVERY_S = 5.0
+#: the robot's state streams: the latest sample (best effort, depth 1)
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: s a state stream read while unsubscribed (after the ``state_idle_timeout``) waits for its
 #: first sample
 FIRST_SAMPLE_S = 0.5
@@ -283,8 +285,10 @@ class SkillServerNode(Node):
             fresh = sub is None
             if fresh:
                 cls, topic = self._streams[key]
-                sub = self._state_node.create_subscription(cls, topic, lambda *_: None, 1,
-                                                           raw=True)
+                # the latest sample only: best effort, so that a sample lost while this
+                # process was starved does not hold the later ones back until it is repaired
+                sub = self._state_node.create_subscription(cls, topic, lambda *_: None,
+                                                           LATEST_QOS, raw=True)
                 self._state_subs[key] = sub
             self._used[key] = now
             if self._drain(key, sub) or not fresh:

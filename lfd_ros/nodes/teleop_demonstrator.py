@@ -24,7 +24,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.task import Future
 from std_msgs.msg import Float64
 
@@ -82,10 +82,16 @@ class TeleopDemonstratorNode(Node):
         self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
         self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
             depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, 10)
-        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback, 10)
+        # the teleoperator acts on the latest state: best effort (sensor data QoS). A reliable
+        # reader delivers in order, so one sample lost while this process was starved held
+        # every later one back until the writer repaired it (seen: the object pose 1.8 s stale,
+        # and a drop of the stick judged when the gripper opened at the goal)
+        sensor = qos_profile_sensor_data
+        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, sensor)
+        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback,
+                                 sensor)
         self.create_subscription(GripperState, topics.gripper_state(self.hand),
-                                 self.gripper_callback, 10)
+                                 self.gripper_callback, sensor)
         self.reset_client = self.create_client(ResetSim, topics.SIM_RESET)
         self.start_client = self.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
