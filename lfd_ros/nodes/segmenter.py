@@ -77,6 +77,10 @@ from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.conversions import ns_to_stamp, sec_to_stamp
 from lfd_ros.nodes.specs.segmenter import SegmenterParams
 
+#: depth of each sensor subscription: 10 s of a 500 Hz stream. A reliable stream delivers in
+#: order, so a sample lost while this process was starved holds the later ones back until the
+#: writer repairs it (up to its heartbeat period, seconds); they must all fit meanwhile
+STREAM_DEPTH = 5000
 RECEIVE_HISTORY = 100_000
 
 
@@ -196,7 +200,7 @@ class SegmenterNode(Node):
         for topic, cls, msgtype in self.sensors:
             if topic not in self.streams:
                 sub = self.stream_node.create_subscription(cls, self.resolve_topic_name(topic),
-                                                           lambda *_: None, 500,
+                                                           lambda *_: None, STREAM_DEPTH,
                                                            raw=True)
                 self.streams[topic] = (sub, cls, msgtype)
         if self.streams and self.take_timer.is_canceled():
