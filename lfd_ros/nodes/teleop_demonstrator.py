@@ -43,6 +43,10 @@ from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
 from lfd_ros.sim.tasks import TASKS
 
+#: s by which the object pose may be older than the gripper state in an observation that is
+#: judged (the object pose comes at 100 Hz, the gripper state at 500 Hz)
+SYNC_S = 0.05
+
 
 def _params_msg(config: TaskConfig) -> TaskParameters:
     return conv.task_parameters(config.object_pose, config.goal_pose, TaskParameters)
@@ -99,6 +103,8 @@ class TeleopDemonstratorNode(Node):
 
         self.world = LatestState()
         self._object_t = -1.0
+        self._grip_t = -1.0
+        self._stale: list[float] = []     # ages of the object poses not judged (this demo)
         self._hand: np.ndarray | None = None
         self.state = 'wait'
         self.index = 0
@@ -127,6 +133,7 @@ class TeleopDemonstratorNode(Node):
         self.world.set_gripper(self.hand, GripperSample(float(msg.opening), bool(msg.in_contact),
                                                         float(msg.grip_force),
                                                         float(msg.command)))
+        self._grip_t = conv.stamp_to_sec(msg.header.stamp)
 
     # ---------------------------------------------------------------- helpers
     def _now(self) -> float:
@@ -223,7 +230,7 @@ class TeleopDemonstratorNode(Node):
             self.state = 'running'
         elif self.state == 'running':
             assert self.demo is not None
-            obs = self.episode.observe(self.world)
+            obs = self.episode.observe(self.world, judge=self._synchronized())
             cmd = self.demo.update(now, obs)
             self._send(cmd, now)
             if cmd.done:
@@ -232,7 +239,7 @@ class TeleopDemonstratorNode(Node):
         elif self.state == 'after':
             if now < self._deadline:
                 return
-            self.episode.observe(self.world)
+            self.episode.observe(self.world, judge=self._synchronized())
             self._finish_demo(self.episode.outcome().as_dict())
         elif self.state == 'stopping':
             if not self._future or not self._future.done():
@@ -245,8 +252,24 @@ class TeleopDemonstratorNode(Node):
                 self.outcomes[-1]['bag_path'] = res.bag_path
             self._next()
 
+    def _synchronized(self) -> bool:
+        """Whether the latest object pose and gripper state are from the same moment (within
+        ``SYNC_S``): the outcome is judged only on those -- a stick pose older than the gripper
+        state (this node starved, a stream held back) paired with the gripper opening at the
+        goal once judged a drop from 11 cm up."""
+        age = self._grip_t - self._object_t
+        if age <= SYNC_S:
+            return True
+        self._stale.append(age)
+        return False
+
     def _finish_demo(self, outcome: dict[str, Any]) -> None:
         config = self.configs[min(self.index, len(self.configs) - 1)]
+        if self._stale:
+            self.get_logger().warning(
+                f'{config.demo_id}: {len(self._stale)} observation(s) not judged, their object '
+                f'pose older than the gripper state by up to {max(self._stale):.3f} s')
+            self._stale = []
         msg = conv.demo_outcome(config.demo_id, outcome, _params_msg(config),
                                 self.get_clock().now().to_msg(), DemoOutcome)
         self.outcome_pub.publish(msg)

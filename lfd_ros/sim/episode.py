@@ -144,14 +144,16 @@ class Episode:
         self.last = obs
         return obs
 
-    def observe(self, world: WorldView) -> Observation:
-        """Read the world, feed the judgement, and return what the teleoperator sees."""
+    def observe(self, world: WorldView, *, judge: bool = True) -> Observation:
+        """Read the world, feed the judgement (unless ``judge`` is False: an observation whose
+        parts are not from the same moment), and return what the teleoperator sees."""
         if self.monitor is None:
             msg = 'call initialize() before observe()'
             raise SimError(msg)
         obs = self._read(world)
-        self.monitor.observe(obs.object_pose, obs.fingers_touching)
-        self.last = obs
+        if judge:
+            self.monitor.observe(obs.object_pose, obs.fingers_touching)
+            self.last = obs
         return obs
 
     def outcome(self) -> Outcome:
