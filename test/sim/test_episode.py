@@ -85,3 +85,25 @@ def test_monitor_ignores_the_phase_argument() -> None:
         b.observe(pose, fingers)
     assert a.result(at(0.3, -0.06, 1.1), 0) == b.result(at(0.3, -0.06, 1.1), 0)
     assert a.result(at(0.3, -0.06, 1.1), 0).success
+
+
+def test_an_observation_not_judged_leaves_the_outcome_alone() -> None:
+    """A stale stick pose (still lifted) with the gripper opening at the goal is a drop when
+    judged; ``judge=False`` (the ROS teleoperator's unsynchronized observation) is not."""
+    lift = [(at(0.30, -0.20 + 0.15 * k / 10, 1.18), True) for k in range(11)]
+    outcomes = []
+    for judge in (True, False):
+        world = LatestState()
+        world.set_object(START)
+        ep = Episode(hand='right', rest_z=1.10)
+        ep.initialize(world, TaskConfig('x', START, GOAL, 0))
+        carry(ep, world, [(START, True), *lift, (at(0.30, -0.05, 1.10), True)])
+        world.set_object(at(0.30, -0.05, 1.18))         # an old pose, from the carry
+        world.set_gripper('right', GripperSample(0.08, False, 0.0))
+        obs = ep.observe(world, judge=judge)
+        assert obs.fingers_touching == 0                # the teleoperator still sees it
+        world.set_object(at(0.30, -0.05, 1.10))         # then the fresh one
+        ep.observe(world)
+        outcomes.append(ep.outcome())
+    assert not outcomes[0].success and 'lost the stick 8.0 cm' in outcomes[0].message
+    assert outcomes[1].success, outcomes[1].message
