@@ -542,8 +542,8 @@ class SimBridgeNode(Node):
     def publish_clock(self) -> None:
         self._tick_stamp()
         t = self.sim_time
-        if t + 1e-9 < self._next_clock and t >= self._next_clock - 2 * self.clock_period:
-            return      # not yet (a reset that moved the time back publishes at once)
+        if not _due(t, self._next_clock, self.clock_period):
+            return
         self._next_clock = t + self.clock_period - 1e-9
         if self._on(self.clock_pub):
             self._clock_t.stamp(self._sec, self._nanosec)
@@ -607,16 +607,14 @@ class SimBridgeNode(Node):
             t.floats('grip_force', [g.grip_force])
             pub.publish(t.data())
         now = self.sim_time
-        if now + 1e-9 < self._next_perception and \
-                now >= self._next_perception - 2 * self.perception_period:
-            return      # perception is slower (a reset that moved the time back: at once)
-        self._next_perception = now + self.perception_period - 1e-9
-        if on(self.object_pub):
-            obj = w.object_pose()
-            self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))
-        if on(self.goal_pub):
-            goal = w.goal_pose()
-            self.goal_pub.publish(self._pose(self._goal_t, goal[:3], goal[3:]))
+        if _due(now, self._next_perception, self.perception_period):   # perception is slower
+            self._next_perception = now + self.perception_period - 1e-9
+            if on(self.object_pub):
+                obj = w.object_pose()
+                self.object_pub.publish(self._pose(self._object_t, obj[:3], obj[3:]))
+            if on(self.goal_pub):
+                goal = w.goal_pose()
+                self.goal_pub.publish(self._pose(self._goal_t, goal[:3], goal[3:]))
 
     # -------------------------------------------------------------------- loop
     def _drain(self) -> None:
@@ -689,6 +687,12 @@ class SimBridgeNode(Node):
                     time.sleep(ahead)
                 elif ahead < -0.5:   # far behind wall clock: do not try to catch up
                     wall0, sim0 = time.monotonic(), self.sim_time
+
+
+def _due(now: float, next_at: float, period: float) -> bool:
+    """Whether a stream slower than the state (``period`` s, next due at ``next_at``) is due
+    at simulation time ``now``; a reset that moved the time back makes it due at once."""
+    return not (next_at - 2 * period <= now < next_at - 1e-9)
 
 
 def main(args: list[str] | None = None) -> None:
