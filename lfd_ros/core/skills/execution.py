@@ -295,8 +295,8 @@ class TaskExecution:
             plan = planned
             if i > 0:   # re-plan from the measured state (closed loop between skills)
                 try:
-                    plan = self.planner.plan_skill(
-                        planned.skill, self._q(), parameters=self.params,
+                    plan = self.planner.plan_in_task(
+                        self.task, i, self._q(), parameters=self.params,
                         duration=planned.duration / planned.joints.retime_factor)
                 except LfdError as err:
                     self.log(f're-planning {planned.skill.name} from the measured state '
@@ -307,6 +307,9 @@ class TaskExecution:
                 self.log(f'{plan.skill.name}: the path with its learned shape is not reachable '
                          f'here; planned with {plan.shape:.0%} of the shape (same start, goal '
                          'and duration)')
+            if plan.moved > 0:
+                self.log(f'{plan.skill.name}: its goal is not reachable here; the way point was '
+                         f'moved {plan.moved:.0%} of the way towards {plan.moved_towards}')
             self.robot.send(plan)
             t0 = self.robot.now()
             offset = 0.0          # time of the running plan's start within the skill

@@ -6,19 +6,22 @@ task frame and its weights from the locally weighted regression
 (:mod:`lfd_ros.core.skills.generalize`), is rolled out by its DMP and converted to joint space
 by IK within limits (:mod:`lfd_ros.core.skills.joint_plan`). :meth:`TaskPlanner.switch_goal`
 re-plans the rest of a running skill when the task parameters change, with the goal moving by
-Eq. (10) of the paper (no velocity jump at the switch).
+Eq. (10) of the paper (no velocity jump at the switch). Within a task, a skill whose end is
+only a way point (its gripper does nothing) and cannot be reached has its goal moved towards the
+next skill's goal, or, for the last skill, towards its start (:meth:`TaskPlanner.plan_in_task`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
+from lfd_ros.core.dmp import quaternion as quat
 from lfd_ros.core.skills.errors import SkillError, UnreachableError
 from lfd_ros.core.skills.frames import check_pose, relative
 from lfd_ros.core.skills.generalize import (
@@ -35,6 +38,26 @@ from lfd_ros.core.skills.task import Skill, Task
 FloatArray = NDArray[np.float64]
 Parameters = Mapping[str, Sequence[float]]
 
+VIA_FRACTIONS = (0.25, 0.5, 0.75)
+"""How far (fractions of the way) an unreachable way-point goal is moved, in this order."""
+
+
+def blend_pose(a: Any, b: Any, f: float) -> FloatArray:
+    r"""The pose (x, y, z, qw, qx, qy, qz) a fraction ``f`` of the way from ``a`` to ``b``:
+    the position linearly, the orientation along the geodesic (slerp), written with the
+    quaternion error of :mod:`lfd_ros.core.dmp.quaternion`:
+    :math:`q = \overline{\operatorname{Exp}^q((1-f) e/2)} * q_b`,
+    :math:`e = 2 \operatorname{Log}^q(q_b * \bar q_a)`."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    e = quat.error(b[3:], a[3:])
+    return np.concatenate([a[:3] + f * (b[:3] - a[:3]), quat.from_error(b[3:], (1.0 - f) * e)])
+
+
+def is_way_point(skill: Skill) -> bool:
+    """Whether the skill's end is only a way point: its gripper neither switches nor differs
+    between the skill's ends, so the end is not where an object is taken or left."""
+    return skill.gripper_switch < 0 and abs(skill.gripper_end - skill.gripper_start) < 0.5
+
 
 @dataclass(frozen=True)
 class SkillPlan:
@@ -50,6 +73,8 @@ class SkillPlan:
     goal: FloatArray
     parameters: Parameters | None = None   # the task parameters it was planned for
     shape: float = 1.0             # the fraction of the learned shape kept (generalize.SHAPES)
+    moved: float = 0.0             # how far the goal was moved (plan_in_task); 0: not moved
+    moved_towards: str = ''        # towards what: "the next skill's goal" or "its start"
 
     def phase(self, t: float) -> float:
         """DMP phase at time ``t`` (s) of the skill, Eq. (3): exp(-alpha_x t / tau)."""
@@ -170,12 +195,49 @@ class TaskPlanner:
         scale = duration_scale if duration_scale > 0 else 1.0
         q = self.check_q(q_start)
         plans = []
-        for skill in task.skills:
-            plan = self.plan_skill(skill, q, parameters=parameters,
-                                   duration=skill.duration * scale)
+        for i, skill in enumerate(task.skills):
+            plan = self.plan_in_task(task, i, q, parameters=parameters,
+                                     duration=skill.duration * scale)
             plans.append(plan)
             q = plan.q_end
         return plans
+
+    def plan_in_task(self, task: Task, index: int, q_start: Any, *,
+                     parameters: Parameters | None = None,
+                     duration: float | None = None) -> SkillPlan:
+        """Plan skill ``index`` of ``task`` (:meth:`plan_skill`); when its goal is unreachable
+        and only a way point (:func:`is_way_point`), the goal is moved by :data:`VIA_FRACTIONS`
+        of the way towards the next skill's goal (the last skill: towards its start, which the
+        hand has reached) until the plan is reachable. The plan's ``moved`` says how far.
+
+        Raises:
+            SkillError: as :meth:`plan_skill`; an ``UnreachableError`` (the unmoved goal's)
+                when no moved goal helps either.
+        """
+        skill = task.skills[index]
+        try:
+            return self.plan_skill(skill, q_start, parameters=parameters, duration=duration)
+        except UnreachableError as err:
+            if not is_way_point(skill):
+                raise
+            first = err
+        goal = skill_goal(skill, parameters)
+        nxt = task.skills[index + 1] if index + 1 < len(task.skills) else None
+        if nxt is not None and nxt.space == 'cartesian' and nxt.hand == skill.hand:
+            towards, what = skill_goal(nxt, parameters), "the next skill's goal"
+        elif nxt is None:
+            pos, q_w = self.kin.fk(self.check_q(q_start), self.hand)
+            towards, what = np.concatenate([pos, q_w]), 'its start'
+        else:
+            raise first
+        for f in VIA_FRACTIONS:
+            try:
+                plan = self.plan_skill(skill, q_start, parameters=parameters,
+                                       goal=blend_pose(goal, towards, f), duration=duration)
+            except UnreachableError:
+                continue
+            return replace(plan, moved=f, moved_towards=what)
+        raise first
 
     def switch_goal(self, plan: SkillPlan, q_start: Any, t_switch: float,
                     parameters: Parameters) -> SkillPlan:

@@ -107,3 +107,58 @@ def test_a_learned_shape_that_leaves_the_workspace_is_flattened(setup) -> None: 
     far = np.concatenate([p + [1.5, 0, 0], [1, 0, 0, 0]])
     with pytest.raises(UnreachableError, match='not reachable'):
         planner.plan_skill(detour, q, goal=far)
+
+
+def test_an_unreachable_way_point_goal_is_moved_and_a_grasp_goal_is_not(setup) -> None:  # type: ignore
+    """Within a task, a skill whose gripper does nothing (a way point) and whose goal is out of
+    reach ends part of the way towards the next skill's goal (the last skill: towards its
+    start), and the plan says how far; a skill whose gripper switches keeps its goal and is
+    refused."""
+    from dataclasses import replace
+
+    from lfd_ros.core.skills.generalize import skill_goal
+    from lfd_ros.core.skills.planner import blend_pose, is_way_point
+    kin, q, task, planner, kw, p = setup
+    skills = list(task.skills)
+    place = skills[2]
+    assert is_way_point(place) and not is_way_point(skills[3])
+    far = place.goal_relative.copy()
+    far[0] += 0.45                           # 45 cm beyond the goal: out of the arm's reach
+    moved = replace(task, skills=[*skills[:2], replace(place, goal_relative=far), skills[3]])
+    plans = planner.plan_task(task, q)
+    with pytest.raises(UnreachableError, match='not reachable'):
+        planner.plan_skill(moved.skills[2], plans[1].q_end)
+    out = planner.plan_task(moved, q)
+    assert out[2].moved > 0 and out[2].moved_towards == "the next skill's goal"
+    assert all(pl.moved == 0 for i, pl in enumerate(out) if i != 2)
+    want = blend_pose(skill_goal(moved.skills[2], None), skill_goal(skills[3], None),
+                      out[2].moved)
+    np.testing.assert_allclose(out[2].goal, want)
+    pos, _ = kin.fk(out[2].q_end, 'right')
+    np.testing.assert_allclose(pos, want[:3], atol=5e-3)
+    # the last skill, a way point: towards its start
+    reach = skills[0]
+    far = reach.goal_relative.copy()
+    far[0] += 0.45
+    alone = replace(task, skills=[replace(reach, goal_relative=far)])
+    (plan,) = planner.plan_task(alone, q)
+    assert plan.moved > 0 and plan.moved_towards == 'its start'
+    # a skill whose gripper switches (the retreat opens it) keeps its goal: refused
+    far = skills[3].goal_relative.copy()
+    far[0] += 0.45
+    opens = replace(task, skills=[*skills[:3], replace(skills[3], goal_relative=far)])
+    with pytest.raises(UnreachableError, match='not reachable'):
+        planner.plan_task(opens, q)
+
+
+def test_blend_pose_interpolates_position_and_orientation() -> None:
+    """blend_pose: the ends at f = 0 and 1, half the rotation angle at f = 0.5."""
+    from lfd_ros.core.skills.planner import blend_pose
+    a = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    b = np.array([1.0, 2.0, 3.0, np.cos(0.4), 0.0, 0.0, np.sin(0.4)])   # 0.8 rad about z
+    np.testing.assert_allclose(blend_pose(a, b, 0.0), a, atol=1e-12)
+    np.testing.assert_allclose(blend_pose(a, b, 1.0), b, atol=1e-12)
+    mid = blend_pose(a, b, 0.5)
+    np.testing.assert_allclose(mid[:3], [0.5, 1.0, 1.5])
+    assert float(quat.angle_between(a[3:], mid[3:])) == pytest.approx(0.4, abs=1e-9)
+    assert float(quat.angle_between(mid[3:], b[3:])) == pytest.approx(0.4, abs=1e-9)
