@@ -82,7 +82,7 @@ def run_style(world: SimWorld, style: str, args: argparse.Namespace) -> dict[str
     t_rec = time.perf_counter() - t0
     # the learner reads only what a person's recording has: sensors (no phases, no parameters)
     assert all(r.demo.phases is None and not r.demo.parameters for r in runs)
-    kept = [r for r in runs if r.outcome.success or args.all]
+    kept = [r for r in runs if r.outcome.success or not args.successful_only]
     t1 = time.perf_counter()
     feats = [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
     if args.ground_truth:     # evaluation control only: the truth held aside is used
@@ -135,8 +135,10 @@ def main() -> None:
     parser.add_argument('--ground-truth', action='store_true',
                         help='EVALUATION CONTROL: learn from the held-aside phases and '
                         "configured poses instead (not a person's recording)")
-    parser.add_argument('--all', action='store_true',
-                        help='learn from failed demonstrations too (default: successful only)')
+    parser.add_argument('--successful-only', action='store_true',
+                        help="EVALUATION CONTROL: learn only from the demonstrations the "
+                        "operator's own outcome (not a recording's) judged successful; default: "
+                        'every demonstration, as recorded')
     args = parser.parse_args()
     world = SimWorld(args.robot)
     results = []

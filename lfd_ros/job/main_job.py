@@ -17,9 +17,10 @@ Stages (each timed; progress on the terminal):
 4. **segmentation** — ``/lfd/segment_bag`` on every bag (offline MAP segmentation, F1 and covering
    against the ground-truth phases, which are read for this scoring only), and the live
    detections scored the same way;
-   **learning** — ``/lfd/learn_task`` on the successful bags, the skills cut by the segmentation
-   (``segmentation='bocpd'``, the default); ``'phases'`` cuts them at the ground-truth phases, an
-   evaluation option that the report labels as such.
+   **learning** — ``/lfd/learn_task`` on every recorded bag (the teleoperator's outcomes are
+   only reported; a bag the learner refuses by name is left out), the skills cut by the
+   segmentation (``segmentation='bocpd'``, the default); ``'phases'`` cuts them at the
+   ground-truth phases, an evaluation option that the report labels as such.
 5. **execution** — for new seeded stick and goal poses (inside the demonstrated range, and
    outside by up to 10 cm: the evaluator's poses, :mod:`lfd_ros.sim.task`), reset the simulation,
    send ``/lfd/execute_task`` (the skill server judges each skill's end) and judge the task's
@@ -174,7 +175,7 @@ class MainJob:
         self.world = LatestState()
         self.object_path: list[np.ndarray] = []
         self.reproductions: dict[str, np.ndarray] = {}
-        self.good_bags: list[str] = []
+        self.recorded_bags: list[str] = []
 
     # -- plumbing ------------------------------------------------------------------------------
     def _spin_until(self, predicate: Callable[[], Any], timeout: float, what: str) -> Any:
@@ -407,12 +408,12 @@ class MainJob:
             raise JobError(msg)
         self._spin_for(1.0)  # the last live changepoints of the segmenter (reset at the stop)
         self.results['demonstrations'] = outcomes
-        # skills are learned from the demonstrations that achieved the task
-        self.good_bags = [str(o['bag_path']) for o in outcomes
-                          if o.get('success') and o.get('bag_path')]
-        if len(self.good_bags) < 2:
-            msg = (f'only {len(self.good_bags)} of {len(outcomes)} demonstrations succeeded '
-                   'with a recorded bag; scoring and learning need at least 2')
+        # skills are learned from every recorded demonstration, as from a person's: the
+        # teleoperator's outcome (/lfd/demo_outcome) is only reported, never used to choose
+        self.recorded_bags = [str(o['bag_path']) for o in outcomes if o.get('bag_path')]
+        if len(self.recorded_bags) < 2:
+            msg = (f'only {len(self.recorded_bags)} of {len(outcomes)} demonstrations have a '
+                   'recorded bag; scoring and learning need at least 2')
             raise JobError(msg)
 
     def _show_outcomes(self, shown: int) -> int:
@@ -425,7 +426,7 @@ class MainJob:
 
     def score(self) -> None:
         reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
-                           ScoreFeatures.Request(bag_paths=self.good_bags), 600.0)
+                           ScoreFeatures.Request(bag_paths=self.recorded_bags), 600.0)
         if not reply.success:
             msg = f'feature scoring failed: {reply.message}'
             raise JobError(msg)
@@ -511,8 +512,20 @@ class MainJob:
                 if demos else float('nan')}
 
     def learn(self) -> None:
-        reply = self._call(LearnTask, topics.LEARN_TASK,
-                           LearnTask.Request(task=self.cfg.task, bag_paths=self.good_bags), 900.0)
+        """Learn the task from the recorded bags; a bag the learner refuses by name (e.g. no
+        object moved in it) is left out and the rest learned, as a person would do."""
+        bags = list(self.recorded_bags)
+        left_out: list[dict[str, str]] = []
+        while True:
+            reply = self._call(LearnTask, topics.LEARN_TASK,
+                               LearnTask.Request(task=self.cfg.task, bag_paths=bags), 900.0)
+            named = [b for b in bags if Path(b).name in reply.message]
+            if reply.success or len(named) != 1 or len(bags) <= 2:
+                break
+            left_out.append({'bag': named[0], 'reason': reply.message})
+            self.progress.line(f'   left out {Path(named[0]).name}: {reply.message}')
+            bags.remove(named[0])
+        self.results['learning_left_out'] = left_out
         if not reply.success:
             msg = f'learning failed: {reply.message}'
             raise JobError(msg)

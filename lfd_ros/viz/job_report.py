@@ -42,7 +42,12 @@ def demonstrations_section(report: Report, results: dict[str, Any],
     outs = results.get('demonstrations', [])
     sec.paragraphs.append(
         f'{sum(bool(o.get("success")) for o in outs)} of {len(outs)} scripted teleoperated '
-        f'demonstrations succeeded (stick lifted >= 5 cm, set down within 3 cm of the goal).')
+        f'demonstrations succeeded (stick lifted >= 5 cm, set down within 3 cm of the goal), '
+        'judged by the scripted teleoperator for this report only: the task is learned from '
+        'every recorded demonstration.')
+    for left in results.get('learning_left_out', []):
+        sec.paragraphs.append(f'left out of learning: {Path(left["bag"]).name} '
+                              f'({left["reason"]})')
     sec.tables.append((['demonstration', 'success', 'message'],
                        [[o.get('demo_id', ''), bool(o.get('success')), o.get('message', '')]
                         for o in outs]))
