@@ -20,11 +20,13 @@ import time
 from typing import Any
 
 import numpy as np
+import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_msgs.msg import Float64
 
@@ -42,6 +44,9 @@ from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
 from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
 from lfd_ros.sim.tasks import TASKS
+
+#: the state readers keep only the latest sample, best effort
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 #: s by which the object pose may be older than the gripper state in an observation that is
 #: judged (the object pose comes at 100 Hz, the gripper state at 500 Hz)
@@ -86,16 +91,22 @@ class TeleopDemonstratorNode(Node):
         self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
         self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
             depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        # the teleoperator acts on the latest state: best effort (sensor data QoS). A reliable
-        # reader delivers in order, so one sample lost while this process was starved held
-        # every later one back until the writer repaired it (seen: the object pose 1.8 s stale,
-        # and a drop of the stick judged when the gripper opened at the goal)
-        sensor = qos_profile_sensor_data
-        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, sensor)
-        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback,
-                                 sensor)
-        self.create_subscription(GripperState, topics.gripper_state(self.hand),
-                                 self.gripper_callback, sensor)
+        # the teleoperator acts on the latest state: best effort, depth 1. A reliable reader
+        # delivers in order, so one sample lost while this process was starved held every later
+        # one back until the writer repaired it (seen: the object pose 1.8 s stale, and a drop
+        # of the stick judged when the gripper opened at the goal). The readers belong to a
+        # node no executor spins: each tick takes the latest sample of each (about 1 100
+        # callbacks a second at the 500 Hz state rate otherwise, for a 50 Hz teleoperator)
+        self._state_node = rclpy.create_node(
+            f'_{self.get_name()}_state', context=self.context, use_global_arguments=False,
+            start_parameter_services=False, enable_rosout=False)
+        self._readers = [
+            (self._state_node.create_subscription(cls, topic, lambda *_: None, LATEST_QOS,
+                                                  raw=True), callback)
+            for cls, topic, callback in (
+                (PoseStamped, topics.OBJECT_POSE, self.object_callback),
+                (PoseStamped, topics.hand_pose(self.hand), self.hand_callback),
+                (GripperState, topics.gripper_state(self.hand), self.gripper_callback))]
         self.reset_client = self.create_client(ResetSim, topics.SIM_RESET)
         self.start_client = self.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
@@ -135,6 +146,24 @@ class TeleopDemonstratorNode(Node):
                                                         float(msg.command)))
         self._grip_t = conv.stamp_to_sec(msg.header.stamp)
 
+    def take_state(self) -> None:
+        """Hand the latest pending sample of each state reader (if any) to its callback."""
+        for sub, callback in self._readers:
+            latest = None
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                latest = taken[0]
+            if latest is not None:
+                callback(deserialize_message(latest, sub.msg_type))
+
+    def destroy_node(self) -> None:
+        """Destroy the state readers' node too."""
+        self._state_node.destroy_node()
+        super().destroy_node()
+
     # ---------------------------------------------------------------- helpers
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds / 1e9
@@ -153,6 +182,7 @@ class TeleopDemonstratorNode(Node):
     # -------------------------------------------------------------- the FSM
     def timer_callback(self) -> None:
         try:
+            self.take_state()
             self._tick()
         except LfdError as err:
             self.get_logger().error(f'demonstration failed: {err}')
