@@ -99,6 +99,8 @@ def run_style(world: SimWorld, style: str, args: argparse.Namespace) -> dict[str
         cps = bocpd_changepoints(demos, feats)  # what learn_task(segmentation='bocpd') cuts at
         task = learn_task(demos, hand=hand, n_basis=args.basis, changepoints=cps)
     t_learn = time.perf_counter() - t1
+    for warning in task.warnings:
+        print(f'  [{style}] learning: {warning}', flush=True)
     f1 = segmentation_f1(kept, cps)
     print(f'  [{style}] learned {len(task.skills)} skills from {len(demos)} demonstrations in '
           f'{t_learn:.1f} s: ' + ', '.join(f'{s.name.split("/")[1]}[{s.frame}]'

@@ -53,6 +53,7 @@ from lfd_ros.core.skills.task_parameters import (
     candidate_frames,
     object_poses,
     perceive,
+    settled,
 )
 
 POSE_FEATURES = ('position_x', 'position_y', 'position_z', 'orientation_w', 'orientation_x',
@@ -253,7 +254,7 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
                n_segments: int | None = None, min_samples: int = 10,
                segmentation: str = 'bocpd',
                object_topics: Sequence[str] = DEFAULT_OBJECT_TOPICS,
-               tolerance: float = 0.01) -> Task:
+               tolerance: float = 0.01, max_drift: float = 0.03) -> Task:
     """Learn a task from demonstrations (module docstring).
 
     Args:
@@ -267,6 +268,9 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             ``'ground_truth'`` (alias ``'phases'``: the recorded phases, for evaluation).
         object_topics: the PoseStamped topics of the objects (perception).
         tolerance: distance (m) beyond which an annotated parameter gets a warning.
+        max_drift: a demonstration whose object moved farther (m) after it was released (it
+            fell or slid away) is left out, with a warning
+            (:func:`~lfd_ros.core.skills.task_parameters.settled`).
 
     Raises:
         SkillError: no demonstrations, no hand pose, no object pose stream or no object moved
@@ -288,11 +292,17 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     hand = hand or feature_hand(selected)
     perceived = perceive(demos, object_topics=object_topics,
                          hands=[hand] if hand else None, tolerance=tolerance)
+    keep, left_out = settled(perceived, max_drift=max_drift)
+    if left_out:        # the object fell or slid away after the release: not learned from
+        demos = [demos[j] for j in keep]
+        perceived = [perceived[j] for j in keep]
+        if changepoints is not None:
+            changepoints = [changepoints[j] for j in keep]
     if hand is None:
         votes = [p.primary_track.hand for p in perceived if p.primary_track.hand]
         hand = max(dict.fromkeys(votes), key=votes.count) if votes else 'right'
     params = [p.parameters() for p in perceived]
-    warnings = [w for p in perceived for w in p.warnings]
+    warnings = [*left_out, *(w for p in perceived for w in p.warnings)]
     frames = candidate_frames(params[0])
     parameter_frames = tuple(f for f in frames if f != 'world')
     poses = [hand_poses(d, hand) for d in demos]

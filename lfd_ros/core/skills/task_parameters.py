@@ -24,7 +24,8 @@ the vision system publishes them). For each object stream ``<prefix>/position_x.
    :math:`k_g`; without any, :math:`k_l`;
 5. the *release pose* is the object's pose once it comes to rest after :math:`k_r` (the median
    over the first window of ``still_s`` seconds in which it moves less than ``rest_tolerance``;
-   the last sample when it never rests).
+   the last sample when it never rests); its *drift* is how far the object's position moved
+   from :math:`k_r` to that rest (it fell, tipped over or slid away after it was let go).
 
 An object that never moves is a fixture: its pose (median over the demonstration) is both its
 grasp and its release pose. The *primary* object is the first configured one that moved in
@@ -72,6 +73,7 @@ class ObjectTrack:
     release_index: int
     grasp_pose: FloatArray
     release_pose: FloatArray
+    drift: float = 0.0             # distance (m) it moved after the release, to its rest
 
 
 @dataclass(frozen=True)
@@ -252,8 +254,9 @@ def track_object(demo: Demonstration, prefix: str, *, move_threshold: float = 0.
         if float(np.max(np.linalg.norm(win - win[0], axis=1))) < rest_tolerance:
             release_pose = _mean_pose(x[k:k + w])
             break
+    drift = float(np.linalg.norm(release_pose[:3] - x[k_release, :3]))
     return ObjectTrack(prefix, True, disp, hand, int(k_grasp), int(k_release), grasp_pose,
-                       release_pose)
+                       release_pose, drift)
 
 
 def _is_given(pose: Any) -> bool:
@@ -329,3 +332,29 @@ def perceive(demos: Sequence[Demonstration], *,
         warn = annotation_warnings(d, p.parameters(), tolerance=tolerance)
         out.append(PerceivedParameters(p.demo, p.source, p.objects, primary, tuple(warn)))
     return out
+
+
+def settled(perceived: Sequence[PerceivedParameters], *,
+            max_drift: float = 0.03) -> tuple[list[int], list[str]]:
+    """The demonstrations whose primary object stayed where it was let go (its drift after
+    the release at most ``max_drift`` m), and a warning for each of the others (the object
+    fell, tipped over or slid away: what was demonstrated is not where the object ended up).
+
+    Raises:
+        TaskParameterError: fewer than two demonstrations are left.
+    """
+    keep, warnings = [], []
+    for j, p in enumerate(perceived):
+        track = p.primary_track
+        if track.drift <= max_drift:
+            keep.append(j)
+            continue
+        where_ = f'demonstration {p.demo!r}' + (f' (bag {p.source})' if p.source else '')
+        warnings.append(f'{where_} left out: the {track.prefix} moved '
+                        f'{track.drift * 100:.1f} cm after it was released (more than '
+                        f'{max_drift * 100:.0f} cm: it fell or slid away)')
+    if len(keep) < 2:
+        msg = (f'only {len(keep)} of {len(perceived)} demonstrations left the object where it '
+               f'was released: ' + '; '.join(warnings[:3]))
+        raise TaskParameterError(msg)
+    return keep, warnings

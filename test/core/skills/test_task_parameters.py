@@ -178,3 +178,28 @@ def test_the_selection_names_the_hand_and_is_stored() -> None:
     assert all(t.shape == (d.n_samples, 3) for t, d in zip(task.templates, demos, strict=False))
     with pytest.raises(Exception, match='none of the selected features'):
         learn_task(demos, features=['nope/x'])
+
+
+def test_a_demonstration_whose_object_fell_after_the_release_is_left_out() -> None:
+    """The object dropped 8 cm after the gripper let it go (it fell over): that demonstration is
+    left out of learning with a warning naming its bag; the others are learned. Left with fewer
+    than two, learning is refused."""
+    from lfd_ros.core.skills.task_parameters import settled
+    demos = grid_demos(5)
+    d = demos[2]
+    [p] = perceive([d])
+    k = p.primary_track.release_index
+    x = d.features.copy()
+    z = d.index('object/position_z')
+    fall = np.clip((np.arange(d.n_samples) - k - 5) / 20.0, 0.0, 1.0) * 0.08
+    x[:, z] -= fall
+    fell = replace(d.with_features(x), source='/bags/t/demo_fell')
+    demos[2] = fell
+    tracks = [q.primary_track for q in perceive(demos)]
+    assert tracks[2].drift == pytest.approx(0.08, abs=0.01)
+    assert all(t.drift < 0.015 for j, t in enumerate(tracks) if j != 2)
+    task = learn_task(demos)
+    assert any('/bags/t/demo_fell' in w and 'left out' in w for w in task.warnings)
+    assert all(s.demo_weights.shape[0] == 4 for s in task.skills)
+    with pytest.raises(TaskParameterError, match='only 1 of 2 demonstrations'):
+        settled(perceive([fell, demos[0]]))
