@@ -241,3 +241,96 @@ def import_message(msgtype: str) -> Any:
         msg = f'message type {msgtype!r}: expected "pkg/msg/Type"'
         raise ConversionError(msg)
     return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+
+
+# ------------------------------------------------------------------------ the monitor's messages
+# (lfd_monitor: /lfd/graph_status, /lfd/health and /diagnostics; the levels and rate checks are
+# lfd_ros.health's)
+if TYPE_CHECKING:
+    from lfd_ros.health import RateReport
+
+_NAN = float('nan')
+
+
+def node_status(node: str, state: str, message: str, cls: Any, *, version: str = '') -> Any:
+    """``lfd_msgs/NodeStatus`` (``cls``) of node ``node``: ``state`` 'ok', 'warn' or 'error'."""
+    return cls(node=node, version=version, state=state, message=message)
+
+
+def topic_rate(report: RateReport, cls: Any, time_cls: Any) -> Any:
+    """A rate check's report -> ``lfd_msgs/TopicRate`` (``cls``; ``checked`` a ``time_cls``,
+    0 and the age NaN when never measured, the rate NaN when never measured)."""
+    return cls(topic=report.topic, expected_hz=float(report.expected),
+               achieved_hz=_NAN if report.rate is None else float(report.rate),
+               state=report.state, message=report.message,
+               checked=ns_to_stamp(report.checked_ns or 0, time_cls),
+               age=_NAN if report.age is None else float(report.age),
+               publishers=max(0, int(report.publishers)))
+
+
+def graph_status(stamp: Any, version: str, rmw: str, distro: str, nodes: list[Any],
+                 topics: list[Any], cls: Any) -> Any:
+    """``lfd_msgs/GraphStatus`` (``cls``) at ``stamp`` with its NodeStatus and TopicRate
+    lists."""
+    msg = cls(version=version, rmw_implementation=rmw, distro=distro, nodes=list(nodes),
+              topics=list(topics))
+    msg.header.stamp = stamp
+    return msg
+
+
+def health_reply(status: Any, response: Any) -> Any:
+    """Fill a ``GetHealth`` response from a GraphStatus: success when no node is in error
+    (a topic's problem is named in the message, not a failure: a graph may run without its
+    sensors, e.g. before the robot driver starts)."""
+    response.status = status
+    bad = [n.node for n in status.nodes if n.state == 'error']
+    topics = [f'{t.topic}: {t.message}' for t in status.topics if t.state != 'ok']
+    response.success = not bad
+    response.message = 'all nodes ok' if not bad else f'nodes in error: {", ".join(bad)}'
+    if topics:
+        response.message += '; topics: ' + '; '.join(topics)
+    return response
+
+
+def node_diagnostic(status: Any, cls: Any, key_value_cls: Any) -> Any:
+    """A NodeStatus -> its ``diagnostic_msgs/DiagnosticStatus`` ``lfd_ros/nodes/<node>``."""
+    from lfd_ros import health
+    return diagnostic_status(f'lfd_ros/nodes/{status.node}',
+                             health.LEVEL_OF_STATE.get(status.state, health.ERROR),
+                             status.message, {'state': status.state, 'version': status.version},
+                             cls, key_value_cls)
+
+
+def topic_diagnostic(report: RateReport, cls: Any, key_value_cls: Any) -> Any:
+    """A rate check's report -> its DiagnosticStatus ``lfd_ros/topics<topic>``: the achieved
+    rate of the last window, when it ended (``checked_at``, s of the monitor's clock) and its
+    age (``''`` where never measured)."""
+    values: dict[str, Any] = {
+        'expected_hz': report.expected,
+        'achieved_hz': '' if report.rate is None else round(report.rate, 2),
+        'checked_at': '' if report.checked_ns is None else f'{report.checked_ns / NS:.3f}',
+        'age_s': '' if report.age is None else round(report.age, 1),
+        'window_s': round(report.window, 3),
+        'publishers': report.publishers}
+    return diagnostic_status(f'lfd_ros/topics{report.topic}', report.level, report.message,
+                             values, cls, key_value_cls)
+
+
+def recorder_diagnostic(rec: Any, cls: Any, key_value_cls: Any) -> Any:
+    """An ``lfd_msgs/RecorderStatus`` -> the DiagnosticStatus ``lfd_ros/recorder``: recording
+    or idle, messages, losses per topic (``lost <topic>``), the last error."""
+    from lfd_ros import health
+    level, message = health.recorder_level(bool(rec.recording), int(rec.dropped), rec.error)
+    values: dict[str, Any] = {'recording': rec.recording, 'bag': rec.bag_path,
+                              'messages': rec.messages, 'dropped': rec.dropped,
+                              'duration_s': round(rec.duration, 3)}
+    values.update({f'lost {t}': n for t, n in zip(rec.lost_topics, rec.lost_counts,
+                                                 strict=False)})
+    return diagnostic_status('lfd_ros/recorder', level, message, values, cls, key_value_cls)
+
+
+def diagnostic_array(stamp: Any, statuses: list[Any], cls: Any) -> Any:
+    """``diagnostic_msgs/DiagnosticArray`` (``cls``) at ``stamp``."""
+    msg = cls(status=list(statuses))
+    msg.header.stamp = stamp
+    return msg

@@ -4,3 +4,4 @@ string version
 string rmw_implementation
 string distro
 NodeStatus[] nodes
+TopicRate[] topics                 # the sensor topics of the rate_topics parameter

@@ -104,3 +104,100 @@ def test_camera_info() -> None:
     np.testing.assert_allclose(info.d, np.zeros(5))
     np.testing.assert_allclose(info.r, np.eye(3).ravel())
     assert info.header.frame_id == 'head_camera'
+
+
+# ------------------------------------------------------------------------ the monitor's messages
+# (imports local to this block, which another block may grow beside)
+def _rate_report(now: int = 4_000_000_000) -> object:
+    """/joint_states measured at 500 Hz in a window that ended at 1 s, reported at ``now``."""
+    from lfd_ros import health
+    check = health.RateCheck('/joint_states', expected=500.0, window=1.0, period=10.0)
+    check.set_publishers(1, 0)
+    check.open(0)
+    check.feed((10, 0), 0)
+    check.feed((510, 1_000_000_000), 1_000_000_000)         # 500 Hz, checked at 1 s
+    return check.report(now)
+
+
+def test_topic_rate_and_its_diagnostic() -> None:
+    import math
+
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from lfd_msgs.msg import TopicRate
+
+    from lfd_ros import health
+    report = _rate_report()
+    msg = conv.topic_rate(report, TopicRate, Time)
+    assert isinstance(msg, TopicRate)
+    assert (msg.topic, msg.expected_hz, msg.state) == ('/joint_states', 500.0, 'ok')
+    assert msg.achieved_hz == pytest.approx(500.0) and msg.age == pytest.approx(3.0)
+    assert conv.stamp_to_ns(msg.checked) == 1_000_000_000 and msg.publishers == 1
+    diag = conv.topic_diagnostic(report, DiagnosticStatus, KeyValue)
+    assert diag.name == 'lfd_ros/topics/joint_states' and diag.level == bytes([health.OK])
+    values = {kv.key: kv.value for kv in diag.values}
+    assert values['achieved_hz'] == '500.0' and values['expected_hz'] == '500.0'
+    assert values['checked_at'] == '1.000' and values['age_s'] == '3.0'
+    # never measured: NaN rate and age, checked 0, empty diagnostic values
+    never = health.RateCheck('/clock', expected=100.0).report(5)
+    msg = conv.topic_rate(never, TopicRate, Time)
+    assert math.isnan(msg.achieved_hz) and math.isnan(msg.age) and msg.state == 'stale'
+    assert conv.stamp_to_ns(msg.checked) == 0
+    values = {kv.key: kv.value for kv in conv.topic_diagnostic(never, DiagnosticStatus,
+                                                               KeyValue).values}
+    assert values['achieved_hz'] == '' and values['checked_at'] == '' and values['age_s'] == ''
+
+
+def test_graph_status_and_health_reply() -> None:
+    from lfd_msgs.msg import GraphStatus, NodeStatus, TopicRate
+    from lfd_msgs.srv import GetHealth
+
+    from lfd_ros import health
+    stamp = conv.ns_to_stamp(7_000_000_000, Time)
+    ok = conv.node_status('sim_bridge', 'ok', 'running', NodeStatus, version='1.2')
+    gone = conv.node_status('recorder', 'error', 'not running', NodeStatus)
+    assert (ok.node, ok.state, ok.message, ok.version) == ('sim_bridge', 'ok', 'running', '1.2')
+    silent = health.RateCheck('/clock', expected=100.0)
+    silent.seen = True                                      # its publisher left the graph
+    rates = [conv.topic_rate(_rate_report(), TopicRate, Time),
+             conv.topic_rate(silent.report(0), TopicRate, Time)]
+    status = conv.graph_status(stamp, '0.1', 'rmw_fastrtps_cpp', 'jazzy', [ok], rates,
+                               GraphStatus)
+    assert isinstance(status, GraphStatus) and conv.stamp_to_ns(status.header.stamp) == 7 * 10**9
+    assert [t.topic for t in status.topics] == ['/joint_states', '/clock']
+    reply = conv.health_reply(status, GetHealth.Response())
+    assert reply.success and reply.status is status
+    assert reply.message.startswith('all nodes ok; topics: /clock: no publisher')
+    status.nodes.append(gone)
+    reply = conv.health_reply(status, GetHealth.Response())
+    assert not reply.success and 'nodes in error: recorder' in reply.message
+
+
+def test_node_recorder_and_array_diagnostics() -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from lfd_msgs.msg import NodeStatus, RecorderStatus
+
+    from lfd_ros import health
+    node = conv.node_diagnostic(conv.node_status('segmenter', 'warn', 'no selection',
+                                                 NodeStatus, version='0.3'),
+                                DiagnosticStatus, KeyValue)
+    assert node.name == 'lfd_ros/nodes/segmenter' and node.level == bytes([health.WARN])
+    assert {kv.key: kv.value for kv in node.values} == {'state': 'warn', 'version': '0.3'}
+    odd = conv.node_diagnostic(NodeStatus(node='x', state='great'), DiagnosticStatus, KeyValue)
+    assert odd.level == bytes([health.ERROR])                # an unknown state is an error
+    rec = conv.recorder_diagnostic(RecorderStatus(recording=True, messages=900, dropped=3,
+                                                  lost_topics=['/joint_states'],
+                                                  lost_counts=[3]),
+                                   DiagnosticStatus, KeyValue)
+    assert rec.name == 'lfd_ros/recorder' and rec.level == bytes([health.WARN])
+    values = {kv.key: kv.value for kv in rec.values}
+    assert values['lost /joint_states'] == '3' and values['messages'] == '900'
+    assert '3 message(s) lost' in rec.message
+    idle = conv.recorder_diagnostic(RecorderStatus(), DiagnosticStatus, KeyValue)
+    assert idle.level == bytes([health.OK]) and idle.message == 'idle'
+    stamp = conv.ns_to_stamp(5, Time)
+    array = conv.diagnostic_array(stamp, [node, rec], DiagnosticArray)
+    assert isinstance(array, DiagnosticArray) and [s.name for s in array.status] == [
+        'lfd_ros/nodes/segmenter', 'lfd_ros/recorder']
+    assert conv.stamp_to_ns(array.header.stamp) == 5
