@@ -195,41 +195,6 @@ class RateCheck:
                           publishers=self.publishers, window=self.span())
 
 
-@dataclass
-class RateMeter:
-    """Achieved publication rate of one topic from sequence numbers (module docstring)."""
-
-    expected: float
-    tolerance: float = 0.1      # below (1 - tolerance) * expected is a warning
-    _last: tuple[int, int] | None = None
-    rate: float | None = None   # Hz, None before two samples
-    stale: bool = True          # no new sample in the last period
-
-    def update(self, sample: tuple[int, int] | None) -> None:
-        """Feed the latest ``(publication_sequence_number, source_timestamp_ns)`` or None."""
-        if sample is None or sample == self._last:
-            self.stale = True
-            if sample is not None:
-                self.rate = 0.0     # a publisher once, silent for a whole period now
-            return
-        self.stale = False
-        if self._last is not None:
-            ds, dt = sample[0] - self._last[0], (sample[1] - self._last[1]) * 1e-9
-            # a restarted publisher (sequence back to 1) or a clock jump: wait for the next
-            self.rate = ds / dt if ds > 0 and dt > 0 else self.rate
-        self._last = sample
-
-    def level(self) -> tuple[int, str]:
-        """The diagnostic level and a one-line message for the latest rate."""
-        if self.rate is None:
-            return STALE, f'no message yet (expected {self.expected:g} Hz)'
-        if self.stale:
-            return ERROR, f'no message in the last period (expected {self.expected:g} Hz)'
-        if self.rate < (1 - self.tolerance) * self.expected:
-            return WARN, f'{self.rate:.1f} Hz, below the expected {self.expected:g} Hz'
-        return OK, f'{self.rate:.1f} Hz (expected {self.expected:g} Hz)'
-
-
 def recorder_level(recording: bool, dropped: int, error: str) -> tuple[int, str]:
     """Level of the recorder's status: an error string is an error, any loss a warning."""
     if error:

@@ -13,10 +13,18 @@ in the graph for tens of seconds).
 For operators' tools (rqt_robot_monitor, Foxglove) it also publishes ``/diagnostics``
 (diagnostic_msgs/DiagnosticArray) every period: one status per node (``lfd_ros/nodes/<name>``:
 its heartbeat in the graph and its last report), one per sensor topic of the ``rate_topics``
-parameter (``lfd_ros/topics/<topic>``: the achieved rate against the expected one, measured from
-the publisher's sequence numbers of a depth-1 subscription that no executor spins, so a 500 Hz
-topic costs no per-message callback; see :mod:`lfd_ros.health`) and one for the recorder
-(``lfd_ros/recorder``: recording or idle, messages, losses per topic, last error).
+parameter (``lfd_ros/topics/<topic>``: the achieved rate against the expected one) and one for
+the recorder (``lfd_ros/recorder``: recording or idle, messages, losses per topic, last error).
+The topic rates are in ``/lfd/health`` and ``/lfd/graph_status`` too (``GraphStatus.topics``).
+
+The rate check is duty-cycled (issue 12: the monitor is often the only reader of the 500 Hz
+``/joint_states``, and sim_bridge computes no topic nobody reads): every ``rate_check_period``
+seconds the monitor subscribes to each rate topic for ``rate_window`` seconds, with a shallow
+subscription on a helper node that no executor spins (no per-message callback), and measures
+the rate from the publisher's sequence numbers of the window's first and last samples (see
+:mod:`lfd_ros.health`); then it destroys the subscription. Between windows the last
+measurement is reported with its age, and a topic whose publisher left the graph is reported at
+once (the graph's publisher count, read every period).
 """
 
 from __future__ import annotations
@@ -26,23 +34,26 @@ import sys
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from std_msgs.msg import Empty
 
-from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus
+from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus, TopicRate
 from lfd_msgs.srv import GetHealth, ReportStatus
 
 import lfd_ros
 from lfd_ros import health, topics
 from lfd_ros.core import validation as val
+from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import heartbeat, params, runtime
-from lfd_ros.nodes.conversions import diagnostic_status, import_message
 from lfd_ros.nodes.specs.monitor import MonitorParams
 
 STATES = ('ok', 'warn', 'error')
+#: how often an open rate window takes the latest sample (s)
+WINDOW_POLL_S = 0.1
 
 
 class MonitorNode(Node):
@@ -68,22 +79,35 @@ class MonitorNode(Node):
         self._recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
                                  QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        # sensor rates from depth-1 subscriptions on a helper node that no executor spins: the
-        # timer takes the latest sample's sequence number and stamp once per period
+        # sensor rates in windows (module docstring): shallow subscriptions on a helper node
+        # that no executor spins, held only while a window is open
         self._rate_node = rclpy.create_node(
             f'_{self.get_name()}_rates', context=self.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)
-        self._meters = {topic: health.RateMeter(hz) for topic, hz in rates.items()}
+        self._checks = {topic: health.RateCheck(topic, hz, window=p.rate_window,
+                                                period=p.rate_check_period)
+                        for topic, hz in rates.items()}
         self._rate_subs: dict[str, Any] = {}
-        self.create_timer(period, self.timer_callback)
+        self._unmeasurable: set[str] = set()    # topics whose message type does not import
+        self._poll_timer: Any = None            # runs while a window is open
+        self.create_timer(period, self.period_callback)
         self._publish()
 
+    def _now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
+
     def _status(self) -> GraphStatus:
-        msg = GraphStatus()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.version = lfd_ros.__version__
-        msg.rmw_implementation = rclpy.get_rmw_implementation_identifier()
-        msg.distro = os.environ.get('ROS_DISTRO', 'jazzy')
+        now = self._now_ns()
+        nodes = self._node_statuses()
+        rates = [conv.topic_rate(check.report(now), TopicRate, Time)
+                 for check in self._checks.values()]
+        return conv.graph_status(conv.ns_to_stamp(now, Time), lfd_ros.__version__,
+                                 rclpy.get_rmw_implementation_identifier(),
+                                 os.environ.get('ROS_DISTRO', 'jazzy'), nodes, rates,
+                                 GraphStatus)
+
+    def _node_statuses(self) -> list[NodeStatus]:
+        out: list[NodeStatus] = []
         running = {name for name, _ns in self.get_node_names_and_namespaces()}
         self._seen |= running
         names = sorted(set(self._expected) | set(self._reports))
@@ -95,13 +119,15 @@ class MonitorNode(Node):
         for name in names:
             status = self._reports.get(name)
             if status is None:
-                status = NodeStatus(node=name, state='ok' if name in running else 'error',
-                                    message='running' if name in running else 'not running')
+                status = conv.node_status(name, 'ok' if name in running else 'error',
+                                          'running' if name in running else 'not running',
+                                          NodeStatus)
             elif name not in running and name in self._seen:  # seen, then gone
-                status = NodeStatus(node=name, version=status.version, state='error',
-                                    message=f'not running (last report: {status.message})')
-            msg.nodes.append(status)
-        return msg
+                status = conv.node_status(name, 'error',
+                                          f'not running (last report: {status.message})',
+                                          NodeStatus, version=status.version)
+            out.append(status)
+        return out
 
     def _watch(self, name: str) -> None:
         """Subscribe to the heartbeat of node ``name`` (once)."""
@@ -125,11 +151,7 @@ class MonitorNode(Node):
 
     def health_callback(self, request: GetHealth.Request,
                         response: GetHealth.Response) -> GetHealth.Response:
-        response.status = self._status()
-        bad = [n.node for n in response.status.nodes if n.state == 'error']
-        response.success = not bad
-        response.message = 'all nodes ok' if not bad else f'nodes in error: {", ".join(bad)}'
-        return response
+        return conv.health_reply(self._status(), response)
 
     def report_callback(self, request: ReportStatus.Request,
                         response: ReportStatus.Response) -> ReportStatus.Response:
@@ -173,64 +195,80 @@ class MonitorNode(Node):
     def recorder_callback(self, msg: RecorderStatus) -> None:
         self._recorder = msg
 
-    def _subscribe_rates(self) -> None:
-        """Subscribe each rate topic once its type is known from the graph."""
+    # ------------------------------------------------------------------ duty-cycled rate checks
+    def _tick_rates(self) -> None:
+        """Once a period: the publisher counts from the graph; open the windows that are due."""
+        now = self._now_ns()
+        due = []
+        for topic, check in self._checks.items():
+            check.set_publishers(self.count_publishers(topic), now)
+            if topic not in self._unmeasurable and check.due(now):
+                due.append(topic)
+        if not due:
+            return
         types = dict(self.get_topic_names_and_types())
-        for topic in self._meters:
-            if topic in self._rate_subs or topic not in types or not types[topic]:
-                continue
-            try:
-                cls = import_message(types[topic][0])
-            except (AttributeError, ModuleNotFoundError, ValueError) as err:
-                self.get_logger().warning(f'cannot measure {topic}: {err}')
-                self._rate_subs[topic] = None
-                continue
-            self._rate_subs[topic] = self._rate_node.create_subscription(
-                cls, topic, lambda *_: None, qos_profile_sensor_data, raw=True)
+        for topic in due:
+            if self._subscribe(topic, types.get(topic) or []):
+                self._checks[topic].open(now)
+        if self._rate_subs and self._poll_timer is None:
+            self._poll_timer = self.create_timer(WINDOW_POLL_S, self.poll_callback)
 
-    def _latest_sample(self, topic: str) -> tuple[int, int] | None:
-        """(publication sequence number, source stamp) of the topic's latest message, if any."""
-        sub = self._rate_subs.get(topic)
-        if sub is None:
-            return None
+    def _subscribe(self, topic: str, names: list[str]) -> bool:
+        """Subscribe to ``topic`` for a window (its type from the graph); False when not."""
+        if not names:
+            return False        # a publisher counted, its type not yet discovered
+        try:
+            cls = conv.import_message(names[0])
+        except (AttributeError, ModuleNotFoundError, ValueError) as err:
+            self.get_logger().warning(f'cannot measure {topic}: {err}')
+            self._unmeasurable.add(topic)
+            return False
+        self._rate_subs[topic] = self._rate_node.create_subscription(
+            cls, topic, lambda *_: None, qos_profile_sensor_data, raw=True)
+        return True
+
+    def poll_callback(self) -> None:
+        """While windows are open: feed each its latest sample; unsubscribe the finished."""
+        now = self._now_ns()
+        for topic in list(self._rate_subs):
+            sub = self._rate_subs[topic]
+            if self._checks[topic].feed(self._latest_sample(sub), now):
+                del self._rate_subs[topic]
+                self._rate_node.destroy_subscription(sub)
+        if not self._rate_subs and self._poll_timer is not None:
+            self.destroy_timer(self._poll_timer)
+            self._poll_timer = None
+
+    @staticmethod
+    def _latest_sample(sub: Any) -> tuple[int, int] | None:
+        """(publication sequence number, source stamp) of the latest message taken from
+        ``sub`` (None: none since the last take)."""
         latest = None
         with sub.handle:
             while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
                 latest = taken[1]
         if latest is None:
-            return self._meters[topic]._last
+            return None
         return (int(latest.get('publication_sequence_number', 0)),
                 int(latest.get('source_timestamp', 0)))
 
     def diagnostics(self, status: GraphStatus) -> DiagnosticArray:
         """The /diagnostics array of one period: nodes, sensor topic rates, the recorder."""
-        out = DiagnosticArray()
-        out.header.stamp = status.header.stamp
-        for node in status.nodes:
-            out.status.append(diagnostic_status(
-                f'lfd_ros/nodes/{node.node}', health.LEVEL_OF_STATE.get(node.state, health.ERROR),
-                node.message, {'state': node.state, 'version': node.version},
-                DiagnosticStatus, KeyValue))
-        self._subscribe_rates()
-        for topic, meter in self._meters.items():
-            meter.update(self._latest_sample(topic))
-            level, message = meter.level()
-            out.status.append(diagnostic_status(
-                f'lfd_ros/topics{topic}', level, message,
-                {'expected_hz': meter.expected,
-                 'achieved_hz': '' if meter.rate is None else round(meter.rate, 2)},
-                DiagnosticStatus, KeyValue))
-        rec = self._recorder
-        if rec is not None:
-            level, message = health.recorder_level(rec.recording, int(rec.dropped), rec.error)
-            values: dict[str, Any] = {'recording': rec.recording, 'bag': rec.bag_path,
-                                      'messages': rec.messages, 'dropped': rec.dropped,
-                                      'duration_s': round(rec.duration, 3)}
-            values.update({f'lost {t}': n for t, n in zip(rec.lost_topics, rec.lost_counts,
-                                                         strict=False)})
-            out.status.append(diagnostic_status('lfd_ros/recorder', level, message, values,
-                                                DiagnosticStatus, KeyValue))
-        return out
+        now = conv.stamp_to_ns(status.header.stamp)
+        out = [conv.node_diagnostic(node, DiagnosticStatus, KeyValue) for node in status.nodes]
+        out += [conv.topic_diagnostic(check.report(now), DiagnosticStatus, KeyValue)
+                for check in self._checks.values()]
+        if self._recorder is not None:
+            out.append(conv.recorder_diagnostic(self._recorder, DiagnosticStatus, KeyValue))
+        return conv.diagnostic_array(status.header.stamp, out, DiagnosticArray)
+
+    def period_callback(self) -> None:
+        """Every period: the rate windows due, then the status and /diagnostics."""
+        try:
+            self._tick_rates()
+        except Exception as err:  # noqa: BLE001 - the health service must outlive any of it
+            self.get_logger().error(f'rate check failed: {type(err).__name__}: {err}')
+        self.timer_callback()
 
     def timer_callback(self) -> None:
         status = self._status()

@@ -148,3 +148,105 @@ def test_a_killed_node_is_reported_within_a_second(start_node, ros_node) -> None
     seen = next(t for t, m in statuses if t > killed
                 and {n.node: n.state for n in m.nodes}.get('victim') == 'error')
     assert seen - killed < 1.0, seen - killed
+
+
+def test_rate_windows_hold_no_subscription_between_them(start_node, ros_node) -> None:
+    """Duty-cycled rate check (issue 12): the monitor subscribes to /joint_states only for a
+    window (1 s every 4 s here), measures the rate in it (100 Hz, within 15 %), reports it on
+    /diagnostics and /lfd/health with its age between windows, and reports a publisher that
+    stops sending, then one that leaves the graph."""
+    import threading
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import JointState
+
+    monitor = start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'period:=0.5', '-p',
+                         'rate_topics:=["/joint_states=100"]', '-p', 'rate_window:=1.0',
+                         '-p', 'rate_check_period:=4.0')
+    node = ros_node
+    arrays: list[DiagnosticArray] = []
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, arrays.append, 10)
+    health = node.create_client(GetHealth, topics.HEALTH)
+    pub = node.create_publisher(JointState, topics.JOINT_STATES, 10)
+    sending = threading.Event()
+    sending.set()
+    done = threading.Event()
+
+    def send() -> None:                         # 100 Hz on a steady schedule
+        due = time.monotonic()
+        while not done.is_set():
+            if sending.is_set():
+                pub.publish(JointState(name=['j'], position=[0.0]))
+            due += 0.01
+            time.sleep(max(0.0, due - time.monotonic()))
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.02)  # noqa: E731
+
+    def topic_status() -> DiagnosticStatus | None:
+        got = {s.name: s for s in arrays[-1].status} if arrays else {}
+        return got.get('lfd_ros/topics/joint_states')
+
+    def values(status: DiagnosticStatus) -> dict[str, str]:
+        return {kv.key: kv.value for kv in status.values}
+
+    try:
+        # the subscription comes and goes: a window (1), a gap without it (0), the next window
+        readers: list[tuple[float, int]] = []
+
+        def watch() -> bool:
+            readers.append((time.monotonic(), node.count_subscribers(topics.JOINT_STATES)))
+            counts = [c for _t, c in readers]
+            if 1 not in counts:
+                return False
+            gap = counts[counts.index(1):]
+            return 0 in gap and 1 in gap[gap.index(0):]
+
+        wait_for(watch, 30, step=spin, what='a window, a gap and the next window')
+        first = next(i for i, (_t, c) in enumerate(readers) if c)
+        gap_start = next(i for i in range(first, len(readers)) if not readers[i][1])
+        gap_end = next(i for i in range(gap_start, len(readers)) if readers[i][1])
+        # between the windows, no subscription at all (and not for a moment)
+        assert readers[gap_end][0] - readers[gap_start][0] > 2.0, readers
+        assert all(c == 0 for _t, c in readers[gap_start:gap_end])
+
+        # the window's rate, reported with the time of the check; between windows its age grows
+        ok = wait_for(lambda: (s := topic_status()) is not None and s.level == DiagnosticStatus.OK
+                      and s, 20, step=spin, what='/joint_states OK on /diagnostics')
+        hz = float(values(ok)['achieved_hz'])
+        assert 85.0 < hz < 115.0, ok
+        checked = values(ok)['checked_at']
+        assert checked and 'checked' in ok.message
+        older = wait_for(lambda: (s := topic_status()) is not None
+                         and values(s)['checked_at'] == checked
+                         and float(values(s)['age_s']) >= 1.0 and s, 10, step=spin,
+                         what='the same measurement, older')
+        assert older.level == DiagnosticStatus.OK
+        wait_for(health.service_is_ready, 20, step=spin, what='/lfd/health')
+        rate = call(node, health, GetHealth.Request()).status.topics[0]
+        assert rate.topic == '/joint_states' and rate.publishers == 1, rate
+        assert rate.state == 'ok' and 85.0 < rate.achieved_hz < 115.0, rate
+
+        # the publisher stops sending: the next window says so
+        sending.clear()
+        silent = wait_for(lambda: (s := topic_status()) is not None
+                          and s.level == DiagnosticStatus.ERROR and s, 20, step=spin,
+                          what='/joint_states silent reported')
+        assert 'no message in the last check window' in silent.message, silent
+        # it leaves the graph: no publisher, the last measurement's age beside it
+        done.set()
+        sender.join(5)
+        node.destroy_publisher(pub)
+        gone = wait_for(lambda: (s := topic_status()) is not None
+                        and 'no publisher' in s.message and s, 20, step=spin,
+                        what='/joint_states without a publisher reported')
+        assert gone.level == DiagnosticStatus.ERROR and values(gone)['publishers'] == '0'
+        reply = call(node, health, GetHealth.Request())
+        assert reply.status.topics[0].state == 'error'
+        assert '/joint_states: no publisher' in reply.message
+    finally:
+        done.set()
+    assert monitor.alive(), monitor.output()
+    assert monitor.stop(signal.SIGTERM) == 0, monitor.output()
