@@ -250,3 +250,16 @@ def test_rate_windows_hold_no_subscription_between_them(start_node, ros_node) ->
         done.set()
     assert monitor.alive(), monitor.output()
     assert monitor.stop(signal.SIGTERM) == 0, monitor.output()
+
+
+def test_rate_window_must_fit_in_the_check_period() -> None:
+    import pytest
+
+    from lfd_ros.nodes.params import ParameterError
+    from lfd_ros.nodes.specs.monitor import MonitorParams
+
+    assert MonitorParams().rate_window == 1.0 and MonitorParams().rate_check_period == 10.0
+    with pytest.raises(ParameterError, match="'rate_window': expected less than"):
+        MonitorParams(rate_window=5.0, rate_check_period=5.0)
+    with pytest.raises(ParameterError, match="'rate_window'"):
+        MonitorParams(rate_window=0.0)
