@@ -24,7 +24,8 @@ Targets (issue 12): idle total <= 60 % with each node other than sim_bridge <= 5
 demonstration <= 100 % total with 100 % of the messages recorded.
 
 Run: ``python benchmarks/bench_graph.py`` (about 3 minutes), ``--window 10`` for shorter
-windows, ``--demos 2``. ``uptime`` is printed beside every table (the load is part of the figure).
+windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute).
+``uptime`` is printed beside every table (the load is part of the figure).
 """
 
 from __future__ import annotations
@@ -278,6 +279,8 @@ def main() -> int:
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='passed to lfd launch')
     ap.add_argument('--keep', action='store_true', help='keep the scratch directory')
+    ap.add_argument('--idle-only', action='store_true',
+                    help='only sim_bridge alone and the idle graph (no teleop, no recording)')
     args = ap.parse_args()
     description = ROOT / 'launch' / 'graph.launch.yaml'
     work = Path(tempfile.mkdtemp(prefix='bench_graph_'))
@@ -322,29 +325,30 @@ def main() -> int:
         table.append(row('idle: nobody teleoperating, not recording', cpu))
         print(f'idle: {cpu}   [{uptime()}]')
 
-        box: dict[str, Any] = {}
-        th = threading.Thread(target=lambda: box.update(probe.teleop('right', args.teleop,
-                                                                      50.0)))
-        th.start()
-        cpu, _ = sample(pids, 0, during=th.is_alive)
-        th.join()
-        teleop_res = box
-        table.append(row('teleop at 50 Hz, not recording', cpu))
-        print(f'teleop: {teleop_res}   [{uptime()}]')
+        if not args.idle_only:     # teleop, then recorded demonstrations
+            box: dict[str, Any] = {}
+            th = threading.Thread(target=lambda: box.update(probe.teleop('right', args.teleop,
+                                                                          50.0)))
+            th.start()
+            cpu, _ = sample(pids, 0, during=th.is_alive)
+            th.join()
+            teleop_res = box
+            table.append(row('teleop at 50 Hz, not recording', cpu))
+            print(f'teleop: {teleop_res}   [{uptime()}]')
 
-        log = (work / 'teleop_demonstrator.log').open('wb')
-        demo = subprocess.Popen(
-            [sys.executable, '-m', 'lfd_ros.nodes.teleop_demonstrator', '--ros-args',
-             '-r', '__node:=teleop_demonstrator', '-p', 'robot:=default',
-             '-p', f'count:={args.demos}', '-p', 'seed:=0', '-p', 'task:=stick_grasp',
-             '-p', 'recorder:=always'], cwd=work, stdout=log, stderr=subprocess.STDOUT)
-        both = dict(pids, teleop_demonstrator=demo.pid)
-        time.sleep(3.0)   # its start-up (model loading) is not the demonstration
-        cpu, dt = sample(both, 0, during=lambda: demo.poll() is None)
-        log.close()
-        table.append(row(f'{args.demos} scripted demonstration(s), recording', cpu,
-                         f' + teleoperator {cpu["teleop_demonstrator"]:.0f} %'))
-        print(f'demonstrations ({dt:.0f} s, exit {demo.returncode}): {cpu}   [{uptime()}]')
+            log = (work / 'teleop_demonstrator.log').open('wb')
+            demo = subprocess.Popen(
+                [sys.executable, '-m', 'lfd_ros.nodes.teleop_demonstrator', '--ros-args',
+                 '-r', '__node:=teleop_demonstrator', '-p', 'robot:=default',
+                 '-p', f'count:={args.demos}', '-p', 'seed:=0', '-p', 'task:=stick_grasp',
+                 '-p', 'recorder:=always'], cwd=work, stdout=log, stderr=subprocess.STDOUT)
+            both = dict(pids, teleop_demonstrator=demo.pid)
+            time.sleep(3.0)   # its start-up (model loading) is not the demonstration
+            cpu, dt = sample(both, 0, during=lambda: demo.poll() is None)
+            log.close()
+            table.append(row(f'{args.demos} scripted demonstration(s), recording', cpu,
+                             f' + teleoperator {cpu["teleop_demonstrator"]:.0f} %'))
+            print(f'demonstrations ({dt:.0f} s, exit {demo.returncode}): {cpu}   [{uptime()}]')
     finally:
         probe.close()
         launch.stop()
@@ -353,7 +357,9 @@ def main() -> int:
     print(header())
     print('\n'.join(table))
     print()
-    if teleop_res.get('applied'):
+    if args.idle_only:
+        print('teleop and demonstrations: skipped (--idle-only)')
+    elif teleop_res.get('applied'):
         t = teleop_res
         print(f'teleop latency (whole graph running, {t["sent"]} commands at 50 Hz, '
               f'{t["applied"]} applied): p50 {t["p50"]:.2f} ms, p99 {t["p99"]:.2f} ms, '
