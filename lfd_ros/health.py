@@ -166,6 +166,10 @@ class RateCheck:
             self.opened_ns, self._first = None, None
         return True
 
+    def abandon(self) -> None:
+        """Close the open window without a measurement (the caller lost its subscription)."""
+        self.opened_ns, self._first = None, None
+
     def _close(self, rate: float, now_ns: int) -> None:
         self.rate, self.checked_ns = rate, now_ns
         self.opened_ns, self._first = None, None

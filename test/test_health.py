@@ -61,6 +61,10 @@ def test_rate_check_windows_from_sequence_numbers() -> None:
     assert check.checked_ns == end and check.rate == 0.0
     window(check, 50 * S, [(0, (5, 50 * S)), (S, (505, 51 * S))])
     assert check.rate == pytest.approx(500.0)
+    # an abandoned window (its subscription lost) keeps the last measurement
+    check.open(60 * S)
+    check.abandon()
+    assert not check.is_open and check.checked_ns == 51 * S and check.rate == pytest.approx(500.0)
 
 
 def test_rate_check_reports_a_gone_publisher_at_once() -> None:

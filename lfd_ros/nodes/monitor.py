@@ -232,7 +232,14 @@ class MonitorNode(Node):
         now = self._now_ns()
         for topic in list(self._rate_subs):
             sub = self._rate_subs[topic]
-            if self._checks[topic].feed(self._latest_sample(sub), now):
+            try:
+                done = self._checks[topic].feed(self._latest_sample(sub), now)
+            except Exception as err:  # noqa: BLE001 - the health service must outlive any of it
+                self.get_logger().error(f'rate window of {topic} abandoned: '
+                                        f'{type(err).__name__}: {err}')
+                self._checks[topic].abandon()
+                done = True
+            if done:
                 del self._rate_subs[topic]
                 self._rate_node.destroy_subscription(sub)
         if not self._rate_subs and self._poll_timer is not None:
