@@ -74,7 +74,7 @@ def test_main_job_reduced(tmp_path: Path) -> None:
     for rel in images:
         assert (out / 'report' / rel).stat().st_size > 1000, rel
     for title in ('Demonstrations', 'Feature ranking', 'Segmentation against the ground truth',
-                  'Learned skills', 'Generalization to new stick and goal poses',
+                  'Learned skills', 'Generalization to new object and goal poses',
                   'Time per stage'):
         assert f'<h2>{title}</h2>' in page
     assert 'success inside the demonstrated range' in log

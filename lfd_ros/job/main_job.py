@@ -247,7 +247,7 @@ class MainJob:
             with self.progress.stage('learning', 'learning the task (DMP skills)'):
                 self.learn()
                 self.reproduce()
-            with self.progress.stage('execution', 'executing for new stick and goal poses '
+            with self.progress.stage('execution', 'executing for new object and goal poses '
                                      f'(simulation at {self.cfg.rtf:g} x real time)'):
                 self.set_real_time_factor(self.cfg.rtf)
                 self._subscribe_state()
@@ -620,7 +620,7 @@ class MainJob:
             return {'success': False, 'message': f'reset failed: {reply.message}'}
         self.episode = None
         self.world.clear_object()
-        self._spin_until(self.world.has_object, 30, 'the stick pose')
+        self._spin_until(self.world.has_object, 30, 'the object pose')
         self.object_path = []
         rest_z = self.spec.scene(load_robot(self.cfg.robot, jvrc1_dir=self.cfg.jvrc1_dir
                                             or None)).rest_z
@@ -662,7 +662,7 @@ class MainJob:
             # the skill server's judgement: a skill missed its planned end or its gripper
             # state (or nothing moved: refused); the task's outcome is reported beside it
             record['success'] = False
-            record['message'] = f'execution failed: {result.message}; the stick: {out.message}'
+            record['message'] = f'execution failed: {result.message}; the object: {out.message}'
         return record
 
 

@@ -42,8 +42,8 @@ def demonstrations_section(report: Report, results: dict[str, Any],
     outs = results.get('demonstrations', [])
     sec.paragraphs.append(
         f'{sum(bool(o.get("success")) for o in outs)} of {len(outs)} scripted teleoperated '
-        f'demonstrations succeeded (stick lifted >= 5 cm, set down within 3 cm of the goal), '
-        'judged by the scripted teleoperator for this report only: the task is learned from '
+        f'demonstrations succeeded ({results.get("task", "")}: the task\'s own success '
+        'criterion), judged by the scripted teleoperator for this report only: learned from '
         'every recorded demonstration.')
     for left in results.get('learning_left_out', []):
         sec.paragraphs.append(f'left out of learning: {Path(left["bag"]).name} '
@@ -198,7 +198,7 @@ def skills_section(report: Report, results: dict[str, Any], demos: Sequence[Demo
 def generalization_section(report: Report, results: dict[str, Any]) -> None:
     ex = results.get('execution', {})
     runs = ex.get('runs', [])
-    sec = report.section('Generalization to new stick and goal poses')
+    sec = report.section('Generalization to new object and goal poses')
     sec.paragraphs.append(
         f'Success inside the demonstrated range: {ex.get("success_inside", float("nan")):.0%} '
         f'({sum(r["success"] for r in runs if r["kind"] == "inside")} of '
@@ -206,7 +206,7 @@ def generalization_section(report: Report, results: dict[str, Any]) -> None:
         f'{ex.get("success_outside", float("nan")):.0%} '
         f'({sum(r["success"] for r in runs if r["kind"] == "outside")} of '
         f'{sum(r["kind"] == "outside" for r in runs)}).')
-    sec.tables.append((['#', 'range', 'stick x', 'stick y', 'goal x', 'goal y', 'success',
+    sec.tables.append((['#', 'range', 'object x', 'object y', 'goal x', 'goal y', 'success',
                         'max lift (m)', 'place error (m)', 'message'],
                        [[i, r['kind'], r['object_pose'][0], r['object_pose'][1],
                          r['goal_pose'][0], r['goal_pose'][1], r['success'],
@@ -225,10 +225,10 @@ def generalization_section(report: Report, results: dict[str, Any]) -> None:
         ax.set_ylabel('y (m)')
         ax.set_aspect('equal')
         ax.legend(fontsize=6)
-        ax.set_title('stick paths (o: start, x: goal)')
+        ax.set_title('object paths (o: start, x: goal)')
         path = report.image_path('executions.png')
         _save(fig, path)
-        sec.images.append(('img/executions.png', 'stick trajectories of the executions'))
+        sec.images.append(('img/executions.png', 'object trajectories of the executions'))
 
 
 def times_section(report: Report, results: dict[str, Any]) -> None:
