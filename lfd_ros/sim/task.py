@@ -55,7 +55,8 @@ class ConfigRanges:
 def default_configs(scene: SceneConfig, count: int = 9, *, ranges: ConfigRanges | None = None,
                     seed: int = 0) -> list[TaskConfig]:
     """``count`` configurations; the first 9 on a 3 x 3 grid of stick positions (varied yaw),
-    each with a place goal; beyond 9, seeded random ones (:func:`random_configs`)."""
+    each with a place goal whose offset from the stick spans ``goal_dx`` and ``goal_dy`` (as
+    :func:`random_configs` draws them); beyond 9, seeded random ones."""
     if count < 1:
         msg = f'count must be >= 1, got {count}'
         raise DemonstrationError(msg)
@@ -64,13 +65,14 @@ def default_configs(scene: SceneConfig, count: int = 9, *, ranges: ConfigRanges 
     ys = np.linspace(*r.y, 3)
     yaws = np.linspace(*r.yaw, 3)
     dxs = np.linspace(*r.goal_dx, 3)
+    dys = np.linspace(*r.goal_dy, 3)    # the goal's offset varies in y too (the push's length)
     goal_yaws = np.linspace(*r.goal_yaw, 3)
     out: list[TaskConfig] = []
     for i in range(min(count, 9)):
         a, b = divmod(i, 3)
         yaw = yaws[(a + b) % 3]
         gx = xs[a] + dxs[(a + 2 * b) % 3]
-        gy = ys[b] + (r.goal_dy[0] + r.goal_dy[1]) / 2
+        gy = ys[b] + dys[(a + b + 1) % 3]
         out.append(TaskConfig(
             demo_id=f'demo_{i:03d}',
             object_pose=scene.rest_pose(xs[a], ys[b], yaw),
