@@ -30,6 +30,7 @@ from lfd_ros.core.features import (
     is_feature_topic,
     resample,
 )
+from lfd_ros.io import demo_cache
 from lfd_ros.io.bags import bag_info, custom_data, find_bags, read_bag
 from lfd_ros.io.errors import BagError
 
@@ -80,7 +81,6 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     """
     path = Path(bag_path)
     meta = custom_data(path)
-    collector = StreamCollector()
     wanted = [t for t, (msgtype, _) in bag_info(path).topics.items()
               if is_feature_topic(t, msgtype)]
     # a topic the recorder stopped on before it caught up (``incomplete_end``) would cut the
@@ -98,6 +98,46 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
                     ', '.join(sorted(drop)), f' (the {", ".join(fk_hands)} hand from the '
                     'joints)' if fk_hands else '')
         wanted = [t for t in wanted if t not in drop]
+    robot = str(meta.get('robot') or 'unknown')
+    key = (demo_cache.cache_key(path, [f'rate={rate!r}', f'kinematics={kinematics}',
+                                       f'hands={list(hands or ())}', f'robot={robot}',
+                                       f'topics={sorted(wanted)}'])
+           if kinematics is None or isinstance(kinematics, str) else None)
+    cached = demo_cache.load(key)
+    if cached is None:
+        t, x, names_, phases, phase_names = _read_features(path, wanted, rate, robot,
+                                                           kinematics, hands, fk_hands)
+        demo_cache.store(key, (t, x, names_, phases, phase_names))
+    else:
+        t, x, names_, phases, phase_names = cached
+    names = list(names_)
+    bad = ~np.isfinite(x)
+    if bad.any():
+        cols = sorted({names[j] for j in np.flatnonzero(bad.any(axis=0))})
+        msg = f'bag {path}: NaN/inf values in {len(cols)} feature(s): {cols[:6]}'
+        raise DemoError(msg)
+    params = meta.get('parameters') or {}
+    outcome = meta.get('outcome') or {}
+    return Demonstration(
+        name=str(meta.get('demo_id') or path.name), task=str(meta.get('task') or
+                                                              path.parent.name),
+        robot=robot, t=t, features=x, feature_names=tuple(names),
+        phases=phases, phase_names=phase_names,
+        parameters=dict(params) if isinstance(params, dict) else {},
+        outcome=dict(outcome) if isinstance(outcome, dict) else {}, source=str(path))
+
+
+def _read_features(path: Path, wanted: list[str], rate: float, robot: str, kinematics: Any,
+                   hands: Sequence[str] | None, fk_hands: list[str]
+                   ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], np.ndarray | None,
+                              tuple[str, ...]]:
+    """Decode the ``wanted`` topics of the bag at ``path`` onto the ``rate`` Hz time base,
+    with the hands' Cartesian signals from the joints where needed (``load_demonstration``).
+
+    Raises:
+        DemoError: no usable features, or forward kinematics failed.
+    """
+    collector = StreamCollector()
     try:
         for m in read_bag(path, topics=wanted):
             collector.add(m.topic, m.msgtype, m.timestamp, m.data)
@@ -107,7 +147,6 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
         raise DemoError(msg) from None
     names = list(series.feature_names)
     x = series.features
-    robot = str(meta.get('robot') or 'unknown')
     has_cartesian = any(n.endswith('_hand/position_x') for n in names)
     has_joints = any(n.startswith('joint/') and n.endswith('/position') for n in names)
     if (not has_cartesian or fk_hands) and has_joints and kinematics is not None:
@@ -126,20 +165,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
                 raise DemoError(msg) from None
             names += extra_names
             x = np.hstack([x, extra])
-    bad = ~np.isfinite(x)
-    if bad.any():
-        cols = sorted({names[j] for j in np.flatnonzero(bad.any(axis=0))})
-        msg = f'bag {path}: NaN/inf values in {len(cols)} feature(s): {cols[:6]}'
-        raise DemoError(msg)
-    params = meta.get('parameters') or {}
-    outcome = meta.get('outcome') or {}
-    return Demonstration(
-        name=str(meta.get('demo_id') or path.name), task=str(meta.get('task') or
-                                                              path.parent.name),
-        robot=robot, t=series.t, features=x, feature_names=tuple(names),
-        phases=series.phases, phase_names=series.phase_names,
-        parameters=dict(params) if isinstance(params, dict) else {},
-        outcome=dict(outcome) if isinstance(outcome, dict) else {}, source=str(path))
+    return series.t, x, tuple(names), series.phases, series.phase_names
 
 
 def task_bags(folder_or_paths: str | Path | Sequence[str | Path]) -> list[Path]:
