@@ -14,7 +14,8 @@ from lfd_ros.commands import CommandError
 
 
 def discover(only: str | None = None) -> dict[str, ModuleType]:
-    """Import the subcommand modules, keyed by their ``NAME`` (which is the module's name).
+    """Import the subcommand modules, keyed by their ``NAME`` (the module's name, or the
+    subcommand :data:`lfd_ros.commands.MODULES` maps to it).
 
     With ``only`` (the subcommand on the command line), just that module is imported: a command
     does not pay for the imports of all the others (scipy, MuJoCo, ...); ``lfd --help`` and an
@@ -22,6 +23,7 @@ def discover(only: str | None = None) -> dict[str, ModuleType]:
     """
     found: dict[str, ModuleType] = {}
     names = sorted(info.name for info in pkgutil.iter_modules(commands.__path__))
+    only = commands.MODULES.get(only or '', only)
     if only in names:
         names = [only]
     for modname in names:

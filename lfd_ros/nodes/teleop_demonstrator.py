@@ -40,8 +40,8 @@ from lfd_ros.sim.episode import Episode, GripperSample, LatestState
 from lfd_ros.sim.person_demo import Operator, make_operator
 from lfd_ros.sim.robots import load_robot
 from lfd_ros.sim.scene import scene_config
-from lfd_ros.sim.task import TASK, TaskConfig, default_configs, random_configs
-from lfd_ros.sim.tasks import TASKS
+from lfd_ros.sim.task import TaskConfig, default_configs, random_configs
+from lfd_ros.sim.tasks import DEFAULT_TASK, TASKS
 
 #: s by which the object pose may be older than the gripper state in an observation that is
 #: judged (the object pose comes at 100 Hz, the gripper state at 500 Hz)
@@ -65,7 +65,7 @@ class TeleopDemonstratorNode(Node):
         self.task = p.task
         # a task of the registry (lfd_ros.sim.tasks) brings its scene, range, teleoperator and
         # success criterion; any other name is a recording name for the stick grasp
-        self.spec = TASKS.get(self.task) if self.task != TASK else None
+        self.spec = TASKS.get(self.task) if self.task != DEFAULT_TASK else None
         self.scene = self.spec.scene(robot) if self.spec else scene_config(robot)
         ranges = self.spec.ranges if self.spec else None
         self.configs = (random_configs(self.scene, p.count, seed=p.seed, ranges=ranges)

@@ -28,7 +28,8 @@ from lfd_ros.sim.continuous_operator import STYLES, ContinuousOperator, PersonSt
 from lfd_ros.sim.demonstrator import Command, Observation, StickGraspDemonstrator, Variation
 from lfd_ros.sim.errors import DemonstrationError
 from lfd_ros.sim.runner import observe, prepare
-from lfd_ros.sim.task import TASK, Outcome, OutcomeMonitor, TaskConfig
+from lfd_ros.sim.task import Outcome, OutcomeMonitor, TaskConfig
+from lfd_ros.sim.tasks import DEFAULT_TASK
 from lfd_ros.sim.world import SimWorld
 
 if TYPE_CHECKING:
@@ -153,7 +154,7 @@ def record_person_demo(world: SimWorld, config: TaskConfig, *, style: str = 'con
                        rng: np.random.Generator | None = None, rate: float = 100.0,
                        sample_rate: float = 200.0, settle: float = 0.3, after: float = 0.5,
                        variation: Variation | None = None, person: PersonStyle | None = None,
-                       task: str = TASK,
+                       task: str = DEFAULT_TASK,
                        on_step: Callable[[SimWorld, Command], None] | None = None,
                        spec: TaskSpec | None = None) -> PersonDemo:
     """Perform and record one demonstration of ``config`` by the ``style`` operator.

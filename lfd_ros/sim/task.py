@@ -23,7 +23,6 @@ import numpy as np
 from lfd_ros.sim.errors import DemonstrationError, SimError
 from lfd_ros.sim.scene import SceneConfig, quat_yaw
 
-TASK = 'stick_grasp'
 PHASES = ('approach', 'pre_grasp', 'grasp', 'lift', 'transport', 'place', 'release', 'retreat')
 
 

@@ -12,11 +12,15 @@ from lfd_ros.cli import discover
 
 
 def test_every_command_is_named_as_its_module() -> None:
-    """The CLI imports just the module named on the command line: NAME must be that name."""
+    """The CLI imports just the module named on the command line: NAME must be that name (or
+    the subcommand lfd_ros.commands.MODULES maps to the module)."""
+    module_of = {module: name for name, module in commands.MODULES.items()}
     for info in pkgutil.iter_modules(commands.__path__):
         module = importlib.import_module(f'{commands.__name__}.{info.name}')
-        assert getattr(module, 'NAME', info.name) == info.name, info.name
-    assert set(discover()) == {i.name for i in pkgutil.iter_modules(commands.__path__)}
+        expected = module_of.get(info.name, info.name)
+        assert getattr(module, 'NAME', expected) == expected, info.name
+    assert set(discover()) == {module_of.get(i.name, i.name)
+                               for i in pkgutil.iter_modules(commands.__path__)}
 
 
 def test_a_command_imports_only_its_own_module() -> None:
@@ -27,6 +31,9 @@ def test_a_command_imports_only_its_own_module() -> None:
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout.splitlines()
     assert out[-2:] == ["['lfd_ros.commands.launch']", 'False'], out
+    main_job = subprocess.run([sys.executable, '-c', code.replace('"launch"', '"demo"')],
+                              capture_output=True, text=True, check=True).stdout.splitlines()
+    assert main_job[-2] == "['lfd_ros.commands.main_job']", main_job
     full = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', '--help'], capture_output=True,
                           text=True, check=True).stdout
     assert 'launch' in full and 'demos' in full and 'segment' in full

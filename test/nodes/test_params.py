@@ -108,8 +108,8 @@ def test_spec_choices_and_defaults_equal_the_core_registries() -> None:
     assert str(DEFAULT_PATH) == skill_server.DEFAULT_LIBRARY
     assert set(teleop_demonstrator.STYLES) == set(STYLES)
     from lfd_ros.nodes.specs import TeleopDemonstratorParams
-    from lfd_ros.sim.task import TASK
-    assert TeleopDemonstratorParams().task == TASK
+    from lfd_ros.sim.tasks import DEFAULT_TASK
+    assert TeleopDemonstratorParams().task == DEFAULT_TASK
     assert set(sim_bridge.TASKS) == {'', *TASK_NAMES}
     assert set(sim_bridge.LIMIT_POLICIES) == set(LIMIT_POLICIES)
     assert SegmenterConfig().min_segment_s == segmenter.MIN_SEGMENT_S

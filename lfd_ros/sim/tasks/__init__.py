@@ -104,6 +104,7 @@ def _spec(module: ModuleType) -> TaskSpec:
 
 TASKS: dict[str, TaskSpec] = {s.name: s for s in (_spec(stick_grasp), _spec(box_push))}
 TASK_NAMES = tuple(TASKS)
+#: the task when none is named (``lfd demo``, the scripted teleoperator, the person model)
 DEFAULT_TASK = stick_grasp.NAME
 
 

@@ -6,9 +6,9 @@ goal and release it."""
 from __future__ import annotations
 
 from lfd_ros.sim.demonstrator import StickGraspDemonstrator
-from lfd_ros.sim.task import PHASES, TASK, ConfigRanges, OutcomeMonitor
+from lfd_ros.sim.task import PHASES, ConfigRanges, OutcomeMonitor
 
-NAME = TASK
+NAME = 'stick_grasp'
 SCENE: dict[str, object] = {}
 RANGES = ConfigRanges()
 Demonstrator = StickGraspDemonstrator
