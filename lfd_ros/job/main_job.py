@@ -265,9 +265,9 @@ class MainJob:
         from rcl_interfaces.msg import ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        req = SetParameters.Request(parameters=[ParameterMsg(
-            name='real_time_factor', value=ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        req = SetParameters.Request(parameters=[conv.double_parameter(
+            'real_time_factor', value, ParameterMsg, ParameterValue,
+            ParameterType.PARAMETER_DOUBLE)])
         reply = self._call(SetParameters, '/sim_bridge/set_parameters', req, 30.0)
         if not reply.results or not reply.results[0].successful:
             reason = reply.results[0].reason if reply.results else 'no result'
@@ -324,19 +324,12 @@ class MainJob:
                 self._reset_segmenter.call_async(Trigger.Request())
 
     def outcome_callback(self, msg: DemoOutcome) -> None:
-        self.demo_outcomes[msg.demo_id] = {
-            'demo_id': msg.demo_id, 'success': bool(msg.success), 'message': msg.message,
-            'max_lift': float(msg.max_lift), 'place_error': float(msg.place_error),
-            'object_pose': conv.pose_to_array(msg.parameters.object_pose).tolist(),
-            'goal_pose': conv.pose_to_array(msg.parameters.goal_pose).tolist()}
+        self.demo_outcomes[msg.demo_id] = conv.demo_outcome_record(msg)
 
     def changepoint_callback(self, msg: ChangepointEvent) -> None:
         # kept by time: the filter's last changepoints of a demonstration come at the reset,
         # when the next one has begun; score_live assigns each to the demonstration it is in
-        self.live_events.append({
-            't': conv.stamp_to_sec(msg.header.stamp), 'index': int(msg.sample_index),
-            'delay_samples': int(msg.delay_samples), 'source': msg.source or 'detector',
-            'latency': conv.stamp_to_sec(msg.detection_latency), 'model': msg.model})
+        self.live_events.append(conv.changepoint_record(msg))
 
     def phase_callback(self, msg: DemoPhase) -> None:
         """Ground truth, for scoring the live segmentation only."""
@@ -538,16 +531,13 @@ class MainJob:
             if 'object_pose' not in params or 'goal_pose' not in params:
                 continue
             req = PlanSkill.Request(task=self.cfg.task, use_parameters=True, dt=0.01)
-            req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
-                                                            type(req.parameters.object_pose))
-            req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
-                                                          type(req.parameters.goal_pose))
+            req.parameters = conv.task_parameters(params['object_pose'], params['goal_pose'],
+                                                  type(req.parameters))
             reply = self._call(PlanSkill, topics.PLAN_SKILL, req, 120.0)
             if not reply.success or not reply.cartesian_path.poses:
                 self.progress.line(f'   plan for {bag.name} failed: {reply.message}')
                 continue
-            t = np.array([conv.stamp_to_sec(p.header.stamp) for p in reply.cartesian_path.poses])
-            xyz = np.array([conv.pose_to_array(p.pose)[:3] for p in reply.cartesian_path.poses])
+            t, xyz = conv.path_to_arrays(reply.cartesian_path)
             demo = load_demonstration(bag)
             if not all(demo.has(c) for c in cols):
                 continue
@@ -586,22 +576,22 @@ class MainJob:
         # success: the stick's outcome and the skill server's judgement both; each beside it
         self.results['execution'] = {
             'runs': runs,
-            'success_inside': rate([r['success'] for r in runs if r['kind'] == 'inside']),
-            'success_outside': rate([r['success'] for r in runs if r['kind'] == 'outside']),
-            'judged_inside': rate([r.get('execution', {}).get('success', False)
-                                   for r in runs if r['kind'] == 'inside']),
-            'judged_outside': rate([r.get('execution', {}).get('success', False)
-                                    for r in runs if r['kind'] == 'outside'])}
+            'success_inside': success_fraction([r['success'] for r in runs
+                                                if r['kind'] == 'inside']),
+            'success_outside': success_fraction([r['success'] for r in runs
+                                                 if r['kind'] == 'outside']),
+            'judged_inside': success_fraction([r.get('execution', {}).get('success', False)
+                                               for r in runs if r['kind'] == 'inside']),
+            'judged_outside': success_fraction([r.get('execution', {}).get('success', False)
+                                                for r in runs if r['kind'] == 'outside'])}
 
     def execute_one(self, params: dict[str, Any]) -> dict[str, Any]:
         from lfd_ros.sim.robots import load_robot
         from lfd_ros.sim.task import TaskConfig
 
         req = ResetSim.Request(ready=True)
-        req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
-                                                        type(req.parameters.object_pose))
-        req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
-                                                      type(req.parameters.goal_pose))
+        req.parameters = conv.task_parameters(params['object_pose'], params['goal_pose'],
+                                              type(req.parameters))
         reply = self._call(ResetSim, topics.SIM_RESET, req, 60.0)
         if not reply.success:
             return {'success': False, 'message': f'reset failed: {reply.message}'}
@@ -633,17 +623,7 @@ class MainJob:
         self._spin_for(0.5)
         self.episode = None
         out = episode.outcome()
-        skills = [{'name': n, 'end_error_m': float(result.end_position_errors[k]),
-                   'end_error_rad': float(result.end_orientation_errors[k]),
-                   'reached': bool(result.end_reached[k]),
-                   'gripper_expected': result.gripper_expected[k],
-                   'gripper_measured': result.gripper_measured[k]}
-                  for k, n in enumerate(result.skill_names)]
-        execution = {'success': bool(result.success), 'message': result.message,
-                     'skills_executed': int(result.skills_executed), 'skills': skills,
-                     'position_tolerance_m': float(result.position_tolerance),
-                     'orientation_tolerance_rad': float(result.orientation_tolerance)}
-        record = {**out.as_dict(), 'execution': execution,
+        record = {**out.as_dict(), 'execution': conv.execution_record(result),
                   'object_path': np.array(self.object_path)[::10].tolist()}
         if not result.success:
             # the skill server's judgement: a skill missed its planned end or its gripper
@@ -660,5 +640,6 @@ def path_distance(a: np.ndarray, b: np.ndarray) -> float:
     return 0.5 * float(np.mean(cKDTree(b).query(a)[0]) + np.mean(cKDTree(a).query(b)[0]))
 
 
-def rate(values: list[bool]) -> float:
+def success_fraction(values: list[bool]) -> float:
+    """The fraction of ``values`` that are true (NaN for none: no runs of that kind)."""
     return float(np.mean(values)) if values else float('nan')

@@ -161,6 +161,170 @@ def feature_selection(result: TaskScoring, task: str, stamp: Any, cls: Any,
     return msg
 
 
+def changepoint_event(det: Any, stamp_ns: int, latency_ns: int, features: Any, cls: Any,
+                      duration_cls: Any, *, source: str = 'detector') -> Any:
+    """A causal detection (:class:`lfd_ros.core.bocpd.recursion.Detection`) ->
+    ``lfd_msgs/ChangepointEvent`` (``cls``) stamped ``stamp_ns`` (the changepoint sample's
+    time), its detection latency ``latency_ns`` (negative: 0) a ``duration_cls``."""
+    msg = cls()
+    msg.source = source
+    msg.header.stamp = ns_to_stamp(stamp_ns, type(msg.header.stamp))
+    msg.sample_index = int(det.index)
+    msg.probability = float(det.probability)
+    msg.map_run_length = int(det.run_length)
+    msg.features = list(features)
+    msg.model = det.model
+    msg.delay_samples = int(det.delay)
+    msg.detection_latency = ns_to_stamp(max(latency_ns, 0), duration_cls)
+    return msg
+
+
+def offline_changepoint(index: int, rate: float, features: Any, cls: Any) -> Any:
+    """A changepoint of the offline segmentation at sample ``index`` of a ``rate`` Hz stream ->
+    ``lfd_msgs/ChangepointEvent`` (``cls``, source ``offline``, probability 1)."""
+    msg = cls()
+    msg.header.stamp = sec_to_stamp(index / rate, type(msg.header.stamp))
+    msg.sample_index = int(index)
+    msg.features = list(features)
+    msg.probability = 1.0
+    msg.source = 'offline'
+    return msg
+
+
+def segment(start: int, end: int, start_ns: int, end_ns: int, label: str, model: str,
+            cls: Any) -> Any:
+    """Samples ``start``..``end`` (times ``start_ns``, ``end_ns``) -> ``lfd_msgs/Segment``
+    (``cls``)."""
+    msg = cls()
+    msg.start = ns_to_stamp(start_ns, type(msg.start))
+    msg.end = ns_to_stamp(end_ns, type(msg.end))
+    msg.start_index = int(start)
+    msg.end_index = int(end)
+    msg.label = label
+    msg.model = model
+    return msg
+
+
+def recorder_status(writer: Any, stamp: Any, *, task: str, demo_id: str, error: str,
+                    cls: Any) -> Any:
+    """The state of a :class:`lfd_ros.io.recording.RecordingWriter` -> ``lfd_msgs/RecorderStatus``
+    (``cls``); ``task`` and ``demo_id`` only while it records; ``error`` when the writer has
+    none."""
+    msg = cls()
+    msg.header.stamp = stamp
+    msg.recording = writer.recording
+    msg.bag_path = str(writer.path or '')
+    msg.task = task if writer.recording else ''
+    msg.demo_id = demo_id if writer.recording else ''
+    msg.messages = writer.message_count
+    msg.dropped = writer.dropped
+    msg.duration = writer.duration
+    msg.error = writer.error or error
+    lost = writer.lost
+    msg.lost_topics = sorted(lost)
+    msg.lost_counts = [lost[t] for t in msg.lost_topics]
+    return msg
+
+
+def task_description(task: Any, cls: Any, skill_cls: Any) -> Any:
+    """A learned task (:class:`lfd_ros.core.skills.task.Task`, or a library row whose skills
+    are their ``meta()`` dicts) -> ``lfd_msgs/TaskDescription`` (``cls``) with a
+    ``SkillDescription`` (``skill_cls``) per skill."""
+    msg = cls(name=task.name, robot=task.robot, features=list(task.features),
+              n_demonstrations=int(task.n_demonstrations))
+    sec = float(task.learned_at)
+    msg.learned_at = type(msg.learned_at)(sec=int(sec), nanosec=int((sec % 1) * 1e9))
+    for s in task.skills:
+        meta = s if isinstance(s, dict) else s.meta()
+        msg.skills.append(skill_cls(
+            name=meta['name'], task=meta['task'], index=int(meta['index']), space=meta['space'],
+            dimensions=list(meta['dimensions']), frame=meta['frame'],
+            n_basis=int(meta['n_basis']), duration=float(meta['duration']),
+            gripper_start=float(meta['gripper_start']), gripper_end=float(meta['gripper_end']),
+            n_demonstrations=int(task.n_demonstrations)))
+    return msg
+
+
+def pose_is_set(pose: Any) -> bool:
+    """False for the default ``geometry_msgs/Pose`` (origin, identity or zero quaternion):
+    "not given"."""
+    q = pose.orientation
+    at_origin = pose.position.x == pose.position.y == pose.position.z == 0.0
+    return not (at_origin and q.x == q.y == q.z == 0.0 and q.w in (0.0, 1.0))
+
+
+def execution_feedback(fb: Any, cls: Any) -> Any:
+    """The progress of an execution (:class:`lfd_ros.core.skills.execution` feedback: skill,
+    index, count, phase, progress) -> ``ExecuteTask.Feedback`` (``cls``)."""
+    return cls(current_skill=fb.skill, skill_index=fb.index, skill_count=fb.count,
+               phase=fb.phase, progress=fb.progress)
+
+
+def execution_result(out: Any, message: str, position_tolerance: float,
+                     orientation_tolerance: float, cls: Any) -> Any:
+    """The end of an execution (:class:`lfd_ros.core.skills.execution` outcome: success,
+    message, skills_executed and each skill's judged end) -> ``ExecuteTask.Result`` (``cls``)
+    whose ``message`` is ``message`` (the outcome's own is in ``outcome``)."""
+    result = cls()
+    result.success = out.success
+    result.message = message
+    result.skills_executed = out.skills_executed
+    result.outcome.success = out.success
+    result.outcome.message = out.message
+    result.skill_names = [o.name for o in out.skills]
+    result.end_position_errors = [float(o.position_error) for o in out.skills]
+    result.end_orientation_errors = [float(o.orientation_error) for o in out.skills]
+    result.end_reached = [bool(o.reached) for o in out.skills]
+    result.gripper_expected = [o.gripper_expected for o in out.skills]
+    result.gripper_measured = [o.gripper_measured for o in out.skills]
+    result.position_tolerance = position_tolerance
+    result.orientation_tolerance = orientation_tolerance
+    return result
+
+
+def execution_record(result: Any) -> dict[str, Any]:
+    """``ExecuteTask.Result`` -> the main job's record of the execution (plain values)."""
+    skills = [{'name': n, 'end_error_m': float(result.end_position_errors[k]),
+               'end_error_rad': float(result.end_orientation_errors[k]),
+               'reached': bool(result.end_reached[k]),
+               'gripper_expected': result.gripper_expected[k],
+               'gripper_measured': result.gripper_measured[k]}
+              for k, n in enumerate(result.skill_names)]
+    return {'success': bool(result.success), 'message': result.message,
+            'skills_executed': int(result.skills_executed), 'skills': skills,
+            'position_tolerance_m': float(result.position_tolerance),
+            'orientation_tolerance_rad': float(result.orientation_tolerance)}
+
+
+def demo_outcome_record(msg: Any) -> dict[str, Any]:
+    """``lfd_msgs/DemoOutcome`` -> plain values (the poses ``[x, y, z, qw, qx, qy, qz]``)."""
+    return {'demo_id': msg.demo_id, 'success': bool(msg.success), 'message': msg.message,
+            'max_lift': float(msg.max_lift), 'place_error': float(msg.place_error),
+            'object_pose': pose_to_array(msg.parameters.object_pose).tolist(),
+            'goal_pose': pose_to_array(msg.parameters.goal_pose).tolist()}
+
+
+def changepoint_record(msg: Any) -> dict[str, Any]:
+    """``lfd_msgs/ChangepointEvent`` -> plain values (times in s; source ``detector`` when
+    empty)."""
+    return {'t': stamp_to_sec(msg.header.stamp), 'index': int(msg.sample_index),
+            'delay_samples': int(msg.delay_samples), 'source': msg.source or 'detector',
+            'latency': stamp_to_sec(msg.detection_latency), 'model': msg.model}
+
+
+def path_to_arrays(path: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``nav_msgs/Path`` -> the poses' times (s, ``(n,)``) and positions (``(n, 3)``)."""
+    t = np.array([stamp_to_sec(p.header.stamp) for p in path.poses])
+    xyz = np.array([pose_to_array(p.pose)[:3] for p in path.poses])
+    return t, xyz
+
+
+def double_parameter(name: str, value: float, cls: Any, value_cls: Any, double_type: int) -> Any:
+    """``rcl_interfaces/Parameter`` (``cls``) setting ``name`` to the double ``value``
+    (``value_cls`` is ParameterValue, ``double_type`` ParameterType.PARAMETER_DOUBLE)."""
+    return cls(name=name, value=value_cls(type=double_type, double_value=float(value)))
+
+
 def vector3_to_array(vec: Any) -> np.ndarray:
     return np.array([vec.x, vec.y, vec.z], dtype=float)
 

@@ -68,6 +68,7 @@ from lfd_ros.core import validation as val
 from lfd_ros.io.bags import message_class
 from lfd_ros.io.errors import BagError, LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
+from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.conversions import pose_to_array
 from lfd_ros.nodes.specs.recorder import RecorderParams
@@ -534,20 +535,9 @@ class RecorderNode(Node):
             self.get_logger().warning(f'cannot perceive the task parameters of {bag}: {err}')
 
     def status_callback(self) -> None:
-        msg = RecorderStatus()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.recording = self.writer.recording
-        msg.bag_path = str(self.writer.path or '')
-        msg.task = self.task if self.writer.recording else ''
-        msg.demo_id = self.demo_id if self.writer.recording else ''
-        msg.messages = self.writer.message_count
-        msg.dropped = self.writer.dropped
-        msg.duration = self.writer.duration
-        msg.error = self.writer.error or self.last_error
-        lost = self.writer.lost
-        msg.lost_topics = sorted(lost)
-        msg.lost_counts = [lost[t] for t in msg.lost_topics]
-        self.status_pub.publish(msg)
+        self.status_pub.publish(conv.recorder_status(
+            self.writer, self.get_clock().now().to_msg(), task=self.task, demo_id=self.demo_id,
+            error=self.last_error, cls=RecorderStatus))
 
     def shutdown(self, reason: str) -> None:
         """Close an open recording (on SIGINT/SIGTERM or exit)."""

@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -73,8 +73,8 @@ from lfd_ros.core.bocpd.segmentation import (
 )
 from lfd_ros.core.features import OnlineExtractor
 from lfd_ros.errors import LfdError
+from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
-from lfd_ros.nodes.conversions import ns_to_stamp, sec_to_stamp
 from lfd_ros.nodes.specs.segmenter import SegmenterParams
 
 #: depth of each sensor subscription: 10 s of a 500 Hz stream. A reliable stream delivers in
@@ -97,33 +97,6 @@ def sensor_topics(hands: list[str], wrenches: list[str]) -> list[tuple[str, Any,
     out += [(topics.wrench(w), WrenchStamped, 'geometry_msgs/msg/WrenchStamped')
             for w in wrenches]
     return out
-
-
-def changepoint_msg(det: Detection, stamp_ns: int, latency_ns: int,
-                    features: tuple[str, ...], source: str = 'detector') -> ChangepointEvent:
-    msg = ChangepointEvent()
-    msg.source = source
-    msg.header.stamp = ns_to_stamp(stamp_ns, Time)
-    msg.sample_index = int(det.index)
-    msg.probability = float(det.probability)
-    msg.map_run_length = int(det.run_length)
-    msg.features = list(features)
-    msg.model = det.model
-    msg.delay_samples = int(det.delay)
-    msg.detection_latency = ns_to_stamp(max(latency_ns, 0), Duration)
-    return msg
-
-
-def segment_msg(start: int, end: int, start_ns: int, end_ns: int, label: str,
-                model: str) -> Segment:
-    msg = Segment()
-    msg.start = ns_to_stamp(start_ns, Time)
-    msg.end = ns_to_stamp(end_ns, Time)
-    msg.start_index = int(start)
-    msg.end_index = int(end)
-    msg.label = label
-    msg.model = model
-    return msg
 
 
 class SegmenterNode(Node):
@@ -334,11 +307,12 @@ class SegmenterNode(Node):
         for det, (start, end) in found:
             change_ns = self._stamp_ns(det.index)
             self.last_model = det.model
-            self.cp_pub.publish(changepoint_msg(det, change_ns,
-                                                now_ns - self._seen_ns(det.index, now_ns), feats))
+            self.cp_pub.publish(conv.changepoint_event(
+                det, change_ns, now_ns - self._seen_ns(det.index, now_ns), feats,
+                ChangepointEvent, Duration))
             if self.live_filter is None:
-                self.seg_pub.publish(segment_msg(start, end, self._stamp_ns(start), change_ns,
-                                                 f'segment_{start}', det.model))
+                self.seg_pub.publish(conv.segment(start, end, self._stamp_ns(start), change_ns,
+                                                  f'segment_{start}', det.model, Segment))
         if self.live_filter is not None:
             final = self.live_filter.update(row[self.sensory_cols], [d.index for d, _ in found])
             self.publish_final(final, now_ns)
@@ -353,12 +327,12 @@ class SegmenterNode(Node):
             det = Detection(index=c, detected_at=n - 1, delay=n - 1 - c, probability=1.0,
                             model=self.last_model, run_length=n - 1 - c)
             change_ns = self._stamp_ns(c)
-            self.cp_pub.publish(changepoint_msg(det, change_ns,
-                                                now_ns - self._seen_ns(c, now_ns), feats,
-                                                source='sensory'))
-            self.seg_pub.publish(segment_msg(self.last_final, c, self._stamp_ns(self.last_final),
-                                             change_ns, f'segment_{self.last_final}',
-                                             self.last_model))
+            self.cp_pub.publish(conv.changepoint_event(
+                det, change_ns, now_ns - self._seen_ns(c, now_ns), feats, ChangepointEvent,
+                Duration, source='sensory'))
+            self.seg_pub.publish(conv.segment(self.last_final, c, self._stamp_ns(self.last_final),
+                                              change_ns, f'segment_{self.last_final}',
+                                              self.last_model, Segment))
             self.last_final = c
 
     def reset_callback(self, request: Trigger.Request,
@@ -389,17 +363,12 @@ class SegmenterNode(Node):
                             f'{result.n_samples} samples, {len(result.features)} feature(s)')
         rate = self.rate
         for c in result.changepoints:
-            ev = ChangepointEvent()
-            ev.header.stamp = sec_to_stamp(c / rate, Time)
-            ev.sample_index = int(c)
-            ev.features = list(result.features)
-            ev.probability = 1.0
-            ev.source = 'offline'
-            response.changepoints.append(ev)
+            response.changepoints.append(conv.offline_changepoint(c, rate, result.features,
+                                                                  ChangepointEvent))
         for i, s in enumerate(result.segments):
-            response.segments.append(segment_msg(s.start, s.end, round(s.start / rate * 1e9),
-                                                 round(s.end / rate * 1e9), f'segment_{i}',
-                                                 s.model))
+            response.segments.append(conv.segment(s.start, s.end, round(s.start / rate * 1e9),
+                                                  round(s.end / rate * 1e9), f'segment_{i}',
+                                                  s.model, Segment))
         response.has_ground_truth = result.f1 is not None
         response.f1 = float(result.f1 or 0.0)
         response.covering = float(result.covering or 0.0)

@@ -4,14 +4,30 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Pose, PoseStamped
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, TimeReference
 from synthetic_demos import known_answer_demos
 
-from lfd_msgs.msg import DemoOutcome, DemoPhase, FeatureScore, FeatureSelection, TaskParameters
+from lfd_msgs.action import ExecuteTask
+from lfd_msgs.msg import (
+    ChangepointEvent,
+    DemoOutcome,
+    DemoPhase,
+    FeatureScore,
+    FeatureSelection,
+    RecorderStatus,
+    Segment,
+    SkillDescription,
+    TaskDescription,
+    TaskParameters,
+)
 
+from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.selection import score_and_select
+from lfd_ros.core.skills.execution import ExecutionResult, Feedback, SkillOutcome
 from lfd_ros.nodes import conversions as conv
 
 POSE = [0.3, -0.2, 0.81, 0.5, 0.5, -0.5, 0.5]
@@ -104,3 +120,146 @@ def test_camera_info() -> None:
     np.testing.assert_allclose(info.d, np.zeros(5))
     np.testing.assert_allclose(info.r, np.eye(3).ravel())
     assert info.header.frame_id == 'head_camera'
+
+
+def test_changepoint_event() -> None:
+    det = Detection(index=120, detected_at=131, delay=11, probability=0.93, model='ar1',
+                    run_length=11)
+    msg = conv.changepoint_event(det, 2 * conv.NS + 5, 22_000_000, ('a', 'b'), ChangepointEvent,
+                                 Duration)
+    assert (msg.source, msg.sample_index, msg.map_run_length, msg.delay_samples) == \
+        ('detector', 120, 11, 11)
+    assert msg.probability == pytest.approx(0.93)
+    assert (list(msg.features), msg.model) == (['a', 'b'], 'ar1')
+    assert conv.stamp_to_ns(msg.header.stamp) == 2 * conv.NS + 5
+    assert conv.stamp_to_ns(msg.detection_latency) == 22_000_000
+    sensory = conv.changepoint_event(det, 0, -5, (), ChangepointEvent, Duration,
+                                     source='sensory')
+    assert sensory.source == 'sensory'
+    assert conv.stamp_to_ns(sensory.detection_latency) == 0     # negative: none
+
+
+def test_offline_changepoint_and_segment() -> None:
+    ev = conv.offline_changepoint(150, 100.0, ['x'], ChangepointEvent)
+    assert (ev.sample_index, ev.source, ev.probability, list(ev.features)) == \
+        (150, 'offline', 1.0, ['x'])
+    assert conv.stamp_to_sec(ev.header.stamp) == 1.5
+    seg = conv.segment(np.int64(3), 9, 30, 90, 'segment_3', 'gauss', Segment)
+    assert (seg.start_index, seg.end_index, seg.label, seg.model) == (3, 9, 'segment_3', 'gauss')
+    assert (conv.stamp_to_ns(seg.start), conv.stamp_to_ns(seg.end)) == (30, 90)
+
+
+class _Writer:
+    def __init__(self, recording: bool, error: str = '') -> None:
+        self.recording = recording
+        self.path = '/bags/demo_001' if recording else None
+        self.message_count, self.dropped, self.duration = 42, 1, 2.5
+        self.error = error
+        self.lost = {'/b': 2, '/a': 1}
+
+
+def test_recorder_status() -> None:
+    stamp = conv.sec_to_stamp(3.0, Time)
+    msg = conv.recorder_status(_Writer(True), stamp, task='stick_grasp', demo_id='demo_001',
+                               error='earlier', cls=RecorderStatus)
+    assert (msg.recording, msg.bag_path, msg.task, msg.demo_id) == \
+        (True, '/bags/demo_001', 'stick_grasp', 'demo_001')
+    assert (msg.messages, msg.dropped, msg.duration, msg.error) == (42, 1, 2.5, 'earlier')
+    assert (list(msg.lost_topics), list(msg.lost_counts)) == (['/a', '/b'], [1, 2])
+    assert conv.stamp_to_sec(msg.header.stamp) == 3.0
+    idle = conv.recorder_status(_Writer(False, 'disk full'), stamp, task='stick_grasp',
+                                demo_id='demo_001', error='earlier', cls=RecorderStatus)
+    assert (idle.bag_path, idle.task, idle.demo_id, idle.error) == ('', '', '', 'disk full')
+
+
+def test_task_description() -> None:
+    meta = {'name': 't/segment_0', 'task': 't', 'index': 0, 'space': 'cartesian',
+            'dimensions': ['x', 'y'], 'frame': 'object', 'n_basis': 12, 'duration': 1.5,
+            'gripper_start': 0.0, 'gripper_end': 1.0}
+    task = type('Row', (), {'name': 't', 'robot': 'default', 'features': ('f1',),
+                            'n_demonstrations': 4, 'learned_at': 12.25, 'skills': [meta]})
+    msg = conv.task_description(task, TaskDescription, SkillDescription)
+    assert (msg.name, msg.robot, list(msg.features), msg.n_demonstrations) == \
+        ('t', 'default', ['f1'], 4)
+    assert (msg.learned_at.sec, msg.learned_at.nanosec) == (12, 250_000_000)
+    (skill,) = msg.skills
+    assert (skill.name, skill.frame, list(skill.dimensions), skill.n_basis) == \
+        ('t/segment_0', 'object', ['x', 'y'], 12)
+    assert (skill.duration, skill.gripper_end, skill.n_demonstrations) == (1.5, 1.0, 4)
+
+
+def test_pose_is_set() -> None:
+    assert not conv.pose_is_set(Pose())
+    zero_quaternion = Pose()
+    zero_quaternion.orientation.w = 0.0
+    assert not conv.pose_is_set(zero_quaternion)
+    assert conv.pose_is_set(conv.array_to_pose([0.3, 0, 0, 1, 0, 0, 0], Pose))
+    assert conv.pose_is_set(conv.array_to_pose([0, 0, 0, 0, 0, 0, 1], Pose))
+
+
+def _outcome() -> ExecutionResult:
+    skills = (SkillOutcome('t/segment_0', 0, 0.004, 0.05, 0.01, 0.1, 'closed', 'closed'),
+              SkillOutcome('t/segment_1', 1, 0.03, 0.05, 0.01, 0.1, 'open', 'closed'))
+    return ExecutionResult('failed', 't/segment_1 missed', skills, skills_executed=2)
+
+
+def test_execution_feedback_and_result() -> None:
+    fb = conv.execution_feedback(Feedback('t/segment_1', 1, 3, 0.4, 0.5), ExecuteTask.Feedback)
+    assert (fb.current_skill, fb.skill_index, fb.skill_count) == ('t/segment_1', 1, 3)
+    assert (fb.phase, fb.progress) == (pytest.approx(0.4), pytest.approx(0.5))
+    result = conv.execution_result(_outcome(), 'the robot died: t/segment_1 missed', 0.01, 0.1,
+                                   ExecuteTask.Result)
+    assert (result.success, result.skills_executed) == (False, 2)
+    assert result.message == 'the robot died: t/segment_1 missed'
+    assert (result.outcome.success, result.outcome.message) == (False, 't/segment_1 missed')
+    assert list(result.skill_names) == ['t/segment_0', 't/segment_1']
+    np.testing.assert_allclose(result.end_position_errors, [0.004, 0.03])
+    assert list(result.end_reached) == [True, False]
+    assert (list(result.gripper_expected), list(result.gripper_measured)) == \
+        (['closed', 'open'], ['closed', 'closed'])
+    assert (result.position_tolerance, result.orientation_tolerance) == \
+        (pytest.approx(0.01), pytest.approx(0.1))
+    # the main job's record of it: the same values, plain
+    record = conv.execution_record(result)
+    assert (record['success'], record['skills_executed']) == (False, 2)
+    assert record['message'] == result.message
+    assert [s['name'] for s in record['skills']] == ['t/segment_0', 't/segment_1']
+    assert record['skills'][1]['end_error_m'] == pytest.approx(0.03)
+    assert record['skills'][1]['reached'] is False
+    assert record['position_tolerance_m'] == pytest.approx(0.01)
+
+
+def test_records_of_outcome_and_changepoint() -> None:
+    params = conv.task_parameters(POSE, GOAL, TaskParameters)
+    outcome = conv.demo_outcome('demo_002', {'success': False, 'message': 'dropped',
+                                             'max_lift': 0.06, 'place_error': 0.2},
+                                params, conv.sec_to_stamp(1.0, Time), DemoOutcome)
+    record = conv.demo_outcome_record(outcome)
+    assert (record['demo_id'], record['success'], record['message']) == \
+        ('demo_002', False, 'dropped')
+    np.testing.assert_allclose(record['object_pose'], POSE)
+    np.testing.assert_allclose(record['goal_pose'], GOAL)
+    assert isinstance(record['goal_pose'], list)
+    det = Detection(index=7, detected_at=9, delay=2, probability=0.8, model='m', run_length=2)
+    ev = conv.changepoint_event(det, 1_500_000_000, 20_000_000, ['a'], ChangepointEvent,
+                                Duration, source='')
+    cp = conv.changepoint_record(ev)
+    assert cp == {'t': 1.5, 'index': 7, 'delay_samples': 2, 'source': 'detector',
+                  'latency': 0.02, 'model': 'm'}
+
+
+def test_path_to_arrays_round_trip() -> None:
+    poses = np.array([POSE, GOAL])
+    path = conv.poses_to_path(poses, [0.0, 0.5], 2 * conv.NS, 'world', Path, PoseStamped, Pose,
+                              Time)
+    t, xyz = conv.path_to_arrays(path)
+    np.testing.assert_allclose(t, [2.0, 2.5])
+    np.testing.assert_allclose(xyz, poses[:, :3])
+
+
+def test_double_parameter() -> None:
+    msg = conv.double_parameter('real_time_factor', 3, Parameter, ParameterValue,
+                                ParameterType.PARAMETER_DOUBLE)
+    assert msg.name == 'real_time_factor'
+    assert msg.value.type == ParameterType.PARAMETER_DOUBLE
+    assert msg.value.double_value == 3.0
