@@ -147,9 +147,8 @@ class SkillServerNode(Node):
                 (ListSkills, topics.LIST_SKILLS, services.list_callback),
                 (PlanSkill, topics.PLAN_SKILL, services.plan_callback),
                 (RecognizeTask, topics.RECOGNIZE_TASK, services.recognize_callback)):
-            self.create_service(srv, name, functools.partial(callback, self),
-                                callback_group=group)
-        self._action = ActionServer(   # validated, planned, run, answered: execution.execute
+            self.create_service(srv, name, functools.partial(callback, self), callback_group=group)
+        self._action = ActionServer(
             self, ExecuteTask, topics.EXECUTE_TASK,
             execute_callback=functools.partial(execution.execute, self),
             goal_callback=lambda _goal: GoalResponse.ACCEPT,   # validated when executed
