@@ -226,6 +226,28 @@ def recorder_status(writer: Any, stamp: Any, *, task: str, demo_id: str, error: 
     return msg
 
 
+def stop_recording_response(summary: Any, cls: Any) -> Any:
+    """A closed recording's summary (:meth:`lfd_ros.io.recording.RecordingWriter.stop`: path,
+    error, per-topic counts, losses and published counts, duration, dropped) ->
+    ``lfd_msgs/StopRecording`` response (``cls``)."""
+    response = cls()
+    response.success = not summary.error
+    lost = sum(summary.lost.values())
+    response.message = summary.error or (
+        f'stopped; {sum(summary.counts.values())} messages, {lost} lost'
+        + (f' ({", ".join(f"{t}: {n}" for t, n in sorted(summary.lost.items()) if n)})'
+           if lost else ''))
+    response.bag_path = str(summary.path)
+    response.topics = sorted(summary.counts)
+    response.message_counts = [summary.counts[t] for t in response.topics]
+    response.duration = summary.duration
+    response.dropped = summary.dropped
+    response.lost_counts = [summary.lost.get(t, 0) for t in response.topics]
+    response.published_counts = [summary.published.get(t, summary.counts[t])
+                                 for t in response.topics]
+    return response
+
+
 def task_description(task: Any, cls: Any, skill_cls: Any) -> Any:
     """A learned task (:class:`lfd_ros.core.skills.task.Task`, or a library row whose skills
     are their ``meta()`` dicts) -> ``lfd_msgs/TaskDescription`` (``cls``) with a
@@ -323,6 +345,19 @@ def double_parameter(name: str, value: float, cls: Any, value_cls: Any, double_t
     """``rcl_interfaces/Parameter`` (``cls``) setting ``name`` to the double ``value``
     (``value_cls`` is ParameterValue, ``double_type`` ParameterType.PARAMETER_DOUBLE)."""
     return cls(name=name, value=value_cls(type=double_type, double_value=float(value)))
+
+
+def trajectory_outcome(*, arrived: bool, message: str, end_time: float, joint_names: Any,
+                       position_errors: Any, goal_tolerances: Any, stamp_ns: int, cls: Any,
+                       frame_id: str = 'world') -> Any:
+    """How a JointTrajectory ended -> ``lfd_msgs/TrajectoryOutcome`` (``cls``) stamped
+    ``stamp_ns``: arrived or not, why, its end (s) and each joint's error and tolerance."""
+    msg = cls(arrived=arrived, message=message, end_time=end_time,
+              joint_names=list(joint_names), position_errors=list(position_errors),
+              goal_tolerances=list(goal_tolerances))
+    msg.header.stamp = ns_to_stamp(stamp_ns, type(msg.header.stamp))
+    msg.header.frame_id = frame_id
+    return msg
 
 
 def vector3_to_array(vec: Any) -> np.ndarray:

@@ -23,6 +23,7 @@ from lfd_msgs.msg import (
     SkillDescription,
     TaskDescription,
     TaskParameters,
+    TrajectoryOutcome,
 )
 
 from lfd_ros.core.bocpd.recursion import Detection
@@ -263,3 +264,16 @@ def test_double_parameter() -> None:
     assert msg.name == 'real_time_factor'
     assert msg.value.type == ParameterType.PARAMETER_DOUBLE
     assert msg.value.double_value == 3.0
+
+
+def test_trajectory_outcome() -> None:
+    msg = conv.trajectory_outcome(arrived=False, message='held', end_time=3.5,
+                                  joint_names=('j1', 'j2'), position_errors=[float('nan')] * 2,
+                                  goal_tolerances=(0.0, 0.01), stamp_ns=3 * conv.NS + 1,
+                                  cls=TrajectoryOutcome)
+    assert (msg.arrived, msg.message, msg.end_time) == (False, 'held', 3.5)
+    assert list(msg.joint_names) == ['j1', 'j2']
+    assert np.isnan(msg.position_errors).all()
+    np.testing.assert_allclose(msg.goal_tolerances, [0.0, 0.01])
+    assert conv.stamp_to_ns(msg.header.stamp) == 3 * conv.NS + 1
+    assert msg.header.frame_id == 'world'
