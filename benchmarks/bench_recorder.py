@@ -67,7 +67,7 @@ def load_topics() -> list[tuple[str, str, int]]:
 def publish(duration: float, depth: int) -> None:
     import rclpy
 
-    from lfd_ros.nodes.recorder import import_message
+    from lfd_ros.nodes.recorder_streams import import_message
     rclpy.init()
     node = rclpy.create_node('bench_recorder_load')
     pubs = []
@@ -137,7 +137,7 @@ def bare(duration: float) -> None:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile
 
-    from lfd_ros.nodes.recorder import import_message
+    from lfd_ros.nodes.recorder_streams import import_message
     rclpy.init()
     node = rclpy.create_node('bench_recorder_bare')
     counts: dict[str, int] = {}

@@ -205,6 +205,28 @@ def segment(start: int, end: int, start_ns: int, end_ns: int, label: str, model:
     return msg
 
 
+def segment_bag_response(result: Any, rate: float, cls: Any, changepoint_cls: Any,
+                         segment_cls: Any) -> Any:
+    """An offline segmentation (:class:`lfd_ros.core.bocpd.segmentation.SegmentationResult`)
+    of a ``rate`` Hz stream -> ``lfd_msgs/SegmentBag`` response (``cls``): its changepoints
+    and segments, and F1 and covering when the bag held phases."""
+    response = cls()
+    response.success = True
+    response.message = (f'{len(result.changepoints)} changepoint(s) on '
+                        f'{result.n_samples} samples, {len(result.features)} feature(s)')
+    for c in result.changepoints:
+        response.changepoints.append(offline_changepoint(c, rate, result.features,
+                                                         changepoint_cls))
+    for i, s in enumerate(result.segments):
+        response.segments.append(segment(s.start, s.end, round(s.start / rate * 1e9),
+                                         round(s.end / rate * 1e9), f'segment_{i}', s.model,
+                                         segment_cls))
+    response.has_ground_truth = result.f1 is not None
+    response.f1 = float(result.f1 or 0.0)
+    response.covering = float(result.covering or 0.0)
+    return response
+
+
 def recorder_status(writer: Any, stamp: Any, *, task: str, demo_id: str, error: str,
                     cls: Any) -> Any:
     """The state of a :class:`lfd_ros.io.recording.RecordingWriter` -> ``lfd_msgs/RecorderStatus``
