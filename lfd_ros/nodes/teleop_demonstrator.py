@@ -46,6 +46,7 @@ from lfd_ros.sim.tasks import DEFAULT_TASK, TASKS
 #: s by which the object pose may be older than the gripper state in an observation that is
 #: judged (the object pose comes at 100 Hz, the gripper state at 500 Hz)
 SYNC_S = 0.05
+_NO_RESPONSE = object()     # a service call that ended without a response
 
 
 def _params_msg(config: TaskConfig) -> TaskParameters:
@@ -71,7 +72,6 @@ class TeleopDemonstratorNode(Node):
         self.configs = (random_configs(self.scene, p.count, seed=p.seed, ranges=ranges)
                         if p.random
                         else default_configs(self.scene, p.count, seed=p.seed, ranges=ranges))
-        rate = p.rate
         self.recorder_mode = p.recorder
         self.recorder_wait = p.recorder_wait
         self.settle = p.settle
@@ -80,27 +80,10 @@ class TeleopDemonstratorNode(Node):
         self.variation = Variation() if p.variation else Variation.none()
         self.style = p.style
         self.as_person = p.as_person
-
-        self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
-        self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)
-        self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
-        self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
-            depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        # the teleoperator acts on the latest state: best effort (sensor data QoS). A reliable
-        # reader delivers in order, so one sample lost while this process was starved held
-        # every later one back until the writer repaired it (seen: the object pose 1.8 s stale,
-        # and a drop of the stick judged when the gripper opened at the goal)
-        sensor = qos_profile_sensor_data
-        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, sensor)
-        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback,
-                                 sensor)
-        self.create_subscription(GripperState, topics.gripper_state(self.hand),
-                                 self.gripper_callback, sensor)
-        self.reset_client = self.create_client(ResetSim, topics.SIM_RESET)
-        self.start_client = self.create_client(StartRecording, topics.RECORDER_START)
-        self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
-        self.create_timer(1.0 / rate, self.timer_callback)
-
+        self._create_interfaces(p.rate)
+        # after the interfaces: recorder_wait (the wall time to discover the recorder) starts
+        # once its clients exist (started before them, test_demos_as_person went on without
+        # the recorder in 4 of 5 runs)
         self.world = LatestState()
         self._object_t = -1.0
         self._grip_t = -1.0
@@ -120,6 +103,29 @@ class TeleopDemonstratorNode(Node):
         self.finished = False
         self.get_logger().info(f'{len(self.configs)} demonstrations of {self.task!r} on '
                                f'{robot.name!r} ({self.hand} hand)')
+
+    def _create_interfaces(self, rate: float) -> None:
+        """The teleoperation and event publishers, the state subscriptions, the simulation and
+        recorder clients, the FSM's timer at ``rate`` Hz."""
+        self.target_pub = self.create_publisher(PoseStamped, topics.teleop_target(self.hand), 10)
+        self.gripper_pub = self.create_publisher(Float64, topics.teleop_gripper(self.hand), 10)
+        self.phase_pub = self.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
+        self.outcome_pub = self.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
+            depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        # the teleoperator acts on the latest state: best effort (sensor data QoS). A reliable
+        # reader delivers in order, so one sample lost while this process was starved held
+        # every later one back until the writer repaired it (seen: the object pose 1.8 s stale,
+        # and a drop of the stick judged when the gripper opened at the goal)
+        sensor = qos_profile_sensor_data
+        self.create_subscription(PoseStamped, topics.OBJECT_POSE, self.object_callback, sensor)
+        self.create_subscription(PoseStamped, topics.hand_pose(self.hand), self.hand_callback,
+                                 sensor)
+        self.create_subscription(GripperState, topics.gripper_state(self.hand),
+                                 self.gripper_callback, sensor)
+        self.reset_client = self.create_client(ResetSim, topics.SIM_RESET)
+        self.start_client = self.create_client(StartRecording, topics.RECORDER_START)
+        self.stop_client = self.create_client(StopRecording, topics.RECORDER_STOP)
+        self.create_timer(1.0 / rate, self.timer_callback)
 
     # ------------------------------------------------------------ observations
     def object_callback(self, msg: PoseStamped) -> None:
@@ -160,97 +166,121 @@ class TeleopDemonstratorNode(Node):
                                'place_error': float('nan')})
 
     def _tick(self) -> None:
+        """One step of the demonstration FSM: the handler of the current state (``wait``,
+        ``resetting``, ``settling``, ``starting``, ``begin``, ``running``, ``after``,
+        ``stopping``; ``finished`` has none)."""
         now = self._now()
         config = self.configs[self.index] if self.index < len(self.configs) else None
-        if self.state == 'wait':
-            if now <= 0 or not self.reset_client.service_is_ready():
-                return
-            if self.recorder_mode == 'never':
-                self._use_recorder = False
-            elif self.start_client.service_is_ready() and self.stop_client.service_is_ready():
-                self._use_recorder = True
-            elif time.monotonic() - self._wall0 < self.recorder_wait and self.index == 0:
-                return
-            elif self.recorder_mode == 'always':
-                msg = f'no recorder serves {topics.RECORDER_START}'
-                raise LfdError(msg)
-            assert config is not None
-            req = ResetSim.Request()
-            req.parameters = _params_msg(config)
-            req.ready = True
-            self._future = self.reset_client.call_async(req)
-            self.state = 'resetting'
-        elif self.state == 'resetting':
-            if not self._future or not self._future.done():
-                return
-            res = self._future.result()
-            if res is None or not res.success:
-                msg = f'reset failed: {getattr(res, "message", "no response")}'
-                raise LfdError(msg)
-            self._reset_t = now
-            self.state = 'settling'
-        elif self.state == 'settling':
-            if now < self._reset_t + self.settle or self._object_t < self._reset_t + 0.05:
-                return
-            assert config is not None
-            if self._use_recorder:
-                req = StartRecording.Request()
-                req.task = self.task
-                req.demo_id = config.demo_id
-                req.notes = self.notes
-                if not self.as_person:
-                    req.parameters = _params_msg(config)
-                req.robot = self.robot.name
-                self._future = self.start_client.call_async(req)
-                self.state = 'starting'
-            else:
-                self.state = 'begin'
-        elif self.state == 'starting':
-            if not self._future or not self._future.done():
-                return
-            res = self._future.result()
-            if res is None or not res.success:
-                self.get_logger().warning(
-                    f'recorder did not start: {getattr(res, "message", "no response")}')
-                self._use_recorder = False
+        handler = getattr(self, f'_on_{self.state}', None)
+        if handler is not None:
+            handler(now, config)
+
+    def _done(self) -> Any:
+        """The answer of the pending service call (None while it is pending)."""
+        if not self._future or not self._future.done():
+            return None
+        res = self._future.result()
+        return _NO_RESPONSE if res is None else res
+
+    def _on_wait(self, now: float, config: TaskConfig | None) -> None:
+        """Once the simulation (and the recorder, unless ``never``) serves: reset the scene."""
+        if now <= 0 or not self.reset_client.service_is_ready():
+            return
+        if self.recorder_mode == 'never':
+            self._use_recorder = False
+        elif self.start_client.service_is_ready() and self.stop_client.service_is_ready():
+            self._use_recorder = True
+        elif time.monotonic() - self._wall0 < self.recorder_wait and self.index == 0:
+            return
+        elif self.recorder_mode == 'always':
+            msg = f'no recorder serves {topics.RECORDER_START}'
+            raise LfdError(msg)
+        assert config is not None
+        req = ResetSim.Request()
+        req.parameters = _params_msg(config)
+        req.ready = True
+        self._future = self.reset_client.call_async(req)
+        self.state = 'resetting'
+
+    def _on_resetting(self, now: float, config: TaskConfig | None) -> None:
+        res = self._done()
+        if res is None:
+            return
+        if res is _NO_RESPONSE or not res.success:
+            msg = f'reset failed: {getattr(res, "message", "no response")}'
+            raise LfdError(msg)
+        self._reset_t = now
+        self.state = 'settling'
+
+    def _on_settling(self, now: float, config: TaskConfig | None) -> None:
+        """Settled (and a fresh object pose): start the recorder, if one is used."""
+        if now < self._reset_t + self.settle or self._object_t < self._reset_t + 0.05:
+            return
+        assert config is not None
+        if not self._use_recorder:
             self.state = 'begin'
-        elif self.state == 'begin':
-            assert config is not None and self._hand is not None
-            if self.spec is not None:
-                self.demo = self.spec.make_demonstrator(
-                    config, rest_z=self.scene.rest_z, hand=self.hand, variation=self.variation,
-                    rng=np.random.default_rng(config.seed))
-            else:
-                self.demo = make_operator(self.style, config, rest_z=self.scene.rest_z,
-                                          hand=self.hand, variation=self.variation,
-                                          rng=np.random.default_rng(config.seed))
-            obs = self.episode.initialize(self.world, config)
-            cmd = self.demo.start(now, self._hand[:3], self._hand[3:], obs)
-            self._send(cmd, now)
-            self.state = 'running'
-        elif self.state == 'running':
-            assert self.demo is not None
-            obs = self.episode.observe(self.world, judge=self._synchronized())
-            cmd = self.demo.update(now, obs)
-            self._send(cmd, now)
-            if cmd.done:
-                self._deadline = now + self.after
-                self.state = 'after'
-        elif self.state == 'after':
-            if now < self._deadline:
-                return
-            self.episode.observe(self.world, judge=self._synchronized())
-            self._finish_demo(self.episode.outcome().as_dict())
-        elif self.state == 'stopping':
-            if not self._future or not self._future.done():
-                return
-            res = self._future.result()
-            if res is None or not res.success:
-                self.get_logger().warning(
-                    f'recorder did not stop cleanly: {getattr(res, "message", "no response")}')
-            elif res.bag_path:
-                self.outcomes[-1]['bag_path'] = res.bag_path
-            self._next()
+            return
+        req = StartRecording.Request()
+        req.task = self.task
+        req.demo_id = config.demo_id
+        req.notes = self.notes
+        if not self.as_person:
+            req.parameters = _params_msg(config)
+        req.robot = self.robot.name
+        self._future = self.start_client.call_async(req)
+        self.state = 'starting'
+
+    def _on_starting(self, now: float, config: TaskConfig | None) -> None:
+        res = self._done()
+        if res is None:
+            return
+        if res is _NO_RESPONSE or not res.success:
+            self.get_logger().warning(
+                f'recorder did not start: {getattr(res, "message", "no response")}')
+            self._use_recorder = False
+        self.state = 'begin'
+
+    def _on_begin(self, now: float, config: TaskConfig | None) -> None:
+        """The teleoperator of this configuration takes over the hand."""
+        assert config is not None and self._hand is not None
+        if self.spec is not None:
+            self.demo = self.spec.make_demonstrator(
+                config, rest_z=self.scene.rest_z, hand=self.hand, variation=self.variation,
+                rng=np.random.default_rng(config.seed))
+        else:
+            self.demo = make_operator(self.style, config, rest_z=self.scene.rest_z,
+                                      hand=self.hand, variation=self.variation,
+                                      rng=np.random.default_rng(config.seed))
+        obs = self.episode.initialize(self.world, config)
+        cmd = self.demo.start(now, self._hand[:3], self._hand[3:], obs)
+        self._send(cmd, now)
+        self.state = 'running'
+
+    def _on_running(self, now: float, config: TaskConfig | None) -> None:
+        assert self.demo is not None
+        obs = self.episode.observe(self.world, judge=self._synchronized())
+        cmd = self.demo.update(now, obs)
+        self._send(cmd, now)
+        if cmd.done:
+            self._deadline = now + self.after
+            self.state = 'after'
+
+    def _on_after(self, now: float, config: TaskConfig | None) -> None:
+        if now < self._deadline:
+            return
+        self.episode.observe(self.world, judge=self._synchronized())
+        self._finish_demo(self.episode.outcome().as_dict())
+
+    def _on_stopping(self, now: float, config: TaskConfig | None) -> None:
+        res = self._done()
+        if res is None:
+            return
+        if res is _NO_RESPONSE or not res.success:
+            self.get_logger().warning(
+                f'recorder did not stop cleanly: {getattr(res, "message", "no response")}')
+        elif res.bag_path:
+            self.outcomes[-1]['bag_path'] = res.bag_path
+        self._next()
 
     def _synchronized(self) -> bool:
         """Whether the latest object pose and gripper state are from the same moment (within
