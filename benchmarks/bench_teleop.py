@@ -158,13 +158,9 @@ class Probe:
     def hand_x(self) -> float | None:
         """The hand's x in the latest pose received (the hand is at rest when read)."""
         from rclpy.serialization import deserialize_message
-        sub, raw = self.pose_sub, None
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is None:
-                break
-            raw = taken[0]
+
+        from lfd_ros.client import take_latest
+        raw = take_latest(self.pose_sub)
         if raw is not None:
             self._hand_x = float(deserialize_message(raw, self.PoseStamped).pose.position.x)
         return self._hand_x

@@ -30,6 +30,19 @@ def latched_qos(depth: int = 1) -> QoSProfile:
                       reliability=ReliabilityPolicy.RELIABLE)
 
 
+def take_latest(sub: Any) -> bytes | None:
+    """Take every pending sample of the raw subscription ``sub`` (``raw=True``, on a node no
+    executor spins) and return the last one, serialized (None when none was pending): the
+    latest-state reader of a stream that is read now and then."""
+    latest = None
+    while True:
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, True)
+        if taken is None:
+            return latest
+        latest = taken[0]
+
+
 def spin_once(spinner: Any, timeout_sec: float) -> None:
     """Spin a node or an executor once."""
     if hasattr(spinner, 'spin_once'):

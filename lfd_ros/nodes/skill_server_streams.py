@@ -23,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from lfd_ros.client import take_latest
 from lfd_ros.nodes import conversions as conv
 
 #: the robot's state streams: the latest sample (best effort, depth 1)
@@ -99,15 +100,12 @@ class StateStreams:
 
     def _drain(self, key: str, sub: Any) -> bool:
         """Take every pending sample of ``sub`` into stream ``key``; whether one came."""
-        got = False
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is None:
-                return got
-            self._raw[key] = taken[0]
-            self._fresh[key] = time.monotonic()
-            got = True
+        latest = take_latest(sub)
+        if latest is None:
+            return False
+        self._raw[key] = latest
+        self._fresh[key] = time.monotonic()
+        return True
 
     def release_idle(self) -> None:
         """Unsubscribe the streams not read for ``idle_timeout`` (their samples go: a stream

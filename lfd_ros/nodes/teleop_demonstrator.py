@@ -34,6 +34,7 @@ from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
 from lfd_msgs.srv import ResetSim, StartRecording, StopRecording
 
 from lfd_ros import LfdError, topics
+from lfd_ros.client import take_latest
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.teleop_demonstrator import TeleopDemonstratorParams
@@ -155,13 +156,7 @@ class TeleopDemonstratorNode(Node):
     def take_state(self) -> None:
         """Hand the latest pending sample of each state reader (if any) to its callback."""
         for sub, callback in self._readers:
-            latest = None
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                latest = taken[0]
+            latest = take_latest(sub)
             if latest is not None:
                 callback(deserialize_message(latest, sub.msg_type))
 

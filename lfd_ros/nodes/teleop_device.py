@@ -45,6 +45,7 @@ from std_msgs.msg import Float64
 from lfd_msgs.srv import StartRecording, StopRecording
 
 from lfd_ros import topics
+from lfd_ros.client import take_latest
 from lfd_ros.core.teleop_input import (
     GripperToggle,
     JoyMapping,
@@ -153,13 +154,9 @@ class HandTeleop:
 
     # ---------------------------------------------------------------- inputs
     def _take_pose(self) -> None:
-        sub = self._pose_sub
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is None:
-                return
-            self._pose_raw = taken[0]
+        latest = take_latest(self._pose_sub)
+        if latest is not None:
+            self._pose_raw = latest
 
     @property
     def pose(self) -> np.ndarray | None:
