@@ -1,7 +1,7 @@
 """Segmentation quality on stick-grasp demonstrations against their ground-truth phases.
 
 Data: the stick-grasp bags under ``bags/`` (read by :func:`lfd_ros.io.demos.load_task`) when
-there are any; otherwise nine synthetic demonstrations (:mod:`lfd_ros.core.bocpd.synthetic`,
+there are any; otherwise nine synthetic demonstrations (:mod:`lfd_ros.sim.synthetic_demos`,
 seeds 0-8) in the same :class:`~lfd_ros.core.demo.Demonstration` model. The selected features
 come from the feature scorer (:func:`lfd_ros.core.selection.score_and_select`, the paper's
 T x best rule) run on the same demonstrations.
@@ -39,10 +39,10 @@ from lfd_ros.core.bocpd.segmentation import (
     segment_demonstration,
     sensory_events,
 )
-from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.core.metrics import covering, f_measure
 from lfd_ros.core.preprocess import difference, zscore
+from lfd_ros.sim.synthetic_demos import synthetic_stick_grasp
 
 MARGIN_S = 0.25
 FALLBACK = ('right_hand/linear_velocity_x', 'right_hand/linear_velocity_y',

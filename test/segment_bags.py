@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
 from lfd_ros.core.demo import Demonstration
 from lfd_ros.io import bags
+from lfd_ros.sim.synthetic_demos import synthetic_stick_grasp
 
 NS = 1_000_000_000
 

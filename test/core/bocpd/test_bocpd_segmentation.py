@@ -12,7 +12,7 @@ from lfd_ros.core.bocpd.segmentation import (
     segment_demonstration,
     segment_signal,
 )
-from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
+from lfd_ros.sim.synthetic_demos import synthetic_stick_grasp
 
 SEL = ('right_hand/linear_velocity_x', 'right_hand/linear_velocity_y',
        'right_hand/linear_velocity_z', 'right_hand/gripper_opening', 'right_hand/grip_force')

@@ -8,7 +8,7 @@ import pytest
 from lfd_ros.core.bocpd.errors import InputShapeError
 from lfd_ros.core.bocpd.live_filter import OnlineSensoryFilter, sensory_feature_names
 from lfd_ros.core.bocpd.segmentation import SegmenterConfig, segment_demonstration, sensory_events
-from lfd_ros.core.bocpd.synthetic import synthetic_stick_grasp
+from lfd_ros.sim.synthetic_demos import synthetic_stick_grasp
 
 
 def test_live_filter_matches_the_offline_filter_and_never_takes_back() -> None:
