@@ -164,7 +164,12 @@ def run(args: argparse.Namespace) -> int:
         demo_log = log_dir / 'teleop_demonstrator.log'
         demo = _node('lfd_ros.nodes.teleop_demonstrator',
                      {**common, 'count': args.count, 'seed': args.seed, 'random': args.random,
-                      'task': task, 'recorder': 'auto' if have_recorder else 'never',
+                      'task': task,
+                      # the recorder started here is waited for (it imports more than the
+                      # demonstrator: under load its services came after a 3 s wait, and the
+                      # demonstrations went unrecorded)
+                      'recorder': 'always' if have_recorder else 'never',
+                      'recorder_wait': 30.0,
                       'style': args.style, 'as_person': args.as_person}, demo_log)
         procs.append(demo)
         timeout = args.timeout or 60.0 * args.count + 30.0

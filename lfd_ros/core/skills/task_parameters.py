@@ -341,7 +341,8 @@ def settled(perceived: Sequence[PerceivedParameters], *,
     fell, tipped over or slid away: what was demonstrated is not where the object ended up).
 
     Raises:
-        TaskParameterError: fewer than two demonstrations are left.
+        TaskParameterError: demonstrations were left out and fewer than two (of two or more;
+            of one: none) are left.
     """
     keep, warnings = [], []
     for j, p in enumerate(perceived):
@@ -353,7 +354,7 @@ def settled(perceived: Sequence[PerceivedParameters], *,
         warnings.append(f'{where_} left out: the {track.prefix} moved '
                         f'{track.drift * 100:.1f} cm after it was released (more than '
                         f'{max_drift * 100:.0f} cm: it fell or slid away)')
-    if len(keep) < 2:
+    if warnings and len(keep) < min(2, len(perceived)):
         msg = (f'only {len(keep)} of {len(perceived)} demonstrations left the object where it '
                f'was released: ' + '; '.join(warnings[:3]))
         raise TaskParameterError(msg)
