@@ -145,8 +145,11 @@ def object_prefixes(topics: Sequence[str]) -> list[str]:
     return out
 
 
-def where(demo: Demonstration) -> str:
-    return f'demonstration {demo.name!r}' + (f' (bag {demo.source})' if demo.source else '')
+def where(demo: Demonstration | PerceivedParameters) -> str:
+    """'demonstration NAME (bag PATH)', for messages."""
+    name, source = (demo.demo, demo.source) if isinstance(demo, PerceivedParameters) \
+        else (demo.name, demo.source)
+    return f'demonstration {name!r}' + (f' (bag {source})' if source else '')
 
 
 def object_poses(demo: Demonstration, prefix: str) -> FloatArray | None:
@@ -350,8 +353,7 @@ def settled(perceived: Sequence[PerceivedParameters], *,
         if track.drift <= max_drift:
             keep.append(j)
             continue
-        where_ = f'demonstration {p.demo!r}' + (f' (bag {p.source})' if p.source else '')
-        warnings.append(f'{where_} left out: the {track.prefix} moved '
+        warnings.append(f'{where(p)} left out: the {track.prefix} moved '
                         f'{track.drift * 100:.1f} cm after it was released (more than '
                         f'{max_drift * 100:.0f} cm: it fell or slid away)')
     if warnings and len(keep) < min(2, len(perceived)):
