@@ -203,6 +203,8 @@ class Probe:
             out['published'] = (targets[0][0] - t0) / 1e6
         if applied:
             out['applied'] = (applied[0][0] - t0) / 1e6
+        if x0 is not None and targets:
+            out['first_ahead_mm'] = sign * (targets[0][1] - x0) * 1e3
         if x0 is not None:
             carrying = [s for s, x in targets if sign * (x - x0) >= moved]
             if carrying:
@@ -229,6 +231,7 @@ def main() -> None:
     ap.add_argument('--trials', type=int, default=40, help='pushes of the stick per device node')
     ap.add_argument('--baseline', default='', metavar='REV',
                     help='also measure the device node of this git revision, interleaved')
+    ap.add_argument('--per-trial', action='store_true', help="print every trial's figures")
     ap.add_argument('--moved', type=float, default=0.00025,
                     help='m beyond the hand for a target to carry the command')
     args = ap.parse_args()
@@ -284,6 +287,9 @@ def main() -> None:
             device = devices[(k // 2) % len(devices)]
             sign = 1.0 if k % 2 == 0 else -1.0
             results[device].append(probe.trial(device, sign, args.moved))
+            if args.per_trial:
+                print(f'{device} {sign:+.0f}', ' '.join(f'{k} {v:.1f}' for k, v in
+                                                       results[device][-1].items()), flush=True)
         call(stop, StopRecording.Request())
         print(f'end: [{uptime()}]')
         names = (('published', 'Joy -> target published (device node)'),

@@ -1,8 +1,10 @@
 """The sim bridge's commands: the e-stop, joint trajectories, teleop targets and gripper
 commands, taken by the simulation loop itself between steps.
 
-The subscriptions belong to a helper node that no executor spins, so a command waits at most one
-step, never for the executor thread. The e-stop (``/lfd/estop``, transient local) is taken first
+The subscriptions belong to a helper node that no executor spins, so a command never waits for
+the executor thread: the loop takes them before each step, and between steps it waits on them
+(:meth:`Commands.wait`, a wait set of its own) instead of sleeping, so that a command is applied
+as soon as it arrives. The e-stop (``/lfd/estop``, transient local) is taken first
 in every loop iteration, before any trajectory: engaged, it halts the arm
 (:meth:`SimWorld.halt`) and refuses every command until cleared; each change is reported on
 ``ESTOP_APPLIED``. A bad command is logged (a streaming one at most once a second per kind),
@@ -18,6 +20,7 @@ or clipped ('clip', logged). Commands are bounded (points, joints).
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -25,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Float64
@@ -81,16 +85,34 @@ class Commands:
             self._subs.append(
                 (cmd(Float64, res(topics.teleop_gripper(hand)), lambda *_: None, 100),
                  lambda m, _t, h=hand: self.apply_gripper(h, float(m.data))))  # type: ignore
+        self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0,
+                                        self.node.context.handle)
 
-    def take(self) -> None:
-        """Apply every pending command, the e-stop first."""
+    def wait(self, timeout: float) -> bool:
+        """Block up to ``timeout`` s (the GIL released) until a command is ready to take."""
+        ws = self._wait_set
+        handles = [sub.handle for sub, _ in self._subs]
+        with contextlib.ExitStack() as stack:
+            for h in handles:
+                stack.enter_context(h)
+            ws.clear_entities()
+            for h in handles:
+                ws.add_subscription(h)
+            ws.wait(max(0, int(timeout * 1e9)))
+            return bool(ws.get_ready_entities('subscription'))
+
+    def take(self) -> int:
+        """Apply every pending command, the e-stop first; the number taken."""
+        n = 0
         for sub, apply in self._subs:
             while True:
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, False)
                 if taken is None:
                     break
+                n += 1
                 apply(taken[0], int(taken[1].get('source_timestamp', 0)))
+        return n
 
     def trajectory_publishers(self) -> set[str]:
         """The nodes publishing on the trajectory topic (the graph's view)."""

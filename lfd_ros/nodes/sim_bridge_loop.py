@@ -64,10 +64,20 @@ class Inbox:
 
 class Pacer:
     """Keeps the simulation time ``sim_time()`` at ``rtf`` times the wall time since the last
-    :meth:`restart`; far behind (0.5 s), it starts again rather than catch up."""
+    :meth:`restart`; far behind (0.5 s), it starts again rather than catch up.
 
-    def __init__(self, sim_time: Callable[[], float]) -> None:
+    With ``wait_commands`` (``wait_commands(timeout_s) -> bool``: True when a command is ready)
+    and ``on_commands``, the time until the next step is spent waiting for commands rather than
+    sleeping: a command that arrives meanwhile is applied at once (``on_commands()``, which
+    returns how many it took), not at the next step, and the wait goes on until the step is
+    due."""
+
+    def __init__(self, sim_time: Callable[[], float], *,
+                 wait_commands: Callable[[float], bool] | None = None,
+                 on_commands: Callable[[], int] | None = None) -> None:
         self.sim_time = sim_time
+        self.wait_commands = wait_commands
+        self.on_commands = on_commands
         self.restart()
 
     def restart(self) -> None:
@@ -75,12 +85,23 @@ class Pacer:
 
     def wait(self, rtf: float) -> None:
         """Sleep until the wall clock catches up with the simulation (``rtf`` 0: never)."""
-        if rtf > 0:
+        if rtf <= 0:
+            return
+        while True:
             ahead = (self.sim_time() - self.sim0) / rtf - (time.monotonic() - self.wall0)
-            if ahead > 0:
-                time.sleep(ahead)
-            elif ahead < -0.5:   # far behind wall clock: do not try to catch up
+            if ahead < -0.5:     # far behind wall clock: do not try to catch up
                 self.restart()
+                return
+            if ahead <= 0:
+                return
+            if self.wait_commands is None or self.on_commands is None:
+                time.sleep(ahead)
+                return
+            if not self.wait_commands(ahead):
+                return                  # the step is due
+            if not self.on_commands():  # ready but nothing to take: sleep the rest
+                time.sleep(max(0.0, ahead - 1e-4))
+                return
 
 
 def _step(bridge: SimBridgeNode, last_good: float) -> bool:
@@ -117,7 +138,8 @@ def run(bridge: SimBridgeNode, stop: StopRequest) -> None:
     executor in a background thread meanwhile."""
     state = bridge.state
     state.make_messages()
-    pacer = Pacer(lambda: bridge.sim_time)
+    pacer = Pacer(lambda: bridge.sim_time, wait_commands=bridge.commands.wait,
+                  on_commands=bridge.commands.take)
     state.publish_clock()
     state.publish_state()
     last_good = bridge.sim_time

@@ -68,6 +68,46 @@ def test_pacer_keeps_the_real_time_factor() -> None:
     assert pacer.sim0 == 0.06
 
 
+def test_pacer_applies_a_command_that_arrives_while_it_waits() -> None:
+    sim = [0.0]
+    ready_at = time.monotonic() + 0.01
+    applied: list[float] = []
+
+    def wait_commands(timeout: float) -> bool:      # a command arrives 10 ms into the wait
+        if applied:
+            time.sleep(timeout)
+            return False
+        time.sleep(max(0.0, min(timeout, ready_at - time.monotonic())))
+        return True
+
+    def on_commands() -> int:
+        applied.append(time.monotonic())
+        return 1
+    pacer = Pacer(lambda: sim[0], wait_commands=wait_commands, on_commands=on_commands)
+    sim[0] = 0.05
+    start = time.monotonic()
+    pacer.wait(1.0)
+    end = time.monotonic()
+    assert len(applied) == 1
+    assert applied[0] - start < 0.03                   # applied when it came, not at the step
+    assert end - start >= 0.045                        # and the step still waited its time
+
+
+def test_pacer_sleeps_when_a_ready_command_yields_nothing() -> None:
+    sim = [0.0]
+    calls = [0]
+
+    def wait_commands(_timeout: float) -> bool:        # always "ready" (a spurious wake-up)
+        calls[0] += 1
+        return True
+    pacer = Pacer(lambda: sim[0], wait_commands=wait_commands, on_commands=lambda: 0)
+    sim[0] = 0.03
+    start = time.monotonic()
+    pacer.wait(1.0)
+    assert calls[0] == 1                               # no busy loop
+    assert time.monotonic() - start >= 0.025
+
+
 def test_due() -> None:
     period = 0.01
     assert due(0.0, 0.0, period)
