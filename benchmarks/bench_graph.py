@@ -15,7 +15,11 @@ its CPU time from ``/proc/<pid>/stat`` (utime + stime + cutime + cstime: childre
   and the largest gap between applied commands (targets: p99 <= 5 ms, gap <= 50 ms);
 - ``demonstration``: ``teleop_demonstrator`` (``count`` demonstrations, recorder ``always``, as
   ``lfd demos`` and the main job run it) while the recorder records and the segmenter runs live;
-  the teleoperator's own CPU is printed beside the total, as in the issue. Then, per recorded
+  the teleoperator's own CPU is printed beside the total, as in the issue. The row is the CPU
+  over the recordings themselves (from the recorder's ``/lfd/recorder/status`` start to its
+  stop, read every 0.1 s); the next row is the rest of the teleoperator's run: the scene resets
+  between demonstrations and the recorder's work after each stop (its bag closing and the
+  perception child process, counted in its cutime). Then, per recorded
   bag: each state topic's message count against the messages its publisher sent over the
   recording (the DDS sequence numbers the recorder stored, else ``rate`` x span), and the
   recorder's own loss count.
@@ -137,6 +141,40 @@ def sample(pids: dict[str, int], seconds: float,
     return {n: 100.0 * (last[n] - c0[n]) / dt for n in pids}, dt
 
 
+def sample_split(pids: dict[str, int], during: Any, recording: Any, wait: Any
+                 ) -> tuple[dict[str, float], float, dict[str, float], float]:
+    """While ``during()``: % of one core per pid name over the intervals where ``recording()``
+    was true at both ends of a 0.1 s reading, and over the rest (the resets between
+    demonstrations, the recorder's post-stop work); ``wait(s)`` passes the time between
+    readings (and spins what updates ``recording``). Returns ``(rec %, rec s, rest %, rest
+    s)``."""
+    sums = {True: dict.fromkeys(pids, 0.0), False: dict.fromkeys(pids, 0.0)}
+    spans = {True: 0.0, False: 0.0}
+    prev = {n: cpu_seconds(p) for n, p in pids.items()}
+    t_prev, rec_prev = time.monotonic(), bool(recording())
+    while True:
+        alive = during()
+        wait(0.1)
+        now = {}
+        for n, p in pids.items():
+            try:
+                now[n] = cpu_seconds(p)
+            except OSError:         # exited: keep its last reading
+                now[n] = prev[n]
+        t, rec = time.monotonic(), bool(recording())
+        key = rec and rec_prev
+        for n in pids:
+            sums[key][n] += now[n] - prev[n]
+        spans[key] += t - t_prev
+        prev, t_prev, rec_prev = now, t, rec
+        if not alive:
+            break
+
+    def pct(key: bool) -> dict[str, float]:
+        return {n: 100.0 * sums[key][n] / max(spans[key], 1e-9) for n in pids}
+    return pct(True), spans[True], pct(False), spans[False]
+
+
 def row(label: str, cpu: dict[str, float], extra: str = '') -> str:
     cells = [f'{cpu[n]:5.1f} %' if n in cpu else '    -  ' for n in NODES]
     total = sum(v for n, v in cpu.items() if n in NODES)
@@ -158,6 +196,27 @@ class Probe:
         self.node = rclpy.create_node('bench_graph')
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from lfd_msgs.msg import RecorderStatus
+        self._recording = False
+        self.node.create_subscription(
+            RecorderStatus, '/lfd/recorder/status', self._status,
+            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                       reliability=ReliabilityPolicy.RELIABLE))
+
+    def _status(self, msg: Any) -> None:
+        self._recording = bool(msg.recording)
+
+    def recording(self) -> bool:
+        """Whether the recorder's latest status says it is recording."""
+        return self._recording
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin this node's callbacks for ``seconds``."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=left)
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
         client = self.node.create_client(srv_type, name)
@@ -344,11 +403,15 @@ def main() -> int:
                  '-p', 'recorder:=always'], cwd=work, stdout=log, stderr=subprocess.STDOUT)
             both = dict(pids, teleop_demonstrator=demo.pid)
             time.sleep(3.0)   # its start-up (model loading) is not the demonstration
-            cpu, dt = sample(both, 0, during=lambda: demo.poll() is None)
+            cpu, dt_rec, rest, dt_rest = sample_split(
+                both, lambda: demo.poll() is None, probe.recording, probe.spin_for)
             log.close()
             table.append(row(f'{args.demos} scripted demonstration(s), recording', cpu,
                              f' + teleoperator {cpu["teleop_demonstrator"]:.0f} %'))
-            print(f'demonstrations ({dt:.0f} s, exit {demo.returncode}): {cpu}   [{uptime()}]')
+            table.append(row('  between recordings (resets, post-stop work)', rest,
+                             f' + teleoperator {rest["teleop_demonstrator"]:.0f} %'))
+            print(f'demonstrations ({dt_rec:.1f} s recording, {dt_rest:.1f} s between, exit '
+                  f'{demo.returncode}): {cpu}; between: {rest}   [{uptime()}]')
     finally:
         probe.close()
         launch.stop()
