@@ -35,6 +35,7 @@ setup(
             'segmenter = lfd_ros.nodes.segmenter:main',
             'skill_server = lfd_ros.nodes.skill_server:main',
             'lfd_teleop_device = lfd_ros.nodes.teleop_device:main',
+            'lfd_container = lfd_ros.nodes.container:main',
         ],
     },
 )

@@ -28,7 +28,9 @@ Targets (issue 12): idle total <= 60 % with each node other than sim_bridge <= 5
 demonstration <= 100 % total with 100 % of the messages recorded.
 
 Run: ``python benchmarks/bench_graph.py`` (about 3 minutes), ``--window 10`` for shorter
-windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute).
+windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute),
+``--compose`` for the graph as ``lfd launch --compose`` runs it (sim_bridge, and every other
+node in one ``lfd_container`` process: one column for it).
 ``uptime`` is printed beside every table (the load is part of the figure).
 """
 
@@ -52,6 +54,9 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf('SC_CLK_TCK')
 NODES = ('sim_bridge', 'segmenter', 'skill_server', 'recorder', 'feature_scorer', 'lfd_monitor')
+#: with --compose: sim_bridge, and every other node in one process (``lfd launch --compose``)
+COMPOSED = ('sim_bridge', 'lfd_container')
+COLUMNS = list(NODES)
 APPLIED = '/lfd/sim/teleop_applied'
 
 
@@ -78,6 +83,8 @@ def node_name(pid: int) -> str:
         argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
     except OSError:
         return ''
+    if b'lfd_ros.nodes.container' in argv:
+        return 'lfd_container'
     for arg in argv:
         if arg.startswith(b'__node:='):
             return arg[len(b'__node:='):].decode()
@@ -87,9 +94,12 @@ def node_name(pid: int) -> str:
 class Launch:
     """``lfd launch DESCRIPTION`` as a child process; the node pids by name."""
 
-    def __init__(self, description: Path, workdir: Path, sets: list[str]) -> None:
+    def __init__(self, description: Path, workdir: Path, sets: list[str],
+                 compose: bool = False) -> None:
         argv = [sys.executable, '-m', 'lfd_ros.cli', 'launch', str(description),
                 '--log-dir', str(workdir / 'logs' / description.stem)]
+        if compose:
+            argv.append('--compose')
         for s in sets:
             argv += ['--set', s]
         self.log = (workdir / f'launch_{description.stem}.log').open('wb')
@@ -176,14 +186,14 @@ def sample_split(pids: dict[str, int], during: Any, recording: Any, wait: Any
 
 
 def row(label: str, cpu: dict[str, float], extra: str = '') -> str:
-    cells = [f'{cpu[n]:5.1f} %' if n in cpu else '    -  ' for n in NODES]
-    total = sum(v for n, v in cpu.items() if n in NODES)
+    cells = [f'{cpu[n]:5.1f} %' if n in cpu else '    -  ' for n in COLUMNS]
+    total = sum(v for n, v in cpu.items() if n in COLUMNS)
     return f'| {label:<38} | ' + ' | '.join(cells) + f' | **{total:5.1f} %**{extra} |'
 
 
 def header() -> str:
     return ('| ' + 'graph from launch/graph.launch.yaml'.ljust(38) + ' | '
-            + ' | '.join(NODES) + ' | total (of 200 %) |\n|' + '---|' * (len(NODES) + 2))
+            + ' | '.join(COLUMNS) + ' | total (of 200 %) |\n|' + '---|' * (len(COLUMNS) + 2))
 
 
 # -- ROS side of the benchmark (the bench's own node, never sampled) ---------------------------
@@ -338,6 +348,8 @@ def main() -> int:
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='passed to lfd launch')
     ap.add_argument('--keep', action='store_true', help='keep the scratch directory')
+    ap.add_argument('--compose', action='store_true',
+                    help='lfd launch --compose: every node but sim_bridge in one process')
     ap.add_argument('--idle-only', action='store_true',
                     help='only sim_bridge alone and the idle graph (no teleop, no recording)')
     args = ap.parse_args()
@@ -346,7 +358,8 @@ def main() -> int:
     roots = f'["bags", "{ROOT / "bags" / "samples"}"]'    # as the main job: the samples too
     sets = [f'sim_bridge.rate={float(args.rate)!r}', f'feature_scorer.bag_roots={roots}',
             f'segmenter.bag_roots={roots}', *args.set]
-    print(f'# bench_graph: {description.relative_to(ROOT)}, state rate {args.rate:g} Hz, '
+    mode = " --compose" if args.compose else ""
+    print(f"# bench_graph: {description.relative_to(ROOT)}{mode}, state rate {args.rate:g} Hz, "
           f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, scratch {work}')
     table: list[str] = []
 
@@ -368,11 +381,13 @@ def main() -> int:
         launch.stop()
 
     # 2. the whole graph
-    launch = Launch(description, work, sets)
+    if args.compose:
+        COLUMNS[:] = COMPOSED
+    launch = Launch(description, work, sets, compose=args.compose)
     probe = Probe()
     teleop_res: dict[str, float] = {}
     try:
-        pids = launch.wait_nodes(list(NODES))
+        pids = launch.wait_nodes(list(COLUMNS))
         from lfd_msgs.srv import ScoreFeatures
         samples = ROOT / 'bags' / 'samples' / 'stick_grasp'
         reply = probe.call(ScoreFeatures, '/lfd/score_features',

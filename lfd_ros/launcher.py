@@ -67,8 +67,24 @@ class NodeSpec:
     namespace: str = ''
     respawn: bool = False
     respawn_delay: float = 0.0
+    members: tuple[NodeSpec, ...] = ()     # a container's nodes (:func:`compose`)
+
+    def module(self) -> str | None:
+        """The module of a ``python -m MODULE`` node, else None."""
+        if len(self.command) == 3 and self.command[1] == '-m':
+            return self.command[2]
+        return None
+
+    def ros_args(self) -> list[str]:
+        """Its ``--ros-args``: name, namespace, parameters, remappings."""
+        return self.argv()[len(self.command):]
 
     def argv(self) -> list[str]:
+        if self.members:        # lfd_ros.nodes.container: each node with its own arguments
+            args = list(self.command)
+            for member in self.members:
+                args += ['--node', str(member.module()), *member.ros_args()]
+            return args
         args = [*self.command, '--ros-args', '-r', f'__node:={self.name}']
         if self.namespace:
             args += ['-r', f'__ns:={self.namespace}']
@@ -154,6 +170,59 @@ def parse_description(data: Any, *, source: str = 'description',
         msg = f'{source}: parameters given for nodes not in the description: {sorted(unknown)}'
         raise LaunchError(msg)
     return LaunchDescription(name=str(data.get('name', Path(source).stem)), nodes=tuple(nodes))
+
+
+#: the lfd_ros nodes that run a real-time loop in their main thread: not composed unless named
+OWN_PROCESS_MODULES = ('lfd_ros.nodes.sim_bridge', 'lfd_ros.nodes.teleop_demonstrator')
+CONTAINER_NAME = 'lfd_container'
+
+
+def compose(description: LaunchDescription, names: list[str] | None = None) -> LaunchDescription:
+    """The description with the nodes ``names`` (default: every lfd_ros node but those of
+    :data:`OWN_PROCESS_MODULES`) in one container process (:mod:`lfd_ros.nodes.container`),
+    started where the first of them was. The container is required or respawned when any of
+    its nodes is (the longest respawn delay); its log is ``lfd_container.log``.
+
+    Raises:
+        LaunchError: a name is not a node of the description, a named node is not an lfd_ros
+            node module, two of them set the same environment variable differently, or fewer
+            than two nodes would be composed.
+    """
+    by_name = {n.name: n for n in description.nodes}
+    if names is None:
+        chosen = [n for n in description.nodes
+                  if (m := n.module()) is not None and m.startswith('lfd_ros.nodes.')
+                  and m not in OWN_PROCESS_MODULES]
+    else:
+        unknown = [n for n in names if n not in by_name]
+        if unknown:
+            msg = f'--compose: no node {unknown} in {description.name}; nodes: {sorted(by_name)}'
+            raise LaunchError(msg)
+        chosen = [by_name[n] for n in dict.fromkeys(names)]
+    foreign = [n.name for n in chosen if not (n.module() or '').startswith('lfd_ros.nodes.')]
+    if foreign:
+        msg = f'--compose: {foreign} are not lfd_ros nodes; only those can be composed'
+        raise LaunchError(msg)
+    if len(chosen) < 2:
+        msg = f'--compose: {len(chosen)} node(s) to compose; a container needs at least two'
+        raise LaunchError(msg)
+    env: dict[str, str] = {}
+    for spec in chosen:
+        clash = [k for k, v in spec.env.items() if env.get(k, v) != v]
+        if clash:
+            msg = f'--compose: {spec.name} sets {clash} differently from another composed node'
+            raise LaunchError(msg)
+        env.update(spec.env)
+    container = NodeSpec(name=CONTAINER_NAME,
+                         command=(sys.executable, '-m', 'lfd_ros.nodes.container'),
+                         required=any(n.required for n in chosen), env=env,
+                         respawn=any(n.respawn for n in chosen),
+                         respawn_delay=max(n.respawn_delay for n in chosen),
+                         members=tuple(chosen))
+    composed = {n.name for n in chosen}
+    nodes = [container if spec.name == chosen[0].name else spec for spec in description.nodes
+             if spec.name not in composed or spec.name == chosen[0].name]
+    return LaunchDescription(name=description.name, nodes=tuple(nodes))
 
 
 def load_description(path: str | Path, *, overrides: dict[str, dict[str, Any]] | None = None,

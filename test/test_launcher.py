@@ -217,3 +217,98 @@ def test_a_node_killed_is_respawned(tmp_path: Path, ros_node: object) -> None:
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0, out.read_text()
     assert 'stopped: mon=0' in out.read_text(), out.read_text()
+
+
+def test_compose_puts_the_lfd_nodes_but_the_simulation_in_one_container() -> None:
+    from lfd_ros.launcher import CONTAINER_NAME, compose, load_description
+    desc = load_description(ROOT / 'launch' / 'graph.launch.yaml')
+    composed = compose(desc)
+    names = [n.name for n in composed.nodes]
+    assert names == [CONTAINER_NAME, 'sim_bridge']         # where the first composed node was
+    container = composed.nodes[0]
+    assert [m.name for m in container.members] == ['lfd_monitor', 'recorder', 'segmenter',
+                                                   'feature_scorer', 'skill_server']
+    assert container.respawn and container.required
+    argv = container.argv()
+    assert argv[1:3] == ['-m', 'lfd_ros.nodes.container']
+    # each node keeps its own name and parameters, after its own --node
+    rec = argv.index('lfd_ros.nodes.recorder')
+    seg = argv.index('lfd_ros.nodes.segmenter')
+    assert argv[rec - 1] == '--node' and '__node:=recorder' in argv[rec:seg]
+    assert any(a.startswith('bag_root:=') for a in argv[rec:seg])
+    named = compose(desc, ['recorder', 'segmenter'])
+    assert [n.name for n in named.nodes] == ['lfd_monitor', 'sim_bridge', CONTAINER_NAME,
+                                             'feature_scorer', 'skill_server']
+    with pytest.raises(LaunchError, match="no node \\['nope'\\]"):
+        compose(desc, ['recorder', 'nope'])
+    with pytest.raises(LaunchError, match='at least two'):
+        compose(desc, ['recorder'])
+    foreign = parse_description({'nodes': [{'name': 'a', 'executable': 'other_tool'},
+                                           {'name': 'b', 'module': 'lfd_ros.nodes.monitor'}]})
+    with pytest.raises(LaunchError, match="\\['a'\\] are not lfd_ros nodes"):
+        compose(foreign, ['a', 'b'])
+
+
+def test_container_command_line_errors_name_the_problem() -> None:
+    from lfd_ros.nodes.container import ContainerUsageError, load_members, split_members
+    assert split_members(['--node', 'm1', '--ros-args', '-r', '__node:=x', '--node', 'm2']) == [
+        ('m1', ['--ros-args', '-r', '__node:=x']), ('m2', [])]
+    with pytest.raises(ContainerUsageError, match='usage'):
+        split_members(['m1'])
+    with pytest.raises(ContainerUsageError, match='needs a module'):
+        split_members(['--node'])
+    with pytest.raises(ContainerUsageError, match='not a composable node module'):
+        load_members(['--node', 'lfd_ros.topics'])
+    with pytest.raises(ContainerUsageError, match='at most one composed node'):
+        load_members(['--node', 'lfd_ros.nodes.sim_bridge', '--node',
+                      'lfd_ros.nodes.teleop_demonstrator'])
+    out = subprocess.run([sys.executable, '-m', 'lfd_ros.nodes.container', '--node',
+                          'lfd_ros.nodes.nothing_here'], capture_output=True, text=True,
+                         cwd=ROOT, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "lfd_container: invalid configuration: --node lfd_ros.nodes.nothing_here: cannot "
+        "import it (No module named 'lfd_ros.nodes.nothing_here')"]
+
+
+def test_composed_nodes_run_in_one_process_and_stop_cleanly(tmp_path: Path,
+                                                            ros_node: object) -> None:
+    """``lfd launch --compose``: the monitor and the segmenter in one process, each a node of
+    its own name that works (the monitor publishes, the segmenter answers its reset), one
+    process, exit 0 on Ctrl-C for both; a bad parameter of one composed node: exit 2 with its
+    name."""
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    from lfd_ros import topics
+    path = write(tmp_path, {'name': 'pair', 'nodes': [
+        {'name': 'lfd_monitor', 'module': 'lfd_ros.nodes.monitor'},
+        {'name': 'segmenter', 'module': 'lfd_ros.nodes.segmenter',
+         'parameters': {'bag_roots': [str(tmp_path / 'bags')]}}]})
+    out = tmp_path / 'launch.out'
+    proc = launch(str(path), '--compose', '--log-dir', str(tmp_path / 'logs'), log=out)
+    wait_for(lambda: 'started lfd_container' in out.read_text(), 30, what='the container')
+    wait_for(publishing(ros_node), 60, what='the composed monitor publishing')
+    wait_for(in_graph(ros_node, 'segmenter'), 30, what='the composed segmenter')
+    pid = int(out.read_text().split('started lfd_container (pid ')[1].split(')')[0])
+    reset = ros_node.create_client(Trigger, topics.SEGMENTER_RESET)  # type: ignore
+    assert reset.wait_for_service(timeout_sec=30)
+    fut = reset.call_async(Trigger.Request())
+    rclpy.spin_until_future_complete(ros_node, fut, timeout_sec=30)
+    assert fut.result() is not None and fut.result().success, fut.result()
+    argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+    assert b'lfd_ros.nodes.monitor' in argv and b'lfd_ros.nodes.segmenter' in argv
+    assert 'segmenter.log' not in [p.name for p in (tmp_path / 'logs').iterdir()]
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(60) == 0, out.read_text()
+    assert 'stopped: lfd_container=0' in out.read_text(), out.read_text()
+
+    bad = write(tmp_path, {'name': 'bad', 'nodes': [
+        {'name': 'lfd_monitor', 'module': 'lfd_ros.nodes.monitor'},
+        {'name': 'broken', 'module': 'lfd_ros.nodes.monitor', 'parameters': {'period': 'x'}}]})
+    out2 = tmp_path / 'launch2.out'
+    proc2 = launch(str(bad), '--compose', '--log-dir', str(tmp_path / 'logs2'), log=out2)
+    assert proc2.wait(60) == 1, out2.read_text()
+    log = (tmp_path / 'logs2' / 'lfd_container.log').read_text()
+    assert 'broken: invalid configuration' in log and 'period' in log, log
+    assert 'exit status 2' in out2.read_text()

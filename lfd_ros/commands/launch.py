@@ -10,7 +10,7 @@ from typing import Any
 import yaml
 
 from lfd_ros.commands import CommandError
-from lfd_ros.launcher import Graph, load_description
+from lfd_ros.launcher import Graph, compose, load_description
 
 NAME = 'launch'
 HELP = 'start nodes from a ROS 2 YAML launch file (launch/*.launch.yaml); Ctrl-C stops them'
@@ -26,6 +26,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='override a node parameter (repeatable); VALUE is YAML')
     parser.add_argument('--log-dir', type=Path, default=None,
                         help='where node logs go (default: log/<name>-<time>/)')
+    parser.add_argument('--compose', nargs='?', const='', default=None, metavar='NODE,NODE',
+                        help='run these nodes (default: every lfd_ros node but sim_bridge and '
+                             'teleop_demonstrator) in one process with one executor, '
+                             'as a ROS 2 component container does')
     parser.add_argument('--duration', type=float, default=0.0,
                         help='stop after this many seconds (default: run until Ctrl-C)')
 
@@ -61,6 +65,9 @@ def parse_launch_args(items: list[str]) -> dict[str, str]:
 def run(args: argparse.Namespace) -> int:
     description = load_description(args.description, overrides=parse_overrides(args.set),
                                    launch_args=parse_launch_args(args.launch_args) or None)
+    if args.compose is not None:
+        names = [n for n in args.compose.split(',') if n] or None
+        description = compose(description, names)
     log_dir = args.log_dir or Path('log') / f'{description.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     graph = Graph(description, log_dir)
     graph.start()

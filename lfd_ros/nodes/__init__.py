@@ -21,6 +21,9 @@ NODE_MODULES = {'feature_scorer': 'feature_scorer', 'monitor': 'lfd_monitor',
                 'recorder': 'recorder', 'segmenter': 'segmenter', 'sim_bridge': 'sim_bridge',
                 'skill_server': 'skill_server', 'teleop_demonstrator': 'teleop_demonstrator',
                 'teleop_device': 'lfd_teleop_device'}
+#: every module (and console script) run as a node process: the nodes, and the container that
+#: runs several of them in one process (:mod:`lfd_ros.nodes.container`)
+PROCESS_MODULES = {**NODE_MODULES, 'container': 'lfd_container'}
 
 _early: list[str] = []
 
@@ -40,11 +43,11 @@ def _module_run_as_main() -> str | None:
 
 
 def is_node_process() -> bool:
-    """Whether this process is starting one of :data:`NODE_MODULES` as its program."""
+    """Whether this process is starting one of :data:`PROCESS_MODULES` as its program."""
     module = _module_run_as_main()
     if module is not None:
-        return module in {f'{__name__}.{m}' for m in NODE_MODULES}
-    return os.path.basename(sys.argv[0] if sys.argv else '') in set(NODE_MODULES.values())
+        return module in {f'{__name__}.{m}' for m in PROCESS_MODULES}
+    return os.path.basename(sys.argv[0] if sys.argv else '') in set(PROCESS_MODULES.values())
 
 
 def early_stop_signals() -> list[str]:
@@ -60,13 +63,13 @@ def _hold(signum: int, _frame: object) -> None:
 
 
 def is_node_command(argv: list[str] | tuple[str, ...]) -> bool:
-    """Whether ``argv`` starts one of :data:`NODE_MODULES` (``python -m lfd_ros.nodes.X`` or its
+    """Whether ``argv`` starts one of :data:`PROCESS_MODULES` (``python -m lfd_ros.nodes.X`` or its
     console script): a process that takes over SIGINT/SIGTERM when :data:`STOP_SIGNALS` are
     blocked at its start (:func:`lfd_ros.launcher.popen`)."""
     argv = list(argv)
     if len(argv) >= 3 and argv[1] == '-m':
-        return argv[2] in {f'{__name__}.{m}' for m in NODE_MODULES}
-    return bool(argv) and os.path.basename(argv[0]) in set(NODE_MODULES.values())
+        return argv[2] in {f'{__name__}.{m}' for m in PROCESS_MODULES}
+    return bool(argv) and os.path.basename(argv[0]) in set(PROCESS_MODULES.values())
 
 
 #: the signals that stop a node

@@ -45,8 +45,8 @@ def score_msgs(result: TaskScoring) -> list[FeatureScore]:
 class FeatureScorerNode(Node):
     """Scores demonstrations on request; keeps the latest selection published."""
 
-    def __init__(self) -> None:
-        super().__init__('feature_scorer')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('feature_scorer', **kwargs)
         self.params = p = params.declare(self, FeatureScorerParams)
         self.roots = [Path(r).resolve() for r in p.bag_roots if r]
         self.method = p.method
@@ -126,8 +126,11 @@ class FeatureScorerNode(Node):
         return response
 
 
+COMPONENT = runtime.Component(FeatureScorerNode, 'feature_scorer')
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(FeatureScorerNode, 'feature_scorer', args))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

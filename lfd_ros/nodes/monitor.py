@@ -59,8 +59,8 @@ WINDOW_POLL_S = 0.1
 class MonitorNode(Node):
     """Collects node reports and the graph's lfd_ros nodes; serves them as health."""
 
-    def __init__(self) -> None:
-        super().__init__('lfd_monitor')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('lfd_monitor', **kwargs)
         self.params = p = params.declare(self, MonitorParams)
         period = p.period
         rates = health.parse_rate_topics(list(p.rate_topics))
@@ -288,9 +288,12 @@ class MonitorNode(Node):
         self._diag_pub.publish(diagnostics)
 
 
+COMPONENT = runtime.Component(MonitorNode, 'lfd_monitor',
+                              helper_nodes=lambda node: [node._rate_node])
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(MonitorNode, 'lfd_monitor', args,
-                         helper_nodes=lambda node: [node._rate_node]))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

@@ -238,11 +238,14 @@ class RecorderNode(Node):
             self.finish(self.last_outcome, note=reason)
 
 
+COMPONENT = runtime.Component(
+    RecorderNode, 'recorder', on_stop=lambda node, reason: node.shutdown(reason or 'shutdown'),
+    helper_nodes=lambda node: [node.stream_node])
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the recorder; a stop (SIGINT/SIGTERM) closes an open recording first."""
-    sys.exit(runtime.run(RecorderNode, 'recorder', args,
-                         on_stop=lambda node, reason: node.shutdown(reason or 'shutdown'),
-                         helper_nodes=lambda node: [node.stream_node]))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

@@ -38,6 +38,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 import rclpy
@@ -259,6 +260,29 @@ class NodeRuntime(Generic[N]):
         node.destroy_publisher(heartbeat_pub)
         node.destroy_node()
         return code
+
+
+@dataclass(frozen=True)
+class Component(Generic[N]):
+    """How a node runs: the arguments of :func:`run` without the command line, so that the
+    same node runs alone (:meth:`run`, its ``main()``) or composed with others in one process
+    (:mod:`lfd_ros.nodes.container`). ``factory(**node_kwargs)`` builds the node (a container
+    passes ``cli_args``: the node's own ``--ros-args``)."""
+
+    factory: Callable[..., N]
+    name: str
+    threads: int = 1
+    loop: Callable[[N, StopRequest], int | None] | None = None
+    on_start: Callable[[N, StopRequest], None] | None = None
+    on_stop: Callable[[N, str], None] | None = None
+    helper_nodes: Callable[[N], Iterable[Node]] | None = None
+    drain_timeout: float = 5.0
+
+    def run(self, args: list[str] | None = None) -> int:
+        """Run it alone until SIGINT/SIGTERM; the exit code (:func:`run`)."""
+        return run(self.factory, self.name, args, threads=self.threads, loop=self.loop,
+                   on_start=self.on_start, on_stop=self.on_stop,
+                   helper_nodes=self.helper_nodes, drain_timeout=self.drain_timeout)
 
 
 def run(factory: Callable[[], N], name: str, args: list[str] | None = None, *,

@@ -72,8 +72,8 @@ STREAM_DEPTH = 5000
 
 
 class SegmenterNode(Node):
-    def __init__(self) -> None:
-        super().__init__('segmenter')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('segmenter', **kwargs)
         self.params = p = params.declare(self, SegmenterParams)
         if bool(self.get_parameter('use_sim_time').value):    # wall clock: see the module doc
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
@@ -242,8 +242,11 @@ class SegmenterNode(Node):
                                          ChangepointEvent, Segment)
 
 
+COMPONENT = runtime.Component(SegmenterNode, 'segmenter')
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(SegmenterNode, 'segmenter', args))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

@@ -33,6 +33,7 @@ trajectory it sent runs, the arm holds where it is within about 1 s, logged and 
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Pose
@@ -74,9 +75,9 @@ __all__ = ['ESTOP_APPLIED', 'FRAME', 'TELEOP_APPLIED', 'TRAJECTORY_OUTCOME', 'Si
 class SimBridgeNode(Node):
     """The simulation node; :meth:`run` is its loop (physics, pacing, publishing, callbacks)."""
 
-    def __init__(self) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('sim_bridge', parameter_overrides=[
-            Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+            Parameter('use_sim_time', Parameter.Type.BOOL, False)], **kwargs)
         self.params = p = params.declare(self, SimBridgeParams, on_change=self._on_params)
         self.rate, self.rtf, self.duration = p.rate, p.real_time_factor, p.duration
         self.listen_period = p.listen_period
@@ -104,7 +105,7 @@ class SimBridgeNode(Node):
                                     perception_period=1.0 / p.perception_rate)
         self.description_pub = self._publish_description()
         self.commands = Commands(self)
-        self.command_node = self.commands.node
+        self.command_node: Node = self.commands.node
         from lfd_msgs.msg import TrajectoryOutcome
         self._outcome_cls = TrajectoryOutcome
         self.outcome_pub = self.create_publisher(TrajectoryOutcome, TRAJECTORY_OUTCOME, 10)
@@ -228,16 +229,20 @@ class SimBridgeNode(Node):
         loop.run(self, stop)
 
 
-def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(SimBridgeNode, 'sim_bridge', args, loop=SimBridgeNode.run,
-                         on_stop=_close_viewer, helper_nodes=lambda node: [node.command_node]))
-
-
 def _close_viewer(node: SimBridgeNode, _reason: str) -> None:
     """The viewer's window closes in the main thread before the process exits."""
     if node.viewer is not None:
         node.viewer.close()
         node.viewer = None
+
+
+COMPONENT = runtime.Component(SimBridgeNode, 'sim_bridge', loop=SimBridgeNode.run,
+                              on_stop=_close_viewer,
+                              helper_nodes=lambda node: [node.command_node])
+
+
+def main(args: list[str] | None = None) -> None:
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

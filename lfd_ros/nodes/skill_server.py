@@ -69,8 +69,8 @@ __all__ = ['ROBOT_SILENT_S', 'SIM_DISCOVERY_S', 'RequestError', 'SkillServerNode
 class SkillServerNode(Node):
     """Thin ROS wrapper of lfd_ros.core.skills and lfd_ros.io.skill_store."""
 
-    def __init__(self) -> None:
-        super().__init__('skill_server')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('skill_server', **kwargs)
         self.params = p = params.declare(self, SkillServerParams, on_change=self._on_params)
         self.segmentation, self.n_basis, self.rate = p.segmentation, p.n_basis, p.rate
         self.object_topics = [t for t in p.object_topics if t]   # checked by the spec
@@ -235,15 +235,18 @@ class SkillServerNode(Node):
         return None
 
 
+# services and the action run concurrently (an execution lasts seconds): a multi-threaded
+# executor; nothing streams through it (state and /clock are taken when read)
+COMPONENT = runtime.Component(SkillServerNode, 'skill_server', threads=4,
+                              on_start=lambda node, stop: setattr(node, 'stopping', stop),
+                              drain_timeout=10.0)
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the node; SIGINT/SIGTERM stop it cleanly (a running execution is aborted, the arm
     told to hold and the action answered while the executor drains, then the nodes and the
     context are shut down in order)."""
-    # services and the action run concurrently (an execution lasts seconds): a multi-threaded
-    # executor; nothing streams through it (state and /clock are taken when read)
-    sys.exit(runtime.run(SkillServerNode, 'skill_server', args, threads=4,
-                         on_start=lambda node, stop: setattr(node, 'stopping', stop),
-                         drain_timeout=10.0))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

@@ -62,9 +62,9 @@ def _params_msg(config: TaskConfig) -> TaskParameters:
 class TeleopDemonstratorNode(Node):
     """Runs ``count`` demonstrations one after the other, then reports ``finished``."""
 
-    def __init__(self) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('teleop_demonstrator', parameter_overrides=[
-            Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+            Parameter('use_sim_time', Parameter.Type.BOOL, True)], **kwargs)
         self.params = p = params.declare(self, TeleopDemonstratorParams)
         robot = load_robot(p.robot, jvrc1_dir=p.jvrc1_dir or None)
         self.robot = robot
@@ -362,9 +362,12 @@ def _until_finished(node: TeleopDemonstratorNode, stop: runtime.StopRequest) -> 
     return runtime.EXIT_FAILED
 
 
+COMPONENT = runtime.Component(TeleopDemonstratorNode, 'teleop_demonstrator',
+                              loop=_until_finished)
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(TeleopDemonstratorNode, 'teleop_demonstrator', args,
-                         loop=_until_finished))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':

@@ -31,6 +31,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -261,8 +262,8 @@ class HandTeleop:
 
 
 class TeleopDeviceNode(Node):
-    def __init__(self) -> None:
-        super().__init__('teleop_device')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('teleop_device', **kwargs)
         self.params = p = params.declare(self, TeleopDeviceParams)
         ws = scene_workspace(p.robot, p.jvrc1_dir or None, p.hand)
         lo, hi = p.workspace_lower, p.workspace_upper
@@ -324,8 +325,11 @@ class TeleopDeviceNode(Node):
         self.teleop.command(cmd)
 
 
+COMPONENT = runtime.Component(TeleopDeviceNode, 'lfd_teleop_device')
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(runtime.run(TeleopDeviceNode, 'lfd_teleop_device', args))
+    sys.exit(COMPONENT.run(args))
 
 
 if __name__ == '__main__':
