@@ -40,6 +40,7 @@ from lfd_ros.nodes.runtime import (
     Component,
     Spinner,
     StopRequest,
+    freeze_heap,
     in_flight,
     make_executor,
 )
@@ -170,6 +171,7 @@ class ContainerRuntime:
         executor = make_executor(threads)
         for _, node in built:
             executor.add_node(node)
+        freeze_heap()
         drain = max((m.component.drain_timeout for m, _ in built), default=5.0)
         spinner = Spinner(executor, self.stop, drain_timeout=drain)
         code = EXIT_OK

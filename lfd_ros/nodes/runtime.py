@@ -32,6 +32,7 @@ the default disposition.
 from __future__ import annotations
 
 import contextlib
+import gc
 import signal
 import sys
 import threading
@@ -159,6 +160,19 @@ class Spinner(threading.Thread):
             self.stop.request('an error in a callback')
 
 
+def freeze_heap() -> None:
+    """Move every object alive now (the modules, the robot model, the node) to the garbage
+    collector's permanent generation (:func:`gc.freeze`), once the node is built.
+
+    A full (generation 2) collection traverses every tracked object: in a built node that is
+    ~65 000 of them and took 24.6 ms (the teleop device node, measured), long enough to delay a
+    teleop command by 50-75 ms on a loaded machine. Frozen, a full collection only traverses
+    what was allocated since; what the node allocates later is collected as before.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def make_executor(threads: int) -> Executor:
     """A single-threaded executor (``threads`` 1) or a multi-threaded one."""
     return SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(threads)
@@ -214,6 +228,7 @@ class NodeRuntime(Generic[N]):
         if self.on_start is not None:
             self.on_start(node, self.stop)
         executor = make_executor(self.threads)
+        freeze_heap()
         executor.add_node(node)
         spinner = Spinner(executor, self.stop, drain_timeout=self.drain_timeout)
         code = EXIT_OK

@@ -179,3 +179,18 @@ def test_sender_watch_a_late_heartbeat_changes_nothing() -> None:
     assert watch.senders_of_trajectory(lambda: set()) == {'skill_server'}
     assert SenderWatch(node, world, [], grace=0.0, inbox=inbox,
                        on_lost=lambda *a: None).senders_of_trajectory(lambda: {'x'}) == set()
+
+
+def test_freeze_heap_takes_the_built_objects_out_of_full_collections() -> None:
+    import gc
+
+    from lfd_ros.nodes.runtime import freeze_heap
+    keep = [[i] for i in range(50_000)]          # objects alive when the node is built
+    try:
+        freeze_heap()
+        frozen = gc.get_freeze_count()
+        assert frozen >= len(keep)
+        before = len(gc.get_objects(generation=2))
+        assert before < frozen                    # a full collection no longer sees them
+    finally:
+        gc.unfreeze()
