@@ -9,9 +9,9 @@ left stick pushed, +x or -x) and keeps the stick there for 0.3 s at 50 Hz, then 
 (after each trial: 0.5 s, then until the hand is at rest, at most 5 s).
 
 ``--baseline REV`` runs, beside the checkout's device node, the device node of git revision REV
-(its ``lfd_ros/nodes/teleop_device.py`` and ``lfd_ros/core/teleop_input.py``, extracted to a
-temporary directory) on its own Joy topic; the trials alternate between the two nodes (A+ A- B+
-B-), so both are measured against the same graph under the same machine load.
+(its ``lfd_ros/nodes/teleop_device.py``, ``teleop_hand.py`` and ``lfd_ros/core/teleop_input.py``,
+extracted to a temporary directory) on its own Joy topic; the trials alternate between the two
+nodes (A+ A- B+ B-), so both are measured against the same graph under the same machine load.
 
 Every time is a wall-clock time of this machine (all processes share it): the Joy's publication
 here, the DDS source timestamp of each target (when the device node published it), the time
@@ -69,23 +69,36 @@ def uptime() -> str:
 
 def extract_baseline(rev: str, into: Path) -> Path:
     """The device node of git revision ``rev`` as a script in ``into`` importing its own
-    teleop_input (the rest of lfd_ros is the checkout's)."""
+    teleop_input (and its own teleop_hand, in revisions that have one; the rest of lfd_ros is
+    the checkout's)."""
     into.mkdir(parents=True, exist_ok=True)
-    files = {}
-    for path in ('lfd_ros/nodes/teleop_device.py', 'lfd_ros/core/teleop_input.py'):
+
+    def show(path: str) -> str | None:
         out = subprocess.run(['git', 'show', f'{rev}:{path}'], cwd=ROOT, capture_output=True,
                              text=True)
-        if out.returncode:
-            sys.exit(f'--baseline {rev}: cannot read {path} ({out.stderr.strip()})')
-        files[path] = out.stdout
+        return None if out.returncode else out.stdout
+    files = {}
+    for path in ('lfd_ros/nodes/teleop_device.py', 'lfd_ros/core/teleop_input.py'):
+        text = show(path)
+        if text is None:
+            sys.exit(f'--baseline {rev}: cannot read {path}')
+        files[path] = text
+
+    def local(text: str) -> str:
+        return (text.replace('from lfd_ros.core.teleop_input import',
+                             'from teleop_input_baseline import')
+                .replace('from lfd_ros.nodes.teleop_hand import',
+                         'from teleop_hand_baseline import'))
     (into / 'teleop_input_baseline.py').write_text(files['lfd_ros/core/teleop_input.py'])
+    hand = show('lfd_ros/nodes/teleop_hand.py')
+    if hand is not None:
+        (into / 'teleop_hand_baseline.py').write_text(local(hand))
     node = files['lfd_ros/nodes/teleop_device.py']
     if 'from lfd_ros.core.teleop_input import' not in node:
         sys.exit(f'--baseline {rev}: its teleop_device.py does not import lfd_ros.core.'
                  'teleop_input as expected')
     script = into / 'teleop_device_baseline.py'
-    script.write_text(node.replace('from lfd_ros.core.teleop_input import',
-                                   'from teleop_input_baseline import'))
+    script.write_text(local(node))
     return script
 
 
