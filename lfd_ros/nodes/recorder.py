@@ -18,18 +18,13 @@ one).
 Taking: the stream subscriptions belong to a helper node that no executor spins; a timer every
 ``take_period`` s takes every queued message of every subscription
 (:class:`lfd_ros.nodes.recorder_streams.StreamSet`) and hands it to
-:class:`lfd_ros.io.recording.RecordingWriter`, whose thread writes the bag.
-
-Stamps (:class:`~lfd_ros.nodes.recorder_streams.BagFeed`): with ``use_sim_time`` simulation
-time (each message's header stamp, else the latest ``/clock`` recorded; the node's own clock
-stays on wall time), without it the DDS receive time.
-
+:class:`lfd_ros.io.recording.RecordingWriter`, whose thread writes the bag. Stamps
+(:class:`~lfd_ros.nodes.recorder_streams.BagFeed`): with ``use_sim_time`` simulation time (each
+message's header stamp, else the latest ``/clock`` recorded), without it the DDS receive time.
 Losses are counted per topic (:class:`lfd_ros.io.recording.SequenceTracker`), shown on the
 status (``lost_topics``/``lost_counts``), returned by StopRecording and stored in the bag's
-metadata (``recording``).
-
-Status: ``topics.RECORDER_STATUS`` (lfd_msgs/RecorderStatus), published every ``status_period``
-s and on every start/stop. SIGINT/SIGTERM close an open bag cleanly.
+metadata (``recording``). Status: ``topics.RECORDER_STATUS`` (lfd_msgs/RecorderStatus), every
+``status_period`` s and on every start/stop. SIGINT/SIGTERM close an open bag cleanly.
 
 Hook: ``RecorderNode.on_stop`` (a list of callables ``f(writer) -> dict``) is called when a
 recording stops, before the bag is closed; each returned mapping is merged into the bag's
@@ -113,6 +108,7 @@ class RecorderNode(Node):
         self.stop_srv = self.create_service(StopRecording, topics.RECORDER_STOP,
                                             self.stop_callback)
         self.status_timer = self.create_timer(p.status_period, self.status_callback)
+        self.children = requests.Children()     # reaped by the status timer
         self.take_timer = self.create_timer(p.take_period, self.recording.take_all)
         self.take_timer.cancel()
         for topic, msgtype in ALWAYS.items():
@@ -224,10 +220,12 @@ class RecorderNode(Node):
             f'{lost} lost{", error: " + summary.error if summary.error else ""}')
         self.status_callback()
         if self.perceive and not summary.error and summary.path is not None:
-            requests.perceive_later(summary.path, self.object_topics, self.get_logger())
+            requests.perceive_later(summary.path, self.object_topics, self.get_logger(),
+                                    self.children)
         return summary
 
     def status_callback(self) -> None:
+        self.children.reap()
         self.status_pub.publish(conv.recorder_status(
             self.writer, self.get_clock().now().to_msg(), task=self.task, demo_id=self.demo_id,
             error=self.last_error, cls=RecorderStatus))

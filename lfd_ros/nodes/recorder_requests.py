@@ -136,13 +136,35 @@ def close_metadata(writer: Any, outcome: Any, note: str,
             log.error(f'stop hook {hook!r} failed: {err}')
 
 
-def perceive_later(bag: Any, object_topics: list[str], log: Any) -> None:
+class Children:
+    """The recorder's child processes (the perception of each stopped bag), reaped as soon as
+    they end (:meth:`reap`, from the status timer): no zombie is left, and the child's CPU is
+    counted in the recorder's own (``cutime``) when it ends, not whenever Python next reaps."""
+
+    def __init__(self) -> None:
+        self.running: list[subprocess.Popen[bytes]] = []
+
+    def start(self, args: list[str]) -> None:
+        """Start ``args`` nice'd (no GIL or CPU taken from the next recording).
+
+        Raises:
+            OSError: it cannot be started.
+        """
+        self.running.append(
+            subprocess.Popen(args, preexec_fn=lambda: os.nice(10)))  # noqa: S603
+
+    def reap(self) -> None:
+        self.running = [p for p in self.running if p.poll() is None]
+
+
+def perceive_later(bag: Any, object_topics: list[str], log: Any,
+                   children: Children | None = None) -> None:
     """Perceive the bag's task parameters in a child process (nice'd: no GIL or CPU taken
     from the next recording); its warnings go to this node's log output."""
     args = [sys.executable, '-m', 'lfd_ros.io.task_parameters', str(bag)]
     for t in object_topics:
         args += ['--object-topic', t]
     try:
-        subprocess.Popen(args, preexec_fn=lambda: os.nice(10))  # noqa: S603
+        (children or Children()).start(args)
     except OSError as err:
         log.warning(f'cannot perceive the task parameters of {bag}: {err}')

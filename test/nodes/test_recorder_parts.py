@@ -140,3 +140,23 @@ def test_stop_recording_response() -> None:
     summary.error, summary.lost = 'disk full', {}
     failed = conv.stop_recording_response(summary, StopRecording.Response)
     assert (failed.success, failed.message) == (False, 'disk full')
+
+
+def test_perception_children_are_reaped_when_they_end() -> None:
+    import sys
+    import time
+
+    from lfd_ros.nodes.recorder_requests import Children
+    children = Children()
+    children.start([sys.executable, '-c', 'pass'])
+    children.start([sys.executable, '-c', 'import time; time.sleep(30)'])
+    quick, slow = children.running
+    deadline = time.monotonic() + 30
+    while quick.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    children.reap()
+    assert children.running == [slow]          # the ended one is reaped (no zombie), not the other
+    slow.kill()
+    slow.wait()
+    children.reap()
+    assert children.running == []
