@@ -31,6 +31,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from lfd_ros.errors import LfdError
 from lfd_ros.nodes import heartbeat, params
 from lfd_ros.nodes.runtime import (
     CONFIG_ERRORS,
@@ -48,7 +49,7 @@ from lfd_ros.nodes.runtime import (
 NAME = 'lfd_container'
 
 
-class ContainerUsageError(ValueError):
+class ContainerUsageError(LfdError, ValueError):
     """The container's command line names no node, or a module that is not a component."""
 
 
