@@ -46,12 +46,11 @@ from lfd_msgs.srv import GetHealth, ReportStatus
 
 import lfd_ros
 from lfd_ros import health, topics
-from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import heartbeat, params, runtime
+from lfd_ros.nodes import monitor_reports as reports
 from lfd_ros.nodes.specs.monitor import MonitorParams
 
-STATES = ('ok', 'warn', 'error')
 #: how often an open rate window takes the latest sample (s)
 WINDOW_POLL_S = 0.1
 
@@ -107,27 +106,13 @@ class MonitorNode(Node):
                                  GraphStatus)
 
     def _node_statuses(self) -> list[NodeStatus]:
-        out: list[NodeStatus] = []
-        running = {name for name, _ns in self.get_node_names_and_namespaces()}
-        self._seen |= running
+        discovered = {name for name, _ns in self.get_node_names_and_namespaces()}
+        self._seen |= discovered
         names = sorted(set(self._expected) | set(self._reports))
         for name in names:
             self._watch(name)
-        # a heartbeat decides over discovery, which keeps a killed node for tens of seconds
-        running = ({n for n in running if self._alive.get(n, True)}
-                   | {n for n, alive in self._alive.items() if alive})
-        for name in names:
-            status = self._reports.get(name)
-            if status is None:
-                status = conv.node_status(name, 'ok' if name in running else 'error',
-                                          'running' if name in running else 'not running',
-                                          NodeStatus)
-            elif name not in running and name in self._seen:  # seen, then gone
-                status = conv.node_status(name, 'error',
-                                          f'not running (last report: {status.message})',
-                                          NodeStatus, version=status.version)
-            out.append(status)
-        return out
+        running = reports.running_nodes(discovered, self._alive)
+        return reports.node_statuses(names, self._reports, running, self._seen, NodeStatus)
 
     def _watch(self, name: str) -> None:
         """Subscribe to the heartbeat of node ``name`` (once)."""
@@ -156,35 +141,14 @@ class MonitorNode(Node):
     def report_callback(self, request: ReportStatus.Request,
                         response: ReportStatus.Response) -> ReportStatus.Response:
         status = request.status
-        if not status.node:
-            response.success = False
-            response.message = 'status.node is empty: name the reporting node'
-            return response
-        try:   # the limits of ReportStatus.srv: nothing unbounded is kept
-            val.check_text(status.node, 'status.node', val.NODE_NAME_MAX)
-            if not val.NODE_NAME_PATTERN.fullmatch(status.node):
-                raise val.RequestError(f'status.node {status.node[:60]!r} is not a ROS node name')
-            val.check_text(status.version, 'status.version', val.VERSION_MAX)
-            val.check_text(status.message, 'status.message', val.STATUS_MESSAGE_MAX)
-            val.check_text(status.header.frame_id, 'status.header.frame_id', val.NODE_NAME_MAX)
-        except val.RequestError as err:
-            response.success = False
-            response.message = str(err)
-            return response
-        if status.state not in STATES:
-            response.success = False
-            response.message = f'status.state is {status.state[:20]!r}; expected one of {STATES}'
-            return response
-        if status.node not in self._reports and len(self._reports) >= val.STATUS_NODES_MAX:
-            # full: forget the oldest report of a node that is neither expected nor running
+        refused = reports.refusal(status)
+        if refused is None:
             running = {name for name, _ns in self.get_node_names_and_namespaces()}
-            stale = [n for n in self._reports if n not in self._expected and n not in running]
-            if not stale:
-                response.success = False
-                response.message = (f"the monitor keeps at most {val.STATUS_NODES_MAX} nodes' "
-                                    'reports and all are expected or running')
-                return response
-            del self._reports[stale[0]]
+            refused = reports.make_room(self._reports, status.node, self._expected, running)
+        if refused is not None:
+            response.success = False
+            response.message = refused
+            return response
         status.header.stamp = self.get_clock().now().to_msg()
         self._reports[status.node] = status
         self._publish()
@@ -233,7 +197,7 @@ class MonitorNode(Node):
         for topic in list(self._rate_subs):
             sub = self._rate_subs[topic]
             try:
-                done = self._checks[topic].feed(self._latest_sample(sub), now)
+                done = self._checks[topic].feed(reports.latest_sample(sub), now)
             except Exception as err:  # noqa: BLE001 - the health service must outlive any of it
                 self.get_logger().error(f'rate window of {topic} abandoned: '
                                         f'{type(err).__name__}: {err}')
@@ -245,19 +209,6 @@ class MonitorNode(Node):
         if not self._rate_subs and self._poll_timer is not None:
             self.destroy_timer(self._poll_timer)
             self._poll_timer = None
-
-    @staticmethod
-    def _latest_sample(sub: Any) -> tuple[int, int] | None:
-        """(publication sequence number, source stamp) of the latest message taken from
-        ``sub`` (None: none since the last take)."""
-        latest = None
-        with sub.handle:
-            while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
-                latest = taken[1]
-        if latest is None:
-            return None
-        return (int(latest.get('publication_sequence_number', 0)),
-                int(latest.get('source_timestamp', 0)))
 
     def diagnostics(self, status: GraphStatus) -> DiagnosticArray:
         """The /diagnostics array of one period: nodes, sensor topic rates, the recorder."""
