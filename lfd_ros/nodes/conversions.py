@@ -117,6 +117,38 @@ def demo_phase(demo_id: str, index: int, phase: str, stamp: Any, cls: Any) -> An
     return msg
 
 
+def reset_request(parameters: Any, cls: Any) -> Any:
+    """``lfd_msgs/ResetSim`` request (``cls``): reset the scene to the task parameters
+    ``parameters`` (``lfd_msgs/TaskParameters``), the simulation ready to run."""
+    req = cls()
+    req.parameters = parameters
+    req.ready = True
+    return req
+
+
+def start_recording_request(cls: Any, *, task: str, demo_id: str, notes: str, robot: str,
+                            parameters: Any = None) -> Any:
+    """``lfd_msgs/StartRecording`` request (``cls``) of demonstration ``demo_id``; its task
+    parameters (``lfd_msgs/TaskParameters``) unless None."""
+    req = cls()
+    req.task = task
+    req.demo_id = demo_id
+    req.notes = notes
+    if parameters is not None:
+        req.parameters = parameters
+    req.robot = robot
+    return req
+
+
+def stop_recording_request(cls: Any, outcome: Any = None) -> Any:
+    """``lfd_msgs/StopRecording`` request (``cls``) with the demonstration's outcome
+    (``lfd_msgs/DemoOutcome``) unless None."""
+    req = cls()
+    if outcome is not None:
+        req.outcome = outcome
+    return req
+
+
 def demo_outcome(demo_id: str, outcome: dict[str, Any], parameters: Any, stamp: Any,
                  cls: Any) -> Any:
     """``lfd_msgs/DemoOutcome`` (``cls``) of a scripted demonstration: ``outcome`` holds
