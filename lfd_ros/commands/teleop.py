@@ -19,6 +19,7 @@ import select
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any, TextIO
 
 from lfd_ros.commands import CommandError
 from lfd_ros.core.teleop_input import VelocityCommand
@@ -124,11 +125,104 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     help='seconds to wait for the hand pose from the simulation')
 
 
-def run(args: argparse.Namespace) -> int:
+def apply_keys(keys: list[str], teleop: Any, status: Status, args: argparse.Namespace) -> bool:
+    """Apply the keys typed to ``teleop`` (a HandTeleop); False on Esc (quit)."""
+    if ESC in keys:
+        return False
+    for key in keys:
+        cmd = key_command(key, args.speed, args.yaw_rate)
+        if cmd is not None:
+            teleop.command(cmd)
+        elif key == SPACE:
+            value = teleop.toggle_gripper()
+            status.message = 'gripper closed' if value else 'gripper open'
+        elif key == ENTER:
+            teleop.toggle_recording()
+        elif key == BACKSPACE:
+            teleop.discard_last()
+    return True
+
+
+def recording_changed(teleop: Any, status: Status, out: TextIO) -> None:
+    """The recording started (its figures start at 0) or stopped (its per-topic figures on a
+    line of their own; the next episode)."""
+    if teleop.recording:
+        status.started = time.monotonic()
+        status.messages = status.dropped = 0
+        status.duration = 0.0
+        return
+    res = teleop.last_stop
+    if res is not None:      # the full per-topic figures on a line of their own
+        status.rates = (f'{float(res.duration):.1f} s, '
+                        f'{sum(int(c) for c in res.message_counts)} msgs, '
+                        f'dropped {int(res.dropped)}')
+        rates = per_topic_rates(list(res.topics), [int(c) for c in res.message_counts],
+                                float(res.duration), int(res.dropped))
+        out.write(f'\rrecorded {res.bag_path}: {rates}\x1b[K\n')
+    status.episode += 1
+
+
+def take_message(teleop: Any, status: Status) -> None:
+    """Move the teleoperation's message to the status line (a discard goes an episode back)."""
+    if teleop.message:
+        status.message, teleop.message = teleop.message, ''
+        if status.message.startswith('discarded'):
+            status.episode = max(1, status.episode - 1)
+    status.recording = teleop.recording
+
+
+def _check_args(args: argparse.Namespace) -> None:
     if args.speed <= 0 or args.key_hold <= 0 or args.rate <= 0 or args.yaw_rate <= 0:
         raise CommandError('--speed, --yaw-rate, --key-hold and --rate must be > 0')
     if not os.isatty(sys.stdin.fileno()):
         raise CommandError('standard input is not a terminal (run it in a terminal)')
+
+
+def _wait_for_pose(executor: Any, teleop: Any, args: argparse.Namespace) -> None:
+    from lfd_ros import topics
+    deadline = time.monotonic() + args.wait
+    while teleop.pose is None:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() > deadline:
+            raise CommandError(f'no hand pose on {topics.hand_pose(args.hand)} after '
+                               f'{args.wait:.0f} s (is sim_bridge running?)')
+
+
+def _key_loop(fd: int, out: TextIO, executor: Any, teleop: Any, status: Status,
+              args: argparse.Namespace) -> None:
+    """Read keys, spin, redraw the status line every 0.2 s, until Esc or the end of input."""
+    last_draw = 0.0
+    was_recording = False
+    while True:
+        ready, _, _ = select.select([fd], [], [], 0.0)
+        if ready:
+            data = os.read(fd, 64)
+            if not data or not apply_keys(parse_keys(data), teleop, status, args):
+                break
+        executor.spin_once(timeout_sec=0.005)
+        if teleop.recording != was_recording:
+            recording_changed(teleop, status, out)
+            was_recording = teleop.recording
+        take_message(teleop, status)
+        now = time.monotonic()
+        if now - last_draw >= 0.2:
+            width = os.get_terminal_size(out.fileno()).columns if out.isatty() else 0
+            out.write('\r' + status.line(now, width - 1 if width > 20 else 200) + '\x1b[K')
+            out.flush()
+            last_draw = now
+
+
+def _stop_recording(executor: Any, teleop: Any) -> None:
+    """Never leave a bag open behind us."""
+    if teleop.recording:
+        teleop.toggle_recording()
+        end = time.monotonic() + 5.0
+        while teleop.recording and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_args(args)
     import termios
     import tty
 
@@ -163,72 +257,13 @@ def run(args: argparse.Namespace) -> int:
         tty.setcbreak(fd)
         out.write(f'lfd teleop keyboard: {args.hand} hand. w/s x, a/d y, r/f z, q/e yaw, '
                   'space gripper, Enter record, Backspace discard, Esc quit\n')
-        deadline = time.monotonic() + args.wait
-        while teleop.pose is None:
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline:
-                raise CommandError(f'no hand pose on {topics.hand_pose(args.hand)} after '
-                                   f'{args.wait:.0f} s (is sim_bridge running?)')
-        last_draw = 0.0
-        was_recording = False
-        while True:
-            ready, _, _ = select.select([fd], [], [], 0.0)
-            if ready:
-                data = os.read(fd, 64)
-                if not data:
-                    break
-                keys = parse_keys(data)
-                if ESC in keys:
-                    break
-                for key in keys:
-                    cmd = key_command(key, args.speed, args.yaw_rate)
-                    if cmd is not None:
-                        teleop.command(cmd)
-                    elif key == SPACE:
-                        value = teleop.toggle_gripper()
-                        status.message = 'gripper closed' if value else 'gripper open'
-                    elif key == ENTER:
-                        teleop.toggle_recording()
-                    elif key == BACKSPACE:
-                        teleop.discard_last()
-            executor.spin_once(timeout_sec=0.005)
-            if teleop.recording != was_recording:
-                if teleop.recording:
-                    status.started = time.monotonic()
-                    status.messages = status.dropped = 0
-                    status.duration = 0.0
-                else:
-                    res = teleop.last_stop
-                    if res is not None:      # the full per-topic figures on a line of their own
-                        status.rates = (f'{float(res.duration):.1f} s, '
-                                        f'{sum(int(c) for c in res.message_counts)} msgs, '
-                                        f'dropped {int(res.dropped)}')
-                        rates = per_topic_rates(list(res.topics),
-                                                [int(c) for c in res.message_counts],
-                                                float(res.duration), int(res.dropped))
-                        out.write(f'\rrecorded {res.bag_path}: {rates}\x1b[K\n')
-                    status.episode += 1
-                was_recording = teleop.recording
-            if teleop.message:
-                status.message, teleop.message = teleop.message, ''
-                if status.message.startswith('discarded'):
-                    status.episode = max(1, status.episode - 1)
-            status.recording = teleop.recording
-            now = time.monotonic()
-            if now - last_draw >= 0.2:
-                width = os.get_terminal_size(out.fileno()).columns if out.isatty() else 0
-                out.write('\r' + status.line(now, width - 1 if width > 20 else 200) + '\x1b[K')
-                out.flush()
-                last_draw = now
+        _wait_for_pose(executor, teleop, args)
+        _key_loop(fd, out, executor, teleop, status, args)
     except KeyboardInterrupt:
         code = 130
     finally:
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
-        if teleop.recording:                    # never leave a bag open behind us
-            teleop.toggle_recording()
-            end = time.monotonic() + 5.0
-            while teleop.recording and time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.05)
+        _stop_recording(executor, teleop)
         out.write('\n')
         out.flush()
         executor.shutdown(timeout_sec=1.0)
