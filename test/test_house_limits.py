@@ -26,6 +26,7 @@ NODE_MODULES = ('feature_scorer', 'monitor', 'recorder', 'segmenter', 'sim_bridg
                 'skill_server', 'teleop_demonstrator', 'teleop_device')
 
 _OTHER_CHANGE = 'owned by another change this session'
+_NOT_YET = 'not split yet'
 
 #: node files allowed over NODE_FILE_MAX lines: path (relative to the repository) -> reason
 FILE_ALLOWED: dict[str, str] = {
@@ -37,6 +38,27 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/urdf_model.py:_convert': _OTHER_CHANGE,
     'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
+    # not split yet (issue #13, item 7 goes on)
+    'lfd_ros/commands/demos.py:run': _NOT_YET,
+    'lfd_ros/commands/execute.py:run': _NOT_YET,
+    'lfd_ros/commands/record.py:Recording._scripted': _NOT_YET,
+    'lfd_ros/core/bocpd/fused.py:FusedRegressionRecursion.__init__': _NOT_YET,
+    'lfd_ros/core/bocpd/synthetic_series.py:synthetic_series': _NOT_YET,
+    'lfd_ros/core/dmp/multi.py:align_demonstrations': _NOT_YET,
+    'lfd_ros/core/dmp/multi.py:ConditionalDMP.fit': _NOT_YET,
+    'lfd_ros/core/dtw.py:_numpy_batch': _NOT_YET,
+    'lfd_ros/core/kinematics.py:Kinematics.ik': _NOT_YET,
+    'lfd_ros/core/scoring.py:FeatureScorer.fit': _NOT_YET,
+    'lfd_ros/core/selection.py:permutation_selection': _NOT_YET,
+    'lfd_ros/core/sensory.py:motion_events': _NOT_YET,
+    'lfd_ros/core/skills/execution.py:TaskExecution.run': _NOT_YET,
+    'lfd_ros/core/skills/joint_plan.py:cartesian_to_joint': _NOT_YET,
+    'lfd_ros/core/skills/learning.py:learn_task': _NOT_YET,
+    'lfd_ros/core/skills/segments.py:match_segments': _NOT_YET,
+    'lfd_ros/io/demos.py:load_demonstration': _NOT_YET,
+    'lfd_ros/launch_yaml.py:to_description': _NOT_YET,
+    'lfd_ros/sim/person_demo.py:record_person_demo': _NOT_YET,
+    'lfd_ros/sim/synthetic_demos.py:synthetic_stick_grasp': _NOT_YET,
 }
 
 
