@@ -62,18 +62,102 @@ def skill_lines(result: Any) -> list[str]:
     return lines
 
 
+def set_poses(parameters: Any, params: dict[str, Any]) -> None:
+    """Set the object and goal poses of ``parameters`` (lfd_msgs/TaskParameters) that
+    ``params`` holds (``object_pose``, ``goal_pose``: ``[x, y, z, qw, qx, qy, qz]``)."""
+    from lfd_ros.nodes import conversions as conv
+    for key in ('object_pose', 'goal_pose'):
+        if key in params:
+            setattr(parameters, key, conv.array_to_pose(params[key],
+                                                        type(getattr(parameters, key))))
+
+
+def _reset_sim(node: Any, reset: Any, params: dict[str, Any]) -> None:
+    """Reset the simulation with the poses of ``params``."""
+    from lfd_msgs.srv import ResetSim
+    req = ResetSim.Request(ready=True)
+    set_poses(req.parameters, params)
+    reply = _wait(node, reset.call_async(req), 30.0, 'the simulation reset')
+    if not reply.success:
+        raise CommandError(f'simulation reset failed: {reply.message}')
+
+
+def _watch_world(node: Any, hand: str) -> tuple[Any, dict[str, Any]]:
+    """The latest state of the stick and the gripper of ``hand`` from their topics, and the
+    goal pose (``{'pose': None}`` until one comes)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from lfd_msgs.msg import GripperState
+
+    from lfd_ros.nodes import conversions as conv
+    from lfd_ros.sim.episode import GripperSample, LatestState
+    world = LatestState()
+    goal_pose: dict[str, Any] = {'pose': None}
+
+    def object_callback(m: Any) -> None:
+        world.set_object(conv.pose_to_array(m.pose))
+
+    def goal_callback(m: Any) -> None:
+        goal_pose['pose'] = conv.pose_to_array(m.pose)
+
+    def gripper_callback(m: Any) -> None:
+        world.set_gripper(hand, GripperSample(float(m.opening), bool(m.in_contact),
+                                              float(m.grip_force), float(m.command)))
+
+    node.create_subscription(PoseStamped, topics.OBJECT_POSE, object_callback, 10)
+    node.create_subscription(PoseStamped, topics.GOAL_POSE, goal_callback, 10)
+    node.create_subscription(GripperState, topics.gripper_state(hand), gripper_callback, 10)
+    return world, goal_pose
+
+
+def _goal(args: argparse.Namespace, params: dict[str, Any]) -> Any:
+    """The ExecuteTask goal: the poses given, else the stick's current pose."""
+    from lfd_msgs.action import ExecuteTask
+    goal = ExecuteTask.Goal(task=args.task, duration_scale=args.duration_scale)
+    set_poses(goal.parameters, params)
+    if 'object_pose' not in params:
+        goal.use_current_object_pose = True
+    return goal
+
+
+def _execute(node: Any, client: Any, goal: Any, timeout: float) -> Any:
+    """Send ``goal``, print each skill as it starts; the result."""
+    shown = {'skill': ''}
+
+    def feedback(msg: Any) -> None:
+        fb = msg.feedback
+        if fb.current_skill != shown['skill']:
+            print(f'  [{fb.skill_index + 1}/{fb.skill_count}] {fb.current_skill}')
+            shown['skill'] = fb.current_skill
+
+    handle = _wait(node, client.send_goal_async(goal, feedback_callback=feedback), 10.0,
+                   'the goal to be accepted')
+    if not handle.accepted:
+        raise CommandError('the skill server rejected the goal')
+    return _wait(node, handle.get_result_async(), timeout, 'the execution').result
+
+
+def _judge(node: Any, episode: Any, world: Any) -> int:
+    """The episode's outcome after 0.5 s more of the topics, printed: 0 success, 1 failure."""
+    import rclpy
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    episode.observe(world)
+    out = episode.outcome()
+    print(f'outcome: {"success" if out.success else "failure"}: {out.message}')
+    return 0 if out.success else 1
+
+
 def run(args: argparse.Namespace) -> int:
     import rclpy
-    from geometry_msgs.msg import PoseStamped
     from rclpy.action import ActionClient
     from rclpy.node import Node
 
     from lfd_msgs.action import ExecuteTask
-    from lfd_msgs.msg import GripperState
     from lfd_msgs.srv import ResetSim
 
-    from lfd_ros.nodes import conversions as conv
-    from lfd_ros.sim.episode import Episode, GripperSample, LatestState
+    from lfd_ros.sim.episode import Episode
     from lfd_ros.sim.robots import load_robot
     from lfd_ros.sim.scene import scene_config
     from lfd_ros.sim.task import TaskConfig
@@ -91,66 +175,21 @@ def run(args: argparse.Namespace) -> int:
         reset = node.create_client(ResetSim, topics.SIM_RESET)
         in_sim = reset.wait_for_service(timeout_sec=3.0)
         if in_sim and not args.no_reset:
-            req = ResetSim.Request(ready=True)
-            if 'object_pose' in params:
-                req.parameters.object_pose = conv.array_to_pose(params['object_pose'],
-                                                                type(req.parameters.object_pose))
-            if 'goal_pose' in params:
-                req.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
-                                                              type(req.parameters.goal_pose))
-            reply = _wait(node, reset.call_async(req), 30.0, 'the simulation reset')
-            if not reply.success:
-                raise CommandError(f'simulation reset failed: {reply.message}')
-        world = LatestState()
-        goal_pose: dict[str, Any] = {'pose': None}
-
-        def object_callback(m: Any) -> None:
-            world.set_object(conv.pose_to_array(m.pose))
-
-        def goal_callback(m: Any) -> None:
-            goal_pose['pose'] = conv.pose_to_array(m.pose)
-
-        def gripper_callback(m: Any) -> None:
-            world.set_gripper(hand, GripperSample(float(m.opening), bool(m.in_contact),
-                                                  float(m.grip_force), float(m.command)))
-
-        node.create_subscription(PoseStamped, topics.OBJECT_POSE, object_callback, 10)
-        node.create_subscription(PoseStamped, topics.GOAL_POSE, goal_callback, 10)
-        node.create_subscription(GripperState, topics.gripper_state(hand), gripper_callback, 10)
+            _reset_sim(node, reset, params)
+        world, goal_pose = _watch_world(node, hand)
         deadline = time.monotonic() + 3.0
         while in_sim and not world.has_object() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
-        goal = ExecuteTask.Goal(task=args.task, duration_scale=args.duration_scale)
-        if 'object_pose' in params:
-            goal.parameters.object_pose = conv.array_to_pose(params['object_pose'],
-                                                             type(goal.parameters.object_pose))
-        else:
-            goal.use_current_object_pose = True
-        if 'goal_pose' in params:
-            goal.parameters.goal_pose = conv.array_to_pose(params['goal_pose'],
-                                                           type(goal.parameters.goal_pose))
+        goal = _goal(args, params)
         episode = None
         place = params.get('goal_pose', goal_pose['pose'])
         if in_sim and world.has_object() and place is not None:
             episode = Episode(hand=hand, rest_z=scene_config(robot).rest_z)
             episode.initialize(world, TaskConfig('execute', tuple(world.object_pose()),
                                                  tuple(place), 0))
-        shown = {'skill': ''}
-
-        def feedback(msg: Any) -> None:
-            fb = msg.feedback
-            if fb.current_skill != shown['skill']:
-                print(f'  [{fb.skill_index + 1}/{fb.skill_count}] {fb.current_skill}')
-                shown['skill'] = fb.current_skill
-
-        # the episode watches the stick at every message, not only at the feedback
-        if episode is not None:
+            # the episode watches the stick at every message, not only at the feedback
             node.create_timer(0.02, lambda: episode.observe(world))
-        handle = _wait(node, client.send_goal_async(goal, feedback_callback=feedback), 10.0,
-                       'the goal to be accepted')
-        if not handle.accepted:
-            raise CommandError('the skill server rejected the goal')
-        result = _wait(node, handle.get_result_async(), args.timeout, 'the execution').result
+        result = _execute(node, client, goal, args.timeout)
         if not result.success and not result.skill_names:
             raise CommandError(f'execution failed: {result.message}')
         for line in skill_lines(result):
@@ -158,14 +197,9 @@ def run(args: argparse.Namespace) -> int:
         print(f'executed: {result.message}' if result.success else
               f'execution failed: {result.message}')
         code = 0 if result.success else 1
-        if episode is not None:
-            end = time.monotonic() + 0.5
-            while time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
-            episode.observe(world)
-            out = episode.outcome()
-            print(f'outcome: {"success" if out.success else "failure"}: {out.message}')
-            code = code or (0 if out.success else 1)
+        if episode is not None:       # judged (and printed) whatever the skills' judgement
+            judged = _judge(node, episode, world)
+            code = code or judged
         return code
     finally:
         node.destroy_node()
