@@ -39,8 +39,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
     # not split yet (issue #13, item 7 goes on)
-    'lfd_ros/commands/demos.py:run': _NOT_YET,
-    'lfd_ros/commands/execute.py:run': _NOT_YET,
     'lfd_ros/commands/record.py:Recording._scripted': _NOT_YET,
     'lfd_ros/core/bocpd/fused.py:FusedRegressionRecursion.__init__': _NOT_YET,
     'lfd_ros/core/bocpd/synthetic_series.py:synthetic_series': _NOT_YET,

@@ -122,7 +122,8 @@ def _write_truth(record: dict[str, object], style: str) -> None:
     tmp.replace(path)
 
 
-def run(args: argparse.Namespace) -> int:
+def _check_args(args: argparse.Namespace) -> None:
+    """Refuse bad arguments (``--out`` must end with a task name)."""
     if args.count < 1:
         msg = f'--count must be >= 1, got {args.count}'
         raise CommandError(msg)
@@ -137,73 +138,100 @@ def run(args: argparse.Namespace) -> int:
     except RobotConfigError as err:
         raise CommandError(str(err)) from None
     out = args.out.resolve()
-    task = out.name
-    if not task.replace('_', '').replace('-', '').isalnum():
+    if not out.name.replace('_', '').replace('-', '').isalnum():
         msg = f'--out must end with a task name of [A-Za-z0-9_-], got {out.name!r}'
         raise CommandError(msg)
+
+
+def _start_graph(procs: list[subprocess.Popen[bytes]], args: argparse.Namespace, out: Path,
+                 log_dir: Path, *, have_recorder: bool) -> Path:
+    """Start sim_bridge, the recorder (``have_recorder``) and teleop_demonstrator, appended to
+    ``procs`` as they start (the demonstrator last); its log."""
+    common = {'robot': args.robot, 'jvrc1_dir': args.jvrc1_dir or ''}
+    procs.append(_node('lfd_ros.nodes.sim_bridge',
+                       {**common, 'real_time_factor': args.rtf, 'ready': True,
+                        'rate': args.rate,
+                        'snapshot_dir': str(args.snapshots.resolve()) if args.snapshots
+                        else ''},
+                       log_dir / 'sim_bridge.log'))
+    if have_recorder:
+        rec = {'bag_root': str(out.parent), 'robot': args.robot, 'compress': args.compress,
+               'use_sim_time': True}
+        if args.as_person:
+            rec['topic_regex'] = PERSON_TOPICS
+        procs.append(_node('lfd_ros.nodes.recorder', rec, log_dir / 'recorder.log'))
+    demo_log = log_dir / 'teleop_demonstrator.log'
+    procs.append(_node('lfd_ros.nodes.teleop_demonstrator',
+                       {**common, 'count': args.count, 'seed': args.seed,
+                        'random': args.random, 'task': out.name,
+                        # the recorder started here is waited for (it imports more than the
+                        # demonstrator: under load its services came after a 3 s wait, and
+                        # the demonstrations went unrecorded)
+                        'recorder': 'always' if have_recorder else 'never',
+                        'recorder_wait': 30.0,
+                        'style': args.style, 'as_person': args.as_person}, demo_log))
+    return demo_log
+
+
+def _take_outcomes(demo_log: Path, seen: int, outcomes: list[dict[str, object]],
+                   args: argparse.Namespace) -> int:
+    """Print (and, recorded as a person, write the truth of) the outcomes logged since the
+    first ``seen``, appended to ``outcomes``; how many are logged."""
+    text = demo_log.read_text(errors='replace') if demo_log.exists() else ''
+    lines = [ln for ln in text.splitlines() if ln.startswith('lfd-outcome: ')]
+    for line in lines[seen:]:
+        rec = json.loads(line[len('lfd-outcome: '):])
+        outcomes.append(rec)
+        if args.as_person and rec.get('bag_path'):
+            _write_truth(rec, args.style)
+        mark = 'ok  ' if rec.get('success') else 'FAIL'
+        bag = f'  {rec["bag_path"]}' if rec.get('bag_path') else ''
+        print(f'{mark} {rec["demo_id"]}: {rec["message"]}{bag}', flush=True)
+    return len(lines)
+
+
+def _follow(procs: list[subprocess.Popen[bytes]], demo_log: Path, log_dir: Path,
+            args: argparse.Namespace) -> list[dict[str, object]]:
+    """The outcomes, as the demonstrator (the last of ``procs``) logs them, until it exits;
+    refused when another process exits first, at the timeout, or when outcomes are missing."""
+    demo = procs[-1]
+    timeout = args.timeout or 60.0 * args.count + 30.0
+    deadline = time.monotonic() + timeout
+    seen = 0
+    outcomes: list[dict[str, object]] = []
+    while True:
+        seen = _take_outcomes(demo_log, seen, outcomes, args)
+        if demo.poll() is not None:
+            break
+        for p in procs[:-1]:
+            if p.poll() is not None:
+                module: str = p.args[2]  # type: ignore[index,assignment]  # _node's list
+                msg = f'{module} exited early (code {p.returncode}); see {log_dir}'
+                raise CommandError(msg)
+        if time.monotonic() > deadline:
+            msg = f'timed out after {timeout:.0f} s with {seen} of {args.count} ' \
+                  f'demonstrations; see {log_dir}'
+            raise CommandError(msg)
+        time.sleep(0.2)
+    if demo.returncode not in (0, 1) or seen < args.count:
+        msg = (f'teleop_demonstrator exited with code {demo.returncode} after {seen} of '
+               f'{args.count} demonstrations; see {demo_log}')
+        raise CommandError(msg)
+    return outcomes
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_args(args)
+    out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     log_dir = args.log_dir or out.parent / '.logs' / f'demos-{time.strftime("%Y%m%d-%H%M%S")}'
     log_dir.mkdir(parents=True, exist_ok=True)
-    common = {'robot': args.robot, 'jvrc1_dir': args.jvrc1_dir or ''}
     procs: list[subprocess.Popen[bytes]] = []
     have_recorder = (not args.no_recorder
                      and importlib.util.find_spec('lfd_ros.nodes.recorder') is not None)
     try:
-        procs.append(_node('lfd_ros.nodes.sim_bridge',
-                           {**common, 'real_time_factor': args.rtf, 'ready': True,
-                            'rate': args.rate,
-                            'snapshot_dir': str(args.snapshots.resolve()) if args.snapshots
-                            else ''},
-                           log_dir / 'sim_bridge.log'))
-        if have_recorder:
-            rec = {'bag_root': str(out.parent), 'robot': args.robot, 'compress': args.compress,
-                   'use_sim_time': True}
-            if args.as_person:
-                rec['topic_regex'] = PERSON_TOPICS
-            procs.append(_node('lfd_ros.nodes.recorder', rec, log_dir / 'recorder.log'))
-        demo_log = log_dir / 'teleop_demonstrator.log'
-        demo = _node('lfd_ros.nodes.teleop_demonstrator',
-                     {**common, 'count': args.count, 'seed': args.seed, 'random': args.random,
-                      'task': task,
-                      # the recorder started here is waited for (it imports more than the
-                      # demonstrator: under load its services came after a 3 s wait, and the
-                      # demonstrations went unrecorded)
-                      'recorder': 'always' if have_recorder else 'never',
-                      'recorder_wait': 30.0,
-                      'style': args.style, 'as_person': args.as_person}, demo_log)
-        procs.append(demo)
-        timeout = args.timeout or 60.0 * args.count + 30.0
-        deadline = time.monotonic() + timeout
-        seen = 0
-        outcomes: list[dict[str, object]] = []
-        while True:
-            text = demo_log.read_text(errors='replace') if demo_log.exists() else ''
-            lines = [ln for ln in text.splitlines() if ln.startswith('lfd-outcome: ')]
-            for line in lines[seen:]:
-                rec = json.loads(line[len('lfd-outcome: '):])
-                outcomes.append(rec)
-                if args.as_person and rec.get('bag_path'):
-                    _write_truth(rec, args.style)
-                mark = 'ok  ' if rec.get('success') else 'FAIL'
-                bag = f'  {rec["bag_path"]}' if rec.get('bag_path') else ''
-                print(f'{mark} {rec["demo_id"]}: {rec["message"]}{bag}', flush=True)
-            seen = len(lines)
-            if demo.poll() is not None:
-                break
-            for p in procs[:-1]:
-                if p.poll() is not None:
-                    module: str = p.args[2]  # type: ignore[index,assignment]  # _node's list
-                    msg = f'{module} exited early (code {p.returncode}); see {log_dir}'
-                    raise CommandError(msg)
-            if time.monotonic() > deadline:
-                msg = f'timed out after {timeout:.0f} s with {seen} of {args.count} ' \
-                      f'demonstrations; see {log_dir}'
-                raise CommandError(msg)
-            time.sleep(0.2)
-        if demo.returncode not in (0, 1) or seen < args.count:
-            msg = (f'teleop_demonstrator exited with code {demo.returncode} after {seen} of '
-                   f'{args.count} demonstrations; see {demo_log}')
-            raise CommandError(msg)
+        demo_log = _start_graph(procs, args, out, log_dir, have_recorder=have_recorder)
+        outcomes = _follow(procs, demo_log, log_dir, args)
     finally:
         for p in reversed(procs):
             _stop(p)
