@@ -118,6 +118,65 @@ def _pairs(raw: Any, keys: tuple[str, str], where: str) -> list[tuple[str, Any]]
     return out
 
 
+def _launch_arg(body: Any, where: str, given: dict[str, str], args: dict[str, str]) -> None:
+    """Declare the launch argument of an ``arg:`` entry in ``args``: its value given (taken
+    out of ``given``), else its default."""
+    if not isinstance(body, dict) or 'name' not in body:
+        msg = f'{where}: an arg needs a "name"'
+        raise LaunchFileError(msg)
+    name = str(body['name'])
+    if name in given:
+        args[name] = given.pop(name)
+    elif 'default' in body:
+        args[name] = str(body['default'])
+    else:
+        msg = f'{where}: launch argument {name!r} has no default and was not given'
+        raise LaunchFileError(msg)
+
+
+def _node_entry(body: Any, where: str, args: dict[str, str],
+                executables: dict[str, str]) -> dict[str, Any]:
+    """The launcher's description of a ``node:`` entry, the launch arguments ``args``
+    substituted."""
+    if not isinstance(body, dict):
+        msg = f'{where}: a node entry must be a mapping'
+        raise LaunchFileError(msg)
+    unknown = set(body) - NODE_KEYS
+    if unknown:
+        msg = f'{where}: unknown node keys {sorted(unknown)}; valid: {sorted(NODE_KEYS)}'
+        raise LaunchFileError(msg)
+    if not body.get('pkg') or not body.get('exec'):
+        msg = f'{where}: a node needs "pkg" and "exec"'
+        raise LaunchFileError(msg)
+    pkg, exe = str(body['pkg']), str(body['exec'])
+    name = str(_substitute(body.get('name', exe), args, where))
+    where = f'{where} ({name})'
+    node: dict[str, Any] = {'name': name}
+    if pkg == PACKAGE:
+        if exe not in executables:
+            msg = f'{where}: {PACKAGE} has no executable {exe!r}; it has {sorted(executables)}'
+            raise LaunchFileError(msg)
+        node['module'] = executables[exe]
+    else:
+        node['executable'] = exe
+    node['parameters'] = {k: _substitute(v, args, where)
+                          for k, v in _pairs(body.get('param'), ('name', 'value'),
+                                             f'{where} param')}
+    node['remappings'] = {str(_substitute(k, args, where)): str(_substitute(v, args, where))
+                          for k, v in _pairs(body.get('remap'), ('from', 'to'),
+                                             f'{where} remap')}
+    node['env'] = {k: str(_substitute(v, args, where))
+                   for k, v in _pairs(body.get('env'), ('name', 'value'), f'{where} env')}
+    if body.get('namespace'):
+        node['namespace'] = str(_substitute(body['namespace'], args, where))
+    if 'respawn' in body:
+        node['respawn'] = _truth(_substitute(body['respawn'], args, where),
+                                 f'{where} respawn')
+    if 'respawn_delay' in body:
+        node['respawn_delay'] = float(_substitute(body['respawn_delay'], args, where))
+    return node
+
+
 def to_description(data: Any, source: str, *,
                    launch_args: dict[str, str] | None = None) -> dict[str, Any]:
     """A ROS 2 YAML launch file -> the launcher's description mapping (``nodes:`` list).
@@ -140,58 +199,12 @@ def to_description(data: Any, source: str, *,
             raise LaunchFileError(msg)
         kind, body = next(iter(entry.items()))
         if kind == 'arg':
-            if not isinstance(body, dict) or 'name' not in body:
-                msg = f'{where}: an arg needs a "name"'
-                raise LaunchFileError(msg)
-            name = str(body['name'])
-            if name in given:
-                args[name] = given.pop(name)
-            elif 'default' in body:
-                args[name] = str(body['default'])
-            else:
-                msg = f'{where}: launch argument {name!r} has no default and was not given'
-                raise LaunchFileError(msg)
-            continue
-        if kind != 'node':
+            _launch_arg(body, where, given, args)
+        elif kind == 'node':
+            nodes.append(_node_entry(body, where, args, executables))
+        else:
             msg = f'{where}: unsupported entry {kind!r} (this reader takes "arg" and "node")'
             raise LaunchFileError(msg)
-        if not isinstance(body, dict):
-            msg = f'{where}: a node entry must be a mapping'
-            raise LaunchFileError(msg)
-        unknown = set(body) - NODE_KEYS
-        if unknown:
-            msg = f'{where}: unknown node keys {sorted(unknown)}; valid: {sorted(NODE_KEYS)}'
-            raise LaunchFileError(msg)
-        if not body.get('pkg') or not body.get('exec'):
-            msg = f'{where}: a node needs "pkg" and "exec"'
-            raise LaunchFileError(msg)
-        pkg, exe = str(body['pkg']), str(body['exec'])
-        name = str(_substitute(body.get('name', exe), args, where))
-        where = f'{where} ({name})'
-        node: dict[str, Any] = {'name': name}
-        if pkg == PACKAGE:
-            if exe not in executables:
-                msg = f'{where}: {PACKAGE} has no executable {exe!r}; it has {sorted(executables)}'
-                raise LaunchFileError(msg)
-            node['module'] = executables[exe]
-        else:
-            node['executable'] = exe
-        node['parameters'] = {k: _substitute(v, args, where)
-                              for k, v in _pairs(body.get('param'), ('name', 'value'),
-                                                 f'{where} param')}
-        node['remappings'] = {str(_substitute(k, args, where)): str(_substitute(v, args, where))
-                              for k, v in _pairs(body.get('remap'), ('from', 'to'),
-                                                 f'{where} remap')}
-        node['env'] = {k: str(_substitute(v, args, where))
-                       for k, v in _pairs(body.get('env'), ('name', 'value'), f'{where} env')}
-        if body.get('namespace'):
-            node['namespace'] = str(_substitute(body['namespace'], args, where))
-        if 'respawn' in body:
-            node['respawn'] = _truth(_substitute(body['respawn'], args, where),
-                                     f'{where} respawn')
-        if 'respawn_delay' in body:
-            node['respawn_delay'] = float(_substitute(body['respawn_delay'], args, where))
-        nodes.append(node)
     if given:
         msg = (f'{source}: launch arguments {sorted(given)} are not declared; '
                f'declared: {sorted(args)}')
