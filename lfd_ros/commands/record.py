@@ -484,15 +484,11 @@ class Recording:
                 say(self._status(i, t0), end='')
                 last = now
 
-    def _scripted(self, term: Terminal, cfg: dict[str, Any], i: int) -> dict[str, Any]:
+    def _scripted_operator(self, cfg: dict[str, Any]) -> tuple[Any, Any, Any]:
+        """The configuration of ``cfg``, its scripted teleoperator and its outcome monitor."""
         import numpy as np
-        from builtin_interfaces.msg import Time
-        from geometry_msgs.msg import PoseStamped
-        from std_msgs.msg import Float64
 
-        from lfd_msgs.msg import DemoPhase
-
-        from lfd_ros.sim.demonstrator import Observation, StickGraspDemonstrator, Variation
+        from lfd_ros.sim.demonstrator import StickGraspDemonstrator, Variation
         from lfd_ros.sim.robots import load_robot
         from lfd_ros.sim.scene import scene_config
         from lfd_ros.sim.task import OutcomeMonitor, TaskConfig
@@ -504,36 +500,48 @@ class Recording:
                                       variation=Variation(),
                                       rng=np.random.default_rng(config.seed))
         monitor = OutcomeMonitor(config.object_pose, config.goal_pose, scene.rest_z)
+        return config, demo, monitor
+
+    def _observe(self) -> Any:
+        """What the scripted teleoperator sees: the latest stick pose and gripper state."""
+        from lfd_ros.sim.demonstrator import Observation
+        g = self.state['grip']
+        fingers = 0 if g is None or not g.in_contact else (2 if g.grip_force > 0.5 else 1)
+        return Observation(tuple(self.state['object']), fingers,
+                           0.0 if g is None else g.opening)
+
+    def _send(self, cmd: Any, t: float, demo_id: str) -> None:
+        """Publish the scripted command ``cmd`` at ``t`` (s), and its phase when it changed."""
+        from builtin_interfaces.msg import Time
+        from geometry_msgs.msg import PoseStamped
+        from std_msgs.msg import Float64
+
+        from lfd_msgs.msg import DemoPhase
+        stamp = self.conv.sec_to_stamp(t, Time)
+        msg = self.conv.array_to_pose_stamped([*cmd.position, *cmd.quat_wxyz], stamp,
+                                              PoseStamped)
+        self.target_pub.publish(msg)
+        self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
+        if cmd.phase_changed:
+            self.phase_pub.publish(self.conv.demo_phase(demo_id, cmd.phase_index,
+                                                        cmd.phase, stamp, DemoPhase))
+
+    def _scripted(self, term: Terminal, cfg: dict[str, Any], i: int) -> dict[str, Any]:
+        config, demo, monitor = self._scripted_operator(cfg)
         clock = self.node.get_clock()
 
         def now() -> float:
             return clock.now().nanoseconds / 1e9
-
-        def observe() -> Observation:
-            g = self.state['grip']
-            fingers = 0 if g is None or not g.in_contact else (2 if g.grip_force > 0.5 else 1)
-            return Observation(tuple(self.state['object']), fingers,
-                               0.0 if g is None else g.opening)
 
         t_start = now()
         while (self.state['hand'] is None or self.state['object'] is None
                or self.state['object_t'] < t_start):
             self.spin(0.02)
         t0 = time.monotonic()
-
-        def send(cmd: Any, t: float) -> None:
-            stamp = self.conv.sec_to_stamp(t, Time)
-            msg = self.conv.array_to_pose_stamped([*cmd.position, *cmd.quat_wxyz], stamp,
-                                                  PoseStamped)
-            self.target_pub.publish(msg)
-            self.gripper_pub.publish(Float64(data=float(cmd.gripper)))
-            if cmd.phase_changed:
-                self.phase_pub.publish(self.conv.demo_phase(config.demo_id, cmd.phase_index,
-                                                            cmd.phase, stamp, DemoPhase))
         t = now()
         hand = self.state['hand']
-        cmd = demo.start(t, hand[:3], hand[3:], observe())
-        send(cmd, t)
+        cmd = demo.start(t, hand[:3], hand[3:], self._observe())
+        self._send(cmd, t, config.demo_id)
         phase = cmd.phase
         last_draw, done_at = 0.0, None
         while True:
@@ -542,12 +550,12 @@ class Recording:
                     raise Interrupted
             self.spin(0.01)
             t = now()
-            obs = observe()
+            obs = self._observe()
             monitor.update(phase, obs.object_pose, obs.fingers_touching)
             if done_at is None:
                 cmd = demo.update(t, obs)
                 phase = cmd.phase
-                send(cmd, t)
+                self._send(cmd, t, config.demo_id)
                 if cmd.done:
                     done_at = t
             elif t >= done_at + 0.5:
