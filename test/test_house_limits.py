@@ -39,7 +39,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
     # not split yet (issue #13, item 7 goes on)
-    'lfd_ros/commands/record.py:Recording._scripted': _NOT_YET,
     'lfd_ros/core/bocpd/fused.py:FusedRegressionRecursion.__init__': _NOT_YET,
     'lfd_ros/core/bocpd/synthetic_series.py:synthetic_series': _NOT_YET,
     'lfd_ros/core/dmp/multi.py:align_demonstrations': _NOT_YET,
@@ -51,10 +50,8 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/core/sensory.py:motion_events': _NOT_YET,
     'lfd_ros/core/skills/execution.py:TaskExecution.run': _NOT_YET,
     'lfd_ros/core/skills/joint_plan.py:cartesian_to_joint': _NOT_YET,
-    'lfd_ros/core/skills/learning.py:learn_task': _NOT_YET,
     'lfd_ros/core/skills/segments.py:match_segments': _NOT_YET,
     'lfd_ros/io/demos.py:load_demonstration': _NOT_YET,
-    'lfd_ros/launch_yaml.py:to_description': _NOT_YET,
     'lfd_ros/sim/person_demo.py:record_person_demo': _NOT_YET,
     'lfd_ros/sim/synthetic_demos.py:synthetic_stick_grasp': _NOT_YET,
 }

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -277,30 +277,14 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
             (:class:`~lfd_ros.core.skills.task_parameters.TaskParameterError`, naming the bag),
             unusable segments.
     """
-    if segmentation not in SEGMENTATIONS:
-        msg = f'unknown segmentation {segmentation!r}; valid: {sorted(SEGMENTATIONS)}'
-        raise ChoiceError(msg)
-    if not demos:
-        msg = 'no demonstrations given'
-        raise SkillError(msg)
+    selected = _selected_features(demos, features, segmentation)
     name = task or demos[0].task
-    selected = [f for f in features if all(d.has(f) for d in demos)]
-    if features and not selected:
-        msg = (f'none of the selected features {list(features)[:6]} is in every '
-               'demonstration')
-        raise SkillError(msg)
     hand = hand or feature_hand(selected)
     perceived = perceive(demos, object_topics=object_topics,
                          hands=[hand] if hand else None, tolerance=tolerance)
-    keep, left_out = settled(perceived, max_drift=max_drift)
-    if left_out:        # the object fell or slid away after the release: not learned from
-        demos = [demos[j] for j in keep]
-        perceived = [perceived[j] for j in keep]
-        if changepoints is not None:
-            changepoints = [changepoints[j] for j in keep]
-    if hand is None:
-        votes = [p.primary_track.hand for p in perceived if p.primary_track.hand]
-        hand = max(dict.fromkeys(votes), key=votes.count) if votes else 'right'
+    demos, perceived, changepoints, left_out = _settled_only(demos, perceived, changepoints,
+                                                             max_drift)
+    hand = _grasping_hand(perceived) if hand is None else hand
     params = [p.parameters() for p in perceived]
     warnings = [*left_out, *(w for p in perceived for w in p.warnings)]
     frames = candidate_frames(params[0])
@@ -308,6 +292,81 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     poses = [hand_poses(d, hand) for d in demos]
     position = [f'{hand}_hand/{f}' for f in POSE_FEATURES[:3]]
     feats = selected or position
+    method, bounds, grips, labels, has_gripper = _cut(
+        demos, perceived, changepoints, position, hand=hand, segmentation=segmentation,
+        n_segments=n_segments, min_samples=min_samples)
+    theta = np.array([parameter_vector(p, parameter_frames) for p in params])
+    signals = tuple(f'{hand}_hand/{f}' for f in POSE_FEATURES) + (
+        (f'{hand}_hand/gripper_opening',) if has_gripper else ())
+    skills = [_fit_skill(_segment_samples(demos, bounds, poses, grips, s, min_samples), params,
+                         frames, name=f'{name}/{s:02d}_{labels[s]}', task=name, index=s,
+                         n_basis=n_basis, hand=hand, theta=theta,
+                         parameter_frames=parameter_frames, signals=signals,
+                         segmentation=method)
+              for s in range(len(bounds[0]) + 1)]
+    return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(feats),
+                n_demonstrations=len(demos), learned_at=time.time(),
+                templates=[np.column_stack([d.column(f) for f in feats]) for d in demos],
+                warnings=warnings, parameters=params)
+
+
+def _selected_features(demos: Sequence[Demonstration], features: Sequence[str],
+                       segmentation: str) -> list[str]:
+    """The features of the selection that every demonstration has (refused: an unknown
+    segmentation, no demonstrations, none of a non-empty selection)."""
+    if segmentation not in SEGMENTATIONS:
+        msg = f'unknown segmentation {segmentation!r}; valid: {sorted(SEGMENTATIONS)}'
+        raise ChoiceError(msg)
+    if not demos:
+        msg = 'no demonstrations given'
+        raise SkillError(msg)
+    selected = [f for f in features if all(d.has(f) for d in demos)]
+    if features and not selected:
+        msg = (f'none of the selected features {list(features)[:6]} is in every '
+               'demonstration')
+        raise SkillError(msg)
+    return selected
+
+
+def _settled_only(demos: Sequence[Demonstration], perceived: list[PerceivedParameters],
+                  changepoints: Sequence[Sequence[int]] | None, max_drift: float,
+                  ) -> tuple[Sequence[Demonstration], list[PerceivedParameters],
+                             Sequence[Sequence[int]] | None, list[str]]:
+    """The demonstrations (their perception, their changepoints) whose object stayed where it
+    was released, and the warnings about those left out
+    (:func:`~lfd_ros.core.skills.task_parameters.settled`)."""
+    keep, left_out = settled(perceived, max_drift=max_drift)
+    if left_out:        # the object fell or slid away after the release: not learned from
+        demos = [demos[j] for j in keep]
+        perceived = [perceived[j] for j in keep]
+        if changepoints is not None:
+            changepoints = [changepoints[j] for j in keep]
+    return demos, perceived, changepoints, left_out
+
+
+def _grasping_hand(perceived: Sequence[PerceivedParameters]) -> str:
+    """The hand that grasped the object in most demonstrations (ties: the first's; none:
+    'right')."""
+    votes = [p.primary_track.hand for p in perceived if p.primary_track.hand]
+    return max(dict.fromkeys(votes), key=votes.count) if votes else 'right'
+
+
+class _Cut(NamedTuple):
+    """The demonstrations cut into matched segments: how (``method``), the segment bounds of
+    each, its gripper command, each segment's label, whether the hand has a gripper signal."""
+
+    method: str
+    bounds: list[list[int]]
+    grips: list[np.ndarray]
+    labels: list[str]
+    has_gripper: bool
+
+
+def _cut(demos: Sequence[Demonstration], perceived: Sequence[PerceivedParameters],
+         changepoints: Sequence[Sequence[int]] | None, position: Sequence[str], *, hand: str,
+         segmentation: str, n_segments: int | None, min_samples: int) -> _Cut:
+    """Cut the demonstrations at ``changepoints`` (None: from ``segmentation``), match and
+    merge their segments, label them."""
     # the skills are cut and matched on what they reproduce, the hand's position and its
     # gripper (the selection decides which hand, and what recognition compares): cut on a
     # selection of velocities (the feature scorer's on a loaded machine's demonstrations),
@@ -320,49 +379,67 @@ def learn_task(demos: Sequence[Demonstration], *, task: str | None = None,
     arrays = [np.column_stack([d.column(f) for f in cutting]) for d in demos]
     bounds = merge_short_segments(match_segments(arrays, changepoints, n_segments=n_segments),
                                   [d.n_samples for d in demos], min_samples)
-    n_seg = len(bounds[0]) + 1
     grips = gripper_command(demos, hand)
     gripped = any(float(g.max()) >= 0.5 for g in grips)
     labels = segment_labels(demos, bounds, grips, perceived, has_gripper and gripped,
                             contact_only=has_gripper and not gripped)
-    theta = np.array([parameter_vector(p, parameter_frames) for p in params])
-    signals = tuple(f'{hand}_hand/{f}' for f in POSE_FEATURES) + (
-        (f'{hand}_hand/gripper_opening',) if has_gripper else ())
-    skills = []
-    for s in range(n_seg):
-        ts, ys, grip0, grip1, switches = [], [], [], [], []
-        for j, d in enumerate(demos):
-            edges = [0, *bounds[j], d.n_samples]
-            a, b = edges[s], edges[s + 1]
-            if b - a < min_samples:
-                msg = f'segment {s} of demonstration {d.name!r} has {b - a} samples, ' \
-                      f'need {min_samples}'
-                raise SkillError(msg)
-            ts.append(d.t[a:b] - d.t[a])
-            ys.append(poses[j][a:b])
-            grip0.append(grips[j][a])
-            grip1.append(grips[j][b - 1])
-            g = grips[j][a:b] >= 0.5
-            if g[0] != g[-1]:           # the gripper opens or closes in this segment
-                switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
-        frame, goal_rel = choose_frame([y[-1] for y in ys], params, frames)
-        ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, ys, strict=False)]
-        dmp = CartesianDMP(n_basis, start_term=START_TERM).fit(ts, ys)
-        demo_w = np.array([CartesianDMP(n_basis, start_term=START_TERM).fit(t, y).weights_
-                           for t, y in zip(ts, ys, strict=False)])
-        skills.append(Skill(
-            name=f'{name}/{s:02d}_{labels[s]}', task=name, index=s, space='cartesian',
-            dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
-            gripper_start=float(np.mean(grip0)), gripper_end=float(np.mean(grip1)),
-            gripper_switch=float(np.mean(switches)) if 2 * len(switches) >= len(demos)
-            else -1.0, weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
-            demo_weights=demo_w, demo_parameters=theta, hand=hand,
-            parameter_frames=parameter_frames, signals=signals, segmentation=method,
-            start_term=START_TERM))
-    return Task(name=name, robot=demos[0].robot, skills=skills, features=tuple(feats),
-                n_demonstrations=len(demos), learned_at=time.time(),
-                templates=[np.column_stack([d.column(f) for f in feats]) for d in demos],
-                warnings=warnings, parameters=params)
+    return _Cut(method, bounds, grips, labels, has_gripper)
+
+
+class _SegmentSamples(NamedTuple):
+    """Segment ``s`` of every demonstration: times from its start, hand poses, the gripper
+    command at its start and end, where in it (0..1) the gripper switches (when it does)."""
+
+    ts: list[np.ndarray]
+    ys: list[np.ndarray]
+    grip0: list[float]
+    grip1: list[float]
+    switches: list[float]
+
+
+def _segment_samples(demos: Sequence[Demonstration], bounds: Sequence[Sequence[int]],
+                     poses: Sequence[np.ndarray], grips: Sequence[np.ndarray], s: int,
+                     min_samples: int) -> _SegmentSamples:
+    """The samples of segment ``s`` of each demonstration (refused: one has fewer than
+    ``min_samples``)."""
+    ts, ys, grip0, grip1, switches = [], [], [], [], []
+    for j, d in enumerate(demos):
+        edges = [0, *bounds[j], d.n_samples]
+        a, b = edges[s], edges[s + 1]
+        if b - a < min_samples:
+            msg = f'segment {s} of demonstration {d.name!r} has {b - a} samples, ' \
+                  f'need {min_samples}'
+            raise SkillError(msg)
+        ts.append(d.t[a:b] - d.t[a])
+        ys.append(poses[j][a:b])
+        grip0.append(grips[j][a])
+        grip1.append(grips[j][b - 1])
+        g = grips[j][a:b] >= 0.5
+        if g[0] != g[-1]:           # the gripper opens or closes in this segment
+            switches.append(float(np.argmax(g != g[0])) / (b - a - 1))
+    return _SegmentSamples(ts, ys, grip0, grip1, switches)
+
+
+def _fit_skill(seg: _SegmentSamples, params: Sequence[Mapping[str, Any]],
+               frames: Sequence[str], *, name: str, task: str, index: int, n_basis: int,
+               hand: str, theta: np.ndarray, parameter_frames: tuple[str, ...],
+               signals: tuple[str, ...], segmentation: str) -> Skill:
+    """The skill of one segment: its frame (:func:`choose_frame`), the Cartesian DMP of all
+    its demonstrations in that frame and each one's weights, the gripper at its ends."""
+    frame, goal_rel = choose_frame([y[-1] for y in seg.ys], params, frames)
+    ys = [relative(frame_pose(frame, p), y) for p, y in zip(params, seg.ys, strict=False)]
+    dmp = CartesianDMP(n_basis, start_term=START_TERM).fit(seg.ts, ys)
+    demo_w = np.array([CartesianDMP(n_basis, start_term=START_TERM).fit(t, y).weights_
+                       for t, y in zip(seg.ts, ys, strict=False)])
+    return Skill(
+        name=name, task=task, index=index, space='cartesian',
+        dimensions=POSE_DIMENSIONS, frame=frame, n_basis=n_basis, duration=dmp.tau_,
+        gripper_start=float(np.mean(seg.grip0)), gripper_end=float(np.mean(seg.grip1)),
+        gripper_switch=float(np.mean(seg.switches)) if 2 * len(seg.switches) >= len(seg.ts)
+        else -1.0, weights=dmp.weights_, start=dmp.y0_, goal=dmp.g_, goal_relative=goal_rel,
+        demo_weights=demo_w, demo_parameters=theta, hand=hand,
+        parameter_frames=parameter_frames, signals=signals, segmentation=segmentation,
+        start_term=START_TERM)
 
 
 def choose_frame(ends: Sequence[np.ndarray], parameters: Sequence[Mapping[str, Any]],
