@@ -206,6 +206,33 @@ def gripper_state(g: GripperMeasurement | None, config: ExecutionConfig) -> str:
 Stop = Callable[[], 'str | None']
 
 
+@dataclass
+class _Running:
+    """The skill being executed: its plan (replaced when its goal switches), the measured
+    start of that plan, when the skill started, where the running plan starts within the skill
+    (``offset``) and ends (``end``, in the plan's time), the goal switches so far."""
+
+    plan: SkillPlan
+    q_start: FloatArray
+    t0: float
+    offset: float = 0.0
+    end: float = 0.0
+    switches: int = 0
+
+
+@dataclass
+class _Progress:
+    """The execution so far: the planned duration of all skills (``total``) and of the ones
+    done, the object's last known position (``obj0``), the outcomes, the skills whose goal
+    switched."""
+
+    total: float
+    obj0: FloatArray | None
+    done: float = 0.0
+    outcomes: list[SkillOutcome] = field(default_factory=list)
+    switched: list[str] = field(default_factory=list)
+
+
 class TaskExecution:
     """One execution of ``task`` for task ``parameters`` on ``robot`` (module docstring)."""
 
@@ -284,74 +311,25 @@ class TaskExecution:
         if not self.plans:
             self.plan()
         plans = list(self.plans)
-        total = sum(float(p.joints.t[-1]) for p in plans) or 1e-9
-        done = 0.0
-        outcomes: list[SkillOutcome] = []
-        switched: list[str] = []
-        obj0 = (np.asarray(self.params['object_pose'], dtype=float)
-                if 'object_pose' in self.params else None)
+        progress = _Progress(
+            total=sum(float(p.joints.t[-1]) for p in plans) or 1e-9,
+            obj0=(np.asarray(self.params['object_pose'], dtype=float)
+                  if 'object_pose' in self.params else None))
+        outcomes, switched = progress.outcomes, progress.switched
         q_prev = self._q0 if self._q0 is not None else self._q()
         for i, planned in enumerate(plans):
-            plan = planned
-            if i > 0:   # re-plan from the measured state (closed loop between skills)
-                try:
-                    plan = self.planner.plan_in_task(
-                        self.task, i, self._q(), parameters=self.params,
-                        duration=planned.duration / planned.joints.retime_factor)
-                except LfdError as err:
-                    self.log(f're-planning {planned.skill.name} from the measured state '
-                             f'failed ({err}); running the plan made at the start')
-                    plan = planned
+            plan = self._replanned(i, planned) if i > 0 else planned
             q_start = self._q(fallback=q_prev)
-            if plan.shape < 1.0:
-                self.log(f'{plan.skill.name}: the path with its learned shape is not reachable '
-                         f'here; planned with {plan.shape:.0%} of the shape (same start, goal '
-                         'and duration)')
-            if plan.moved > 0:
-                self.log(f'{plan.skill.name}: its goal is not reachable here; the way point was '
-                         f'moved {plan.moved:.0%} of the way towards {plan.moved_towards}')
+            self._log_adjustments(plan)
             self.robot.send(plan)
-            t0 = self.robot.now()
-            offset = 0.0          # time of the running plan's start within the skill
-            end = float(plan.joints.t[-1])
-            switches = 0
-            while True:
-                reason = stop()
-                if reason:
-                    return self._stopped(reason, plan, i, outcomes, switched)
-                elapsed = self.robot.now() - t0
-                obj = self.robot.object_pose() if self.cfg.switch_goals else None
-                if obj is not None and gripper_state(self.robot.gripper(), self.cfg) == 'closed':
-                    obj0, obj = np.asarray(obj, dtype=float), None   # held: it moves with us
-                if (plan.skill.frame == 'object' and obj is not None and obj0 is not None
-                        and np.linalg.norm(np.asarray(obj)[:2] - obj0[:2])
-                        > self.cfg.switch_threshold
-                        and elapsed - offset < end - 0.05):
-                    new_params = dict(self.params, object_pose=list(map(float, obj)))
-                    obj0 = np.asarray(obj, dtype=float)
-                    try:
-                        plan = self.planner.switch_goal(plan, q_start, elapsed - offset,
-                                                        new_params)
-                        self.params = new_params
-                        self.robot.send(plan)
-                        offset = elapsed
-                        end = float(plan.joints.t[-1])
-                        q_start = self._q(fallback=q_start)
-                        switches += 1
-                        switched.append(plan.skill.name)
-                        self.log(f'object moved: goal switched in {plan.skill.name}')
-                    except LfdError as err:
-                        self.params = new_params
-                        self.log(f'goal switch refused: {err}')
-                local = elapsed - offset
-                feedback(Feedback(plan.skill.name, i, len(plans), plan.phase(local + offset),
-                                  min(1.0, (done + min(elapsed, end + offset)) / total)))
-                if local >= end:
-                    break
-                self.robot.wait(self.cfg.poll)
-            done += end + offset
+            running = _Running(plan, q_start, self.robot.now(), end=float(plan.joints.t[-1]))
+            reason = self._follow(running, progress, i, len(plans), stop, feedback)
+            plan = running.plan
+            if reason:
+                return self._stopped(reason, plan, i, outcomes, switched)
+            progress.done += running.end + running.offset
             q_prev = plan.q_end
-            judged = self._settle(plan, i, switches, stop)
+            judged = self._settle(plan, i, running.switches, stop)
             if isinstance(judged, str):
                 return self._stopped(judged, plan, i, outcomes, switched)
             outcomes.append(judged)
@@ -366,6 +344,77 @@ class TaskExecution:
             f'planned end (largest error {worst.position_error * 1000:.1f} mm in '
             f'{worst.name}, tolerance {self.cfg.position_tolerance * 1000:.0f} mm) with the '
             'gripper as the skill says', tuple(outcomes), len(plans), tuple(switched))
+
+    def _replanned(self, i: int, planned: SkillPlan) -> SkillPlan:
+        """Skill ``i`` re-planned from the measured state (closed loop between skills); the
+        plan made at the start when that fails."""
+        try:
+            return self.planner.plan_in_task(
+                self.task, i, self._q(), parameters=self.params,
+                duration=planned.duration / planned.joints.retime_factor)
+        except LfdError as err:
+            self.log(f're-planning {planned.skill.name} from the measured state '
+                     f'failed ({err}); running the plan made at the start')
+            return planned
+
+    def _log_adjustments(self, plan: SkillPlan) -> None:
+        """Say what the planner changed of the learned skill to reach it here."""
+        if plan.shape < 1.0:
+            self.log(f'{plan.skill.name}: the path with its learned shape is not reachable '
+                     f'here; planned with {plan.shape:.0%} of the shape (same start, goal '
+                     'and duration)')
+        if plan.moved > 0:
+            self.log(f'{plan.skill.name}: its goal is not reachable here; the way point was '
+                     f'moved {plan.moved:.0%} of the way towards {plan.moved_towards}')
+
+    def _follow(self, running: _Running, progress: _Progress, i: int, n: int, stop: Stop,
+                feedback: Callable[[Feedback], None]) -> str | None:
+        """Follow the sent plan of skill ``i`` (of ``n``) to its end, switching its goal when
+        the object moved (``switch_goals``) and reporting the progress; the stop reason when
+        stopped meanwhile."""
+        while True:
+            reason = stop()
+            if reason:
+                return reason
+            elapsed = self.robot.now() - running.t0
+            obj = self.robot.object_pose() if self.cfg.switch_goals else None
+            if obj is not None and gripper_state(self.robot.gripper(), self.cfg) == 'closed':
+                progress.obj0, obj = np.asarray(obj, dtype=float), None   # held: moves with us
+            obj0 = progress.obj0
+            if (running.plan.skill.frame == 'object' and obj is not None and obj0 is not None
+                    and np.linalg.norm(np.asarray(obj)[:2] - obj0[:2])
+                    > self.cfg.switch_threshold
+                    and elapsed - running.offset < running.end - 0.05):
+                progress.obj0 = np.asarray(obj, dtype=float)
+                self._switch_goal(running, obj, elapsed, progress.switched)
+            offset, end = running.offset, running.end
+            local = elapsed - offset
+            feedback(Feedback(running.plan.skill.name, i, n, running.plan.phase(local + offset),
+                              min(1.0, (progress.done + min(elapsed, end + offset))
+                                  / progress.total)))
+            if local >= end:
+                return None
+            self.robot.wait(self.cfg.poll)
+
+    def _switch_goal(self, running: _Running, obj: Sequence[float] | FloatArray, elapsed: float,
+                     switched: list[str]) -> None:
+        """The object moved to ``obj``: switch the running skill's goal (from ``elapsed`` s
+        into it), or say why not."""
+        new_params = dict(self.params, object_pose=list(map(float, obj)))
+        try:
+            running.plan = self.planner.switch_goal(running.plan, running.q_start,
+                                                    elapsed - running.offset, new_params)
+            self.params = new_params
+            self.robot.send(running.plan)
+            running.offset = elapsed
+            running.end = float(running.plan.joints.t[-1])
+            running.q_start = self._q(fallback=running.q_start)
+            running.switches += 1
+            switched.append(running.plan.skill.name)
+            self.log(f'object moved: goal switched in {running.plan.skill.name}')
+        except LfdError as err:
+            self.params = new_params
+            self.log(f'goal switch refused: {err}')
 
     def _stopped(self, reason: str, plan: SkillPlan, index: int,
                  outcomes: list[SkillOutcome], switched: list[str]) -> ExecutionResult:
