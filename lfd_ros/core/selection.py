@@ -119,6 +119,72 @@ def _decimate(x: np.ndarray, factor: int) -> np.ndarray:
     return result
 
 
+def _check_test(q: float, n_surrogates: int, n_demos: int) -> None:
+    """Refuse the permutation test's arguments out of range (ScoringError)."""
+    if not 0.0 < q < 1.0:
+        msg = f'FDR level q must be in (0, 1), got {q}'
+        raise ScoringError(msg)
+    if n_surrogates < 2:
+        msg = f'n_surrogates must be >= 2, got {n_surrogates}'
+        raise ScoringError(msg)
+    if n_demos < 2:
+        msg = f'{n_demos} demonstration(s): the permutation test needs at least 2'
+        raise ScoringError(msg)
+
+
+def _test_series(demos: Sequence[Demonstration], names: Sequence[str],
+                 test_rate: float) -> list[np.ndarray]:
+    """Each demonstration's features ``names``, decimated to about ``test_rate`` Hz, as
+    ``(d, n)`` (refused: one has fewer than 10 samples then)."""
+    series = []
+    for demo in demos:
+        x = demo.features if demo.feature_names == names else demo.select(names).features
+        factor = max(1, int(round(demo.rate / test_rate))) if demo.rate > 0 else 1
+        series.append(np.ascontiguousarray(_decimate(x, factor).T))  # (d, n)
+    short = [demo.name for demo, s in zip(demos, series, strict=False) if s.shape[1] < 10]
+    if short:
+        msg = (f'demonstration(s) {short} have fewer than 10 samples at {test_rate:g} Hz: '
+               'too short for the permutation test')
+        raise ScoringError(msg)
+    return series
+
+
+def _pair_statistics(xa: np.ndarray, xb: np.ndarray, shifts: np.ndarray, *,
+                     band: float | int | None, backend: str) -> tuple[np.ndarray, np.ndarray]:
+    """The aligned correlation of each feature of a pair ``(d, n_a)``, ``(d, n_b)``, and of
+    each of its ``B`` surrogates (``xb`` rolled by ``shifts``, ``(d, B)``): ``(d,)``,
+    ``(d, B)``."""
+    d, B = shifts.shape
+    res = dtw_batch(xa, xb, band=band, backend=backend)
+    r, _ = aligned_correlation(xa, xb, res)
+    m = xb.shape[1]
+    cols = (np.arange(m)[None, None, :] - shifts[:, :, None]) % m  # roll
+    surr = np.take_along_axis(np.broadcast_to(xb[:, None, :], (d, B, m)), cols, axis=2)
+    big_a = np.ascontiguousarray(np.broadcast_to(xa[:, None, :], (d, B, xa.shape[1]))
+                                 ).reshape(d * B, -1)
+    big_b = np.ascontiguousarray(surr).reshape(d * B, m)
+    res_s = dtw_batch(big_a, big_b, band=band, backend=backend)
+    rs, _ = aligned_correlation(big_a, big_b, res_s)
+    return r, rs.reshape(d, B)
+
+
+def _p_values(observed: np.ndarray, null: np.ndarray,
+              constant: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The p-value of each feature's statistic against its ``B`` surrogates' (``null``,
+    ``(d, B)``: a t test on their mean and deviation; 1 for a constant feature) and the
+    empirical p-value."""
+    B = null.shape[1]
+    mu = null.mean(axis=1)
+    sd = null.std(axis=1, ddof=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        z = (observed - mu) / (sd * np.sqrt(1.0 + 1.0 / B))
+    # Student's t survival function, stdtr(df, -z) = scipy.stats.t.sf(z, df)
+    p = np.where(sd > 1e-12, stdtr(B - 1, -z), np.where(observed > mu + 1e-12, 0.0, 1.0))
+    p = np.where(constant, 1.0, p)
+    p_emp = (1.0 + (null >= observed[:, None]).sum(axis=1)) / (B + 1.0)
+    return p, p_emp
+
+
 def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration], *,
                           q: float = DEFAULT_Q, n_surrogates: int = 20,
                           test_rate: float = 10.0, band: float | int | None = 0.1,
@@ -135,28 +201,11 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
         ScoringError: ``q`` outside (0, 1), fewer than 2 surrogates or 2 demonstrations, a
             demonstration too short for the test, or ``pairs`` other than 'all' and 'ring'.
     """
-    if not 0.0 < q < 1.0:
-        msg = f'FDR level q must be in (0, 1), got {q}'
-        raise ScoringError(msg)
-    if n_surrogates < 2:
-        msg = f'n_surrogates must be >= 2, got {n_surrogates}'
-        raise ScoringError(msg)
-    if len(demos) < 2:
-        msg = f'{len(demos)} demonstration(s): the permutation test needs at least 2'
-        raise ScoringError(msg)
+    _check_test(q, n_surrogates, len(demos))
     rng = np.random.default_rng(seed)
     names = scores.feature_names
     d = len(names)
-    series = []
-    for demo in demos:
-        x = demo.features if demo.feature_names == names else demo.select(names).features
-        factor = max(1, int(round(demo.rate / test_rate))) if demo.rate > 0 else 1
-        series.append(np.ascontiguousarray(_decimate(x, factor).T))  # (d, n)
-    short = [demo.name for demo, s in zip(demos, series, strict=False) if s.shape[1] < 10]
-    if short:
-        msg = (f'demonstration(s) {short} have fewer than 10 samples at {test_rate:g} Hz: '
-               'too short for the permutation test')
-        raise ScoringError(msg)
+    series = _test_series(demos, names, test_rate)
     n = len(series)
     if pairs not in ('all', 'ring'):
         msg = f'pairs must be "all" or "ring", got {pairs!r}'
@@ -172,19 +221,8 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
                                     size=(d, B)) for pair in pair_list}
 
     def one(pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-        a, b = pair
-        xa, xb = series[a], series[b]
-        res = dtw_batch(xa, xb, band=band, backend=backend)
-        r, _ = aligned_correlation(xa, xb, res)
-        m = xb.shape[1]
-        cols = (np.arange(m)[None, None, :] - shifts_of[pair][:, :, None]) % m  # roll
-        surr = np.take_along_axis(np.broadcast_to(xb[:, None, :], (d, B, m)), cols, axis=2)
-        big_a = np.ascontiguousarray(np.broadcast_to(xa[:, None, :], (d, B, xa.shape[1]))
-                                     ).reshape(d * B, -1)
-        big_b = np.ascontiguousarray(surr).reshape(d * B, m)
-        res_s = dtw_batch(big_a, big_b, band=band, backend=backend)
-        rs, _ = aligned_correlation(big_a, big_b, res_s)
-        return r, rs.reshape(d, B)
+        return _pair_statistics(series[pair[0]], series[pair[1]], shifts_of[pair],
+                                band=band, backend=backend)
 
     if n_jobs > 1 and len(pair_list) > 1:
         with ThreadPoolExecutor(n_jobs) as pool:
@@ -193,14 +231,7 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
         results = [one(pair) for pair in pair_list]
     observed = np.mean([r for r, _ in results], axis=0)
     null = np.mean([rs for _, rs in results], axis=0)
-    mu = null.mean(axis=1)
-    sd = null.std(axis=1, ddof=1)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        z = (observed - mu) / (sd * np.sqrt(1.0 + 1.0 / B))
-    # Student's t survival function, stdtr(df, -z) = scipy.stats.t.sf(z, df)
-    p = np.where(sd > 1e-12, stdtr(B - 1, -z), np.where(observed > mu + 1e-12, 0.0, 1.0))
-    p = np.where(scores.constant, 1.0, p)
-    p_emp = (1.0 + (null >= observed[:, None]).sum(axis=1)) / (B + 1.0)
+    p, p_emp = _p_values(observed, null, scores.constant)
     reject = benjamini_hochberg(p, q) & ~scores.constant
     values = scores.values(score)
     chosen = sorted(np.flatnonzero(reject), key=lambda k: (-values[k], names[k]))
