@@ -214,14 +214,7 @@ class FeatureScorer:
         check_consistent(demos, min_demos=2)
         names = demos[0].feature_names
         demos = [d if d.feature_names == names else d.select(names) for d in demos]
-        if self.normalize:
-            norm = Normalizer().fit(demos)
-            constant = norm.constant_.copy()
-            demos = [norm.transform(d) for d in demos]
-        else:
-            hi = np.max([d.features.max(axis=0) for d in demos], axis=0)
-            lo = np.min([d.features.min(axis=0) for d in demos], axis=0)
-            constant = ~(hi - lo > 1e-6 + 1e-6 * np.maximum(np.abs(lo), np.abs(hi)))
+        demos, constant = self._normalized(demos)
         short = [d.name for d in demos if d.n_samples < 3]
         if short:
             msg = f'demonstration(s) {short} have fewer than 3 samples: nothing to correlate'
@@ -230,10 +223,50 @@ class FeatureScorer:
         live = ~constant if self.normalize else np.ones(len(names), dtype=bool)
         series = [np.ascontiguousarray(d.features[:, live].T) for d in demos]
         pairs = tuple(itertools.combinations(range(len(demos)), 2))
+        pd, pr, pp = self._pair_scores(series, live, pairs)
+        corr = pr.mean(axis=0)
+        dist = pd.mean(axis=0)
+        varying = dist[~constant] if (~constant).any() else dist
+        lo, hi = float(varying.min()), float(varying.max())
+        dnorm = (np.clip((dist - lo) / (hi - lo), 0.0, 1.0) if hi - lo > 0
+                 else np.zeros_like(dist))
+        weighted = corr * (1.0 - dnorm)
+        weighted[constant] = 0.0
+        corr[constant] = 0.0
+        pmax = pp.max(axis=0)
+        warnings = self._warnings(demos, names, weighted, constant, pmax)
+        self.scores_ = FeatureScores(
+            feature_names=names, demo_names=tuple(d.name for d in demos), pairs=pairs,
+            correlation=corr, distance=dist, distance_normalized=dnorm, weighted=weighted,
+            p_value=pmax, constant=constant, pair_correlation=pr, pair_distance=pd,
+            pair_p_value=pp, warnings=tuple(warnings))
+        self.demos_ = demos
+        return self
+
+    def _normalized(self, demos: list[Demonstration]) -> tuple[list[Demonstration], np.ndarray]:
+        """The demonstrations normalized (``normalize``; else as they are) and which features
+        are constant over all of them."""
+        if self.normalize:
+            norm = Normalizer().fit(demos)
+            constant = norm.constant_.copy()
+            demos = [norm.transform(d) for d in demos]
+        else:
+            hi = np.max([d.features.max(axis=0) for d in demos], axis=0)
+            lo = np.min([d.features.min(axis=0) for d in demos], axis=0)
+            constant = ~(hi - lo > 1e-6 + 1e-6 * np.maximum(np.abs(lo), np.abs(hi)))
+        return demos, constant
+
+    def _pair_scores(self, series: Sequence[np.ndarray], live: np.ndarray,
+                     pairs: Sequence[tuple[int, int]]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The DTW distance, aligned correlation and its p-value of every feature (the
+        ``live`` ones computed; the others 0, 0, 1) for each pair of ``series``:
+        ``(n_pairs, n_features)`` each."""
+        n_features = len(live)
 
         def one(pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             a, b = pair
-            dist, r, p = np.zeros(len(names)), np.zeros(len(names)), np.ones(len(names))
+            dist, r, p = np.zeros(n_features), np.zeros(n_features), np.ones(n_features)
             if live.any():
                 res = dtw_batch(series[a], series[b], band=self.band, backend=self.backend)
                 dist[live] = res.distances
@@ -245,19 +278,13 @@ class FeatureScorer:
                 results = list(pool.map(one, pairs))
         else:
             results = [one(p) for p in pairs]
-        pd = np.array([r[0] for r in results])
-        pr = np.array([r[1] for r in results])
-        pp = np.array([r[2] for r in results])
-        corr = pr.mean(axis=0)
-        dist = pd.mean(axis=0)
-        varying = dist[~constant] if (~constant).any() else dist
-        lo, hi = float(varying.min()), float(varying.max())
-        dnorm = (np.clip((dist - lo) / (hi - lo), 0.0, 1.0) if hi - lo > 0
-                 else np.zeros_like(dist))
-        weighted = corr * (1.0 - dnorm)
-        weighted[constant] = 0.0
-        corr[constant] = 0.0
-        pmax = pp.max(axis=0)
+        return (np.array([r[0] for r in results]), np.array([r[1] for r in results]),
+                np.array([r[2] for r in results]))
+
+    def _warnings(self, demos: Sequence[Demonstration], names: Sequence[str],
+                  weighted: np.ndarray, constant: np.ndarray, pmax: np.ndarray) -> list[str]:
+        """Why the scores may mean little: short demonstrations, weak correlations among the
+        top 10 features, only one pair."""
         warnings: list[str] = []
         shorts = [f'{d.name} ({d.duration:.1f} s)' for d in demos
                   if d.duration < self.min_duration]
@@ -274,13 +301,7 @@ class FeatureScorer:
                             'anything')
         if len(demos) < 3:
             warnings.append(f'only {len(demos)} demonstrations: one pair to compare')
-        self.scores_ = FeatureScores(
-            feature_names=names, demo_names=tuple(d.name for d in demos), pairs=pairs,
-            correlation=corr, distance=dist, distance_normalized=dnorm, weighted=weighted,
-            p_value=pmax, constant=constant, pair_correlation=pr, pair_distance=pd,
-            pair_p_value=pp, warnings=tuple(warnings))
-        self.demos_ = demos
-        return self
+        return warnings
 
 
 def score_features(demos: Sequence[Demonstration], *, band: float | int | None = 0.1,
