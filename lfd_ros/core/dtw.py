@@ -176,6 +176,17 @@ def dtw_reference(x: np.ndarray, y: np.ndarray, *, band: float | int | None = No
 
 
 def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
+    n, m = X.shape[1], Y.shape[1]
+    distances, dirs, los = _numpy_fill(X, Y, r)
+    ii, jj, lengths = _numpy_backtrack(dirs, los, n, m)
+    return BatchDTW(distances=distances, ii=ii, jj=jj, lengths=lengths)
+
+
+def _numpy_fill(X: np.ndarray, Y: np.ndarray,
+                r: int | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cumulative-cost recursion of every pair at once, anti-diagonal by anti-diagonal:
+    the distances ``(d,)``, each cell's step (0 diagonal, 1 up, 2 left;
+    ``(n + m - 1, width, d)``) and each anti-diagonal's first row."""
     d, n = X.shape
     m = Y.shape[1]
     lo_off, hi_off = _offsets(n, m, r)
@@ -226,7 +237,14 @@ def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
         cur[lo] = inf
         cur[hi + 2] = inf
     distances = np.sqrt(bufs[(n_diag - 1) % 3][n])
-    # vectorized backtracking of every pair at once
+    return distances, dirs, los
+
+
+def _numpy_backtrack(dirs: np.ndarray, los: np.ndarray, n: int,
+                     m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorized backtracking of every pair at once from the steps of :func:`_numpy_fill`:
+    the paths' rows and columns ``(d, length)`` (padded) and each path's length."""
+    d = dirs.shape[2]
     max_len = n + m - 1
     ii = np.zeros((d, max_len), dtype=np.int64)
     jj = np.zeros((d, max_len), dtype=np.int64)
@@ -248,8 +266,7 @@ def _numpy_batch(X: np.ndarray, Y: np.ndarray, r: int | None) -> BatchDTW:
         i = i - (active & (code != 2))
         j = j - (active & (code != 1))
         step += 1
-    return BatchDTW(distances=distances, ii=ii[:, :step + 1], jj=jj[:, :step + 1],
-                    lengths=lengths)
+    return ii[:, :step + 1], jj[:, :step + 1], lengths
 
 
 # --------------------------------------------------------------------------- dtaidistance
