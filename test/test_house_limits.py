@@ -43,7 +43,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/core/bocpd/synthetic_series.py:synthetic_series': _NOT_YET,
     'lfd_ros/core/dmp/multi.py:align_demonstrations': _NOT_YET,
     'lfd_ros/core/dmp/multi.py:ConditionalDMP.fit': _NOT_YET,
-    'lfd_ros/core/kinematics.py:Kinematics.ik': _NOT_YET,
     'lfd_ros/core/sensory.py:motion_events': _NOT_YET,
     'lfd_ros/core/skills/joint_plan.py:cartesian_to_joint': _NOT_YET,
     'lfd_ros/core/skills/segments.py:match_segments': _NOT_YET,

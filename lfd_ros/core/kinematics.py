@@ -34,6 +34,7 @@ import os
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -356,14 +357,7 @@ class Kinematics:
         fid = self._frames[self._frame_hand(hand)]
         q = np.clip(self._check_q(q0).copy(), self.lower, self.upper)
         idx = self._chains[hand] if joints is None else self.joint_indices(list(joints))
-        target = np.asarray(pos, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            msg = f'target position must be 3 finite values, got {list(np.ravel(pos))}'
-            raise KinematicsError(msg)
-        # the target in the model's root frame
-        winv = self._world_inv
-        target = winv.rotation @ target + winv.translation
-        rot_target = None if quat_wxyz is None else winv.rotation @ quat_wxyz_to_matrix(quat_wxyz)
+        target, rot_target = self._root_target(pos, quat_wxyz)
         lo, hi = self.lower[idx], self.upper[idx]
         rows = 3 if rot_target is None else 6
         eye = np.eye(rows) * damping ** 2
@@ -374,18 +368,8 @@ class Kinematics:
         for iterations in range(1, max_iterations + 1):
             jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
             placement = pin.updateFramePlacement(model, data, fid)
-            e_pos = target - placement.translation
-            pos_err = float(np.linalg.norm(e_pos))
-            if rot_target is None:
-                err = e_pos
-                rot_err = 0.0
-                jac_a = jac[:3, idx]
-            else:
-                e_rot = pin.log3(rot_target @ placement.rotation.T)
-                rot_err = float(np.linalg.norm(e_rot))
-                err = np.concatenate([e_pos, rot_weight * e_rot])
-                jac_a = jac[:, idx].copy()
-                jac_a[3:] *= rot_weight
+            err, jac_a, pos_err, rot_err = _ik_error(jac, placement, target, rot_target, idx,
+                                                     rot_weight)
             cost = pos_err + rot_weight * rot_err
             if cost < best_cost - 1e-9:
                 best_q, best_cost, best_errs = q.copy(), cost, (pos_err, rot_err)
@@ -396,22 +380,70 @@ class Kinematics:
                 return IKResult(q, True, pos_err, rot_err, iterations)
             if stall >= 8:
                 break
-            dq = jac_a.T @ np.linalg.solve(jac_a @ jac_a.T + eye, err)
-            # joints at a limit that the step pushes further out are frozen and the step
-            # recomputed without them (else clipping leaves a step that is no descent)
-            blocked = ((q[idx] <= lo + 1e-9) & (dq < 0)) | ((q[idx] >= hi - 1e-9) & (dq > 0))
-            if np.any(blocked):
-                free = ~blocked
-                jac_f = jac_a[:, free]
-                dq = np.zeros_like(dq)
-                dq[free] = jac_f.T @ np.linalg.solve(jac_f @ jac_f.T + eye, err)
-            step = float(np.max(np.abs(dq)))
-            if step > max_step:
-                dq *= max_step / step
+            dq = _ik_step(jac_a, err, eye, q[idx], lo, hi, max_step)
             q[idx] = np.clip(q[idx] + dq, lo, hi)
         pos_err, rot_err = best_errs
         ok = pos_err < pos_tolerance and rot_err < rot_tolerance
         return IKResult(best_q, bool(ok), float(pos_err), float(rot_err), iterations)
+
+    def _root_target(self, pos: Sequence[float] | np.ndarray,
+                     quat_wxyz: Sequence[float] | np.ndarray | None
+                     ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The IK target (position, and rotation matrix unless ``quat_wxyz`` is None) in the
+        model's root frame.
+
+        Raises:
+            KinematicsError: the target position is not 3 finite values.
+        """
+        target = np.asarray(pos, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            msg = f'target position must be 3 finite values, got {list(np.ravel(pos))}'
+            raise KinematicsError(msg)
+        # the target in the model's root frame
+        winv = self._world_inv
+        target = winv.rotation @ target + winv.translation
+        rot_target = None if quat_wxyz is None else winv.rotation @ quat_wxyz_to_matrix(quat_wxyz)
+        return target, rot_target
+
+
+def _ik_error(jac: np.ndarray, placement: Any, target: np.ndarray,
+              rot_target: np.ndarray | None, idx: Any,
+              rot_weight: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The IK error (position, and the weighted rotation error unless ``rot_target`` is None)
+    of the hand's ``placement``, the Jacobian of the joints ``idx`` weighted alike, and the
+    position and rotation error norms."""
+    e_pos = target - placement.translation
+    pos_err = float(np.linalg.norm(e_pos))
+    if rot_target is None:
+        err = e_pos
+        rot_err = 0.0
+        jac_a = jac[:3, idx]
+    else:
+        e_rot = pin.log3(rot_target @ placement.rotation.T)
+        rot_err = float(np.linalg.norm(e_rot))
+        err = np.concatenate([e_pos, rot_weight * e_rot])
+        jac_a = jac[:, idx].copy()
+        jac_a[3:] *= rot_weight
+    return err, jac_a, pos_err, rot_err
+
+
+def _ik_step(jac_a: np.ndarray, err: np.ndarray, eye: np.ndarray, q: np.ndarray,
+             lo: np.ndarray, hi: np.ndarray, max_step: float) -> np.ndarray:
+    """One damped least-squares step of the joints at ``q`` (limits ``lo``, ``hi``), at most
+    ``max_step`` rad on any joint."""
+    dq = jac_a.T @ np.linalg.solve(jac_a @ jac_a.T + eye, err)
+    # joints at a limit that the step pushes further out are frozen and the step
+    # recomputed without them (else clipping leaves a step that is no descent)
+    blocked = ((q <= lo + 1e-9) & (dq < 0)) | ((q >= hi - 1e-9) & (dq > 0))
+    if np.any(blocked):
+        free = ~blocked
+        jac_f = jac_a[:, free]
+        dq = np.zeros_like(dq)
+        dq[free] = jac_f.T @ np.linalg.solve(jac_f @ jac_f.T + eye, err)
+    step = float(np.max(np.abs(dq)))
+    if step > max_step:
+        dq *= max_step / step
+    return dq
 
 
 def _load(path: str) -> pin.Model:
