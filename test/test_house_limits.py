@@ -40,7 +40,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
     # not split yet (issue #13, item 7 goes on)
     'lfd_ros/core/bocpd/fused.py:FusedRegressionRecursion.__init__': _NOT_YET,
-    'lfd_ros/core/bocpd/synthetic_series.py:synthetic_series': _NOT_YET,
     'lfd_ros/core/dmp/multi.py:align_demonstrations': _NOT_YET,
     'lfd_ros/core/dmp/multi.py:ConditionalDMP.fit': _NOT_YET,
     'lfd_ros/core/sensory.py:motion_events': _NOT_YET,
