@@ -74,6 +74,22 @@ def fusable(models: Sequence[ObservationModel]) -> bool:
     return bool(models)
 
 
+def _check_arguments(models: Sequence[ObservationModel], threshold: float | None,
+                     max_run_length: int | None, max_hypotheses: int | None) -> None:
+    """Refuse what the fused recursion cannot run (HyperparameterError)."""
+    if not fusable(models):
+        msg = ('the fused recursion takes constant-mean, AR(1) and linear-trend models '
+               f'only, got {[type(m).__name__ for m in models]}')
+        raise HyperparameterError(msg)
+    if threshold is not None and not 0.0 <= threshold < 1.0:
+        msg = f'pruning threshold must be in [0, 1), got {threshold}'
+        raise HyperparameterError(msg)
+    for name, v in (('max_run_length', max_run_length), ('max_hypotheses', max_hypotheses)):
+        if v is not None and v < 1:
+            msg = f'{name} must be >= 1 or None, got {v}'
+            raise HyperparameterError(msg)
+
+
 class FusedRegressionRecursion:
     """:class:`~lfd_ros.core.bocpd.recursion.RunLengthRecursion` for a :func:`fusable`
     universe, all hypotheses in one set of arrays (see the module docstring).
@@ -97,17 +113,7 @@ class FusedRegressionRecursion:
                  threshold: float | None, max_run_length: int | None,
                  max_hypotheses: int | None, min_delay: int, grace: int = 20,
                  prune_every: int = 8) -> None:
-        if not fusable(models):
-            msg = ('the fused recursion takes constant-mean, AR(1) and linear-trend models '
-                   f'only, got {[type(m).__name__ for m in models]}')
-            raise HyperparameterError(msg)
-        if threshold is not None and not 0.0 <= threshold < 1.0:
-            msg = f'pruning threshold must be in [0, 1), got {threshold}'
-            raise HyperparameterError(msg)
-        for name, v in (('max_run_length', max_run_length), ('max_hypotheses', max_hypotheses)):
-            if v is not None and v < 1:
-                msg = f'{name} must be >= 1 or None, got {v}'
-                raise HyperparameterError(msg)
+        _check_arguments(models, threshold, max_run_length, max_hypotheses)
         self.models = list(models)
         self.names = list(model_names)
         self.log_q = np.asarray(log_prior, dtype=float)
@@ -122,25 +128,7 @@ class FusedRegressionRecursion:
         self.d = d = int(n_features)
         self.k = k = len(self.models)
         self.hard_cap = (max_hypotheses + prune_every) if max_hypotheses else 1 << 62
-        # per model: prior V diagonal, B = 2 b0, a0, slope increment per sample, AR flag
-        self._v00 = np.empty((k, d))
-        self._v11 = np.empty((k, d))
-        self._b2 = np.empty((k, d))
-        self._a0 = np.empty(k)
-        self._inc = np.zeros(k)
-        self._ar = np.zeros(k)
-        for j, m in enumerate(self.models):
-            m.initialize(d, 2)                  # validates the hyperparameters
-            pr = m.prior()
-            v_prior = pr['v']                   # (d, k_j, k_j)
-            self._v00[j] = v_prior[:, 0, 0]
-            self._v11[j] = v_prior[:, 1, 1] if v_prior.shape[-1] > 1 else 1.0
-            self._b2[j] = 2.0 * pr['b']
-            self._a0[j] = float(pr['a'])
-            if isinstance(m, LinearTrend):
-                self._inc[j] = 1.0 / m.time_scale
-            elif isinstance(m, BayesianVAR) and m.lags == 1:  # fusable: VAR or trend
-                self._ar[j] = 1.0
+        self._model_priors(d, k)
         # new hypotheses: log H + log q(m) (first sample: log q(m)), minus the log(1 - H)
         # that the predictive tables carry for the growth of the older ones
         self._c_new = self.log_h + self.log_q - self.log_1mh
@@ -168,6 +156,27 @@ class FusedRegressionRecursion:
         self.map_start = 0
         self.map_model = 0
         self.map_prob = 1.0
+
+    def _model_priors(self, d: int, k: int) -> None:
+        """Per model: prior V diagonal, B = 2 b0, a0, slope increment per sample, AR flag."""
+        self._v00 = np.empty((k, d))
+        self._v11 = np.empty((k, d))
+        self._b2 = np.empty((k, d))
+        self._a0 = np.empty(k)
+        self._inc = np.zeros(k)
+        self._ar = np.zeros(k)
+        for j, m in enumerate(self.models):
+            m.initialize(d, 2)                  # validates the hyperparameters
+            pr = m.prior()
+            v_prior = pr['v']                   # (d, k_j, k_j)
+            self._v00[j] = v_prior[:, 0, 0]
+            self._v11[j] = v_prior[:, 1, 1] if v_prior.shape[-1] > 1 else 1.0
+            self._b2[j] = 2.0 * pr['b']
+            self._a0[j] = float(pr['a'])
+            if isinstance(m, LinearTrend):
+                self._inc[j] = 1.0 / m.time_scale
+            elif isinstance(m, BayesianVAR) and m.lags == 1:  # fusable: VAR or trend
+                self._ar[j] = 1.0
 
     # --- storage ----------------------------------------------------------------------------
     def _tables(self, length: int) -> None:
