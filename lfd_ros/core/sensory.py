@@ -173,6 +173,32 @@ def smooth(x: np.ndarray, width: int) -> np.ndarray:
         return np.where(den > 0, num / np.maximum(den, 1.0), np.nan)
 
 
+def _movement_events(s: np.ndarray, resting: np.ndarray, hi: float,
+                     min_len: int) -> list[SensoryEvent]:
+    """The start (the last resting sample before) and the stop (the first resting sample
+    after) of each movement of the speed ``s`` above ``hi`` lasting at least ``min_len``
+    samples."""
+    out: list[SensoryEvent] = []
+    n, i = len(s), 0
+    while i < n:
+        if s[i] <= hi:
+            i += 1
+            continue
+        a = i                                  # back to the last resting sample
+        while a > 0 and not resting[a]:
+            a -= 1
+        c = i                                  # forward to the first resting sample
+        while c < n - 1 and not resting[c]:
+            c += 1
+        if c - a >= min_len:
+            if resting[a]:
+                out.append(SensoryEvent(int(a), 'motion_start'))
+            if resting[c]:
+                out.append(SensoryEvent(int(c), 'motion_stop'))
+        i = c + 1
+    return out
+
+
 def motion_events(velocity: np.ndarray, rate: float, *, smooth_s: float = 0.2,
                   rest: float = 0.05, moving: float = 0.25, min_peak: float = 0.03,
                   min_move_s: float = 0.2, trim: bool = True) -> list[SensoryEvent]:
@@ -209,25 +235,7 @@ def motion_events(velocity: np.ndarray, rate: float, *, smooth_s: float = 0.2,
     lo, hi = rest * peak, moving * peak
     s = np.where(np.isfinite(sp), sp, 0.0)
     resting = s < lo
-    out: list[SensoryEvent] = []
-    n, i = len(s), 0
-    min_len = int(round(min_move_s * rate))
-    while i < n:
-        if s[i] <= hi:
-            i += 1
-            continue
-        a = i                                  # back to the last resting sample
-        while a > 0 and not resting[a]:
-            a -= 1
-        c = i                                  # forward to the first resting sample
-        while c < n - 1 and not resting[c]:
-            c += 1
-        if c - a >= min_len:
-            if resting[a]:
-                out.append(SensoryEvent(int(a), 'motion_start'))
-            if resting[c]:
-                out.append(SensoryEvent(int(c), 'motion_stop'))
-        i = c + 1
+    out = _movement_events(s, resting, hi, int(round(min_move_s * rate)))
     if trim and out:
         # the first start and the last stop bound the demonstration, not a phase of it
         if out[0].kind == 'motion_start':
