@@ -115,6 +115,49 @@ def effort_factor(kin: Any, t: FloatArray, q_full: FloatArray, idx: NDArray[np.i
                f'its limit {emax[j] / margin:.1f} N m')
 
 
+def _pose_ik(kin: Any, hand: str, pose: FloatArray, q: FloatArray, names: list[str], *,
+             tol: float, on_the_way: bool, path_rot_tolerance: float,
+             max_iterations: int) -> Any:
+    """The IK of one pose from ``q``; ``on_the_way`` (not the goal) the position has
+    priority: an orientation off by at most ``path_rot_tolerance`` (rad) is accepted when that
+    reaches the position within ``tol``."""
+    res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=max_iterations)
+    if not res.success and res.pos_error > tol and on_the_way:
+        alt = kin.ik(hand, pose[:3], None, res.q, joints=names,
+                     max_iterations=max_iterations)
+        if alt.pos_error <= tol:
+            rot = float(quat.angle_between(kin.fk(alt.q, hand)[1], pose[3:]))
+            if rot <= path_rot_tolerance:
+                res = alt
+    return res
+
+
+def _check_limits(out: FloatArray, lower: FloatArray, upper: FloatArray,
+                  names: list[str]) -> None:
+    """Refuse (UnreachableError) a joint trajectory ``out`` leaving its limits."""
+    bad = (out < lower - 1e-6) | (out > upper + 1e-6)
+    if bad.any():
+        k, j = np.argwhere(bad)[0]
+        by = max(lower[j] - out[k, j], out[k, j] - upper[j])
+        msg = f'joint {names[j]} leaves its limits [{lower[j]:.3f}, {upper[j]:.3f}] at sample ' \
+              f'{k}: {out[k, j]:.3f} ({by:.3f} beyond)'
+        raise UnreachableError(msg)
+
+
+def _velocity_factor(qd: FloatArray, vmax: FloatArray, names: list[str],
+                     margin: float) -> tuple[float, str]:
+    """How much slower the joint velocities ``qd`` must go to stay within ``vmax`` (the
+    limits times ``margin``), and which joint needs it most ('' when none)."""
+    note = ''
+    ratio_v = np.abs(qd) / vmax if qd.size else np.zeros((0, len(names)))
+    f_v = float(np.max(ratio_v)) if ratio_v.size else 0.0
+    if f_v > 1.0:
+        k, j = (int(v) for v in np.unravel_index(int(np.argmax(ratio_v)), ratio_v.shape))
+        note = (f'joint {names[j]} would move at {abs(qd[k, j]):.2f} at sample {k}, its '
+                f'velocity limit {vmax[j] / margin:.2f}')
+    return f_v, note
+
+
 def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
                        q0: FloatArray, *, joints: list[str] | None = None,
                        pos_tolerance: float = 1e-2, goal_tolerance: float = 3e-3,
@@ -137,18 +180,10 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
     out = np.empty((poses.shape[0], len(names)))
     full = np.empty((poses.shape[0], q.shape[0]))
     for k, pose in enumerate(poses):
-        res = kin.ik(hand, pose[:3], pose[3:], q, joints=names, max_iterations=max_iterations)
         last = k == poses.shape[0] - 1
         tol = goal_tolerance if last else pos_tolerance
-        if not res.success and res.pos_error > tol and not last:
-            # on the way, the position has priority: accept an orientation off by at most
-            # ``path_rot_tolerance`` (rad) when that reaches the position
-            alt = kin.ik(hand, pose[:3], None, res.q, joints=names,
-                         max_iterations=max_iterations)
-            if alt.pos_error <= tol:
-                rot = float(quat.angle_between(kin.fk(alt.q, hand)[1], pose[3:]))
-                if rot <= path_rot_tolerance:
-                    res = alt
+        res = _pose_ik(kin, hand, pose, q, names, tol=tol, on_the_way=not last,
+                       path_rot_tolerance=path_rot_tolerance, max_iterations=max_iterations)
         if not res.success and res.pos_error > tol:
             msg = (f'pose {k} of {poses.shape[0]} ({np.round(pose[:3], 3).tolist()}) is not '
                    f'reachable by the {hand} hand: {res.pos_error * 1000:.1f} mm off'
@@ -157,24 +192,10 @@ def cartesian_to_joint(kin: Any, hand: str, t: FloatArray, poses: FloatArray,
         q = res.q
         out[k] = q[idx]
         full[k] = q
-    lower, upper = kin.lower[idx], kin.upper[idx]
-    bad = (out < lower - 1e-6) | (out > upper + 1e-6)
-    if bad.any():
-        k, j = np.argwhere(bad)[0]
-        by = max(lower[j] - out[k, j], out[k, j] - upper[j])
-        msg = f'joint {names[j]} leaves its limits [{lower[j]:.3f}, {upper[j]:.3f}] at sample ' \
-              f'{k}: {out[k, j]:.3f} ({by:.3f} beyond)'
-        raise UnreachableError(msg)
+    _check_limits(out, kin.lower[idx], kin.upper[idx], names)
     t = np.asarray(t, dtype=float)
     qd = np.asarray(np.gradient(out, t, axis=0)) if len(t) > 2 else np.zeros_like(out)
-    vmax = kin.velocity_limit[idx] * margin
-    note = ''
-    ratio_v = np.abs(qd) / vmax if qd.size else np.zeros((0, len(names)))
-    f_v = float(np.max(ratio_v)) if ratio_v.size else 0.0
-    if f_v > 1.0:
-        k, j = (int(v) for v in np.unravel_index(int(np.argmax(ratio_v)), ratio_v.shape))
-        note = (f'joint {names[j]} would move at {abs(qd[k, j]):.2f} at sample {k}, its '
-                f'velocity limit {vmax[j] / margin:.2f}')
+    f_v, note = _velocity_factor(qd, kin.velocity_limit[idx] * margin, names, margin)
     f_e, note_e = effort_factor(kin, t, full, idx, names, margin)
     factor = max(1.0, float(min_factor), f_v, f_e)
     if f_e > max(1.0, f_v, min_factor):
