@@ -84,6 +84,23 @@ def match_segments(features: Sequence[NDArray[np.float64]],
         raise SkillError(msg)
     lengths = [f.shape[0] for f in features]
     ref = int(np.argsort(lengths)[len(lengths) // 2])
+    paths = _paths_to_reference(features, ref)
+    pooled = np.array([_map(paths[j], int(c), 0) for j in range(len(features))
+                       for c in changepoints[j]], dtype=float)
+    if k == 0:
+        return [[] for _ in features]
+    if pooled.size < k:
+        msg = f'{pooled.size} changepoints in all, fewer than the {k} boundaries agreed on'
+        raise SkillError(msg)
+    ref_bounds = np.sort(np.round(_cluster_centres(pooled, k)).astype(int))
+    return [_boundaries(paths[j], changepoints[j], ref_bounds, lengths[j], k, snap)
+            for j in range(len(features))]
+
+
+def _paths_to_reference(features: Sequence[NDArray[np.float64]],
+                        ref: int) -> list[NDArray[np.int_]]:
+    """The DTW path of each demonstration (standardized over all) to the reference ``ref``
+    (the reference's own: the diagonal)."""
     stacked = np.concatenate(features)
     mean, std = stacked.mean(axis=0), stacked.std(axis=0) + 1e-9
     series = [(f - mean) / std for f in features]
@@ -94,13 +111,11 @@ def match_segments(features: Sequence[NDArray[np.float64]],
             paths.append(np.stack([np.arange(n), np.arange(n)], axis=1))
         else:
             paths.append(dtw_path(s, series[ref]))
-    pooled = np.array([_map(paths[j], int(c), 0) for j in range(len(features))
-                       for c in changepoints[j]], dtype=float)
-    if k == 0:
-        return [[] for _ in features]
-    if pooled.size < k:
-        msg = f'{pooled.size} changepoints in all, fewer than the {k} boundaries agreed on'
-        raise SkillError(msg)
+    return paths
+
+
+def _cluster_centres(pooled: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """``k`` centres of the pooled changepoints (1-D k-means from their quantiles)."""
     centres = np.quantile(pooled, (np.arange(k) + 0.5) / k)
     for _ in range(50):
         labels = np.argmin(np.abs(pooled[:, None] - centres[None, :]), axis=1)
@@ -109,23 +124,26 @@ def match_segments(features: Sequence[NDArray[np.float64]],
         if np.allclose(new, centres):
             break
         centres = new
-    ref_bounds = np.sort(np.round(centres).astype(int))
-    out = []
-    for j in range(len(features)):
-        own = np.asarray(sorted(changepoints[j]), dtype=int)
-        if own.size == k and np.all(np.diff(own) > 0) and own[0] > 0 \
-                and own[-1] < lengths[j]:
-            out.append([int(v) for v in own])    # its own changepoints already agree
-            continue
-        b = [_map(paths[j], int(r), 1) for r in ref_bounds]
-        if own.size:   # snap to the demonstration's own changepoint when one is close
-            radius = snap * lengths[j]
-            for i, v in enumerate(b):
-                near = own[np.argmin(np.abs(own - v))]
-                if abs(near - v) <= radius:
-                    b[i] = int(near)
-        b = list(np.clip(np.maximum.accumulate(np.array(b)), 1, lengths[j] - 1))
-        for i in range(1, len(b)):   # strictly increasing
-            b[i] = max(b[i], b[i - 1] + 1)
-        out.append([int(v) for v in b])
-    return out
+    return centres
+
+
+def _boundaries(path: NDArray[np.int_], changepoints: Sequence[int],
+                ref_bounds: NDArray[np.int_], length: int, k: int, snap: float) -> list[int]:
+    """One demonstration's boundaries: its own ``k`` changepoints when they agree in number,
+    else the reference's carried along its ``path`` (snapped to its own within ``snap`` of its
+    ``length``), strictly increasing inside it."""
+    own = np.asarray(sorted(changepoints), dtype=int)
+    if own.size == k and np.all(np.diff(own) > 0) and own[0] > 0 \
+            and own[-1] < length:
+        return [int(v) for v in own]    # its own changepoints already agree
+    b = [_map(path, int(r), 1) for r in ref_bounds]
+    if own.size:   # snap to the demonstration's own changepoint when one is close
+        radius = snap * length
+        for i, v in enumerate(b):
+            near = own[np.argmin(np.abs(own - v))]
+            if abs(near - v) <= radius:
+                b[i] = int(near)
+    b = list(np.clip(np.maximum.accumulate(np.array(b)), 1, length - 1))
+    for i in range(1, len(b)):   # strictly increasing
+        b[i] = max(b[i], b[i - 1] + 1)
+    return [int(v) for v in b]
