@@ -101,16 +101,7 @@ def align_demonstrations(t: Sequence[ArrayLike], y: Sequence[ArrayLike], *,
     subs = [_subsample(yj, max_len) for _, yj in demos]
     paths: dict[tuple[int, int], NDArray[np.int64]] = {}
     if reference is None:
-        if k <= 2:
-            reference = 0
-        else:
-            dist = np.zeros((k, k))
-            for a in range(k):
-                for b in range(a + 1, k):
-                    c, p = dtw_path(subs[a][0], subs[b][0])
-                    dist[a, b] = dist[b, a] = c / len(p)
-                    paths[(a, b)] = p
-            reference = int(np.argmin(dist.sum(axis=1)))
+        reference = _medoid(subs, paths)
     if not 0 <= reference < k:
         msg = f'reference {reference} out of range for {k} demonstrations'
         raise DMPError(msg)
@@ -130,23 +121,64 @@ def align_demonstrations(t: Sequence[ArrayLike], y: Sequence[ArrayLike], *,
             p = paths[(reference, j)][:, ::-1]
         else:
             p = dtw_path(subs[j][0], ref_sub)[1]
-        step = subs[j][1]
-        # mean demonstration index per reference sample, in full-rate indices
-        m_sub = len(ref_sub)
-        sums = np.bincount(p[:, 1], weights=p[:, 0] * step, minlength=m_sub)
-        cnts = np.bincount(p[:, 1], minlength=m_sub)
-        warp_sub = sums / np.maximum(cnts, 1)
-        warp = np.interp(np.arange(n_ref), np.arange(m_sub) * ref_step, warp_sub)
-        w = max(3, n_ref // 20) | 1
-        pad = np.pad(warp, (w // 2, w // 2), mode='edge')
-        warp = np.convolve(pad, np.ones(w) / w, mode='valid')
-        warp = np.clip(warp, 0, len(yj) - 1)
-        warp[0], warp[-1] = 0.0, len(yj) - 1.0
-        warp = np.maximum.accumulate(warp)
-        idx = np.arange(len(yj))
-        out.append(np.column_stack([np.interp(warp, idx, yj[:, d])
-                                    for d in range(yj.shape[1])]))
+        out.append(_warped(yj, p, subs[j][1], len(ref_sub), ref_step, n_ref))
     return t_common, out, reference
+
+
+def _medoid(subs: Sequence[tuple[FloatArray, int]],
+            paths: dict[tuple[int, int], NDArray[np.int64]]) -> int:
+    """The demonstration of least total DTW cost to the others (0 for one or two), the pairs'
+    paths kept in ``paths``."""
+    k = len(subs)
+    if k <= 2:
+        return 0
+    dist = np.zeros((k, k))
+    for a in range(k):
+        for b in range(a + 1, k):
+            c, p = dtw_path(subs[a][0], subs[b][0])
+            dist[a, b] = dist[b, a] = c / len(p)
+            paths[(a, b)] = p
+    return int(np.argmin(dist.sum(axis=1)))
+
+
+def _warped(yj: FloatArray, p: NDArray[np.int64], step: int, m_sub: int, ref_step: int,
+            n_ref: int) -> FloatArray:
+    """Demonstration ``yj`` resampled onto the reference's ``n_ref`` samples along the DTW
+    path ``p`` of their subsamples (steps ``step``, ``ref_step``; ``m_sub`` reference
+    subsamples): a smoothed, monotone warp."""
+    # mean demonstration index per reference sample, in full-rate indices
+    sums = np.bincount(p[:, 1], weights=p[:, 0] * step, minlength=m_sub)
+    cnts = np.bincount(p[:, 1], minlength=m_sub)
+    warp_sub = sums / np.maximum(cnts, 1)
+    warp = np.interp(np.arange(n_ref), np.arange(m_sub) * ref_step, warp_sub)
+    w = max(3, n_ref // 20) | 1
+    pad = np.pad(warp, (w // 2, w // 2), mode='edge')
+    warp = np.convolve(pad, np.ones(w) / w, mode='valid')
+    warp = np.clip(warp, 0, len(yj) - 1)
+    warp[0], warp[-1] = 0.0, len(yj) - 1.0
+    warp = np.maximum.accumulate(warp)
+    idx = np.arange(len(yj))
+    return np.column_stack([np.interp(warp, idx, yj[:, d]) for d in range(yj.shape[1])])
+
+
+def _loo_error(probe: DMP, x1: FloatArray, wflat: FloatArray, pen: FloatArray, alpha: float,
+               ts: Sequence[FloatArray], ys: Sequence[FloatArray]) -> float:
+    """The leave-one-out error of the ridge strength ``alpha``: for each demonstration, fit on
+    the others, roll out from its start to its goal, compare positions at the same phase."""
+    k = len(ys)
+    nb, d = probe.n_basis, ys[0].shape[1]
+    err = 0.0
+    for j in range(k):
+        keep = np.arange(k) != j
+        a = x1[keep]
+        beta_j = np.linalg.solve(a.T @ a + alpha * pen, a.T @ wflat[keep])
+        w_j = (x1[j] @ beta_j).reshape(nb, d)
+        probe.set_weights(w_j, y0=ys[j][0], g=ys[j][-1], tau=float(ts[j][-1]))
+        n_j = len(ys[j])
+        dt_j = float(ts[j][-1]) / (n_j - 1)
+        roll = probe.rollout(ys[j][0], ys[j][-1], dt=dt_j).y[:n_j]
+        err += float(np.mean(np.sum((roll - ys[j][:len(roll)]) ** 2, axis=1)))
+    return err
 
 
 class ConditionalDMP:
@@ -212,19 +244,7 @@ class ConditionalDMP:
             probe = DMP(nb, alpha_z=self.dmp.alpha_z, alpha_x=self.dmp.alpha_x,
                         widths=self.dmp.widths)
             for alpha in self.alphas:
-                # leave one demonstration out: fit on the others, roll out from its start
-                # to its goal, compare positions at the same phase
-                err = 0.0
-                for j in range(k):
-                    keep = np.arange(k) != j
-                    a = x1[keep]
-                    beta_j = np.linalg.solve(a.T @ a + alpha * pen, a.T @ wflat[keep])
-                    w_j = (x1[j] @ beta_j).reshape(nb, d)
-                    probe.set_weights(w_j, y0=ys[j][0], g=ys[j][-1], tau=float(ts[j][-1]))
-                    n_j = len(ys[j])
-                    dt_j = float(ts[j][-1]) / (n_j - 1)
-                    roll = probe.rollout(ys[j][0], ys[j][-1], dt=dt_j).y[:n_j]
-                    err += float(np.mean(np.sum((roll - ys[j][:len(roll)]) ** 2, axis=1)))
+                err = _loo_error(probe, x1, wflat, pen, alpha, ts, ys)
                 if err < best[0]:
                     beta = np.linalg.solve(x1.T @ x1 + alpha * pen, x1.T @ wflat)
                     best = (err, alpha, beta)
