@@ -39,7 +39,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
     # not split yet (issue #13, item 7 goes on)
-    'lfd_ros/io/demos.py:load_demonstration': _NOT_YET,
     'lfd_ros/sim/person_demo.py:record_person_demo': _NOT_YET,
     'lfd_ros/sim/synthetic_demos.py:synthetic_stick_grasp': _NOT_YET,
 }

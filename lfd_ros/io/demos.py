@@ -81,23 +81,7 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
     """
     path = Path(bag_path)
     meta = custom_data(path)
-    wanted = [t for t, (msgtype, _) in bag_info(path).topics.items()
-              if is_feature_topic(t, msgtype)]
-    # a topic the recorder stopped on before it caught up (``incomplete_end``) would cut the
-    # whole demonstration at its last message (the features' common time base): a hand's pose
-    # and twist are read from the joints instead (forward kinematics, below); a wrench or the
-    # IMU is left out of this demonstration
-    late = [str(t) for t in (meta.get('incomplete_end') or [])
-            if str(t) in wanted and LEAVABLE.fullmatch(str(t))]
-    fk_hands = sorted({hm.group(1) for t in late if (hm := HAND_SIGNAL.fullmatch(t))})
-    drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
-    if drop and kinematics is None and fk_hands:
-        drop = {t for t in drop if not HAND_SIGNAL.fullmatch(t)}
-    if drop:
-        log.warning('bag %s: %s ended before the recording did; left out%s', path,
-                    ', '.join(sorted(drop)), f' (the {", ".join(fk_hands)} hand from the '
-                    'joints)' if fk_hands else '')
-        wanted = [t for t in wanted if t not in drop]
+    wanted, fk_hands = _feature_topics(path, meta, kinematics)
     robot = str(meta.get('robot') or 'unknown')
     key = (demo_cache.cache_key(path, [f'rate={rate!r}', f'kinematics={kinematics}',
                                        f'hands={list(hands or ())}', f'robot={robot}',
@@ -125,6 +109,30 @@ def load_demonstration(bag_path: str | Path, *, rate: float = DEFAULT_RATE,
         phases=phases, phase_names=phase_names,
         parameters=dict(params) if isinstance(params, dict) else {},
         outcome=dict(outcome) if isinstance(outcome, dict) else {}, source=str(path))
+
+
+def _feature_topics(path: Path, meta: dict[str, Any],
+                    kinematics: Any) -> tuple[list[str], list[str]]:
+    """The feature topics of the bag read, and the hands whose pose and twist come from the
+    joints (forward kinematics) instead."""
+    wanted = [t for t, (msgtype, _) in bag_info(path).topics.items()
+              if is_feature_topic(t, msgtype)]
+    # a topic the recorder stopped on before it caught up (``incomplete_end``) would cut the
+    # whole demonstration at its last message (the features' common time base): a hand's pose
+    # and twist are read from the joints instead (forward kinematics, below); a wrench or the
+    # IMU is left out of this demonstration
+    late = [str(t) for t in (meta.get('incomplete_end') or [])
+            if str(t) in wanted and LEAVABLE.fullmatch(str(t))]
+    fk_hands = sorted({hm.group(1) for t in late if (hm := HAND_SIGNAL.fullmatch(t))})
+    drop = set(late) | {f'/lfd/{h}_hand/{k}' for h in fk_hands for k in ('pose', 'twist')}
+    if drop and kinematics is None and fk_hands:
+        drop = {t for t in drop if not HAND_SIGNAL.fullmatch(t)}
+    if drop:
+        log.warning('bag %s: %s ended before the recording did; left out%s', path,
+                    ', '.join(sorted(drop)), f' (the {", ".join(fk_hands)} hand from the '
+                    'joints)' if fk_hands else '')
+        wanted = [t for t in wanted if t not in drop]
+    return wanted, fk_hands
 
 
 def _read_features(path: Path, wanted: list[str], rate: float, robot: str, kinematics: Any,
