@@ -26,7 +26,6 @@ NODE_MODULES = ('feature_scorer', 'monitor', 'recorder', 'segmenter', 'sim_bridg
                 'skill_server', 'teleop_demonstrator', 'teleop_device')
 
 _OTHER_CHANGE = 'owned by another change this session'
-_NOT_YET = 'not split yet'
 
 #: node files allowed over NODE_FILE_MAX lines: path (relative to the repository) -> reason
 FILE_ALLOWED: dict[str, str] = {
@@ -38,9 +37,6 @@ FUNCTION_ALLOWED: dict[str, str] = {
     'lfd_ros/sim/urdf_model.py:_convert': _OTHER_CHANGE,
     'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
     'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
-    # not split yet (issue #13, item 7 goes on)
-    'lfd_ros/sim/person_demo.py:record_person_demo': _NOT_YET,
-    'lfd_ros/sim/synthetic_demos.py:synthetic_stick_grasp': _NOT_YET,
 }
 
 

@@ -150,6 +150,24 @@ class PersonDemo:
         return [int(round(t * rate)) for _, t in self.timeline[1:] if 0 < t * rate < n]
 
 
+def _operator_and_monitor(rest_z: float, config: TaskConfig, hand: str, *, style: str,
+                         rng: np.random.Generator, variation: Variation | None,
+                         person: PersonStyle | None,
+                         spec: TaskSpec | None) -> tuple[Operator, Any]:
+    """The operator of ``style`` and the outcome monitor: the stick grasp's (``spec`` None),
+    else the task's scripted teleoperator and success criterion."""
+    if spec is None:
+        op: Operator = make_operator(style, config, rest_z=rest_z, hand=hand,
+                                     rng=rng, variation=variation, person=person)
+        return op, OutcomeMonitor(config.object_pose, config.goal_pose, rest_z)
+    if style != 'scripted':
+        msg = f'task {spec.name!r} has only the scripted operator, not {style!r}'
+        raise DemonstrationError(msg)
+    op = spec.make_demonstrator(config, rest_z=rest_z, hand=hand, rng=rng,
+                                variation=variation)
+    return op, spec.make_monitor(config.object_pose, config.goal_pose, rest_z)
+
+
 def record_person_demo(world: SimWorld, config: TaskConfig, *, style: str = 'continuous',
                        rng: np.random.Generator | None = None, rate: float = 100.0,
                        sample_rate: float = 200.0, settle: float = 0.3, after: float = 0.5,
@@ -170,18 +188,9 @@ def record_person_demo(world: SimWorld, config: TaskConfig, *, style: str = 'con
     hand = world.robot.grasp_hand
     prepare(world, config, settle=settle)
     gen = rng if rng is not None else np.random.default_rng(config.seed)
-    if spec is None:
-        op: Operator = make_operator(style, config, rest_z=world.scene.rest_z, hand=hand,
-                                     rng=gen, variation=variation, person=person)
-        monitor: Any = OutcomeMonitor(config.object_pose, config.goal_pose,
-                                      world.scene.rest_z)
-    else:
-        if style != 'scripted':
-            msg = f'task {spec.name!r} has only the scripted operator, not {style!r}'
-            raise DemonstrationError(msg)
-        op = spec.make_demonstrator(config, rest_z=world.scene.rest_z, hand=hand, rng=gen,
-                                    variation=variation)
-        monitor = spec.make_monitor(config.object_pose, config.goal_pose, world.scene.rest_z)
+    op, monitor = _operator_and_monitor(world.scene.rest_z, config, hand, style=style, rng=gen,
+                                        variation=variation, person=person, spec=spec)
+    if spec is not None:
         task = spec.name
     dt = world.physics.timestep
     per_sample = max(1, int(round(1.0 / (sample_rate * dt))))

@@ -25,19 +25,11 @@ def _min_jerk(tau: np.ndarray) -> np.ndarray:
     return result
 
 
-def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,
-                          name: str = 'synthetic', noise: float = 0.002) -> Demonstration:
-    """One synthetic demonstration (see the module docstring), sampled at ``rate`` Hz."""
-    speed = rng.uniform(0.8, 1.25)
-    durs = [d * speed * rng.uniform(0.85, 1.15) for d in DURATIONS]
-    obj = np.array([0.45, -0.2, 0.80]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
-    goal = np.array([0.40, 0.15, 0.80]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
-    start = np.array([0.15, -0.35, 0.95])
-    up = np.array([0.0, 0.0, 0.15])
-    back = np.array([-0.10, 0.0, 0.0])
-    targets = {'approach': obj + back + up * 0.3, 'pre_grasp': obj, 'grasp': obj,
-               'lift': obj + up, 'transport': goal + up, 'place': goal, 'release': goal,
-               'retreat': goal + back + up}
+def _phase_paths(rng: np.random.Generator, rate: float, durs: list[float],
+                 targets: dict[str, np.ndarray],
+                 start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hand's path phase by phase (minimum jerk to each phase's target, jittered), each
+    sample's phase index and the gripper closure (0 open .. 1 closed)."""
     pieces, phases, grip = [], [], []
     pos = start
     for k, (ph, d) in enumerate(zip(PHASES, durs, strict=False)):
@@ -56,23 +48,44 @@ def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,
             grip.append(1.0 - _min_jerk(tau))
         else:
             grip.append(np.full(n, 1.0 if ph in ('lift', 'transport', 'place') else 0.0))
-    hand = np.vstack(pieces)
+    return np.vstack(pieces), np.concatenate(phases), np.concatenate(grip)
+
+
+def _object_path(hand: np.ndarray, contact: np.ndarray, obj: np.ndarray) -> np.ndarray:
+    """The object: static before the grasp, with the hand while held, static after the
+    release."""
+    obj_pos = np.empty_like(hand)
+    last = obj.copy()
+    for i in range(len(hand)):
+        if contact[i]:
+            last = hand[i]
+        obj_pos[i] = last
+    return obj_pos
+
+
+def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,
+                          name: str = 'synthetic', noise: float = 0.002) -> Demonstration:
+    """One synthetic demonstration (see the module docstring), sampled at ``rate`` Hz."""
+    speed = rng.uniform(0.8, 1.25)
+    durs = [d * speed * rng.uniform(0.85, 1.15) for d in DURATIONS]
+    obj = np.array([0.45, -0.2, 0.80]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    goal = np.array([0.40, 0.15, 0.80]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 0]
+    start = np.array([0.15, -0.35, 0.95])
+    up = np.array([0.0, 0.0, 0.15])
+    back = np.array([-0.10, 0.0, 0.0])
+    targets = {'approach': obj + back + up * 0.3, 'pre_grasp': obj, 'grasp': obj,
+               'lift': obj + up, 'transport': goal + up, 'place': goal, 'release': goal,
+               'retreat': goal + back + up}
+    hand, phases, closure = _phase_paths(rng, rate, durs, targets, start)
     n_samples = len(hand)
     t = np.arange(n_samples) / rate
     hand = hand + 0.0005 * np.sin(2 * np.pi * 7.0 * t)[:, None] + rng.normal(0, noise / 4,
                                                                              hand.shape)
-    closure = np.concatenate(grip)
     opening = 0.08 * (1.0 - closure) + rng.normal(0, 0.001, n_samples)
     contact = closure > 0.6
     force = np.where(contact, 8.0 + rng.normal(0, 0.3, n_samples), 0.0)
     force = force + np.abs(rng.normal(0, 0.05, n_samples))
-    # object: static before the grasp, with the hand while held, static after the release
-    obj_pos = np.empty_like(hand)
-    last = obj.copy()
-    for i in range(n_samples):
-        if contact[i]:
-            last = hand[i]
-        obj_pos[i] = last
+    obj_pos = _object_path(hand, contact, obj)
     vel = np.gradient(hand, 1.0 / rate, axis=0) + rng.normal(0, noise, hand.shape)
     mix = rng.normal(0, 1.0, (3, 7))
     joints = np.tanh(hand @ mix) + rng.normal(0, noise, (n_samples, 7))
@@ -92,6 +105,6 @@ def synthetic_stick_grasp(rng: np.random.Generator, *, rate: float = 100.0,
     return Demonstration(
         name=name, task='stick_grasp', robot='synthetic', t=t,
         features=np.column_stack([cols[k] for k in names]), feature_names=names,
-        phases=np.concatenate(phases), phase_names=PHASES,
+        phases=phases, phase_names=PHASES,
         parameters={'object_pose': [*obj, 1, 0, 0, 0], 'goal_pose': [*goal, 1, 0, 0, 0]},
         outcome={'success': True, 'message': 'synthetic'})
