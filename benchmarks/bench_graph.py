@@ -358,8 +358,8 @@ def main() -> int:
     roots = f'["bags", "{ROOT / "bags" / "samples"}"]'    # as the main job: the samples too
     sets = [f'sim_bridge.rate={float(args.rate)!r}', f'feature_scorer.bag_roots={roots}',
             f'segmenter.bag_roots={roots}', *args.set]
-    mode = " --compose" if args.compose else ""
-    print(f"# bench_graph: {description.relative_to(ROOT)}{mode}, state rate {args.rate:g} Hz, "
+    mode = ' --compose' if args.compose else ''
+    print(f'# bench_graph: {description.relative_to(ROOT)}{mode}, state rate {args.rate:g} Hz, '
           f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, scratch {work}')
     table: list[str] = []
 

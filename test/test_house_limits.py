@@ -1,8 +1,9 @@
 """Issue #13, item 7: nodes only wire and convert. Checked on the source (an ast walk):
 
-- every node module of ``lfd_ros/nodes`` (a module whose ``main()`` runs a node with
-  ``runtime.run``) is at most ``NODE_FILE_MAX`` lines; its other logic lives in helper modules
-  beside it or in the ROS-free ``lfd_ros/core`` and ``lfd_ros/sim``;
+- every node module of ``lfd_ros/nodes`` (a module that defines its node's ``COMPONENT =
+  runtime.Component(...)``, which its ``main`` runs) is at most ``NODE_FILE_MAX`` lines; its
+  other logic lives in helper modules beside it or in the ROS-free ``lfd_ros/core`` and
+  ``lfd_ros/sim``;
 - every function of ``lfd_ros`` (methods and nested functions too) is at most
   ``FUNCTION_MAX`` lines, from its ``def`` to its end, docstring included.
 
@@ -28,9 +29,7 @@ NODE_MODULES = ('feature_scorer', 'monitor', 'recorder', 'segmenter', 'sim_bridg
 _OTHER_CHANGE = 'owned by another change this session'
 
 #: node files allowed over NODE_FILE_MAX lines: path (relative to the repository) -> reason
-FILE_ALLOWED: dict[str, str] = {
-    'lfd_ros/nodes/teleop_device.py': _OTHER_CHANGE,
-}
+FILE_ALLOWED: dict[str, str] = {}
 
 #: functions allowed over FUNCTION_MAX lines: 'path:qualified name' -> reason
 FUNCTION_ALLOWED: dict[str, str] = {
@@ -45,12 +44,14 @@ def _rel(path: Path) -> str:
 
 
 def _runs_a_node(tree: ast.Module) -> bool:
-    """Whether the module's top-level ``main()`` calls ``runtime.run(...)``."""
+    """Whether the module assigns ``COMPONENT = runtime.Component(...)`` at its top level."""
     for stmt in tree.body:
-        if isinstance(stmt, ast.FunctionDef) and stmt.name == 'main':
-            return any(isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
-                       and n.func.attr == 'run' and isinstance(n.func.value, ast.Name)
-                       and n.func.value.id == 'runtime' for n in ast.walk(stmt))
+        if (isinstance(stmt, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == 'COMPONENT' for t in stmt.targets)
+                and isinstance(stmt.value, ast.Call)
+                and isinstance(stmt.value.func, ast.Attribute)
+                and stmt.value.func.attr == 'Component'):
+            return True
     return False
 
 

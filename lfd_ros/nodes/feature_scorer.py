@@ -127,10 +127,7 @@ class FeatureScorerNode(Node):
 
 
 COMPONENT = runtime.Component(FeatureScorerNode, 'feature_scorer')
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

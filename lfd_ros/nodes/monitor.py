@@ -241,10 +241,7 @@ class MonitorNode(Node):
 
 COMPONENT = runtime.Component(MonitorNode, 'lfd_monitor',
                               helper_nodes=lambda node: [node._rate_node])
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

@@ -240,10 +240,8 @@ COMPONENT = runtime.Component(
     RecorderNode, 'recorder', on_stop=lambda node, reason: node.shutdown(reason or 'shutdown'),
     helper_nodes=lambda node: [node.stream_node])
 
-
-def main(args: list[str] | None = None) -> None:
-    """Run the recorder; a stop (SIGINT/SIGTERM) closes an open recording first."""
-    sys.exit(COMPONENT.run(args))
+# main(): Run the recorder; a stop (SIGINT/SIGTERM) closes an open recording first.
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

@@ -293,6 +293,11 @@ class Component(Generic[N]):
     helper_nodes: Callable[[N], Iterable[Node]] | None = None
     drain_timeout: float = 5.0
 
+    def main(self, args: list[str] | None = None) -> None:
+        """A node module's ``main()`` (its console script): :meth:`run`, then exit with its
+        code."""
+        sys.exit(self.run(args))
+
     def run(self, args: list[str] | None = None) -> int:
         """Run it alone until SIGINT/SIGTERM; the exit code (:func:`run`)."""
         return run(self.factory, self.name, args, threads=self.threads, loop=self.loop,

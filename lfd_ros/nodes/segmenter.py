@@ -243,10 +243,7 @@ class SegmenterNode(Node):
 
 
 COMPONENT = runtime.Component(SegmenterNode, 'segmenter')
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

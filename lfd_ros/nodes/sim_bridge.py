@@ -239,10 +239,7 @@ def _close_viewer(node: SimBridgeNode, _reason: str) -> None:
 COMPONENT = runtime.Component(SimBridgeNode, 'sim_bridge', loop=SimBridgeNode.run,
                               on_stop=_close_viewer,
                               helper_nodes=lambda node: [node.command_node])
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

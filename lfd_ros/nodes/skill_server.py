@@ -240,13 +240,9 @@ class SkillServerNode(Node):
 COMPONENT = runtime.Component(SkillServerNode, 'skill_server', threads=4,
                               on_start=lambda node, stop: setattr(node, 'stopping', stop),
                               drain_timeout=10.0)
-
-
-def main(args: list[str] | None = None) -> None:
-    """Run the node; SIGINT/SIGTERM stop it cleanly (a running execution is aborted, the arm
-    told to hold and the action answered while the executor drains, then the nodes and the
-    context are shut down in order)."""
-    sys.exit(COMPONENT.run(args))
+# SIGINT/SIGTERM stop it cleanly: a running execution is aborted, the arm told to hold and the
+# action answered while the executor drains, then the nodes and the context are shut down
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

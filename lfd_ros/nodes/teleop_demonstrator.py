@@ -243,10 +243,7 @@ def _until_finished(node: TeleopDemonstratorNode, stop: runtime.StopRequest) -> 
 
 COMPONENT = runtime.Component(TeleopDemonstratorNode, 'teleop_demonstrator',
                               loop=_until_finished)
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':

@@ -25,7 +25,6 @@ released deadman or a device silent for ``timeout`` s stops the hand. The hand's
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -108,10 +107,7 @@ class TeleopDeviceNode(Node):
 
 
 COMPONENT = runtime.Component(TeleopDeviceNode, 'lfd_teleop_device')
-
-
-def main(args: list[str] | None = None) -> None:
-    sys.exit(COMPONENT.run(args))
+main = COMPONENT.main
 
 
 if __name__ == '__main__':
