@@ -136,7 +136,7 @@ def task_configs(args: argparse.Namespace) -> list[dict[str, Any]]:
 
 
 def delete_bag(path: str) -> None:
-    from lfd_ros.nodes.teleop_device import discard_bag
+    from lfd_ros.nodes.teleop_hand import discard_bag
     if path and Path(path).exists() and not discard_bag(path):
         raise CommandError(f'cannot delete {path}: not a bag directory')
 
@@ -323,7 +323,7 @@ class Recording:
 
         from lfd_ros import topics
         from lfd_ros.nodes import conversions as conv
-        from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace
+        from lfd_ros.nodes.teleop_hand import HandTeleop, scene_workspace
         self.args = args
         self.conv = conv
         from rclpy.signals import SignalHandlerOptions

@@ -5,7 +5,7 @@ the gripper, Enter = start/stop recording (``/lfd/recorder/start`` / ``stop``), 
 discard the last recording, Esc = quit. A key press moves the hand at ``--speed`` for
 ``--key-hold`` seconds; the terminal's key repeat keeps a held key moving, and the hand stops
 ``--key-hold`` s after the last press (no run-away). The targets go through
-:class:`lfd_ros.nodes.teleop_device.HandTeleop` (integration at ``--rate`` Hz, workspace
+:class:`lfd_ros.nodes.teleop_hand.HandTeleop` (integration at ``--rate`` Hz, workspace
 clamping). The status line shows the episode, the time recorded, and the recorder's rates and
 drops (its total while recording, its per-topic counts after each stop).
 """
@@ -233,7 +233,8 @@ def run(args: argparse.Namespace) -> int:
     from lfd_msgs.msg import RecorderStatus
 
     from lfd_ros import topics
-    from lfd_ros.nodes.teleop_device import HandTeleop, scene_workspace
+    from lfd_ros.nodes.runtime import freeze_heap
+    from lfd_ros.nodes.teleop_hand import HandTeleop, scene_workspace
 
     workspace = scene_workspace(args.robot, hand=args.hand)
     from rclpy.signals import SignalHandlerOptions
@@ -249,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
         status.messages, status.dropped = int(msg.messages), int(msg.dropped)
         status.duration = float(msg.duration)
     node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, on_status, 10)
+    freeze_heap()           # no full collection over the model and modules mid-command
     out = sys.stdout
     fd = sys.stdin.fileno()
     saved = termios.tcgetattr(fd)

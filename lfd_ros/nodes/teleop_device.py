@@ -35,11 +35,7 @@ from lfd_ros.core.teleop_input import JoyMapping, Workspace, twist_command
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import params, runtime
 from lfd_ros.nodes.specs.teleop_device import TeleopDeviceParams
-from lfd_ros.nodes.teleop_hand import HandTeleop, discard_bag, scene_workspace
-
-#: HandTeleop, discard_bag and scene_workspace are imported from here by earlier code
-__all__ = ['COMPONENT', 'HandTeleop', 'TeleopDeviceNode', 'discard_bag', 'main',
-           'scene_workspace']
+from lfd_ros.nodes.teleop_hand import HandTeleop, scene_workspace
 
 
 class TeleopDeviceNode(Node):
