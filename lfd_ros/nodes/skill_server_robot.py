@@ -73,23 +73,25 @@ class RobotWatch:
         self.alive = alive
 
     def lost(self) -> str | None:
-        """Why the robot node is gone (its heartbeat seen, then lost, and no joint state for
-        ``ROBOT_SILENT_S``), else None. Cheap: a take of the depth-1 joint state stream."""
+        """Why the robot node is gone (its heartbeat not alive and no joint state for
+        ``ROBOT_SILENT_S``), else None. Cheap: a take of the depth-1 joint state stream.
+
+        Judged on the joint states' silence, not on when the heartbeat was lost: a node killed
+        while its heartbeat was already late (a starved process on a loaded machine) gives
+        no new liveliness event, and its joint states stop all the same."""
         if self.alive is not False:
             return None
-        last = self.last_joint_state()
-        if last > self.lost_at + 0.05:
-            return None         # joint states after the loss: a late heartbeat, or a new node
-        silent = time.monotonic() - last
+        silent = time.monotonic() - self.last_joint_state()
         if silent < ROBOT_SILENT_S:
             return None         # a heartbeat late under load: the node still publishes
         return (f'the robot node {self.robot_node} is not running (its heartbeat ran out, no '
                 f'joint state for {min(silent, 999):.1f} s)')
 
-    def restarted_since(self, restarts: int, started: float) -> bool:
-        """The robot node died since monotonic time ``started`` (``restarts`` then) and a new
-        one runs (its heartbeat lost after the start, then a new heartbeat writer)."""
-        return self.restarts != restarts and self.lost_at > started
+    def restarted_since(self, restarts: int, _started: float) -> bool:
+        """The robot node started again since ``restarts`` were counted (a new heartbeat
+        writer after the old one was lost), whenever its heartbeat was lost (before the
+        execution's start too: killed while its heartbeat was late)."""
+        return self.restarts != restarts
 
     def explain(self, message: str, *, restarts: int, started: float) -> str:
         """The message of a failed execution (started at ``started`` with ``restarts``), naming

@@ -154,12 +154,15 @@ def test_robot_watch() -> None:
     last[0] = time.monotonic() - 2 * ROBOT_SILENT_S - 0.1
     watch.lost_at = last[0] + 0.01
     assert 'sim_bridge is not running' in (watch.lost() or '')
+    # killed while its heartbeat was already late (lost long before, joint states after it,
+    # then none: no new liveliness event comes): gone all the same
+    watch.lost_at = last[0] - 10.0
+    assert 'sim_bridge is not running' in (watch.lost() or '')
     assert watch.explain('missed', restarts=restarts, started=started).startswith(
         'the robot node sim_bridge sent no joint state for')
     watch.changed(_event(1, 1, 0))                  # a new writer: restarted
     assert watch.restarts == restarts + 1
-    watch.lost_at = time.monotonic()
-    assert watch.restarted_since(restarts, started)
+    assert watch.restarted_since(restarts, started)  # (its heartbeat lost before the start too)
     assert 'died and started again' in watch.explain('missed', restarts=restarts,
                                                       started=started)
     assert RobotWatch(node, '', lambda: 0.0, None).explain('m', restarts=0, started=0) == 'm'
