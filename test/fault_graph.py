@@ -61,6 +61,12 @@ class Recovery:
     healthy: float          # every heartbeat alive and the monitor's status all ok
 
 
+def load_factor() -> float:
+    """How many times slower than an idle machine a process runs now: the 1-minute load
+    average per core, at least 1."""
+    return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+
+
 def snapshot_library(path: Path) -> tuple[str, list[tuple[str, ...]]]:
     """``PRAGMA integrity_check`` and every row's identity of the skill store (name, checksum
     of each task and skill), read-only."""
@@ -99,6 +105,7 @@ class FaultGraph:
         self.node = Node('test_faults_client', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.raw_node = Node('test_faults_samples', context=self.context)
         self.alive: dict[str, bool] = {}
         self.events: list[tuple[float, str, bool]] = []       # (t, node, alive)
         self.statuses: list[tuple[float, dict[str, str]]] = []  # (t, node -> state)
@@ -111,12 +118,14 @@ class FaultGraph:
         self.recorder: Any = None
         self.feedback: list[tuple[float, Any]] = []
         self.kills: list[tuple[float, str]] = []
+        self.down_at_kill: dict[float, bool] = {}   # kill time -> its heartbeat was not alive
         self._subscribe()
 
     # ---------------------------------------------------------------- watching
     def _subscribe(self) -> None:
         from rclpy.action import ActionClient
         from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Empty
 
@@ -129,14 +138,28 @@ class FaultGraph:
         for name in NODES:
             def changed(event: Any, name: str = name) -> None:
                 alive = event.alive_count > 0
+                now = time.monotonic()
+                if alive and self.alive.get(name) and event.not_alive_count_change > 0:
+                    # one event for a writer lost and a new one alive (this client starved
+                    # through a kill and a respawn): the loss, then the new writer
+                    self.events.append((now, name, False))
+                    self.events.append((now, name, True))
                 if self.alive.get(name) != alive:
                     self.alive[name] = alive
-                    self.events.append((time.monotonic(), name, alive))
+                    self.events.append((now, name, alive))
             n.create_subscription(Empty, topics.heartbeat(name), lambda _m: None, heartbeat.QOS,
                                   event_callbacks=SubscriptionEventCallbacks(liveliness=changed))
         n.create_subscription(GraphStatus, topics.GRAPH_STATUS, lambda m: self.statuses.append(
             (time.monotonic(), {s.node: s.state for s in m.nodes})), latched_qos(5))
-        n.create_subscription(JointState, topics.JOINT_STATES, self._joints, 1)
+        # the arm's joint states (500 Hz): on a node no executor spins, taken serialized in
+        # bulk by each wait (:meth:`take_samples`), every one of them kept for the
+        # measurements of the held arm: a callback for each would cost this client more CPU
+        # than it gets on a loaded machine (at nice 19 beside CPU-bound processes) and delay
+        # every other callback, and a depth-1 subscription would keep only a few samples
+        self.sample_sub = self.raw_node.create_subscription(
+            JointState, topics.JOINT_STATES, lambda _m: None,
+            QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+        self._joint_state_type = JointState
         n.create_subscription(TrajectoryOutcome, '/lfd/joint_trajectory/outcome',
                               lambda m: self.outcomes.append((time.monotonic(), m)), 10)
         n.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
@@ -146,30 +169,74 @@ class FaultGraph:
                        topics.LIST_SKILLS: ListSkills}
         self.action = ActionClient(n, ExecuteTask, topics.EXECUTE_TASK)
 
-    def _joints(self, msg: Any) -> None:
-        pos = dict(zip(msg.name, msg.position, strict=False))
-        if not all(j in pos for j in self.arm):
+    def take_samples(self) -> None:
+        """Take every pending joint state: the latest one is :attr:`q` (taken now), each one
+        is kept in :attr:`samples` while it is a list."""
+        from rclpy.serialization import deserialize_message
+        sub = self.sample_sub
+        pending = []
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                break
+            pending.append(taken[0])
+        if not pending:
             return
         now = time.monotonic()
-        self.q = np.array([pos[j] for j in self.arm])
-        self.q_stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.q_received = now
-        if self.samples is not None:
-            self.samples.append((now, self.q_stamp, self.q))
+        keep = pending if self.samples is not None else pending[-1:]
+        for raw in keep:
+            msg = deserialize_message(raw, self._joint_state_type)
+            pos = dict(zip(msg.name, msg.position, strict=False))
+            if not all(j in pos for j in self.arm):
+                continue
+            q = np.array([pos[j] for j in self.arm])
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if self.samples is not None:
+                self.samples.append((now, stamp, q))
+            self.q, self.q_stamp, self.q_received = q, stamp, now
+
+    def start_samples(self) -> None:
+        """Keep the arm samples from now on (those pending are dropped)."""
+        self.samples = None
+        self.take_samples()
+        self.samples = []
 
     def spin(self) -> None:
         self.executor.spin_once(timeout_sec=0.02)
 
     def wait(self, predicate: Callable[[], T], timeout: float, what: str) -> T:
         """Poll ``predicate`` (spinning the client) until truthy; ClientTimeoutError after
-        ``timeout`` s, with the launcher's output when the launcher itself has exited."""
+        ``timeout`` s times :func:`load_factor` (a deadline for a quiet machine: on a loaded
+        one every process of the graph runs that many times slower), with the launcher's
+        output when the launcher itself has exited."""
+        timeout *= load_factor()
+        def taking() -> T:
+            self.take_samples()
+            return predicate()
         try:
-            return wait_for(predicate, timeout, spinner=self.executor, what=what)
+            return wait_for(taking, timeout, spinner=self.executor, what=what)
         except ClientTimeoutError:
             if self.proc.poll() is not None:
                 msg = f'the launcher exited ({self.proc.returncode}): {self.out.read_text()}'
                 raise AssertionError(msg) from None
-            raise
+            msg = f'timed out after {timeout:.1f} s waiting for {what}; {self.state()}'
+            raise ClientTimeoutError(msg) from None
+
+    def state(self) -> str:
+        """What the client sees now (for a timeout's message): heartbeats, the latest arm
+        sample's age, feedback, outcomes and the last liveliness events."""
+        now = time.monotonic()
+        fb = self.feedback[-1][1] if self.feedback else None
+        last_fb = ('none' if fb is None else f'skill {fb.skill_index} progress '
+                   f'{fb.progress:.2f} {now - self.feedback[-1][0]:.1f} s ago')
+        events = ', '.join(f'{n} {"up" if a else "down"} {now - t:.1f} s ago'
+                           for t, n, a in self.events[-6:])
+        age = 'never' if self.q is None else f'{now - self.q_received:.1f} s ago'
+        return (f'alive {self.alive}; latest joint state {age} (sim {self.q_stamp:.2f}); '
+                f'samples {None if self.samples is None else len(self.samples)}; feedback '
+                f'{last_fb}; outcomes {len(self.outcomes)}; events: {events}; load '
+                f'{os.getloadavg()[0]:.1f}')
 
     def all_ok(self, status: dict[str, str]) -> bool:
         return all(status.get(n) == 'ok' for n in REPORTED)
@@ -194,6 +261,7 @@ class FaultGraph:
         t = time.monotonic()
         os.kill(pid, signal.SIGKILL)
         self.kills.append((t, name))
+        self.down_at_kill[t] = not self.alive.get(name)
         return t
 
     def late_heartbeats(self) -> list[tuple[str, float]]:
@@ -215,6 +283,8 @@ class FaultGraph:
         with every node ok received after the monitor reported the death (after the new
         monitor's heartbeat, when the monitor itself was killed)."""
         lost = next((t for t, n, a in self.events if t >= killed and n == name and not a), None)
+        if lost is None and self.down_at_kill.get(killed):
+            lost = killed       # killed while its heartbeat was late: no new loss to see
         if lost is None:
             return None
         back = next((t for t, n, a in self.events if t > lost and n == name and a), None)
@@ -316,6 +386,7 @@ class FaultGraph:
         try:
             self.executor.shutdown(timeout_sec=0)
             self.node.destroy_node()
+            self.raw_node.destroy_node()
         finally:
             import rclpy
             rclpy.try_shutdown(context=self.context)
@@ -466,7 +537,7 @@ def kill_server_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0)
     arm was held."""
     result = start_execution(g, goal)
     _wait_running(g, result, 0, 0.05)
-    g.samples = []
+    g.start_samples()
     g.wait(lambda: len(g.samples) > 5 and g.samples[-1][0] - g.samples[0][0] > 0.5, 10,
            what='half a second of the moving arm')
     n_outcomes = len(g.outcomes)

@@ -5,6 +5,7 @@ resumes where it stopped; the scripted teleoperator records without a terminal."
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -48,9 +49,20 @@ def _record(tmp: Path, task: str, episodes: int, *extra: str) -> Pty:
                 '--wait', '60', *extra], ROOT)
 
 
+def _scaled(timeout: float) -> float:
+    """A deadline for a quiet machine times the 1-minute load per core (at least 1): the
+    command, the nodes and this test run that many times slower on a loaded machine."""
+    return timeout * max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+
+
 def _wait_text(pty: Pty, pattern: str, timeout: float = 60.0, start: int = 0) -> None:
-    wait_for(lambda: re.search(pattern, pty.text[start:]), timeout,
+    wait_for(lambda: re.search(pattern, pty.text[start:]), _scaled(timeout),
              what=f'{pattern!r} on the terminal (got ...{pty.text[-600:]!r})')
+
+
+def _wait_exit(pty: Pty, timeout: float, what: str) -> None:
+    wait_for(lambda: pty.proc.poll() is not None, _scaled(timeout),
+             what=f'{what} (load {os.getloadavg()[0]:.1f}; got ...{pty.text[-600:]!r})')
 
 
 def test_keep_rerecord_discard_yields_exactly_the_kept_bags(graph: Path, tmp_path: Path) -> None:
@@ -73,7 +85,7 @@ def test_keep_rerecord_discard_yields_exactly_the_kept_bags(graph: Path, tmp_pat
         _wait_text(pty, r'episode 2/2 recorded')
         pty.type('d')                                    # discard episode 2
         _wait_text(pty, r'session complete: 1 kept of 2')
-        wait_for(lambda: pty.proc.poll() is not None, 20, what='exit')
+        _wait_exit(pty, 20, 'exit')
         assert pty.proc.returncode == 0, pty.text[-1500:]
     finally:
         pty.close()
@@ -95,7 +107,7 @@ def test_an_interrupted_session_resumes(graph: Path, tmp_path: Path) -> None:
         pty.type('k')
         _wait_text(pty, r'episode 2/2 REC')
         pty.proc.send_signal(signal.SIGINT)             # interrupted while recording episode 2
-        wait_for(lambda: pty.proc.poll() is not None, 30, what='exit on SIGINT')
+        _wait_exit(pty, 30, 'exit on SIGINT')
         assert pty.proc.returncode == 130, pty.text[-1500:]
     finally:
         pty.close()
@@ -109,7 +121,7 @@ def test_an_interrupted_session_resumes(graph: Path, tmp_path: Path) -> None:
         _wait_text(pty, r'\[k\]eep')
         pty.type('\r')                                   # Enter keeps
         _wait_text(pty, r'session complete: 2 kept of 2')
-        wait_for(lambda: pty.proc.poll() is not None, 20, what='exit')
+        _wait_exit(pty, 20, 'exit')
         assert pty.proc.returncode == 0
     finally:
         pty.close()
