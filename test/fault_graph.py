@@ -320,7 +320,8 @@ class FaultGraph:
                 client = self._clients[service] = self.node.create_client(
                     self._types[service], service)
             try:
-                return call(self.node, client, request, timeout, spinner=self.executor)
+                return call(self.node, client, request, timeout * load_factor(),
+                            spinner=self.executor)
             except ClientTimeoutError:
                 self.node.destroy_client(self._clients.pop(service))
                 if attempt == tries - 1:
@@ -405,6 +406,10 @@ class FaultGraph:
 
 ABORTED = 6                 # action_msgs/GoalStatus.STATUS_ABORTED
 DURATION_SCALE = 3.0        # the task 3x slower than demonstrated: skills of 2-4 s to kill in
+#: skill_server killed during its first skill: 6x slower (a 4.6 s first skill), so the kill
+#: lands while the trajectory runs even when this client lags the graph by seconds (a loaded
+#: machine: the trajectory had ended before the kill, nothing was left to hold)
+SERVER_KILL_SCALE = 6.0
 
 
 @dataclass(frozen=True)
@@ -447,11 +452,11 @@ class ServerKill:
 HOLD_SETTLE_S = 0.1         # s of sim time a held arm has to come to rest
 
 
-def execution_goal(task_name: str, p: np.ndarray) -> Any:
+def execution_goal(task_name: str, p: np.ndarray, scale: float = DURATION_SCALE) -> Any:
     """An ExecuteTask goal for object and goal poses near the hand position ``p`` (the
-    synthetic task of test_skill_server.robot_task, reachable), slowed by DURATION_SCALE."""
+    synthetic task of test_skill_server.robot_task, reachable), slowed by ``scale``."""
     from lfd_msgs.action import ExecuteTask
-    g = ExecuteTask.Goal(task=task_name, duration_scale=DURATION_SCALE)
+    g = ExecuteTask.Goal(task=task_name, duration_scale=scale)
     for pose, (dx, dy) in ((g.parameters.object_pose, (0.09, 0.0)),
                            (g.parameters.goal_pose, (0.13, 0.1))):
         pose.position.x, pose.position.y, pose.position.z = p[0] + dx, p[1] + dy, p[2]
@@ -538,8 +543,8 @@ def kill_server_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0)
     result = start_execution(g, goal)
     _wait_running(g, result, 0, 0.05)
     g.start_samples()
-    g.wait(lambda: len(g.samples) > 5 and g.samples[-1][0] - g.samples[0][0] > 0.5, 10,
-           what='half a second of the moving arm')
+    g.wait(lambda: len(g.samples) > 5 and g.samples[-1][1] - g.samples[0][1] > 0.5, 10,
+           what='half a second (sim time) of the moving arm')
     n_outcomes = len(g.outcomes)
     killed = g.kill('skill_server')
 

@@ -14,7 +14,11 @@ is aborted (never succeeded) with a message naming it, and a new one runs once s
 back; an execution whose skill_server dies leaves the arm held where it was (sim_bridge stops
 following the orphaned trajectory), within a small tolerance for a second.
 
-One graph for the module, the kills in sequence (~2 minutes on 2 loaded cores).
+One graph for the module, the kills in sequence: 131 s at a load of about 22 on 2 cores (the
+machine shared), 4-10 minutes when the test (at nice 19) competes with CPU-bound processes at
+normal priority. Part of ``make test``. Every wait of the harness has a deadline for a quiet
+machine times the load per core (:func:`fault_graph.load_factor`): on a loaded machine the
+graph's processes, and this client, run that many times slower.
 """
 
 from __future__ import annotations
@@ -29,20 +33,12 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-# Not yet reliable enough for every `make test`: 4 of 4 runs passed on a quiet machine, 4 of 6
-# with a CPU-bound process competing (an execution's end not seen within 30 s; before the last
-# fixes also a hold not seen after skill_server's kill, and a ListSkills reply lost after a
-# respawn: Fast DDS clients after a server restart, ros2/ros2#502). Run it with
-# LFD_FAULT_TESTS=1 (and benchmarks/bench_faults.py).
-if os.environ.get('LFD_FAULT_TESTS') != '1':
-    pytest.skip('fault injection is opt-in (LFD_FAULT_TESTS=1): not yet reliable under load',
-                allow_module_level=True)
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fault_graph import (  # noqa: E402
     ABORTED,
     HEALTHY_S,
     LOST_S,
+    SERVER_KILL_SCALE,
     FaultGraph,
     Recovery,
     execution_goal,
@@ -50,6 +46,7 @@ from fault_graph import (  # noqa: E402
     kill_server_while_executing,
     kill_sim_while_executing,
     kill_while_recording,
+    load_factor,
     snapshot_library,
 )
 
@@ -81,12 +78,6 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[FaultGraph
         tracebacks = [n for n, text in logs.items() if 'Traceback' in text]
         assert code == 0, g.out.read_text()
         assert not tracebacks, {n: logs[n][-3000:] for n in tracebacks}
-
-
-def load_factor() -> float:
-    """How many times slower than an idle machine a process runs now: the 1-minute load
-    average per core, at least 1."""
-    return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
 
 
 def bound(target: float) -> float:
@@ -149,7 +140,7 @@ def test_sigkill_during_an_execution(graph: tuple[FaultGraph, Any, Any]) -> None
 
     # a new execution runs on the respawned sim_bridge; skill_server dies during it: the arm
     # holds where it is (sim_bridge stops following the trajectory of the dead sender)
-    server = kill_server_while_executing(g, execution_goal(task.name, p))
+    server = kill_server_while_executing(g, execution_goal(task.name, p, SERVER_KILL_SCALE))
     print(f'skill_server killed during an execution: the arm moved {server.moved * 1000:.1f} '
           f'mrad in the 0.5 s before; held {server.held:.2f} s after the kill, came to rest '
           f'within {server.stopping * 1000:.1f} mrad, then moved {server.drift * 1000:.2f} mrad '
