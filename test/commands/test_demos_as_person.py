@@ -8,6 +8,7 @@ ground truth lies beside it in ``<bag>.truth.json``.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,9 +22,13 @@ from lfd_ros.sim.task import PHASES
 
 def test_demos_recorded_as_a_person(tmp_path: Path) -> None:
     out = tmp_path / 'bags' / 'stick_grasp'
+    # lfd demos' own deadline (90 s for one demonstration) times the load per core: on a
+    # loaded machine the demonstration was done and the demonstrator had not yet exited
+    load = max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
     proc = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', 'demos', '--as-person',
-                           '--style', 'continuous', '--count', '1', '--out', str(out)],
-                          capture_output=True, text=True, timeout=300)
+                           '--style', 'continuous', '--count', '1', '--out', str(out),
+                           '--timeout', f'{90 * load:.0f}'],
+                          capture_output=True, text=True, timeout=300 * load)
     assert proc.returncode in (0, 1), proc.stdout + proc.stderr
     bags = find_bags(out)
     assert len(bags) == 1, proc.stdout
