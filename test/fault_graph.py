@@ -95,28 +95,14 @@ class FaultGraph:
         self.bag_root = tmp / 'bags'
         self.arm = list(arm)
         self.out = tmp / 'launch.out'
-        # user data over UDP, not Fast DDS's shared memory. Seen on a loaded machine: this
-        # client alive in the graph, the heartbeats (liveliness: UDP metatraffic) alive, and
-        # no joint state, feedback, outcome or service reply from a respawned sim_bridge for
-        # 13-75 s while it ran (it logged its hold). Suspected, not proven: a process starved
-        # past an SHM port's health check (1 s) is judged dead by its writers
-        env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
         self.proc = subprocess.Popen(  # noqa: S603
             [sys.executable, '-m', 'lfd_ros.cli', 'launch', 'launch/graph.launch.yaml',
              f'library:={library}', f'bag_root:={self.bag_root}', '--log-dir',
              str(tmp / 'logs')],
-            stdout=self.out.open('w'), stderr=subprocess.STDOUT, cwd=ROOT, env=env)
-        saved = os.environ.get('FASTDDS_BUILTIN_TRANSPORTS')
-        os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'     # this client's participant
-        try:
-            self.context = rclpy.Context()
-            rclpy.init(context=self.context)
-            self.node = Node('test_faults_client', context=self.context)
-        finally:
-            if saved is None:
-                del os.environ['FASTDDS_BUILTIN_TRANSPORTS']
-            else:
-                os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = saved
+            stdout=self.out.open('w'), stderr=subprocess.STDOUT, cwd=ROOT)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node('test_faults_client', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.raw_node = Node('test_faults_samples', context=self.context)

@@ -16,7 +16,7 @@ following the orphaned trajectory), within a small tolerance for a second.
 
 One graph for the module, the kills in sequence: 131 s at a load of about 22 on 2 cores (the
 machine shared), 4-10 minutes when the test (at nice 19) competes with CPU-bound processes at
-normal priority. Part of ``make test``. Every wait of the harness has a deadline for a quiet
+normal priority. Opt-in (below). Every wait of the harness has a deadline for a quiet
 machine times the load per core (:func:`fault_graph.load_factor`): on a loaded machine the
 graph's processes, and this client, run that many times slower.
 """
@@ -32,6 +32,17 @@ from typing import Any
 import pytest
 
 pytest.importorskip('rclpy')
+
+# Still not reliable enough for every `make test` (issue 14, item 8): with the harness fixes
+# 3 of 5 runs passed at a load of 20-30 from other work on the 2 cores (no competitor of its
+# own), 1 of 8 with a `yes` at normal priority beside the niced test (over several harness
+# versions; the one pass had the `yes` for its first 8 of 10 minutes). The failures left: the
+# test's client falls minutes behind the graph (no outcome of sim_bridge's hold seen, though
+# sim_bridge logged it; a ListSkills reply not seen in 6 x 10 s). Run it with
+# LFD_FAULT_TESTS=1 (and benchmarks/bench_faults.py).
+if os.environ.get('LFD_FAULT_TESTS') != '1':
+    pytest.skip('fault injection is opt-in (LFD_FAULT_TESTS=1): not yet reliable under load',
+                allow_module_level=True)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fault_graph import (  # noqa: E402
