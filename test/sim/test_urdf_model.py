@@ -211,6 +211,32 @@ def test_the_converted_jvrc1_grasps_and_places_the_stick() -> None:
     assert run.outcome.max_lift >= 0.05
 
 
+def test_the_converted_jvrc1_grips_the_stick_within_the_thumb_effort_limit() -> None:
+    """Closed on the stick, the thumb's PD torque stays within its URDF effort limit (at 3.5 x
+    the limit the narrow hand squeezed the stick forward out of its splayed fingers: it crept
+    round and shot out when it touched the table), and the demonstration where it did (seed 1,
+    #18) succeeds."""
+    from lfd_ros.sim.demonstrator import Command
+    from lfd_ros.sim.runner import run_demo
+    from lfd_ros.sim.task import random_configs
+    from lfd_ros.sim.world import SimWorld
+    world = SimWorld('jvrc1_urdf')
+    m, d = world.physics.model, world.physics.data
+    joint = world.robot.grippers['right'].joint
+    thumb = m.joint(joint).id
+    act = next(a for a in range(m.nu) if m.actuator_trnid[a, 0] == thumb)
+    limit = world.robot.joint_limits()[joint].effort
+    held: list[float] = []
+
+    def on_step(w: SimWorld, cmd: Command) -> None:
+        if cmd.phase in ('lift', 'transport', 'place'):
+            held.append(abs(float(d.ctrl[act] * m.actuator_gear[act, 0])))
+
+    run = run_demo(world, random_configs(world.scene, 50, seed=1)[18], on_step=on_step)
+    assert held and max(held) < limit, f'thumb torque {max(held):.0f} N m, limit {limit:.0f}'
+    assert run.outcome.success, run.outcome.message
+
+
 def test_box_collision_gives_a_link_its_oriented_bounding_box(toy_package: UrdfSource) -> None:
     from dataclasses import replace
     path = build_mjcf(replace(toy_package, box_collision=('arm',)), name='toy')

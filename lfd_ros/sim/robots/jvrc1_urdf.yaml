@@ -107,17 +107,24 @@ grippers:                # thumb angle open / closed (the fingers follow by the 
   # phalanges reach 2-4 mm into the stick's place at the grasp site (measured with
   # mj_geomDistance over the approach), so the open hand knocked the stick before the grasp
   # (4 of 50 seeded demonstrations); at 0.785 the stick clears every finger by >= 2.4 mm.
+  # Closed is the straight thumb (0.0), just past where it stops on the 4 cm stick (0.11-0.15:
+  # this hand is narrow, it closes on the stick with its fingers still splayed). At -0.6 the
+  # PD law (kp 501; the motors are not clipped) pressed the thumb with ~350 N m, 3.5 x its
+  # effort limit (100 N m in the URDF): the splayed fingers squeezed the stick forward out of
+  # the hand, the thumb crept closed as the stick turned, and it shot out when it touched the
+  # table (2 of 50 seeded demonstrations: "tipped at release", "tilted in the hand"). At 0.0
+  # the thumb presses 55-75 N m, within its limit, and its grip eases as it creeps (50/50).
   right:
     joint: R_UTHUMB
     open: 0.785
-    closed: -0.6
+    closed: 0.0
     fingers: [R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S]
     opening_bodies: [R_LTHUMB_S, R_LINDEX_S]
     opening_offset: 0.0
   left:
     joint: L_UTHUMB
     open: -0.785
-    closed: 0.6
+    closed: 0.0
     fingers: [L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
     opening_bodies: [L_LTHUMB_S, L_LINDEX_S]
     opening_offset: 0.0
