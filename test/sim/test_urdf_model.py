@@ -237,6 +237,36 @@ def test_the_converted_jvrc1_grips_the_stick_within_the_thumb_effort_limit() -> 
     assert run.outcome.success, run.outcome.message
 
 
+def test_the_converted_jvrc1_open_hand_clears_the_stick_at_the_grasp_pose() -> None:
+    """At the grasp pose (the grasp site on the stick, side grasp), every finger of the open
+    hand clears the stick by at least 5 mm: this narrow hand cleared it by 2.4 mm with the
+    stick 1 cm deeper in it, so a few millimetres of tracking error in the graph knocked it."""
+    from lfd_ros.sim.demonstrator import Geometry, grasp_yaw, side_grasp_quat
+    from lfd_ros.sim.episode import reset_world
+    from lfd_ros.sim.scene import quat_yaw
+    from lfd_ros.sim.task import default_configs
+    from lfd_ros.sim.world import SimWorld
+    world = SimWorld('jvrc1_urdf')
+    m, d = world.physics.model, world.physics.data
+    config = default_configs(world.scene, 9)[4]
+    reset_world(world, config, settle=0.2)          # the hand open at the ready pose
+    obj = np.asarray(config.object_pose, dtype=float)
+    yaw = grasp_yaw(quat_yaw(obj[3:]), 0.0)
+    grasp = obj[:3] + np.array([0.0, 0.0, Geometry().grasp_height])
+    arm = world.robot.arms['right']
+    q0 = np.array([d.qpos[m.joint(n).qposadr[0]] for n in world.kin.joint_names])
+    result = world.kin.ik('right', grasp, side_grasp_quat(yaw), q0, joints=arm)
+    assert result.success
+    for name in arm:
+        d.qpos[m.joint(name).qposadr[0]] = result.q[world.kin.joint_names.index(name)]
+    mujoco.mj_kinematics(m, d)
+    stick = next(g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body('stick').id)
+    fingers = {m.body(b).id for b in world.robot.grippers['right'].fingers}
+    gaps = {m.body(m.geom_bodyid[g]).name: mujoco.mj_geomDistance(m, d, stick, g, 0.1, None)
+            for g in range(m.ngeom) if m.geom_bodyid[g] in fingers and m.geom_contype[g]}
+    assert gaps and min(gaps.values()) >= 0.005, {k: round(v * 1000, 1) for k, v in gaps.items()}
+
+
 def test_box_collision_gives_a_link_its_oriented_bounding_box(toy_package: UrdfSource) -> None:
     from dataclasses import replace
     path = build_mjcf(replace(toy_package, box_collision=('arm',)), name='toy')
