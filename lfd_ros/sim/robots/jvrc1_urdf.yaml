@@ -136,7 +136,7 @@ extra_sites:             # grasp sites: this URDF's thumb sits 1 cm nearer the p
                          # 13.5): the open hand is narrow near the knuckles, and at 13.5 it cleared
                          # the stick by 2.4 mm (thumb) and 2.9 mm (fingers) only; in the graph a
                          # few mm of tracking error knocked the stick before the grasp (2 of 9),
-                         # and a stick turned 8 deg in the hand wedged in the open hand. At 14.5:
+                         # and a stick turned 8 deg in the hand would wedge in it (4.5 cm wide). At 14.5:
                          # >= 7.7 mm (mj_geomDistance at the grasp pose), 50/50 demonstrations
   - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.018, -0.145]}
   - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, -0.018, -0.145]}
