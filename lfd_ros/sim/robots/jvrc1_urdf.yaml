@@ -132,14 +132,16 @@ ee_site: {right: rh_grasp, left: lh_grasp}
 extra_sites:             # grasp sites: this URDF's thumb sits 1 cm nearer the palm's centre than
                          # jvrc_mj_description's, so the stick goes 1.8 cm toward it (measured:
                          # at y = 0 the closing fingers pinch the stick off-centre and it slips).
-                         # 14.5 cm out from the wrist (1 cm further than jvrc_mj_description's
+                         # 14 cm out from the wrist (0.5 cm further than jvrc_mj_description's
                          # 13.5): the open hand is narrow near the knuckles, and at 13.5 it cleared
                          # the stick by 2.4 mm (thumb) and 2.9 mm (fingers) only; in the graph a
                          # few mm of tracking error knocked the stick before the grasp (2 of 9),
-                         # and a stick turned 8 deg in the hand would wedge in it (4.5 cm wide). At 14.5:
-                         # >= 7.7 mm (mj_geomDistance at the grasp pose), 50/50 demonstrations
-  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.018, -0.145]}
-  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, -0.018, -0.145]}
+                         # and a stick turned 8 deg in the hand would wedge in it (4.5 cm wide).
+                         # At 14: >= 5.9 mm (mj_geomDistance at the grasp pose), 100/100
+                         # demonstrations (seeds 1 and 2); at 14.5 (>= 7.7 mm) the fingers hold
+                         # the stick nearer their tips: 2 of the first 19 of seed 2 failed
+  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.018, -0.140]}
+  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, -0.018, -0.140]}
 grasp_hand: right
 wrench_sensors:
   right_hand: {force: RightHandForceSensor_fsensor, torque: RightHandForceSensor_tsensor, site: rh_force}
