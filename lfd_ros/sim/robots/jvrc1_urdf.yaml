@@ -107,26 +107,41 @@ grippers:                # thumb angle open / closed (the fingers follow by the 
   # phalanges reach 2-4 mm into the stick's place at the grasp site (measured with
   # mj_geomDistance over the approach), so the open hand knocked the stick before the grasp
   # (4 of 50 seeded demonstrations); at 0.785 the stick clears every finger by >= 2.4 mm.
+  # Closed is the straight thumb (0.0), just past where it stops on the 4 cm stick (0.11-0.15:
+  # this hand is narrow, it closes on the stick with its fingers still splayed). At -0.6 the
+  # PD law (kp 501; the motors are not clipped) pressed the thumb with ~350 N m, 3.5 x its
+  # effort limit (100 N m in the URDF): the splayed fingers squeezed the stick forward out of
+  # the hand, the thumb crept closed as the stick turned, and it shot out when it touched the
+  # table (2 of 50 seeded demonstrations: "tipped at release", "tilted in the hand"). At 0.0
+  # the thumb presses 55-75 N m, within its limit, and its grip eases as it creeps (50/50).
   right:
     joint: R_UTHUMB
     open: 0.785
-    closed: -0.6
+    closed: 0.0
     fingers: [R_UTHUMB_S, R_LTHUMB_S, R_UINDEX_S, R_LINDEX_S, R_ULITTLE_S, R_LLITTLE_S]
     opening_bodies: [R_LTHUMB_S, R_LINDEX_S]
     opening_offset: 0.0
   left:
     joint: L_UTHUMB
     open: -0.785
-    closed: 0.6
+    closed: 0.0
     fingers: [L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
     opening_bodies: [L_LTHUMB_S, L_LINDEX_S]
     opening_offset: 0.0
 ee_site: {right: rh_grasp, left: lh_grasp}
 extra_sites:             # grasp sites: this URDF's thumb sits 1 cm nearer the palm's centre than
                          # jvrc_mj_description's, so the stick goes 1.8 cm toward it (measured:
-                         # at y = 0 the closing fingers pinch the stick off-centre and it slips)
-  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.018, -0.135]}
-  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, -0.018, -0.135]}
+                         # at y = 0 the closing fingers pinch the stick off-centre and it slips).
+                         # 14 cm out from the wrist (0.5 cm further than jvrc_mj_description's
+                         # 13.5): the open hand is narrow near the knuckles, and at 13.5 it cleared
+                         # the stick by 2.4 mm (thumb) and 2.9 mm (fingers) only; in the graph a
+                         # few mm of tracking error knocked the stick before the grasp (2 of 9),
+                         # and a stick turned 8 deg in the hand would wedge in it (4.5 cm wide).
+                         # At 14: >= 5.9 mm (mj_geomDistance at the grasp pose), 100/100
+                         # demonstrations (seeds 1 and 2); at 14.5 (>= 7.7 mm) the fingers hold
+                         # the stick nearer their tips: 2 of the first 19 of seed 2 failed
+  - {name: rh_grasp, body: R_WRIST_Y_S, pos: [0.0, 0.018, -0.140]}
+  - {name: lh_grasp, body: L_WRIST_Y_S, pos: [0.0, -0.018, -0.140]}
 grasp_hand: right
 wrench_sensors:
   right_hand: {force: RightHandForceSensor_fsensor, torque: RightHandForceSensor_tsensor, site: rh_force}
