@@ -2,9 +2,9 @@
 commands, taken by the simulation loop itself between steps.
 
 The subscriptions belong to a helper node that no executor spins, so a command never waits for
-the executor thread: the loop takes them before each step, and between steps it waits on them
-(:meth:`Commands.wait`, a wait set of its own) instead of sleeping, so that a command is applied
-as soon as it arrives. The e-stop (``/lfd/estop``, transient local) is taken first
+the executor thread: the loop takes them before each step, and between steps, while someone
+teleoperates, it waits on them (:meth:`Commands.wait`, a wait set of its own) instead of
+sleeping, so that a teleop target is applied as soon as it arrives. The e-stop (``/lfd/estop``, transient local) is taken first
 in every loop iteration, before any trajectory: engaged, it halts the arm
 (:meth:`SimWorld.halt`) and refuses every command until cleared; each change is reported on
 ``ESTOP_APPLIED``. A bad command is logged (a streaming one at most once a second per kind),
@@ -52,6 +52,8 @@ TELEOP_APPLIED = '/lfd/sim/teleop_applied'
 #: the halt holds, ``time_ref`` = the sim time of the previous command check, i.e. the earliest
 #: the message can have been taken; ``source`` = 'engaged' or 'cleared')
 ESTOP_APPLIED = '/lfd/sim/estop_applied'
+#: how long after the last teleop target the loop keeps waiting on the commands between steps
+TELEOP_LIVE_S = 1.0
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 
@@ -66,6 +68,7 @@ class Commands:
         self.last_check = 0.0
         self._ik_warned = 0.0
         self._rejected_at: dict[str, float] = {}
+        self.last_target = -float('inf')        # monotonic time of the last teleop target
         self.applied_pub = bridge.create_publisher(TimeReference, TELEOP_APPLIED, 100)
         self.estop_pub = bridge.create_publisher(TimeReference, ESTOP_APPLIED, LATCHED)
         self.node = rclpy.create_node(
@@ -89,7 +92,15 @@ class Commands:
                                         self.node.context.handle)
 
     def wait(self, timeout: float) -> bool:
-        """Block up to ``timeout`` s (the GIL released) until a command is ready to take."""
+        """Block up to ``timeout`` s (the GIL released) until a command is ready to take.
+
+        Only while someone teleoperates (a target applied within ``TELEOP_LIVE_S``): the wait
+        set costs about 5 % of a core at 500 Hz over a plain sleep (measured, sim_bridge
+        alone), so an idle simulation sleeps, and the first target after a pause waits for the
+        next step (at most one state period)."""
+        if time.monotonic() - self.last_target > TELEOP_LIVE_S:
+            time.sleep(timeout)
+            return False
         ws = self._wait_set
         handles = [sub.handle for sub, _ in self._subs]
         with contextlib.ExitStack() as stack:
@@ -175,6 +186,7 @@ class Commands:
         except Exception as err:  # noqa: BLE001 - a bad command is logged, never fatal
             self._log_rejected(f'{hand} hand target rejected: {val.error_message(err)}')
             return
+        self.last_target = time.monotonic()
         if self.applied_pub.get_subscription_count():
             self.applied_pub.publish(conv.time_reference(time.time_ns(), sent_ns, hand,
                                                          TimeReference))
