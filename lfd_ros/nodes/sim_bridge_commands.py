@@ -4,8 +4,9 @@ commands, taken by the simulation loop itself between steps.
 The subscriptions belong to a helper node that no executor spins, so a command never waits for
 the executor thread: the loop takes them before each step, and between steps, while someone
 teleoperates, it waits on them (:meth:`Commands.wait`, a wait set of its own) instead of
-sleeping, so that a teleop target is applied as soon as it arrives. The e-stop (``/lfd/estop``, transient local) is taken first
-in every loop iteration, before any trajectory: engaged, it halts the arm
+sleeping, so that a teleop target is applied as soon as it arrives. The e-stop
+(``/lfd/estop``, transient local) is taken first in every loop iteration, before any
+trajectory: engaged, it halts the arm
 (:meth:`SimWorld.halt`) and refuses every command until cleared; each change is reported on
 ``ESTOP_APPLIED``. A bad command is logged (a streaming one at most once a second per kind),
 never fatal. Every applied teleop target is reported on ``TELEOP_APPLIED`` while someone
