@@ -26,17 +26,11 @@ FUNCTION_MAX = 60
 NODE_MODULES = ('feature_scorer', 'monitor', 'recorder', 'segmenter', 'sim_bridge',
                 'skill_server', 'teleop_demonstrator', 'teleop_device')
 
-_OTHER_CHANGE = 'owned by another change this session'
-
 #: node files allowed over NODE_FILE_MAX lines: path (relative to the repository) -> reason
 FILE_ALLOWED: dict[str, str] = {}
 
 #: functions allowed over FUNCTION_MAX lines: 'path:qualified name' -> reason
-FUNCTION_ALLOWED: dict[str, str] = {
-    'lfd_ros/sim/urdf_model.py:_convert': _OTHER_CHANGE,
-    'lfd_ros/sim/urdf_model.py:_complete': _OTHER_CHANGE,
-    'lfd_ros/sim/robots.py:_parse': _OTHER_CHANGE,
-}
+FUNCTION_ALLOWED: dict[str, str] = {}
 
 
 def _rel(path: Path) -> str:

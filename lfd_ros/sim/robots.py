@@ -206,17 +206,21 @@ def load_robot(name: str = 'default', *, jvrc1_dir: str | Path | None = None,
         raise RobotConfigError(msg) from None
 
 
-def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
-           floating: bool | None) -> RobotConfig:
+def _model_paths(raw: dict[str, Any], ext_dir: str | Path | None
+                 ) -> tuple[Path, Path, Path | None, dict[str, tuple[float, float]]] | None:
+    """``(mjcf, base_dir, urdf_path, range_overrides)`` of a config; None when an external
+    model is missing and the config names a ``fallback`` robot.
+
+    Raises:
+        RobotConfigError: the external model directory is missing (no fallback).
+    """
     urdf_path: Path | None = None
     overrides: dict[str, tuple[float, float]] = {}
     if raw.get('external'):
         base_dir = Path(ext_dir) if ext_dir is not None else jvrc1_dir()
         if base_dir is None or not (base_dir / raw['mjcf']).is_file():
-            fallback = raw.get('fallback')
-            if fallback and ext_dir is None:
-                # no model directory: the robot built from its description package instead
-                return load_robot(str(fallback), floating=floating)
+            if raw.get('fallback') and ext_dir is None:
+                return None
             msg = (f'robot {raw["name"]!r} needs its model directory: set JVRC1_DIR or the '
                    f'jvrc1_dir parameter (looked for {raw["mjcf"]} in {base_dir})')
             raise RobotConfigError(msg)
@@ -240,11 +244,48 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
                                    root_link='').urdf_path()
         except RobotConfigError:
             urdf_path = None     # the package is optional here: the model's own limits stay
+    return mjcf, Path(base_dir), urdf_path, overrides
+
+
+def _limit_kinds(raw: dict[str, Any]) -> tuple[str, ...]:
+    """The URDF limit kinds a config uses.
+
+    Raises:
+        RobotConfigValueError: an unknown kind.
+    """
     kinds = tuple(raw.get('limits', {}).get('kinds', ('position', 'velocity', 'effort')))
     bad_kinds = sorted(set(kinds) - {'position', 'velocity', 'effort'})
     if bad_kinds:
         msg = f'limits.kinds {bad_kinds} unknown; valid: position, velocity, effort'
         raise RobotConfigValueError(msg)
+    return kinds
+
+
+def _gains(raw: dict[str, Any], base_dir: Path
+           ) -> tuple[dict[str, tuple[float, float]], tuple[float, float] | None, Path | None]:
+    """``(per-joint gains, default gain, gains file)`` of a config.
+
+    Raises:
+        RobotConfigError: the gains file named does not exist.
+    """
+    gains_raw = raw.get('gains', {})
+    gains = {j: (float(v[0]), float(v[1])) for j, v in gains_raw.get('joints', {}).items()}
+    default_gain = gains_raw.get('default')
+    gains_file = base_dir / gains_raw['file'] if 'file' in gains_raw else None
+    if gains_file is not None and not gains_file.is_file():
+        msg = f'robot {raw["name"]!r}: gains file {gains_file} does not exist'
+        raise RobotConfigError(msg)
+    default = (float(default_gain[0]), float(default_gain[1])) if default_gain else None
+    return gains, default, gains_file
+
+
+def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
+           floating: bool | None) -> RobotConfig:
+    paths = _model_paths(raw, ext_dir)
+    if paths is None:   # no model directory: the robot built from its description package
+        return load_robot(str(raw['fallback']), floating=floating)
+    mjcf, base_dir, urdf_path, overrides = paths
+    kinds = _limit_kinds(raw)
     if not mjcf.is_file():
         msg = f'robot {raw["name"]!r}: model file {mjcf} does not exist'
         raise RobotConfigError(msg)
@@ -255,13 +296,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
                       opening_bodies=tuple(g['opening_bodies']),
                       opening_offset=float(g.get('opening_offset', 0.0)))
         for hand, g in raw['grippers'].items()}
-    gains_raw = raw.get('gains', {})
-    gains = {j: (float(v[0]), float(v[1])) for j, v in gains_raw.get('joints', {}).items()}
-    default_gain = gains_raw.get('default')
-    gains_file = Path(base_dir) / gains_raw['file'] if 'file' in gains_raw else None
-    if gains_file is not None and not gains_file.is_file():
-        msg = f'robot {raw["name"]!r}: gains file {gains_file} does not exist'
-        raise RobotConfigError(msg)
+    gains, default_gain, gains_file = _gains(raw, base_dir)
     imu = raw.get('imu')
     extra = tuple(ExtraSite(s['name'], s['body'],
                             tuple(float(v) for v in s['pos']))  # type: ignore[arg-type]  # x y z
@@ -280,7 +315,7 @@ def _parse(raw: dict[str, Any], path: Path, ext_dir: str | Path | None,
         wrench_sensors={n: WrenchSensor(**s) for n, s in raw.get('wrench_sensors', {}).items()},
         imu=Imu(**imu) if imu else None,
         gains=gains,
-        default_gain=(float(default_gain[0]), float(default_gain[1])) if default_gain else None,
+        default_gain=default_gain,
         home={j: float(v) for j, v in raw.get('home', {}).items()},
         extra_sites=extra,
         scene=dict(raw.get('scene', {})),

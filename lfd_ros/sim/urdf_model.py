@@ -290,25 +290,15 @@ def _rpy_quat(rpy: Sequence[float]) -> list[float]:
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
 
 
-def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Path) -> str:
-    import mujoco
+#: sensor frames taken out of a URDF: ``{link: (parent body, xyz, quat_wxyz)}``
+Frames = dict[str, tuple[str, list[float], list[float]]]
 
-    try:
-        robot = ET.fromstring(src.description())
-    except ET.ParseError as err:
-        msg = f'{urdf_path}: not valid XML: {err}'
-        raise RobotConfigError(msg) from None
-    for tag in ('gazebo', 'transmission'):
-        for elem in robot.findall(tag):
-            robot.remove(elem)
-    for elem in list(robot.iter()):
-        for sub in list(elem):
-            if sub.tag == 'sensor':
-                elem.remove(sub)
-    _drop_above_root(robot, src.root_link)
-    # massless leaf links on fixed joints (sensor frames) become sites of their parent body
+
+def _sensor_frames(robot: ET.Element) -> Frames:
+    """Massless leaf links on fixed joints (sensor frames) taken out of ``robot``: each becomes
+    a site of its parent body, ``{link: (parent, xyz, quat_wxyz)}``."""
     links = {ln.get('name'): ln for ln in robot.findall('link')}
-    frames: dict[str, tuple[str, list[float], list[float]]] = {}
+    frames: Frames = {}
     for joint in robot.findall('joint'):
         child, parent = _end(joint, 'child'), _end(joint, 'parent')
         link = links.get(child)
@@ -320,7 +310,13 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
         frames[str(child)] = (str(parent), xyz, _rpy_quat(rpy))
         robot.remove(joint)
         robot.remove(link)
-    # meshes -> STL (visual as is, collision as convex hull), one conversion per source file
+    return frames
+
+
+def _convert_meshes(robot: ET.Element, src: UrdfSource, urdf_path: Path,
+                    mesh_dir: Path) -> None:
+    """Meshes -> STL in ``mesh_dir`` (visual as is, collision as convex hull, or a box for the
+    links of ``src.box_collision``), one conversion per source file and scale."""
     package_dir = src.module_dir()
     converted: dict[tuple[str, str], tuple[str, str]] = {}
     for link in robot.findall('link'):
@@ -343,6 +339,26 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
                 mesh.attrib.pop('scale', None)
                 if kind == 'visual':
                     elem.set('name', f'{link.get("name")}_vis')
+
+
+def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Path) -> str:
+    import mujoco
+
+    try:
+        robot = ET.fromstring(src.description())
+    except ET.ParseError as err:
+        msg = f'{urdf_path}: not valid XML: {err}'
+        raise RobotConfigError(msg) from None
+    for tag in ('gazebo', 'transmission'):
+        for elem in robot.findall(tag):
+            robot.remove(elem)
+    for elem in list(robot.iter()):
+        for sub in list(elem):
+            if sub.tag == 'sensor':
+                elem.remove(sub)
+    _drop_above_root(robot, src.root_link)
+    frames = _sensor_frames(robot)
+    _convert_meshes(robot, src, urdf_path, mesh_dir)
     ext = ET.SubElement(robot, 'mujoco')
     ET.SubElement(ext, 'compiler', meshdir=str(mesh_dir), fusestatic='false',
                   discardvisual='false', strippath='false', balanceinertia='true')
@@ -362,9 +378,6 @@ def _convert(src: UrdfSource, urdf_path: Path, mesh_dir: Path, *, final_dir: Pat
     return str(spec.to_xml()).replace(f'meshdir="{mesh_dir}', f'meshdir="{final_dir}')
 
 
-Frames = Mapping[str, tuple[str, list[float], list[float]]]   # link -> (body, pos, quat)
-
-
 def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> None:
     """Add what the URDF lacks: visual/collision classes, armature, motors, mimics, sensors."""
     import mujoco
@@ -379,6 +392,20 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
             geom.contype, geom.conaffinity, geom.group = _contact_bits(src, geom)
             geom.condim = 3
             geom.rgba = [0.5, 0.5, 0.5, 0.0]
+    _joints_and_mimics(spec, src, urdf_path)
+    _sites_and_sensors(spec, src, frames)
+    _contact_links(spec, src, urdf_path)
+
+
+def _joints_and_mimics(spec: Any, src: UrdfSource, urdf_path: Path) -> None:
+    """Armature and damping of every joint, a motor on each joint that no ``<mimic>`` drives,
+    and each ``<mimic>`` as a joint equality (MuJoCo's own import of them replaced).
+
+    Raises:
+        RobotConfigError: a ``<mimic>`` names an unknown joint.
+    """
+    import mujoco
+
     mimics = parse_urdf_mimics(src.description())
     hinge_like = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
     joints = [j for j in spec.joints if j.type in hinge_like]
@@ -400,6 +427,17 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
             raise RobotConfigError(msg)
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=m.joint, name2=m.leader,
                           data=[m.offset, m.multiplier] + [0.0] * 10)
+
+
+def _sites_and_sensors(spec: Any, src: UrdfSource, frames: Frames) -> None:
+    """The config's sites (on a link, or on a sensor frame's parent), its force/torque sensors
+    and its IMU.
+
+    Raises:
+        RobotConfigError: a site names neither a link nor a sensor frame.
+    """
+    import mujoco
+
     for site, link in src.sites.items():
         if link in frames:
             body_name, pos, quat = frames[link]
@@ -421,6 +459,14 @@ def _complete(spec: Any, src: UrdfSource, frames: Frames, urdf_path: Path) -> No
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
         spec.add_sensor(name=acc, type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+
+
+def _contact_links(spec: Any, src: UrdfSource, urdf_path: Path) -> None:
+    """Check the contact links named and add the contact exclusions.
+
+    Raises:
+        RobotConfigError: an unknown link or body is named.
+    """
     for link in (*src.scene_contact, *src.floor_contact):
         if spec.body(link) is None:
             msg = f'{urdf_path.name}: scene_contact/floor_contact names unknown link {link!r}'
