@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import importlib
 import sys
-import time
 import traceback
 from dataclasses import dataclass
 from typing import Any
@@ -43,6 +42,7 @@ from lfd_ros.nodes.runtime import (
     StopRequest,
     freeze_heap,
     in_flight,
+    main_thread,
     make_executor,
 )
 
@@ -175,20 +175,10 @@ class ContainerRuntime:
         freeze_heap()
         drain = max((m.component.drain_timeout for m, _ in built), default=5.0)
         spinner = Spinner(executor, self.stop, drain_timeout=drain)
-        code = EXIT_OK
         spinner.start()
-        try:
-            looping = [(m, n) for m, n in built if m.component.loop is not None]
-            if looping and not self.stop.is_set():
-                member, node = looping[0]
-                assert member.component.loop is not None
-                code = member.component.loop(node, self.stop) or EXIT_OK
-            else:
-                while not self.stop.is_set():
-                    time.sleep(0.05)     # a signal interrupts it; the handler sets the flag
-        except Exception:  # noqa: BLE001 - reported, then the same orderly stop (exit 1)
-            traceback.print_exc()
-            code = EXIT_ERROR
+        looping = [(m.component.loop, n) for m, n in built if m.component.loop is not None]
+        code = main_thread((lambda: looping[0][0](looping[0][1], self.stop)) if looping
+                           else None, self.stop)
         self.stop.request(self.stop.reason or 'finished')
         spinner.join(drain + 5.0)
         if spinner.is_alive():

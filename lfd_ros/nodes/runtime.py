@@ -173,6 +173,21 @@ def freeze_heap() -> None:
     gc.freeze()
 
 
+def main_thread(loop: Callable[[], int | None] | None, stop: StopRequest) -> int:
+    """The main thread's work while the spinner spins: the node's ``loop()`` (its return value
+    is the exit code, None: 0), else waiting for ``stop``; an exception is printed and gives
+    exit 1 (the same orderly stop follows)."""
+    try:
+        if loop is not None:
+            return (loop() or EXIT_OK) if not stop.is_set() else EXIT_OK
+        while not stop.is_set():
+            time.sleep(0.05)     # a signal interrupts it; the handler sets the flag
+    except Exception:  # noqa: BLE001 - reported, then the same orderly stop (exit 1)
+        traceback.print_exc()
+        return EXIT_ERROR
+    return EXIT_OK
+
+
 def make_executor(threads: int) -> Executor:
     """A single-threaded executor (``threads`` 1) or a multi-threaded one."""
     return SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(threads)
@@ -231,18 +246,9 @@ class NodeRuntime(Generic[N]):
         freeze_heap()
         executor.add_node(node)
         spinner = Spinner(executor, self.stop, drain_timeout=self.drain_timeout)
-        code = EXIT_OK
         spinner.start()
-        try:
-            if self.loop is not None:
-                if not self.stop.is_set():
-                    code = self.loop(node, self.stop) or EXIT_OK
-            else:
-                while not self.stop.is_set():
-                    time.sleep(0.05)     # a signal interrupts it; the handler sets the flag
-        except Exception:  # noqa: BLE001 - reported, then the same orderly stop (exit 1)
-            traceback.print_exc()
-            code = EXIT_ERROR
+        loop = self.loop
+        code = main_thread(None if loop is None else lambda: loop(node, self.stop), self.stop)
         self.stop.request(self.stop.reason or 'finished')
         return self._stop(node, executor, spinner, code, heartbeat_pub)
 
