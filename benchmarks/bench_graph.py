@@ -29,8 +29,8 @@ demonstration <= 100 % total with 100 % of the messages recorded.
 
 Run: ``python benchmarks/bench_graph.py`` (about 3 minutes), ``--window 10`` for shorter
 windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute),
-``--compose`` for the graph as ``lfd launch --compose`` runs it (sim_bridge, and every other
-node in one ``lfd_container`` process: one column for it).
+``--compose`` for the graph as ``lfd launch --compose`` runs it (sim_bridge, the skill server,
+and the other nodes in one ``lfd_container`` process: one column for it).
 ``uptime`` is printed beside every table (the load is part of the figure).
 """
 
@@ -54,8 +54,9 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf('SC_CLK_TCK')
 NODES = ('sim_bridge', 'segmenter', 'skill_server', 'recorder', 'feature_scorer', 'lfd_monitor')
-#: with --compose: sim_bridge, and every other node in one process (``lfd launch --compose``)
-COMPOSED = ('sim_bridge', 'lfd_container')
+#: with --compose: sim_bridge, the skill server, and the other nodes in one process
+#: (``lfd launch --compose``)
+COMPOSED = ('sim_bridge', 'skill_server', 'lfd_container')
 COLUMNS = list(NODES)
 APPLIED = '/lfd/sim/teleop_applied'
 

@@ -172,8 +172,12 @@ def parse_description(data: Any, *, source: str = 'description',
     return LaunchDescription(name=str(data.get('name', Path(source).stem)), nodes=tuple(nodes))
 
 
-#: the lfd_ros nodes that run a real-time loop in their main thread: not composed unless named
-OWN_PROCESS_MODULES = ('lfd_ros.nodes.sim_bridge', 'lfd_ros.nodes.teleop_demonstrator')
+#: the lfd_ros nodes not composed unless named: sim_bridge and teleop_demonstrator run a
+#: real-time loop in their main thread; the skill server asks for a multi-threaded executor
+#: (its executions last seconds), which would then run every composed node's callbacks
+#: through rclpy's thread pool
+OWN_PROCESS_MODULES = ('lfd_ros.nodes.sim_bridge', 'lfd_ros.nodes.teleop_demonstrator',
+                       'lfd_ros.nodes.skill_server')
 CONTAINER_NAME = 'lfd_container'
 
 

@@ -224,10 +224,10 @@ def test_compose_puts_the_lfd_nodes_but_the_simulation_in_one_container() -> Non
     desc = load_description(ROOT / 'launch' / 'graph.launch.yaml')
     composed = compose(desc)
     names = [n.name for n in composed.nodes]
-    assert names == [CONTAINER_NAME, 'sim_bridge']         # where the first composed node was
+    assert names == [CONTAINER_NAME, 'sim_bridge', 'skill_server']   # at the first one's place
     container = composed.nodes[0]
     assert [m.name for m in container.members] == ['lfd_monitor', 'recorder', 'segmenter',
-                                                   'feature_scorer', 'skill_server']
+                                                   'feature_scorer']
     assert container.respawn and container.required
     argv = container.argv()
     assert argv[1:3] == ['-m', 'lfd_ros.nodes.container']

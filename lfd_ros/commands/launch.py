@@ -27,8 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--log-dir', type=Path, default=None,
                         help='where node logs go (default: log/<name>-<time>/)')
     parser.add_argument('--compose', nargs='?', const='', default=None, metavar='NODE,NODE',
-                        help='run these nodes (default: every lfd_ros node but sim_bridge and '
-                             'teleop_demonstrator) in one process with one executor, '
+                        help='run these nodes (default: every lfd_ros node but sim_bridge, '
+                             'teleop_demonstrator and skill_server) in one process with one '
+                             'executor, '
                              'as a ROS 2 component container does')
     parser.add_argument('--duration', type=float, default=0.0,
                         help='stop after this many seconds (default: run until Ctrl-C)')
