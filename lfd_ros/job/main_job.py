@@ -48,7 +48,6 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionClient
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
 from lfd_msgs.action import ExecuteTask
@@ -63,6 +62,7 @@ from lfd_msgs.msg import (
 from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentBag
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.errors import LfdError
 from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec, find_description, load_description
 from lfd_ros.nodes import conversions as conv
@@ -284,8 +284,7 @@ class MainJob:
         node.create_subscription(RecorderStatus, topics.RECORDER_STATUS,
                                  self.recorder_callback, 100)
         node.create_subscription(DemoOutcome, topics.DEMO_OUTCOME, self.outcome_callback,
-                                 QoSProfile(depth=100,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                 latched_qos(100))
         self._reset_segmenter = node.create_client(Trigger, topics.SEGMENTER_RESET)
 
     def _subscribe_state(self) -> None:
@@ -433,7 +432,7 @@ class MainJob:
         self.progress.line(f'   selected: {", ".join(reply.selection.features)}')
         # the segmenter and skill server take the selection from the transient-local topic
         got: list[FeatureSelection] = []
-        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = latched_qos()
         sub = self.node.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,
                                             got.append, qos)
         self._spin_until(lambda: got and list(got[-1].features) == list(

@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_msgs.msg import FeatureScore, FeatureSelection
 from lfd_msgs.srv import ScoreFeatures
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
 from lfd_ros.errors import LfdError
@@ -56,8 +56,7 @@ class FeatureScorerNode(Node):
         self.n_jobs = max(1, p.n_jobs)
         self.n_surrogates = p.n_surrogates
         self.seed = p.seed
-        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         reliability=ReliabilityPolicy.RELIABLE)
+        qos = latched_qos()
         self.selection_pub = self.create_publisher(FeatureSelection, topics.FEATURE_SELECTION,
                                                    qos)
         self.create_service(ScoreFeatures, topics.SCORE_FEATURES, self.score_callback)

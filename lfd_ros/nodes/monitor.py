@@ -38,7 +38,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Empty
 
 from lfd_msgs.msg import GraphStatus, NodeStatus, RecorderStatus, TopicRate
@@ -46,6 +46,7 @@ from lfd_msgs.srv import GetHealth, ReportStatus
 
 import lfd_ros
 from lfd_ros import health, topics
+from lfd_ros.client import latched_qos
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import heartbeat, params, runtime
 from lfd_ros.nodes import monitor_reports as reports
@@ -70,14 +71,14 @@ class MonitorNode(Node):
         # liveliness of each node's heartbeat (nodes/heartbeat.py): True alive, False lost
         self._alive: dict[str, bool] = {}
         self._heartbeats: dict[str, Any] = {}
-        qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = latched_qos()
         self._status_pub = self.create_publisher(GraphStatus, topics.GRAPH_STATUS, qos)
         self.create_service(GetHealth, topics.HEALTH, self.health_callback)
         self.create_service(ReportStatus, topics.REPORT_STATUS, self.report_callback)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self.recorder_callback,
-                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                 latched_qos())
         # sensor rates in windows (module docstring): shallow subscriptions on a helper node
         # that no executor spins, held only while a window is open
         self._rate_node = rclpy.create_node(

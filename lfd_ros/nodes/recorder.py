@@ -41,13 +41,13 @@ from typing import Any
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
 from lfd_msgs.msg import DemoOutcome, RecorderStatus
 from lfd_msgs.srv import StartRecording, StopRecording
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.io.errors import LfdIOError
 from lfd_ros.io.recording import RecordingWriter, bag_path_for, check_name
@@ -102,7 +102,7 @@ class RecorderNode(Node):
         # subscribes transient local, which a volatile publisher never matched
         self.status_pub = self.create_publisher(
             RecorderStatus, topics.RECORDER_STATUS,
-            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            latched_qos(10))
         self.start_srv = self.create_service(StartRecording, topics.RECORDER_START,
                                              self.start_callback)
         self.stop_srv = self.create_service(StopRecording, topics.RECORDER_STOP,

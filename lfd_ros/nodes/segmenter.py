@@ -49,7 +49,6 @@ import rclpy
 from builtin_interfaces.msg import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 
@@ -57,6 +56,7 @@ from lfd_msgs.msg import ChangepointEvent, FeatureSelection, RecorderStatus, Seg
 from lfd_msgs.srv import SegmentBag
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.segmentation import SegmenterConfig
@@ -96,8 +96,7 @@ class SegmenterNode(Node):
             start_parameter_services=False, enable_rosout=False)
         self.streams: dict[str, tuple[Any, Any, str]] = {}   # topic -> (sub, cls, msgtype)
         self.recording, self.recording_id = False, ''
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
+        latched = latched_qos()
         self.create_subscription(FeatureSelection, topics.FEATURE_SELECTION,
                                  self.selection_callback, latched)
         self.create_service(SegmentBag, topics.SEGMENT_BAG, self.segment_bag_callback)

@@ -44,6 +44,7 @@ from std_srvs.srv import SetBool
 from lfd_msgs.srv import ResetSim
 
 from lfd_ros import LfdError, topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes import head_camera, params, runtime
@@ -131,12 +132,10 @@ class SimBridgeNode(Node):
         urdf = self.robot.robot_description()
         if urdf is None:
             return None
-        from rclpy.qos import DurabilityPolicy, QoSProfile
         from std_msgs.msg import String
 
         from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC
-        pub = self.create_publisher(String, ROBOT_DESCRIPTION_TOPIC, QoSProfile(
-            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        pub = self.create_publisher(String, ROBOT_DESCRIPTION_TOPIC, latched_qos())
         pub.publish(String(data=urdf))
         return pub
 

@@ -30,12 +30,12 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
@@ -55,8 +55,7 @@ TELEOP_APPLIED = '/lfd/sim/teleop_applied'
 ESTOP_APPLIED = '/lfd/sim/estop_applied'
 #: how long after the last teleop target the loop keeps waiting on the commands between steps
 TELEOP_LIVE_S = 1.0
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = latched_qos()
 
 
 class Commands:

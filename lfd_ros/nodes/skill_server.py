@@ -38,7 +38,6 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -47,6 +46,7 @@ from lfd_msgs.msg import FeatureSelection
 from lfd_msgs.srv import LearnTask, ListSkills, PlanSkill, RecognizeTask
 
 from lfd_ros import topics
+from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
 from lfd_ros.core.skills.chain import chain_poses
 from lfd_ros.core.skills.planner import SkillPlan
@@ -90,8 +90,7 @@ class SkillServerNode(Node):
 
             from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC
             self.create_subscription(
-                String, ROBOT_DESCRIPTION_TOPIC, self.description_callback,
-                QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                String, ROBOT_DESCRIPTION_TOPIC, self.description_callback, latched_qos())
         self.lock = threading.Lock()
         self.stopping = threading.Event()     # set by main() on SIGINT/SIGTERM
         self.streams = StateStreams(self, idle_timeout=p.state_idle_timeout,
@@ -140,8 +139,7 @@ class SkillServerNode(Node):
         self.selections: dict[str, tuple[str, ...]] = {}   # each task's (transient local)
         self.create_subscription(
             FeatureSelection, topics.FEATURE_SELECTION, self.selection_callback,
-            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                       reliability=ReliabilityPolicy.RELIABLE), callback_group=group)
+            latched_qos(), callback_group=group)
         for srv, name, callback in (
                 (LearnTask, topics.LEARN_TASK, services.learn_callback),
                 (ListSkills, topics.LIST_SKILLS, services.list_callback),

@@ -19,18 +19,17 @@ from typing import Any
 import numpy as np
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from lfd_ros.client import take_latest
+from lfd_ros.client import latched_qos, take_latest
 from lfd_ros.nodes import conversions as conv
 
 #: the robot's state streams: the latest sample (best effort, depth 1)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: a latched stream (the e-stop): the latest sample, transient local and reliable
-LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = latched_qos()
 #: s a state stream read while unsubscribed (after the ``idle_timeout``) waits for its first
 #: sample
 FIRST_SAMPLE_S = 0.5

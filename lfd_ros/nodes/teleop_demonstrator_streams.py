@@ -21,7 +21,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
@@ -29,7 +29,7 @@ from lfd_msgs.msg import DemoOutcome, DemoPhase, GripperState, TaskParameters
 from lfd_msgs.srv import StartRecording, StopRecording
 
 from lfd_ros import topics
-from lfd_ros.client import take_latest
+from lfd_ros.client import latched_qos, take_latest
 from lfd_ros.nodes import conversions as conv
 from lfd_ros.nodes.teleop_demonstrator_plan import SyncCheck
 from lfd_ros.sim.demonstrator import Command
@@ -112,8 +112,8 @@ class Teleoperation:
         self.target_pub = node.create_publisher(PoseStamped, topics.teleop_target(hand), 10)
         self.gripper_pub = node.create_publisher(Float64, topics.teleop_gripper(hand), 10)
         self.phase_pub = node.create_publisher(DemoPhase, topics.DEMO_PHASE, 10)
-        self.outcome_pub = node.create_publisher(DemoOutcome, topics.DEMO_OUTCOME, QoSProfile(
-            depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.outcome_pub = node.create_publisher(DemoOutcome, topics.DEMO_OUTCOME,
+                                                 latched_qos(100))
 
     def send(self, cmd: Command, now: float, demo_id: Callable[[], str] | None) -> Any:
         """Publish the command ``cmd`` stamped ``now`` (s), and the phase of demonstration

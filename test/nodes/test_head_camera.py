@@ -19,6 +19,7 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
 
 from lfd_msgs.srv import StartRecording, StopRecording  # noqa: E402
 
+from lfd_ros.client import call as client_call  # noqa: E402
 from lfd_ros.core.features import is_feature_topic  # noqa: E402
 from lfd_ros.io.bags import bag_info, read_bag  # noqa: E402
 from lfd_ros.nodes import conversions as conv  # noqa: E402
@@ -62,10 +63,7 @@ def test_head_camera_topics_and_recording(tmp_path: Path) -> None:
         ex.spin_once(timeout_sec=0.02)
 
     def call(client, req):  # type: ignore[no-untyped-def]
-        wait_for(client.service_is_ready, 60, step=spin, what=client.srv_name)
-        fut = client.call_async(req)
-        wait_for(fut.done, 30, step=spin, what='answer')
-        return fut.result()
+        return client_call(node, client, req, 30, spinner=ex, ready_timeout=60)
     try:
         wait_for(lambda: len(got['img']) >= 12 and len(got['jpg']) >= 5, 120, step=spin,
                  what='camera frames')

@@ -12,6 +12,7 @@ import pytest
 from conftest import wait_for
 
 from lfd_ros import topics
+from lfd_ros.client import call as client_call
 from lfd_ros.io.bags import bag_info, custom_data, read_bag
 from lfd_ros.io.errors import BagError
 from lfd_ros.io.repair import repair_bag
@@ -52,9 +53,7 @@ class Client:
                  timeout, step=self.spin, what='the recorder services')
 
     def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
-        future = client.call_async(request)
-        wait_for(future.done, timeout, step=self.spin, what='the service response')
-        return future.result()
+        return client_call(self.node, client, request, timeout)
 
     def start(self, task: str = 'stick', demo_id: str = '', **fields: Any) -> Any:
         req = self.StartRecording.Request(task=task, demo_id=demo_id, **fields)

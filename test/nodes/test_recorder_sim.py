@@ -12,6 +12,7 @@ import pytest
 from conftest import wait_for
 
 from lfd_ros import topics
+from lfd_ros.client import call as client_call
 from lfd_ros.io.bags import bag_info, read_bag
 
 rclpy = pytest.importorskip('rclpy')
@@ -50,9 +51,7 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
                  and t != topics.heartbeat('sim_bridge')}   # liveliness only, never published
 
     def call(client: Any, request: Any) -> Any:
-        future = client.call_async(request)
-        wait_for(future.done, 20.0, step=spin, what='the service response')
-        return future.result()
+        return client_call(ros_node, client, request, 20.0)
 
     res = call(start, StartRecording.Request(task='sim'))
     assert res.success, res.message

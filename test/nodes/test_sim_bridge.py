@@ -25,6 +25,7 @@ from lfd_msgs.msg import GripperState  # noqa: E402
 from lfd_msgs.srv import ResetSim  # noqa: E402
 
 from lfd_ros import topics  # noqa: E402
+from lfd_ros.client import call as client_call  # noqa: E402
 from lfd_ros.nodes import conversions as conv  # noqa: E402
 
 
@@ -80,10 +81,7 @@ class Client:
         wait_for(lambda: self.clock >= end, timeout, step=self.spin, what=f'sim time {end:.2f}')
 
     def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
-        wait_for(client.service_is_ready, timeout, step=self.spin, what='service')
-        future = client.call_async(request)
-        wait_for(future.done, timeout, step=self.spin, what='service response')
-        return future.result()
+        return client_call(None, client, request, timeout, spinner=self.executor)
 
     def send(self, names: list[str], points: list[tuple[float, list[float], list[float] | None,
                                                       list[float] | None]],
