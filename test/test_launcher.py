@@ -277,7 +277,6 @@ def test_composed_nodes_run_in_one_process_and_stop_cleanly(tmp_path: Path,
     its own name that works (the monitor publishes, the segmenter answers its reset), one
     process, exit 0 on Ctrl-C for both; a bad parameter of one composed node: exit 2 with its
     name."""
-    import rclpy
     from std_srvs.srv import Trigger
 
     from lfd_ros import topics
@@ -291,11 +290,10 @@ def test_composed_nodes_run_in_one_process_and_stop_cleanly(tmp_path: Path,
     wait_for(publishing(ros_node), 60, what='the composed monitor publishing')
     wait_for(in_graph(ros_node, 'segmenter'), 30, what='the composed segmenter')
     pid = int(out.read_text().split('started lfd_container (pid ')[1].split(')')[0])
+    from lfd_ros.client import call
     reset = ros_node.create_client(Trigger, topics.SEGMENTER_RESET)  # type: ignore
-    assert reset.wait_for_service(timeout_sec=30)
-    fut = reset.call_async(Trigger.Request())
-    rclpy.spin_until_future_complete(ros_node, fut, timeout_sec=30)
-    assert fut.result() is not None and fut.result().success, fut.result()
+    reply = call(ros_node, reset, Trigger.Request(), 30)
+    assert reply.success, reply
     argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
     assert b'lfd_ros.nodes.monitor' in argv and b'lfd_ros.nodes.segmenter' in argv
     assert 'segmenter.log' not in [p.name for p in (tmp_path / 'logs').iterdir()]

@@ -37,13 +37,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='seconds to wait for the skill server (default 10)')
 
 
-def _wait(node: Any, future: Any, timeout: float, what: str) -> Any:
-    """The result of ``future``, spinning ``node`` (ClientTimeoutError after ``timeout``)."""
-    from lfd_ros.client import wait_for
-    wait_for(future.done, timeout, spinner=node, what=what)
-    return future.result()
-
-
 def skill_lines(result: Any) -> list[str]:
     """One line per judged skill of an ExecuteTask result: its end error against the tolerance
     and its gripper state against what the skill says."""
@@ -77,7 +70,8 @@ def _reset_sim(node: Any, reset: Any, params: dict[str, Any]) -> None:
     from lfd_msgs.srv import ResetSim
     req = ResetSim.Request(ready=True)
     set_poses(req.parameters, params)
-    reply = _wait(node, reset.call_async(req), 30.0, 'the simulation reset')
+    from lfd_ros.client import call
+    reply = call(node, reset, req, 30.0)
     if not reply.success:
         raise CommandError(f'simulation reset failed: {reply.message}')
 
@@ -130,11 +124,11 @@ def _execute(node: Any, client: Any, goal: Any, timeout: float) -> Any:
             print(f'  [{fb.skill_index + 1}/{fb.skill_count}] {fb.current_skill}')
             shown['skill'] = fb.current_skill
 
-    handle = _wait(node, client.send_goal_async(goal, feedback_callback=feedback), 10.0,
-                   'the goal to be accepted')
+    from lfd_ros.client import goal_result, send_goal
+    handle = send_goal(node, client, goal, accept_timeout=10.0, feedback=feedback)
     if not handle.accepted:
         raise CommandError('the skill server rejected the goal')
-    return _wait(node, handle.get_result_async(), timeout, 'the execution').result
+    return goal_result(node, handle, timeout).result
 
 
 def _judge(node: Any, episode: Any, world: Any) -> int:

@@ -110,16 +110,15 @@ class Replayer:
 
 def call_if_present(node: Any, srv_type: Any, name: str, request: Any,
                     timeout: float = 30.0) -> Any | None:
-    """Call a service when a node offers it (None when none does within 0.5 s)."""
-    import rclpy
+    """Call a service when a node offers it (None when none does within 0.5 s, or when it
+    does not answer within ``timeout``)."""
+    from lfd_ros.client import ClientTimeoutError, call
 
     client = node.create_client(srv_type, name)
     try:
-        if not client.wait_for_service(timeout_sec=0.5):
-            return None
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        return future.result()
+        return call(node, client, request, timeout, ready_timeout=0.5)
+    except ClientTimeoutError:
+        return None
     finally:
         node.destroy_client(client)
 

@@ -19,6 +19,7 @@ from std_msgs.msg import String
 from lfd_msgs.srv import PlanSkill
 
 from lfd_ros import topics
+from lfd_ros.client import call as client_call
 from lfd_ros.core.limits import parse_urdf_limits
 from lfd_ros.sim.description import ROBOT_DESCRIPTION_TOPIC, robot_kinematics
 from lfd_ros.sim.robots import load_robot
@@ -87,9 +88,7 @@ def test_skill_server_plans_within_the_limits_of_a_urdf_parameter(
                  what='the plan service')
         assert proc.alive(), proc.output()
         assert 'model and limits from the robot_description parameter' in proc.output()
-        future = plan.call_async(PlanSkill.Request(skill=skill, duration=0.25))
-        wait_for(future.done, 60, step=spin, what='the plan reply')
-        reply = future.result()
+        reply = client_call(client, plan, PlanSkill.Request(skill=skill, duration=0.25), 60)
         assert reply.success, reply.message
         names, qd = _velocities(reply.trajectory)
         limits = parse_urdf_limits(urdf)

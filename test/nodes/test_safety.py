@@ -18,6 +18,7 @@ from conftest import NodeProcess, wait_for
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lfd_ros import topics
+from lfd_ros.client import call as client_call
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -156,9 +157,8 @@ def test_a_refused_reset_leaves_the_clock_alone(sim: Sim) -> None:
         req = ResetSim.Request()
         req.parameters.object_pose.position.x = 9.0          # off the table: refused
         req.parameters.object_pose.orientation.w = 1.0
-        fut = sim.reset.call_async(req)
-        wait_for(fut.done, 10, step=sim.spin, what='the reset answer')
-        assert not fut.result().success and 'off the table' in fut.result().message
+        reply = client_call(sim.node, sim.reset, req, 10)
+        assert not reply.success and 'off the table' in reply.message
     sim.run_for(0.5)
     steps = [b[0] - a[0] for a, b in zip(sim.clock, sim.clock[1:], strict=False)]
     assert steps and max(steps) < 0.3, max(steps)       # no jump of the clock
@@ -257,15 +257,13 @@ def test_plans_faster_than_the_robot_allows_are_refused(server: Any) -> None:
     from lfd_msgs.srv import PlanSkill
     node, action, plan, proc, task, kw, p, spin = server
     for req in (PlanSkill.Request(skill=task.skills[0].name), PlanSkill.Request(task=task.name)):
-        fut = plan.call_async(req)
-        wait_for(fut.done, 60, step=spin, what='the plan answer')
-        assert not fut.result().success, fut.result().message
-        assert "above the robot's max_hand_speed 0.02 m/s" in fut.result().message
+        reply = client_call(node, plan, req, 60)
+        assert not reply.success, reply.message
+        assert "above the robot's max_hand_speed 0.02 m/s" in reply.message
     for bad, text in ((PlanSkill.Request(skill=task.skills[0].name, duration=1e9, dt=1e-9),
                        'duration'),
                       (PlanSkill.Request(skill=task.skills[0].name, duration=500.0, dt=1e-4),
                        'samples')):
-        fut = plan.call_async(bad)
-        wait_for(fut.done, 20, step=spin, what='the plan answer')
-        assert not fut.result().success and text in fut.result().message, fut.result().message
+        reply = client_call(node, plan, bad, 20)
+        assert not reply.success and text in reply.message, reply.message
     assert proc.alive()

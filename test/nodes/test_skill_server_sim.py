@@ -22,6 +22,7 @@ import pytest
 from conftest import wait_for
 
 from lfd_ros import topics
+from lfd_ros.client import call as client_call
 
 rclpy = pytest.importorskip('rclpy')
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'benchmarks'))
@@ -68,9 +69,8 @@ def test_execute_task_in_simulation_over_dds(start_node: Callable[..., Any], ros
     req = ResetSim.Request(ready=True)
     req.parameters.object_pose = conv.array_to_pose(obj, type(req.parameters.object_pose))
     req.parameters.goal_pose = conv.array_to_pose(goal, type(req.parameters.goal_pose))
-    fut = reset.call_async(req)
-    wait_for(fut.done, 30, step=spin, what='the reset')
-    assert fut.result().success, fut.result().message
+    reply = client_call(node, reset, req, 30)
+    assert reply.success, reply.message
     stick: list[np.ndarray] = []
     node.create_subscription(PoseStamped, topics.OBJECT_POSE,
                              lambda m: stick.append(conv.pose_to_array(m.pose)), 10)
