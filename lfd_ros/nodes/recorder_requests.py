@@ -157,14 +157,13 @@ class Children:
         self.running = [p for p in self.running if p.poll() is None]
 
 
-def perceive_later(bag: Any, object_topics: list[str], log: Any,
-                   children: Children | None = None) -> None:
-    """Perceive the bag's task parameters in a child process (nice'd: no GIL or CPU taken
-    from the next recording); its warnings go to this node's log output."""
+def perceive_later(bag: Any, object_topics: list[str], log: Any, children: Children) -> None:
+    """Perceive the bag's task parameters in a child process of ``children`` (nice'd: no GIL
+    or CPU taken from the next recording); its warnings go to this node's log output."""
     args = [sys.executable, '-m', 'lfd_ros.io.task_parameters', str(bag)]
     for t in object_topics:
         args += ['--object-topic', t]
     try:
-        (children or Children()).start(args)
+        children.start(args)
     except OSError as err:
         log.warning(f'cannot perceive the task parameters of {bag}: {err}')

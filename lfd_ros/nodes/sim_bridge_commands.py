@@ -88,6 +88,7 @@ class Commands:
             self._subs.append(
                 (cmd(Float64, res(topics.teleop_gripper(hand)), lambda *_: None, 100),
                  lambda m, _t, h=hand: self.apply_gripper(h, float(m.data))))  # type: ignore
+        self._handles = [sub.handle for sub, _ in self._subs]
         self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0,
                                         self.node.context.handle)
 
@@ -101,8 +102,7 @@ class Commands:
         if time.monotonic() - self.last_target > TELEOP_LIVE_S:
             time.sleep(timeout)
             return False
-        ws = self._wait_set
-        handles = [sub.handle for sub, _ in self._subs]
+        ws, handles = self._wait_set, self._handles
         with contextlib.ExitStack() as stack:
             for h in handles:
                 stack.enter_context(h)

@@ -57,7 +57,7 @@ from lfd_ros.core.bocpd.hazards import ConstantHazard
 from lfd_ros.core.bocpd.models.base import ObservationModel
 from lfd_ros.core.bocpd.models.regression import BayesianVAR
 from lfd_ros.core.bocpd.models.trend import LinearTrend
-from lfd_ros.core.bocpd.recursion import Detection
+from lfd_ros.core.bocpd.recursion import Detection, check_pruning
 
 _sum = np.add.reduce
 _prod = np.multiply.reduce
@@ -81,13 +81,7 @@ def _check_arguments(models: Sequence[ObservationModel], threshold: float | None
         msg = ('the fused recursion takes constant-mean, AR(1) and linear-trend models '
                f'only, got {[type(m).__name__ for m in models]}')
         raise HyperparameterError(msg)
-    if threshold is not None and not 0.0 <= threshold < 1.0:
-        msg = f'pruning threshold must be in [0, 1), got {threshold}'
-        raise HyperparameterError(msg)
-    for name, v in (('max_run_length', max_run_length), ('max_hypotheses', max_hypotheses)):
-        if v is not None and v < 1:
-            msg = f'{name} must be >= 1 or None, got {v}'
-            raise HyperparameterError(msg)
+    check_pruning(threshold, max_run_length, max_hypotheses)
 
 
 class FusedRegressionRecursion:

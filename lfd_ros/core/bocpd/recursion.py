@@ -81,6 +81,22 @@ class Detection(NamedTuple):
     run_length: int
 
 
+def check_pruning(threshold: float | None, max_run_length: int | None,
+                  max_hypotheses: int | None) -> None:
+    """Refuse pruning settings no recursion can run.
+
+    Raises:
+        HyperparameterError: ``threshold`` outside [0, 1), or a bound below 1.
+    """
+    if threshold is not None and not 0.0 <= threshold < 1.0:
+        msg = f'pruning threshold must be in [0, 1), got {threshold}'
+        raise HyperparameterError(msg)
+    for name, v in (('max_run_length', max_run_length), ('max_hypotheses', max_hypotheses)):
+        if v is not None and v < 1:
+            msg = f'{name} must be >= 1 or None, got {v}'
+            raise HyperparameterError(msg)
+
+
 class RunLengthRecursion:
     """State of the recursion over accepted samples (see the module docstring).
 
@@ -94,13 +110,7 @@ class RunLengthRecursion:
                  threshold: float | None, max_run_length: int | None,
                  max_hypotheses: int | None, min_delay: int, grace: int = 20,
                  prune_every: int = 8) -> None:
-        if threshold is not None and not 0.0 <= threshold < 1.0:
-            msg = f'pruning threshold must be in [0, 1), got {threshold}'
-            raise HyperparameterError(msg)
-        for name, v in (('max_run_length', max_run_length), ('max_hypotheses', max_hypotheses)):
-            if v is not None and v < 1:
-                msg = f'{name} must be >= 1 or None, got {v}'
-                raise HyperparameterError(msg)
+        check_pruning(threshold, max_run_length, max_hypotheses)
         self.models = list(models)
         self.names = list(model_names)
         self.log_q = np.asarray(log_prior, dtype=float)
