@@ -67,6 +67,17 @@ ESTOP = '/lfd/estop'
 HANDS = ('right', 'left')
 
 
+#: suffix of a state topic's throttled copy (the default output name of topic_tools' ``throttle``)
+THROTTLE_SUFFIX = '_throttle'
+
+
+def throttled(topic: str) -> str:
+    """The throttled copy of a state topic, e.g. ``/joint_states_throttle``: the same messages
+    at a lower rate, for consumers that need no more (``sim_bridge``'s ``throttle_rate``;
+    ``ros2 run topic_tools throttle messages TOPIC RATE`` on a real robot)."""
+    return topic + THROTTLE_SUFFIX
+
+
 def wrench(sensor: str) -> str:
     """Topic of one force/torque sensor, e.g. ``wrench('right_hand')``."""
     return f'/lfd/wrench/{sensor}'

@@ -25,11 +25,12 @@ from lfd_ros.io.bags import message_class
 from lfd_ros.io.errors import BagError
 
 _HANDS = '|'.join(topics.HANDS)
+#: the state topics (each wrench sensor's, not the throttled copies: the same messages again)
 DEFAULT_REGEX = (
     '^(' + '|'.join(re.escape(t) for t in (
         topics.CLOCK, topics.JOINT_STATES, topics.IMU, topics.OBJECT_POSE, topics.GOAL_POSE,
         topics.DEMO_PHASE, topics.DEMO_OUTCOME))
-    + '|' + re.escape(topics.wrench('')) + r'[^/]+'
+    + '|' + re.escape(topics.wrench('')) + rf'(?:(?!{topics.THROTTLE_SUFFIX}$)[^/])+'
     + rf'|/lfd/({_HANDS})_hand/(pose|twist|gripper)' + ')$')
 #: event topics, subscribed for the node's life (their types are known)
 ALWAYS = {topics.DEMO_PHASE: 'lfd_msgs/msg/DemoPhase',

@@ -15,7 +15,8 @@ segmenter (:class:`lfd_ros.core.bocpd.segmentation.OnlineSegmenter`) and publish
 
 The features come from the ``features`` parameter, else from the feature scorer's selection
 (``/lfd/feature_selection``, transient local: a new selection restarts the stream), else every
-feature of the subscribed topics.
+feature of the subscribed topics. Each sensor topic is read from its 100 Hz throttled copy
+``<topic>_throttle`` where one is published (``throttled``): a fifth of sim_bridge's writes.
 
 Demonstrations: the recorder's status (``/lfd/recorder/status``, lfd_msgs/RecorderStatus) bounds
 them (``follow_recorder``, default true): a recording that starts begins a new stream, one that
@@ -34,8 +35,7 @@ Services: ``/lfd/segment_bag`` (lfd_msgs/SegmentBag: offline MAP segmentation of
 ``bag_roots``, with F1 and covering when it holds phases) and ``/lfd/segmenter/reset``
 (std_srvs/Trigger: a new demonstration).
 
-Parameters: :class:`lfd_ros.nodes.specs.segmenter.SegmenterParams` (their table is in the
-README, generated from it).
+Parameters: :class:`lfd_ros.nodes.specs.segmenter.SegmenterParams` (table in the README).
 """
 
 from __future__ import annotations
@@ -62,12 +62,12 @@ from lfd_ros.core.bocpd.recursion import Detection
 from lfd_ros.core.bocpd.segmentation import SegmenterConfig
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes import params, runtime
+from lfd_ros.nodes import params, runtime, throttle
 from lfd_ros.nodes import segmenter_live as live
 from lfd_ros.nodes.specs.segmenter import SegmenterParams
 
-#: depth of each sensor subscription: 10 s of a 500 Hz stream (a reliable stream holds the later
-#: samples back while a lost one is repaired, up to seconds: they must all fit meanwhile)
+#: depth of each sensor subscription: 10 s at 500 Hz (a reliable stream holds later samples back
+#: while a lost one is repaired, up to seconds: they must all fit meanwhile)
 STREAM_DEPTH = 5000
 
 
@@ -130,11 +130,12 @@ class SegmenterNode(Node):
 
     # --- stream subscriptions ----------------------------------------------------------------
     def subscribe_streams(self) -> None:
+        """Subscribe the sensor topics not yet subscribed (throttled copies: :mod:`throttle`)."""
         for topic, cls, msgtype in self.sensors:
             if topic not in self.streams:
-                sub = self.stream_node.create_subscription(cls, self.resolve_topic_name(topic),
-                                                           lambda *_: None, STREAM_DEPTH,
-                                                           raw=True)
+                name = throttle.source(self, topic, self.params.throttled)
+                sub = self.stream_node.create_subscription(cls, name, lambda *_: None,
+                                                           STREAM_DEPTH, raw=True)
                 self.streams[topic] = (sub, cls, msgtype)
         if self.streams and self.take_timer.is_canceled():
             self.take_timer.reset()

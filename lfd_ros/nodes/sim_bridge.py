@@ -103,7 +103,9 @@ class SimBridgeNode(Node):
         self.paused, self.diverged, self.repace = False, 0, False
         self.state = StatePublisher(self, self.world, lambda: self.sim_time,
                                     depth=p.history_depth, clock_period=1.0 / p.clock_rate,
-                                    perception_period=1.0 / p.perception_rate)
+                                    perception_period=1.0 / p.perception_rate,
+                                    throttle_period=(1.0 / p.throttle_rate
+                                                     if p.throttle_rate > 0 else 0.0))
         self.description_pub = self._publish_description()
         self.commands = Commands(self)
         self.command_node: Node = self.commands.node

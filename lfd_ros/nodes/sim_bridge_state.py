@@ -11,6 +11,13 @@ published at ``perception_rate`` (100 Hz by default, at most the state rate; the
 rate); ``/clock`` at ``clock_rate`` (100 Hz by default, at most the state rate): every node on
 simulation time takes each /clock message in its executor, and 100 Hz is what they need (timers
 up to 100 Hz, stamps to 10 ms; the state messages carry their own exact stamps).
+
+Each state topic at the state rate also has a throttled copy, ``<topic>_throttle``
+(:func:`lfd_ros.topics.throttled`), published every ``throttle_period`` of simulation time
+with the same bytes, for the consumers that need no more (the segmenter works at 100 Hz). Each
+message a subscriber takes costs the publisher in the DDS write (measured: one subscriber of
+every state topic at 500 Hz added 30 % of a core to sim_bridge), so a consumer at a fifth of
+the rate costs it a fifth.
 """
 
 from __future__ import annotations
@@ -41,11 +48,15 @@ class StatePublisher:
     """The state publishers of ``node`` for ``world`` (stamped with ``sim_time()``)."""
 
     def __init__(self, node: Any, world: Any, sim_time: Callable[[], float], *, depth: int,
-                 clock_period: float, perception_period: float) -> None:
+                 clock_period: float, perception_period: float,
+                 throttle_period: float = 0.0) -> None:
         self.world, self.robot, self.sim_time = world, world.robot, sim_time
         self.clock_period, self.perception_period = clock_period, perception_period
+        self.throttle_period = throttle_period
         self._next_clock = 0.0
         self._next_perception = 0.0
+        self._next_throttle = 0.0
+        self._throttle_due = False
         pub, robot = node.create_publisher, world.robot
         self.clock_pub = pub(Clock, topics.CLOCK, depth)
         self.joint_pub = pub(JointState, topics.JOINT_STATES, depth)
@@ -59,6 +70,15 @@ class StatePublisher:
                           for h in robot.grippers}
         self.object_pub = pub(PoseStamped, topics.OBJECT_POSE, depth)
         self.goal_pub = pub(PoseStamped, topics.GOAL_POSE, depth)
+        #: id(publisher at the state rate) -> the publisher of its throttled copy
+        self._throttled: dict[int, Any] = {}
+        if throttle_period > 0:
+            for p in (self.joint_pub, *self.wrench_pubs.values(), self.imu_pub,
+                      *self.pose_pubs.values(), *self.twist_pubs.values(),
+                      *self.grip_pubs.values()):
+                if p is not None:
+                    self._throttled[id(p)] = pub(p.msg_type, topics.throttled(p.topic_name),
+                                                 depth)
         self._heard: dict[int, bool] = {}
 
     def make_messages(self) -> None:
@@ -78,7 +98,8 @@ class StatePublisher:
         self._state_pubs = [self.clock_pub, self.joint_pub, *self.wrench_pubs.values(),
                             *([self.imu_pub] if self.imu_pub is not None else []),
                             *self.pose_pubs.values(), *self.twist_pubs.values(),
-                            *self.grip_pubs.values(), self.object_pub, self.goal_pub]
+                            *self.grip_pubs.values(), self.object_pub, self.goal_pub,
+                            *self._throttled.values()]
         self._heard = {}
         self.refresh_listeners()
 
@@ -88,7 +109,20 @@ class StatePublisher:
         self._heard = {id(p): p.get_subscription_count() > 0 for p in self._state_pubs}
 
     def _on(self, pub: object) -> bool:
-        return self._heard.get(id(pub), True)
+        """Whether ``pub``'s message is to be built this step: its topic is heard, or its
+        throttled copy is heard and due."""
+        if self._heard.get(id(pub), True):
+            return True
+        copy = self._throttled.get(id(pub))
+        return copy is not None and self._throttle_due and self._heard.get(id(copy), True)
+
+    def _send(self, pub: Any, data: bytes) -> None:
+        """Publish ``data`` on ``pub`` where heard, and on its throttled copy when due."""
+        if self._heard.get(id(pub), True):
+            pub.publish(data)
+        copy = self._throttled.get(id(pub))
+        if copy is not None and self._throttle_due and self._heard.get(id(copy), True):
+            copy.publish(data)
 
     def publish_clock(self) -> None:
         """Stamp the state with the current simulation time; /clock when it is due."""
@@ -111,12 +145,17 @@ class StatePublisher:
     def _vectors(self, t: cdr.Template, pub: Any, first: np.ndarray, second: np.ndarray) -> None:
         t.stamp(self._sec, self._nanosec)
         t.floats('values', np.concatenate([first, second]))
-        pub.publish(t.data())
+        self._send(pub, t.data())
 
     def publish_state(self) -> None:
         """Publish every state topic someone subscribes to, stamped with the current
-        simulation time."""
+        simulation time (and the throttled copies when due)."""
         w, on = self.world, self._on
+        now = self.sim_time()
+        self._throttle_due = self.throttle_period > 0 and due(now, self._next_throttle,
+                                                               self.throttle_period)
+        if self._throttle_due:
+            self._next_throttle = now + self.throttle_period - 1e-9
         if on(self.joint_pub):
             _, q, qd, eff = w.joint_state()
             js = self._js_t
@@ -124,7 +163,7 @@ class StatePublisher:
             js.floats('position', q)
             js.floats('velocity', qd)
             js.floats('effort', eff)
-            self.joint_pub.publish(js.data())
+            self._send(self.joint_pub, js.data())
         for name, pub in self.wrench_pubs.items():
             if on(pub):
                 self._vectors(self._wrench_t[name], pub, *w.wrench(name))
@@ -135,11 +174,11 @@ class StatePublisher:
             t.floats('orientation', [quat[1], quat[2], quat[3], quat[0]])
             t.floats('angular_velocity', gyro)
             t.floats('linear_acceleration', acc)
-            self.imu_pub.publish(t.data())
+            self._send(self.imu_pub, t.data())
         for hand, pub in self.pose_pubs.items():
             if on(pub):
                 pos, quat = w.hand_pose(hand)
-                pub.publish(self._pose(self._pose_t[hand], pos, quat))
+                self._send(pub, self._pose(self._pose_t[hand], pos, quat))
             if on(self.twist_pubs[hand]):
                 self._vectors(self._twist_t[hand], self.twist_pubs[hand], *w.hand_twist(hand))
         self._publish_grippers()
@@ -156,7 +195,7 @@ class StatePublisher:
                                          else -1.0])
             t.flag('in_contact', g.in_contact)
             t.floats('grip_force', [g.grip_force])
-            pub.publish(t.data())
+            self._send(pub, t.data())
 
     def _publish_perception(self) -> None:
         """The object and goal poses, at the (slower) perception rate."""

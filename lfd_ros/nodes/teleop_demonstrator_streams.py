@@ -31,6 +31,7 @@ from lfd_msgs.srv import StartRecording, StopRecording
 from lfd_ros import topics
 from lfd_ros.client import latched_qos, take_latest
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import throttle
 from lfd_ros.nodes.teleop_demonstrator_plan import SyncCheck
 from lfd_ros.sim.demonstrator import Command
 from lfd_ros.sim.episode import GripperSample, LatestState
@@ -80,7 +81,8 @@ class Observations:
 
 class LatestReaders:
     """Raw best-effort subscriptions of depth 1 on a helper node of ``node`` that no executor
-    spins; :meth:`take` hands the latest pending sample of each to its callback."""
+    spins (each topic's throttled copy where one is published: only the latest sample is
+    read); :meth:`take` hands the latest pending sample of each to its callback."""
 
     def __init__(self, node: Node,
                  streams: Sequence[tuple[Any, str, Callable[[Any], None]]]) -> None:
@@ -88,8 +90,9 @@ class LatestReaders:
             f'_{node.get_name()}_state', context=node.context, use_global_arguments=False,
             start_parameter_services=False, enable_rosout=False)
         self._readers = [
-            (self.node.create_subscription(cls, topic, lambda *_: None, LATEST_QOS, raw=True),
-             callback)
+            (self.node.create_subscription(cls, throttle.source(node, topic, wait=2.0),
+                                           lambda *_: None,
+                                           LATEST_QOS, raw=True), callback)
             for cls, topic, callback in streams]
 
     def take(self) -> None:

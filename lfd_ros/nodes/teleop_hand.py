@@ -37,6 +37,7 @@ from lfd_ros.core.teleop_input import (
 )
 from lfd_ros.errors import LfdError
 from lfd_ros.nodes import conversions as conv
+from lfd_ros.nodes import throttle
 
 
 def discard_bag(path: str | Path) -> bool:
@@ -109,7 +110,8 @@ class HandTeleop:
         # return no new sample for seconds (the reliability protocol waiting on a repair);
         # best effort keeps whatever arrived last, which is all that is wanted here
         self._pose_sub = self._pose_node.create_subscription(
-            PoseStamped, node.resolve_topic_name(topics.hand_pose(hand)), lambda *_: None,
+            PoseStamped, throttle.source(node, topics.hand_pose(hand), wait=1.0),
+            lambda *_: None,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.start_client = node.create_client(StartRecording, topics.RECORDER_START)
         self.stop_client = node.create_client(StopRecording, topics.RECORDER_STOP)

@@ -49,6 +49,9 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
     published = {t for t in sim_topics() if not t.startswith('/rosout')
                  and not t.startswith('/parameter_events') and t not in events
                  and t != topics.heartbeat('sim_bridge')}   # liveliness only, never published
+    copies = {t for t in published if t.endswith(topics.THROTTLE_SUFFIX)}
+    assert topics.throttled(topics.JOINT_STATES) in copies, published
+    published -= copies          # the throttled copies: the same messages again, not recorded
 
     def call(client: Any, request: Any) -> Any:
         return client_call(ros_node, client, request, 20.0)
@@ -73,6 +76,7 @@ def test_records_every_sim_bridge_topic(start_node: Callable[..., Any], ros_node
     pattern = re.compile(DEFAULT_REGEX)
     assert all(pattern.match(t) for t in published), published
     assert published <= recorded, published - recorded
+    assert not copies & set(info.topics), set(info.topics)
     assert info.topics[topics.JOINT_STATES][1] > 50
     first = next(read_bag(res.bag_path, topics=[topics.JOINT_STATES]))
     assert len(first.data.name) == len(first.data.position) > 0

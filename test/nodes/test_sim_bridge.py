@@ -161,6 +161,35 @@ def test_object_and_goal_poses_at_the_perception_rate(client: Client) -> None:
     assert js.min() < 0.0025, js                      # the state: 500 Hz
 
 
+def test_throttled_copies_carry_every_fifth_state_message(client: Client) -> None:
+    """``<topic>_throttle``: the state topic's own messages at ``throttle_rate`` (100 Hz);
+    the segmenter and the teleoperation's pose readers choose it (:mod:`throttle`)."""
+    from lfd_ros.nodes import throttle
+    raw: dict[float, list[float]] = {}
+    copy: list[tuple[float, list[float]]] = []
+    subs = [client.node.create_subscription(
+        JointState, topics.JOINT_STATES,
+        lambda m: raw.__setitem__(conv.stamp_to_sec(m.header.stamp), list(m.position)), 1000),
+        client.node.create_subscription(
+        JointState, topics.throttled(topics.JOINT_STATES),
+        lambda m: copy.append((conv.stamp_to_sec(m.header.stamp), list(m.position))), 1000)]
+    try:
+        wait_for(lambda: len(copy) >= 40, 30, step=client.spin, what='40 throttled states')
+    finally:
+        for sub in subs:
+            client.node.destroy_subscription(sub)
+    gaps = np.diff([t for t, _ in copy])
+    assert gaps.min() > 0.0095 and np.median(gaps) < 0.0105, gaps
+    both = [(t, q) for t, q in copy if t in raw]
+    assert len(both) >= 30, (len(both), len(copy))       # the same samples as the topic's
+    assert all(raw[t] == q for t, q in both)
+    chosen = throttle.source(client.node, topics.JOINT_STATES)
+    assert chosen == topics.throttled(topics.JOINT_STATES), chosen
+    assert throttle.source(client.node, topics.JOINT_STATES, False) == topics.JOINT_STATES
+    # a topic with no throttled copy (the perception poses are at 100 Hz already)
+    assert throttle.source(client.node, topics.OBJECT_POSE, wait=1.0) == topics.OBJECT_POSE
+
+
 def test_linear_trajectory_and_unnamed_joints_hold(client: Client) -> None:
     _reset(client)
     shoulder = client.position('R_SHOULDER_P')

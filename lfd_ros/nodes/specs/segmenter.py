@@ -48,6 +48,9 @@ class SegmenterParams(NodeParams):
                                      'segment duration)', unit='s', range=POSITIVE)
     follow_recorder: bool = param(True, "the recorder's status bounds the demonstrations "
                                         '(false: one stream until a reset)')
+    throttled: bool = param(True, "subscribe each sensor topic's throttled copy "
+                                  '<topic>_throttle where one is published (sim_bridge, '
+                                  'topic_tools throttle; its rate must be at least `rate`)')
     take_period: float = param(0.05, 'period of the sweep that takes the queued messages '
                                      '(each wake of the executor costs ~1 ms of Python)',
                                unit='s', range=Range(0.0, 0.5, low_open=True))

@@ -50,6 +50,10 @@ class SimBridgeParams(NodeParams):
     perception_rate: float = param(100.0, 'rate of the object and goal poses (at most the '
                                    'state rate): what a vision system gives a real robot',
                                    unit='Hz', range=POSITIVE)
+    throttle_rate: float = param(100.0, "rate of each 500 Hz state topic's throttled copy "
+                                 '<topic>_throttle, for the consumers that need no more (the '
+                                 "segmenter's 100 Hz); 0: none; at most the state rate",
+                                 unit='Hz', range=NON_NEGATIVE)
     viewer: bool = param(False, "MuJoCo's interactive viewer (needs a display)")
     limit_policy: str = param('refuse', 'trajectory targets beyond the joint limits: refused '
                                         'or clipped', choices=LIMIT_POLICIES)
