@@ -38,9 +38,9 @@ References
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -73,18 +73,36 @@ class Selection:
         return name in self.features
 
 
-def threshold_selection(scores: FeatureScores, *, threshold: float = DEFAULT_T,
-                        score: str = 'weighted') -> Selection:
-    """The paper's rule: best feature plus those scoring at least ``threshold`` x the best.
+def _among(scores: FeatureScores, among: Collection[str] | None) -> np.ndarray:
+    """Boolean mask of the scored features that are in ``among`` (None: all of them).
 
     Raises:
-        ScoringError: ``threshold`` outside (0, 1].
+        ScoringError: none of them is.
+    """
+    names = scores.feature_names
+    mask = np.array([among is None or n in among for n in names], dtype=bool)
+    if not mask.any():
+        msg = (f'none of the {len(names)} scored features (e.g. {list(names[:3])}) is among '
+               f'the {len(among or ())} candidates (e.g. {sorted(among or ())[:3]})')
+        raise ScoringError(msg)
+    return mask
+
+
+def threshold_selection(scores: FeatureScores, *, threshold: float = DEFAULT_T,
+                        score: str = 'weighted',
+                        among: Collection[str] | None = None) -> Selection:
+    """The paper's rule: best feature plus those scoring at least ``threshold`` x the best;
+    with ``among``, the rule applied to those features only (the best of them, ...).
+
+    Raises:
+        ScoringError: ``threshold`` outside (0, 1], or no scored feature ``among`` those given.
     """
     if not 0.0 < threshold <= 1.0:
         msg = f'threshold T must be in (0, 1], got {threshold}'
         raise ScoringError(msg)
     values = scores.values(score)
-    order = scores.ranking(score)
+    mask = _among(scores, among)
+    order = [int(k) for k in scores.ranking(score) if mask[k]]
     best = float(values[order[0]])
     chosen = [int(order[0])]
     if best > 0:
@@ -232,12 +250,31 @@ def permutation_selection(scores: FeatureScores, demos: Sequence[Demonstration],
     observed = np.mean([r for r, _ in results], axis=0)
     null = np.mean([rs for _, rs in results], axis=0)
     p, p_emp = _p_values(observed, null, scores.constant)
-    reject = benjamini_hochberg(p, q) & ~scores.constant
-    values = scores.values(score)
+    return fdr_selection(scores, Selection(method='permutation', threshold=float(q),
+                                           features=(), score=score, p_values=p,
+                                           p_empirical=p_emp, statistic=observed))
+
+
+def fdr_selection(scores: FeatureScores, test: Selection, *,
+                  among: Collection[str] | None = None) -> Selection:
+    """The features the Benjamini–Hochberg procedure rejects at ``test.threshold`` (q) from
+    the permutation test's p-values ``test.p_values`` (scores order), best first; with
+    ``among``, the procedure over those features' p-values only.
+
+    Raises:
+        ScoringError: ``test`` has no p-values, or no scored feature is ``among`` those given.
+    """
+    if test.p_values is None:
+        msg = f'the {test.method} selection has no p-values: the FDR rule needs them'
+        raise ScoringError(msg)
+    names = scores.feature_names
+    mask = _among(scores, among)
+    reject = np.zeros(len(names), dtype=bool)
+    reject[mask] = benjamini_hochberg(test.p_values[mask], test.threshold)
+    reject &= ~scores.constant
+    values = scores.values(test.score)
     chosen = sorted(np.flatnonzero(reject), key=lambda k: (-values[k], names[k]))
-    return Selection(method='permutation', threshold=float(q),
-                     features=tuple(names[k] for k in chosen), score=score, p_values=p,
-                     p_empirical=p_emp, statistic=observed)
+    return replace(test, method='permutation', features=tuple(names[k] for k in chosen))
 
 
 def select_features(scores: FeatureScores, demos: Sequence[Demonstration] | None = None, *,
@@ -315,4 +352,39 @@ def score_and_select(demos: Sequence[Demonstration], *, method: str = 'threshold
                         'demonstrations (5 or more advised): features with few long events, '
                         'like the gripper, may be missed')
     return TaskScoring(scores=scores, selection=selection, other=other,
+                       warnings=tuple(warnings))
+
+
+def restrict_scoring(result: TaskScoring, candidates: Collection[str]) -> TaskScoring:
+    """``result`` with each selection made again among ``candidates`` only, e.g. the features
+    the robot in use streams when the demonstrations scored were recorded on another robot.
+
+    The rule of each selection is applied to the candidates' scores as if the others had not
+    been recorded: the threshold rule takes the best candidate and those reaching T times its
+    score; the permutation rule runs the Benjamini–Hochberg procedure over the candidates'
+    p-values. The scores themselves (the ranking) are kept whole. A warning names the selected
+    features that are not candidates, and what was selected instead.
+
+    Raises:
+        ScoringError: no scored feature is a candidate.
+    """
+    wanted = set(candidates)
+
+    def again(sel: Selection) -> Selection:
+        if sel.method == 'threshold':
+            return threshold_selection(result.scores, threshold=sel.threshold, score=sel.score,
+                                       among=wanted)
+        return fdr_selection(result.scores, sel, among=wanted)
+
+    selection = again(result.selection)
+    other = again(result.other) if result.other is not None else None
+    warnings = list(result.warnings)
+    absent = [f for f in result.selection.features if f not in wanted]
+    if absent:
+        warnings.append(f'the {result.selection.method} selection named {len(absent)} '
+                        f'feature(s) that are not candidates: {", ".join(absent)}; '
+                        'selected among the '
+                        f'{int(_among(result.scores, wanted).sum())} candidates scored instead: '
+                        f'{", ".join(selection.features) or "none"}')
+    return TaskScoring(scores=result.scores, selection=selection, other=other,
                        warnings=tuple(warnings))

@@ -5,15 +5,19 @@ Stages (each timed; progress on the terminal):
 
 1. **graph** — start ``lfd_monitor``, ``sim_bridge``, ``recorder``, ``segmenter``,
    ``feature_scorer`` and ``skill_server`` as processes (:mod:`lfd_ros.launcher`); score the
-   shipped sample demonstrations so the live segmenter has a feature selection to start with.
+   shipped sample demonstrations so the live segmenter has a feature selection to start with,
+   made among the features the robot in use streams (:meth:`MainJob.stream_features`; only the
+   task-space ones when the samples were recorded on another robot,
+   :mod:`lfd_ros.core.stream_features`): a feature absent from the live stream would leave the
+   live segmenter without rows.
 2. **demonstrations** — the scripted teleoperator (``teleop_demonstrator``) performs the task in
    its configurations, the recorder writes one bag each, and the segmenter runs live on the
    sensor topics; a demonstration's boundaries come from the recorder (``/lfd/recorder/status``
    start and stop: the segmenter is reset there), never from the ground-truth phases. The
    outcomes come from ``/lfd/demo_outcome`` (lfd_msgs/DemoOutcome), each bag's path from the
    recorder's status; the live changepoints are collected here.
-3. **features** — ``/lfd/score_features`` on the new bags (the selection is published to the
-   segmenter and the skill server).
+3. **features** — ``/lfd/score_features`` on the new bags, selecting among the features of
+   the live stream (the selection is published to the segmenter and the skill server).
 4. **segmentation** — ``/lfd/segment_bag`` on every bag (offline MAP segmentation, F1 and covering
    against the ground-truth phases, which are read for this scoring only), and the live
    detections scored the same way;
@@ -45,9 +49,10 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rclpy.action import ActionClient
 from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lfd_msgs.action import ExecuteTask
@@ -63,6 +68,7 @@ from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentB
 
 from lfd_ros import topics
 from lfd_ros.client import latched_qos
+from lfd_ros.core.stream_features import absent_warning, samples_robot, selection_candidates
 from lfd_ros.errors import LfdError
 from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec, find_description, load_description
 from lfd_ros.nodes import conversions as conv
@@ -72,6 +78,13 @@ from lfd_ros.sim.tasks import DEFAULT_TASK, get_task
 
 class JobError(LfdError):
     """A stage of the main job failed."""
+
+
+#: the message class of each sensor message type the live segmenter reads
+SENSOR_CLASSES: dict[str, Any] = {
+    'sensor_msgs/msg/JointState': JointState, 'sensor_msgs/msg/Imu': Imu,
+    'geometry_msgs/msg/PoseStamped': PoseStamped, 'geometry_msgs/msg/TwistStamped': TwistStamped,
+    'geometry_msgs/msg/WrenchStamped': WrenchStamped, 'lfd_msgs/msg/GripperState': GripperState}
 
 
 @dataclass(frozen=True)
@@ -176,6 +189,7 @@ class MainJob:
         self.object_path: list[np.ndarray] = []
         self.reproductions: dict[str, np.ndarray] = {}
         self.recorded_bags: list[str] = []
+        self.stream: tuple[str, ...] = ()   # the live stream's features (stream_features)
 
     # -- plumbing ------------------------------------------------------------------------------
     def _spin_until(self, predicate: Callable[[], Any], timeout: float, what: str) -> Any:
@@ -336,25 +350,107 @@ class MainJob:
         self.truth_live.setdefault(msg.demo_id, []).append(
             (conv.stamp_to_sec(msg.header.stamp), int(msg.index), msg.phase))
 
+    def _segmenter_param(self, name: str) -> Any:
+        """The segmenter's parameter ``name`` in this job's launch description, else its
+        default."""
+        from lfd_ros.nodes.specs.segmenter import SegmenterParams
+
+        for spec in self.description().nodes:
+            if spec.name == 'segmenter' and name in spec.parameters:
+                return spec.parameters[name]
+        return getattr(SegmenterParams(), name)
+
+    def stream_features(self, timeout: float = 10.0) -> tuple[str, ...]:
+        """The features of the live segmenter's stream on the robot in use: one message of
+        each sensor topic it subscribes to (its ``hands`` and ``wrench_sensors``), read as it
+        reads them. A topic silent for ``timeout`` s has none (a warning line says so)."""
+        from lfd_ros.core.features import message_features
+        from lfd_ros.nodes.segmenter_live import sensor_topics
+
+        wanted = sensor_topics(list(self._segmenter_param('hands')),
+                               list(self._segmenter_param('wrench_sensors')))
+        names: dict[str, list[str]] = {}
+
+        def keeper(topic: str, msgtype: str) -> Callable[[Any], None]:
+            def keep(msg: Any) -> None:
+                names.setdefault(topic, message_features(topic, msgtype, msg)[0])
+            return keep
+
+        subs = [self.node.create_subscription(SENSOR_CLASSES[mt], topic, keeper(topic, mt), 10)
+                for topic, mt in wanted]
+        end = time.monotonic() + timeout
+        try:
+            while len(names) < len(wanted) and time.monotonic() < end:
+                self._spin_for(0.05)
+        finally:
+            for sub in subs:
+                self.node.destroy_subscription(sub)
+        silent = [topic for topic, _ in wanted if topic not in names]
+        if silent:
+            self.progress.line(f'   WARNING: no message in {timeout:g} s on {", ".join(silent)}'
+                               ': the live stream has no features of them')
+        return tuple(dict.fromkeys(n for topic, _ in wanted for n in names.get(topic, [])))
+
+    def _sample_request(self, samples: Path) -> tuple[Any, str]:
+        """The ScoreFeatures request for the sample demonstrations of ``samples``, and what it
+        scores: the samples recorded on the robot in use when there are two or more; else all
+        of them, selecting among the task-space features the robot in use streams when they
+        were recorded on another robot (or an unknown one)."""
+        from lfd_ros.io.bags import custom_data, find_bags
+
+        bags = find_bags(samples)
+        robots = [str(custom_data(b).get('robot', '')) for b in bags]
+        mine = [str(b) for b, r in zip(bags, robots, strict=True) if r == self.cfg.robot]
+        if len(mine) >= 2:
+            return (ScoreFeatures.Request(bag_paths=mine, candidates=list(self.stream)),
+                    f'{len(mine)} sample demonstrations of robot {self.cfg.robot!r}')
+        recorded = samples_robot(robots)
+        same = recorded == self.cfg.robot
+        candidates = selection_candidates(self.stream, same_robot=same)
+        note = (f'{len(bags)} sample demonstrations of robot {recorded or "unknown"!r}'
+                + ('' if same else f', not of {self.cfg.robot!r}: selecting among the '
+                   f'{len(candidates)} task-space features it streams'))
+        return ScoreFeatures.Request(task_folder=str(samples), candidates=list(candidates)), note
+
     def _initial_selection(self) -> None:
-        """Score the shipped sample demonstrations: the live segmenter's first selection."""
+        """Score the shipped sample demonstrations: the live segmenter's first selection, among
+        the features of its stream on the robot in use (:meth:`_sample_request`)."""
         samples = self.cfg.samples.resolve() / self.cfg.task
         sim = self.node.create_client(ResetSim, topics.SIM_RESET)
         self._spin_until(sim.service_is_ready, 120, 'the simulation')
         self.node.destroy_client(sim)
+        self.stream = self.stream_features()
+        self.results['stream_features'] = list(self.stream)
+        self.results['initial_selection'] = []
         if not samples.is_dir():
             self.progress.line(f'   no sample bags in {samples}: the live segmenter waits for '
                                'the first selection')
-            self.results['initial_selection'] = []
             return
-        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
-                           ScoreFeatures.Request(task_folder=str(samples)), 300.0)
+        request, what = self._sample_request(samples)
+        self.progress.line(f'   live selection from {what}')
+        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES, request, 300.0)
+        if not reply.success and request.candidates and 'candidates' in reply.message:
+            self.progress.line(f'   WARNING: no live selection from the samples: '
+                               f'{reply.message}')
+            return
         if not reply.success:
             msg = f'scoring the sample demonstrations failed: {reply.message}'
             raise JobError(msg)
+        for warning in reply.warnings:
+            if 'not candidates' in warning:
+                self.progress.line(f'   WARNING: {warning}')
         self.results['initial_selection'] = list(reply.selection.features)
+        self.results['initial_selection_warnings'] = list(reply.warnings)
         self.progress.line(f'   live selection from the samples: '
                            f'{", ".join(reply.selection.features)}')
+        self._check_stream(reply.selection.features, 'the live selection from the samples')
+
+    def _check_stream(self, features: Any, what: str) -> None:
+        """A warning line when ``features`` name some the live stream does not have."""
+        warning = absent_warning(list(features), self.stream, what) if self.stream else ''
+        if warning:
+            self.progress.line(f'   {warning}')
+            self.results.setdefault('stream_warnings', []).append(warning)
 
     def demonstrate(self) -> None:
         log = self.log_dir / 'teleop_demonstrator.log'
@@ -417,8 +513,9 @@ class MainJob:
         return len(records)
 
     def score(self) -> None:
-        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES,
-                           ScoreFeatures.Request(bag_paths=self.recorded_bags), 600.0)
+        # among the live stream's features: the selection goes to the live segmenter too
+        reply = self._call(ScoreFeatures, topics.SCORE_FEATURES, ScoreFeatures.Request(
+            bag_paths=self.recorded_bags, candidates=list(self.stream)), 600.0)
         if not reply.success:
             msg = f'feature scoring failed: {reply.message}'
             raise JobError(msg)
@@ -430,6 +527,7 @@ class MainJob:
                          'p_value': s.p_value, 'constant': s.constant, 'selected': s.selected}
                         for s in reply.scores]}
         self.progress.line(f'   selected: {", ".join(reply.selection.features)}')
+        self._check_stream(reply.selection.features, 'the selection of the demonstrations')
         # the segmenter and skill server take the selection from the transient-local topic
         got: list[FeatureSelection] = []
         qos = latched_qos()

@@ -2,7 +2,10 @@
 
 Service ``/lfd/score_features`` (lfd_msgs/ScoreFeatures): bag paths or a task folder, each
 relative to (or inside) one of the ``bag_roots`` parameter's folders — a path that leaves them
-(``..``, absolute elsewhere, a symlink out) is refused. The reply ranks every feature
+(``..``, absolute elsewhere, a symlink out) is refused. With ``candidates`` (e.g. the features
+the robot in use streams, when the bags were recorded on another robot) the selection is made
+among them only (:func:`lfd_ros.core.selection.restrict_scoring`; a warning names the selected
+features that are not candidates). The reply ranks every feature
 (lfd_msgs/FeatureScore, best first) and holds the selection; the selection is also published on
 ``/lfd/feature_selection`` with transient-local durability, so a segmenter started later gets it.
 
@@ -24,7 +27,7 @@ from lfd_msgs.srv import ScoreFeatures
 from lfd_ros import topics
 from lfd_ros.client import latched_qos
 from lfd_ros.core import validation as val
-from lfd_ros.core.selection import SELECTIONS, TaskScoring, score_and_select
+from lfd_ros.core.selection import SELECTIONS, TaskScoring, restrict_scoring, score_and_select
 from lfd_ros.errors import LfdError
 from lfd_ros.io.demos import load_task
 from lfd_ros.io.errors import PathError
@@ -69,7 +72,7 @@ class FeatureScorerNode(Node):
         self.get_logger().info(f'feature_scorer ready; bag roots {[str(r) for r in self.roots]}')
 
     def score(self, bag_paths: list[str], task_folder: str, method: str,
-              threshold: float) -> tuple[TaskScoring, str]:
+              threshold: float, candidates: list[str] | None = None) -> tuple[TaskScoring, str]:
         if bag_paths and task_folder:
             raise PathError('give bag_paths or task_folder, not both')
         if not bag_paths and not task_folder:
@@ -83,6 +86,8 @@ class FeatureScorerNode(Node):
                                   threshold=threshold or self.threshold or None,
                                   band=self.band, n_jobs=self.n_jobs,
                                   n_surrogates=self.n_surrogates, seed=self.seed)
+        if candidates:
+            result = restrict_scoring(result, candidates)
         task = demos[0].task
         self.selection_pub.publish(selection_msg(result, task,
                                                  self.get_clock().now().to_msg()))
@@ -98,8 +103,9 @@ class FeatureScorerNode(Node):
             val.check_path(request.task_folder, 'task_folder')
             val.check_choice(method, 'method', SELECTIONS)
             val.check_number(request.threshold, 'threshold', lo=0.0, hi=1.0)
+            candidates = val.check_features(list(request.candidates), 'candidates')
             result, task = self.score(bag_paths, request.task_folder, method,
-                                      float(request.threshold))
+                                      float(request.threshold), candidates)
         except (LfdError, ValueError) as err:
             response.success = False
             response.message = val.error_message(err)

@@ -93,3 +93,50 @@ def test_score_service_and_transient_local_selection(tmp_path: Path, start_node,
     assert proc.alive(), proc.output()
     code = proc.stop()
     assert code == 0, (code, proc.output())
+
+
+def test_selection_among_candidates(tmp_path: Path, start_node, ros_node) -> None:
+    """``candidates`` (the features the robot in use streams): the selection, replied and
+    published, is made among them; a warning names the selected features that are not."""
+    root = tmp_path / 'bags'
+    for i in range(3):
+        write_demo_bag(root / 'stick' / f'demo_{i}', demo_id=f'demo_{i}', duration=3.0,
+                       rate=100.0, amp=0.3 + 0.05 * i, freq=0.25 + 0.03 * i)
+    proc = start_node('lfd_ros.nodes.feature_scorer', '--ros-args', '-p',
+                      f'bag_roots:=["{root}"]', '-p', 'n_surrogates:=10')
+    node = ros_node
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    client = node.create_client(ScoreFeatures, topics.SCORE_FEATURES)
+    wait_for(client.service_is_ready, 30, step=spin, what='the score service')
+    full = call(node, client, ScoreFeatures.Request(task_folder='stick'))
+    assert full.success, full.message
+    names = [s.name for s in full.scores]
+    # another robot's stream: none of these joints, only the task-space features
+    candidates = [n for n in names if not n.startswith(('joint/', 'imu/'))
+                  and n != full.selection.features[0]] + ['joint/R_UTHUMB/position']
+    reply = call(node, client, ScoreFeatures.Request(task_folder='stick',
+                                                     candidates=candidates))
+    assert reply.success, reply.message
+    sel = list(reply.selection.features)
+    assert sel and set(sel) <= set(candidates)
+    assert [s.name for s in reply.scores] == names          # every feature still ranked
+    assert {s.name for s in reply.scores if s.selected} == set(sel)
+    absent = [f for f in full.selection.features if f not in candidates]
+    warning = next(w for w in reply.warnings if 'not candidates' in w)
+    assert all(f in warning for f in absent) and ', '.join(sel) in warning
+
+    got: list[FeatureSelection] = []
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(FeatureSelection, topics.FEATURE_SELECTION, got.append, qos)
+    wait_for(lambda: got and list(got[-1].features) == sel, 20, step=spin,
+             what='the published selection among the candidates')
+
+    for request, expected in [
+            (ScoreFeatures.Request(task_folder='stick', candidates=['joint/NOPE/position']),
+             'none of the'),
+            (ScoreFeatures.Request(task_folder='stick', candidates=['']), 'candidates[0]')]:
+        reply = call(node, client, request)
+        assert not reply.success and expected in reply.message, reply.message
+    assert proc.alive(), proc.output()
+    assert proc.stop() == 0, proc.output()
