@@ -66,9 +66,15 @@ def uptime() -> str:
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime + cutime + cstime of a process (s), from /proc/<pid>/stat."""
+    """CPU time (s) of a process and its descendants: its utime + stime + cutime + cstime
+    (from /proc/<pid>/stat) plus the same of each live child, so that a child's CPU counts
+    while it runs (the recorder's perception children), not when it is reaped."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return sum(int(fields[i]) for i in (11, 12, 13, 14)) / TICK
+    total = sum(int(fields[i]) for i in (11, 12, 13, 14)) / TICK
+    for child in children(pid):
+        with contextlib.suppress(OSError, ValueError):    # ended meanwhile: in cutime now
+            total += cpu_seconds(child)
+    return total
 
 
 def children(pid: int) -> list[int]:

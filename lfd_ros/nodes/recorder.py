@@ -165,6 +165,7 @@ class RecorderNode(Node):
                  ) -> StartRecording.Response:
         self.feed.sim_ns = 0
         self.take_timer.reset()
+        self.children.pause()           # the last bags' perception waits for the stop
         self.task, self.demo_id = request.task, demo_id
         self.last_outcome = None
         self.last_error = ''
@@ -219,6 +220,7 @@ class RecorderNode(Node):
             f'closed {summary.path}: {sum(summary.counts.values())} messages, '
             f'{lost} lost{", error: " + summary.error if summary.error else ""}')
         self.status_callback()
+        self.children.resume()
         if self.perceive and not summary.error and summary.path is not None:
             requests.perceive_later(summary.path, self.object_topics, self.get_logger(),
                                     self.children)

@@ -7,7 +7,10 @@ Reads message attributes only and builds no message (:mod:`lfd_ros.nodes.convers
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -139,10 +142,16 @@ def close_metadata(writer: Any, outcome: Any, note: str,
 class Children:
     """The recorder's child processes (the perception of each stopped bag), reaped as soon as
     they end (:meth:`reap`, from the status timer): no zombie is left, and the child's CPU is
-    counted in the recorder's own (``cutime``) when it ends, not whenever Python next reaps."""
+    counted in the recorder's own (``cutime``) when it ends, not whenever Python next reaps.
+
+    While a recording runs they are stopped (:meth:`pause`, SIGSTOP) and continue when it
+    stops (:meth:`resume`): post-stop work takes nothing from a demonstration (a scripted one
+    starts a second after the last; a perception takes ~1-2 s of CPU). A child whose recorder
+    dies gets SIGCONT (``PR_SET_PDEATHSIG``) and finishes."""
 
     def __init__(self) -> None:
         self.running: list[subprocess.Popen[bytes]] = []
+        self.paused = False
 
     def start(self, args: list[str]) -> None:
         """Start ``args`` nice'd (no GIL or CPU taken from the next recording).
@@ -151,10 +160,36 @@ class Children:
             OSError: it cannot be started.
         """
         self.running.append(
-            subprocess.Popen(args, preexec_fn=lambda: os.nice(10)))  # noqa: S603
+            subprocess.Popen(args, preexec_fn=_child_setup))  # noqa: S603
+        if self.paused:
+            self._signal(signal.SIGSTOP)
+
+    def pause(self) -> None:
+        """A recording starts: stop the running children until :meth:`resume`."""
+        self.paused = True
+        self._signal(signal.SIGSTOP)
+
+    def resume(self) -> None:
+        """The recording stopped: the children continue."""
+        self.paused = False
+        self._signal(signal.SIGCONT)
+
+    def _signal(self, sig: signal.Signals) -> None:
+        for p in self.running:
+            if p.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    p.send_signal(sig)
 
     def reap(self) -> None:
         self.running = [p for p in self.running if p.poll() is None]
+
+
+def _child_setup() -> None:
+    """In the child, before exec: nice 10, and SIGCONT when the recorder dies (Linux)."""
+    os.nice(10)
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGCONT), 0, 0, 0)     # PR_SET_PDEATHSIG = 1
 
 
 def perceive_later(bag: Any, object_topics: list[str], log: Any, children: Children) -> None:

@@ -103,6 +103,9 @@ class SimWorld:
         self._grip_cmd = dict.fromkeys(self.robot.grippers, 0.0)
         self._grip_goal = dict.fromkeys(self.robot.grippers, 0.0)
         self._finger_geoms = {h: self._geoms_of(g.fingers) for h, g in self.robot.grippers.items()}
+        self._opening_ids = {h: (self.physics.body_id(g.opening_bodies[0]),
+                                 self.physics.body_id(g.opening_bodies[1]))
+                             for h, g in self.robot.grippers.items()}
         robot_bodies = {int(m.jnt_bodyid[j]) for j in jid} | {self.physics.body_id(cfg.base_body)}
         self._robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in
                              _subtree(m, robot_bodies)}
@@ -331,8 +334,8 @@ class SimWorld:
         """Opening (m), command, contact with a scene object and grip force (N) of a gripper."""
         g = self.robot.grippers[hand]
         ph = self.physics
-        a = ph.data.xpos[ph.body_id(g.opening_bodies[0])]
-        b = ph.data.xpos[ph.body_id(g.opening_bodies[1])]
+        ia, ib = self._opening_ids[hand]
+        a, b = ph.data.xpos[ia], ph.data.xpos[ib]
         opening = float(np.linalg.norm(a - b)) - g.opening_offset
         force, fingers = self._finger_contacts(hand)
         cmd = self._grip_goal[hand]
@@ -340,18 +343,23 @@ class SimWorld:
                               fingers > 0, force, fingers)
 
     def _finger_contacts(self, hand: str) -> tuple[float, int]:
-        """Total normal force of finger contacts on non-robot geoms, and how many fingers touch."""
+        """Total normal force of finger contacts on non-robot geoms, and how many fingers touch.
+
+        The contacts' geoms are read as two lists (a ``d.contact[i]`` view per contact cost
+        twice as much, at 500 Hz for each hand)."""
         m, d = self.physics.model, self.physics.data
-        geoms = self._finger_geoms[hand]
+        n = d.ncon
+        if n == 0:
+            return 0.0, 0
+        g1s, g2s = d.contact.geom1[:n].tolist(), d.contact.geom2[:n].tolist()
+        geoms, robot = self._finger_geoms[hand], self._robot_geoms
         total = 0.0
         touching: set[int] = set()
         wrench = np.empty(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in geoms and g2 not in self._robot_geoms:
+        for i, (g1, g2) in enumerate(zip(g1s, g2s, strict=True)):
+            if g1 in geoms and g2 not in robot:
                 finger = g1
-            elif g2 in geoms and g1 not in self._robot_geoms:
+            elif g2 in geoms and g1 not in robot:
                 finger = g2
             else:
                 continue

@@ -160,3 +160,59 @@ def test_perception_children_are_reaped_when_they_end() -> None:
     slow.wait()
     children.reap()
     assert children.running == []
+
+
+def _state(pid: int) -> str:
+    from pathlib import Path
+    return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+
+
+def _wait_state(pid: int, want: set[str], timeout: float = 10.0) -> str:
+    import time
+    end = time.monotonic() + timeout
+    while (s := _state(pid)) not in want and time.monotonic() < end:
+        time.sleep(0.02)
+    return s
+
+
+def test_children_wait_while_recording_and_continue_after() -> None:
+    """Children.pause stops the perception children (a recording started), resume continues
+    them, and a child started while paused waits too; they are reaped when they end."""
+    import sys
+    kids = requests.Children()
+    sleeper = [sys.executable, '-c', 'import time; time.sleep(1.5)']
+    kids.start(sleeper)
+    first = kids.running[0]
+    kids.pause()
+    assert _wait_state(first.pid, {'T'}) == 'T'
+    kids.start(sleeper)                  # started during a recording: stopped at once
+    second = kids.running[1]
+    assert _wait_state(second.pid, {'T'}) == 'T'
+    kids.resume()
+    assert _wait_state(first.pid, {'S', 'R'}) in {'S', 'R'}
+    assert first.wait(timeout=20) == 0 and second.wait(timeout=20) == 0
+    kids.reap()
+    assert kids.running == []
+
+
+def test_paused_children_continue_when_the_recorder_dies(tmp_path: Any) -> None:
+    """A recorder killed while its children are stopped: they get SIGCONT and finish."""
+    import subprocess
+    import sys
+    done, pid_file = tmp_path / 'done', tmp_path / 'pid'
+    subprocess.run(
+        [sys.executable, '-c',
+         'import os, sys\n'
+         'from lfd_ros.nodes import recorder_requests as r\n'
+         'k = r.Children()\n'
+         f'k.start([sys.executable, "-c", "import time, pathlib; time.sleep(0.5); '
+         f'pathlib.Path({str(done)!r}).touch()"])\n'
+         'k.pause()\n'
+         f'open({str(pid_file)!r}, "w").write(str(k.running[0].pid))\n'
+         'os._exit(0)\n'], stdout=subprocess.DEVNULL, timeout=60, check=True)
+    pid = int(pid_file.read_text())
+    import time
+    end = time.monotonic() + 20
+    while not done.exists() and time.monotonic() < end:
+        time.sleep(0.05)
+    assert done.exists(), f'child {pid} never finished'
