@@ -20,6 +20,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -103,9 +104,6 @@ class SimWorld:
         self._grip_cmd = dict.fromkeys(self.robot.grippers, 0.0)
         self._grip_goal = dict.fromkeys(self.robot.grippers, 0.0)
         self._finger_geoms = {h: self._geoms_of(g.fingers) for h, g in self.robot.grippers.items()}
-        self._opening_ids = {h: (self.physics.body_id(g.opening_bodies[0]),
-                                 self.physics.body_id(g.opening_bodies[1]))
-                             for h, g in self.robot.grippers.items()}
         robot_bodies = {int(m.jnt_bodyid[j]) for j in jid} | {self.physics.body_id(cfg.base_body)}
         self._robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in
                              _subtree(m, robot_bodies)}
@@ -341,6 +339,13 @@ class SimWorld:
         cmd = self._grip_goal[hand]
         return GripperReading(hand, opening, float(cmd) if cmd == cmd else float('nan'),
                               fingers > 0, force, fingers)
+
+    @functools.cached_property
+    def _opening_ids(self) -> dict[str, tuple[int, int]]:
+        """The ids of the two bodies whose distance is each gripper's opening."""
+        return {h: (self.physics.body_id(g.opening_bodies[0]),
+                    self.physics.body_id(g.opening_bodies[1]))
+                for h, g in self.robot.grippers.items()}
 
     def _finger_contacts(self, hand: str) -> tuple[float, int]:
         """Total normal force of finger contacts on non-robot geoms, and how many fingers touch.
