@@ -49,10 +49,9 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionClient
 from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from lfd_msgs.action import ExecuteTask
@@ -78,13 +77,6 @@ from lfd_ros.sim.tasks import DEFAULT_TASK, get_task
 
 class JobError(LfdError):
     """A stage of the main job failed."""
-
-
-#: the message class of each sensor message type the live segmenter reads
-SENSOR_CLASSES: dict[str, Any] = {
-    'sensor_msgs/msg/JointState': JointState, 'sensor_msgs/msg/Imu': Imu,
-    'geometry_msgs/msg/PoseStamped': PoseStamped, 'geometry_msgs/msg/TwistStamped': TwistStamped,
-    'geometry_msgs/msg/WrenchStamped': WrenchStamped, 'lfd_msgs/msg/GripperState': GripperState}
 
 
 @dataclass(frozen=True)
@@ -376,7 +368,8 @@ class MainJob:
                 names.setdefault(topic, message_features(topic, msgtype, msg)[0])
             return keep
 
-        subs = [self.node.create_subscription(SENSOR_CLASSES[mt], topic, keeper(topic, mt), 10)
+        subs = [self.node.create_subscription(conv.import_message(mt), topic,
+                                              keeper(topic, mt), 10)
                 for topic, mt in wanted]
         end = time.monotonic() + timeout
         try:
