@@ -66,7 +66,8 @@ class FeatureScorerNode(Node):
         folder = p.task_folder
         if folder:
             try:
-                self.score([], folder, self.method, self.threshold)
+                among = val.check_features([c for c in p.candidates if c], 'candidates')
+                self.score([], folder, self.method, self.threshold, among or None)
             except (LfdError, ValueError) as err:
                 self.get_logger().error(f'scoring {folder!r} at start-up failed: {err}')
         self.get_logger().info(f'feature_scorer ready; bag roots {[str(r) for r in self.roots]}')

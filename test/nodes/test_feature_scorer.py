@@ -140,3 +140,16 @@ def test_selection_among_candidates(tmp_path: Path, start_node, ros_node) -> Non
         assert not reply.success and expected in reply.message, reply.message
     assert proc.alive(), proc.output()
     assert proc.stop() == 0, proc.output()
+
+    # the start-up scoring (``task_folder``) with the ``candidates`` parameter: the same
+    # selection among them, published latched
+    listed = ', '.join(f'"{c}"' for c in candidates)
+    proc = start_node('lfd_ros.nodes.feature_scorer', '--ros-args', '-p',
+                      f'bag_roots:=["{root}"]', '-p', 'n_surrogates:=10', '-p',
+                      'task_folder:=stick', '-p', f'candidates:=[{listed}]')
+    later: list[FeatureSelection] = []
+    node.create_subscription(FeatureSelection, topics.FEATURE_SELECTION, later.append, qos)
+    wait_for(lambda: later and list(later[-1].features) == sel, 30, step=spin,
+             what='the start-up selection among the candidates')
+    assert proc.alive(), proc.output()
+    assert proc.stop() == 0, proc.output()

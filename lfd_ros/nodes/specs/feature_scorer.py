@@ -32,3 +32,6 @@ class FeatureScorerParams(NodeParams):
     n_surrogates: int = param(20, 'surrogates of the permutation test', range=Range(1))
     seed: int = param(0, 'seed of the permutation test')
     task_folder: str = param('', "score this folder at start-up ('': none)")
+    candidates: tuple[str, ...] = param([''], 'the start-up scoring selects only among these '
+                                              "features (['']: among all), e.g. those the "
+                                              'robot in use streams')
