@@ -42,6 +42,24 @@ class Interrupted(Exception):  # noqa: N818 - control flow (the session ends), n
     """The person ended the session (Esc, Ctrl-C, SIGTERM)."""
 
 
+_SIGNALLED: list[int] = []    # the SIGINT / SIGTERM received, not yet acted on
+
+
+def on_signal(signum: int, frame: object) -> None:
+    """SIGINT / SIGTERM: noted, and acted on at the next safe point (:func:`check_signal`),
+    never raised inside rclpy's executor (an exception there can leave it unable to take the
+    StopRecording reply the clean-up waits for). A second signal interrupts at once."""
+    if _SIGNALLED:
+        raise KeyboardInterrupt
+    _SIGNALLED.append(signum)
+
+
+def check_signal() -> None:
+    """Raise :class:`Interrupted` when a SIGINT or SIGTERM came (:func:`on_signal`)."""
+    if _SIGNALLED:
+        raise Interrupted
+
+
 # ---------------------------------------------------------------------------- session (ROS-free)
 @dataclass
 class Episode:
@@ -189,6 +207,7 @@ class Terminal:
             termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
 
     def keys(self) -> list[str]:
+        check_signal()
         if not self.tty or not select.select([self.fd], [], [], 0.0)[0]:
             return []
         data = os.read(self.fd, 64)
@@ -232,10 +251,9 @@ def run(args: argparse.Namespace) -> int:
         say(f'resuming {path} at episode {session.next_index + 1}/{args.episodes} '
             f'({len(session.kept)} kept)')
     import signal
-
-    def on_term(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
+    _SIGNALLED.clear()
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     recorder = Recording(args)
     try:
         with term:
@@ -365,6 +383,7 @@ class Recording:
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while True:
+            check_signal()
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
             if time.monotonic() >= end:
                 return

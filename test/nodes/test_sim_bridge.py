@@ -304,10 +304,12 @@ def test_pause_stops_the_clock(client: Client) -> None:
 
 
 def test_real_time_factor_changes_at_run_time(client: Client) -> None:
-    """``real_time_factor`` set while running: 0.25 runs at a quarter of the wall clock, a
+    """``real_time_factor`` set while running: 0.05 runs at a twentieth of the wall clock, a
     negative value is refused with a reason (its descriptor's range, >= 0: rclpy's "out of
-    range" names it), 0 (as fast as possible) runs faster than 0.25.
-    (Faster than real time is not asserted: a loaded test machine may not get there.)"""
+    range" names it), 0 (as fast as possible) runs faster than 0.05.
+    (Faster than real time is not asserted: a loaded test machine may not get there. At a
+    load of 15-20 on the 2 cores the unpaced simulation still made 0.25 x real time, which is
+    why the paced factor is 0.05, not 0.25.)"""
     import time
 
     from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -330,10 +332,10 @@ def test_real_time_factor_changes_at_run_time(client: Client) -> None:
         return (client.clock - t0) / (time.monotonic() - w0)
     bad = set_rtf(-1.0)
     assert not bad.successful and 'real_time_factor out of range' in bad.reason, bad.reason
-    assert set_rtf(0.25).successful
+    assert set_rtf(0.05).successful
     sim_rate(0.3)
     slow = sim_rate(2.0)
-    assert 0.05 < slow < 0.32, slow
+    assert 0.01 < slow < 0.07, slow
     assert set_rtf(0.0).successful
     sim_rate(0.3)
     fast = sim_rate(2.0)
