@@ -8,6 +8,17 @@ and clustered into the agreed number of boundaries (the median count over demons
 every demonstration through the same alignments (snapped to a close own changepoint), so every
 demonstration has the same number of
 segments in the same order.
+
+A demonstration whose own changepoints happen to be as many as the agreed boundaries is treated
+like any other: its own count says nothing about *which* boundaries they are. A person's
+recording cut by the segmenter at arbitrary moments can have an extra cut in one place (the
+approach split in two) and miss one elsewhere (one transport instead of two); kept by index,
+its third segment (the approach) would be fitted with the others' third (the grasp), and the
+grasp skill would average a closing gripper with an open one and close it half-way during the
+approach. Each carried boundary :math:`\hat b_i` takes the demonstration's own changepoint
+:math:`c` nearest to it when :math:`|c - \hat b_i| \le` ``snap`` times its length, each
+changepoint at most once (closest pairs first); a demonstration whose changepoints do agree
+with the boundaries therefore keeps them.
 """
 
 from __future__ import annotations
@@ -64,11 +75,11 @@ def match_segments(features: Sequence[NDArray[np.float64]],
     """Agreed boundaries (``n_segments - 1`` indices) for each demonstration.
 
     ``features[j]`` is (n_j, d) for demonstration ``j``, ``changepoints[j]`` its detected
-    changepoints. ``n_segments`` defaults to 1 + the median number of changepoints. A
-    demonstration with exactly the agreed number keeps its own changepoints; the others get
-    the agreed boundaries carried through DTW. A carried
-    boundary within ``snap`` (fraction of the demonstration's length) of one of the
-    demonstration's own changepoints is moved onto it.
+    changepoints. ``n_segments`` defaults to 1 + the median number of changepoints. Every
+    demonstration gets the agreed boundaries carried through DTW (also one with as many
+    changepoints as boundaries: the count does not say they correspond); a carried boundary
+    within ``snap`` (fraction of the demonstration's length) of one of the demonstration's own
+    changepoints is moved onto it, each changepoint used once (:func:`_snap`).
 
     Raises:
         SkillError: not one changepoint list per feature array, ``n_segments`` < 1, or fewer
@@ -93,7 +104,7 @@ def match_segments(features: Sequence[NDArray[np.float64]],
         msg = f'{pooled.size} changepoints in all, fewer than the {k} boundaries agreed on'
         raise SkillError(msg)
     ref_bounds = np.sort(np.round(_cluster_centres(pooled, k)).astype(int))
-    return [_boundaries(paths[j], changepoints[j], ref_bounds, lengths[j], k, snap)
+    return [_boundaries(paths[j], changepoints[j], ref_bounds, lengths[j], snap)
             for j in range(len(features))]
 
 
@@ -127,22 +138,35 @@ def _cluster_centres(pooled: NDArray[np.float64], k: int) -> NDArray[np.float64]
     return centres
 
 
+def _snap(carried: Sequence[int], own: NDArray[np.int_], radius: float) -> list[int]:
+    """``carried`` boundaries moved onto the demonstration's ``own`` changepoints within
+    ``radius`` samples: the closest (boundary, changepoint) pairs first, each of either used
+    once; a boundary with no free changepoint that close stays where DTW carried it."""
+    out = [int(v) for v in carried]
+    if own.size == 0:
+        return out
+    dist = np.abs(np.asarray(out)[:, None] - own[None, :])
+    taken_b: set[int] = set()
+    taken_c: set[int] = set()
+    for flat in np.argsort(dist, axis=None, kind='stable'):
+        i, c = divmod(int(flat), own.size)
+        if dist[i, c] > radius:
+            break
+        if i in taken_b or c in taken_c:
+            continue
+        out[i] = int(own[c])
+        taken_b.add(i)
+        taken_c.add(c)
+    return out
+
+
 def _boundaries(path: NDArray[np.int_], changepoints: Sequence[int],
-                ref_bounds: NDArray[np.int_], length: int, k: int, snap: float) -> list[int]:
-    """One demonstration's boundaries: its own ``k`` changepoints when they agree in number,
-    else the reference's carried along its ``path`` (snapped to its own within ``snap`` of its
-    ``length``), strictly increasing inside it."""
-    own = np.asarray(sorted(changepoints), dtype=int)
-    if own.size == k and np.all(np.diff(own) > 0) and own[0] > 0 \
-            and own[-1] < length:
-        return [int(v) for v in own]    # its own changepoints already agree
-    b = [_map(path, int(r), 1) for r in ref_bounds]
-    if own.size:   # snap to the demonstration's own changepoint when one is close
-        radius = snap * length
-        for i, v in enumerate(b):
-            near = own[np.argmin(np.abs(own - v))]
-            if abs(near - v) <= radius:
-                b[i] = int(near)
+                ref_bounds: NDArray[np.int_], length: int, snap: float) -> list[int]:
+    """One demonstration's ``k`` boundaries: the reference's carried along its ``path``,
+    snapped to its own ``changepoints`` within ``snap`` of its ``length`` (:func:`_snap`),
+    strictly increasing inside it."""
+    own = np.unique(np.asarray(changepoints, dtype=int))
+    b = _snap([_map(path, int(r), 1) for r in ref_bounds], own, snap * length)
     b = list(np.clip(np.maximum.accumulate(np.array(b)), 1, length - 1))
     for i in range(1, len(b)):   # strictly increasing
         b[i] = max(b[i], b[i - 1] + 1)

@@ -34,6 +34,39 @@ def test_match_segments_agrees_on_count_and_carries_changepoints() -> None:
         assert np.max(np.abs(np.array(b) - tb)) <= 12, (b, tb)
 
 
+def test_match_segments_does_not_trust_a_coincidental_count() -> None:
+    # one demonstration has an extra cut inside its first segment and misses its last one:
+    # as many changepoints as the others, but not the same boundaries (a person's recording
+    # cut at arbitrary moments); matched by index, its segments would be paired with the
+    # others' wrong ones
+    demos = grid_demos(5)
+    feats = [d.features[:, :3] for d in demos]
+    truth = [d.phase_boundaries() for d in demos]
+    noisy = [list(b) for b in truth]
+    noisy[3] = [truth[3][0] // 2, *truth[3][:-1]]
+    assert len(noisy[3]) == len(truth[3])
+    out = match_segments(feats, noisy)
+    for b, tb in zip(out, truth, strict=False):
+        assert np.max(np.abs(np.array(b) - tb)) <= 12, (b, tb)
+    # a demonstration whose changepoints do correspond keeps them exactly
+    assert out[0] == truth[0]
+
+
+def test_gripper_event_lands_in_the_same_skill_despite_a_shifted_cut() -> None:
+    # the same coincidence in the learner: the grasp (the gripper closes) must fall between
+    # the same two skills in every demonstration, so each skill's gripper at its ends is what
+    # every demonstration did there, not a mean of open and closed
+    demos = grid_demos(9)
+    truth = [d.phase_boundaries() for d in demos]
+    cps = [list(b) for b in truth]
+    cps[4] = [truth[4][0] // 2, *truth[4][:-1]]
+    task = learn_task(demos, n_basis=20, changepoints=cps)
+    ends = [(s.name, round(s.gripper_start, 2), round(s.gripper_end, 2)) for s in task.skills]
+    for s in task.skills:
+        for g in (s.gripper_start, s.gripper_end):
+            assert g < 0.05 or g > 0.95, ends
+
+
 def test_learned_task_frames_and_gripper_channel() -> None:
     task = learn_task(grid_demos(9), n_basis=20, segmentation='ground_truth')
     # named from the signals (the recorded phase 'approach' is a reach), not the phase names
