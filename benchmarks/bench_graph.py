@@ -27,7 +27,7 @@ its CPU time from ``/proc/<pid>/stat`` (utime + stime + cutime + cstime: childre
 Targets (issue 12): idle total <= 60 % with each node other than sim_bridge <= 5 %; a recorded
 demonstration <= 100 % total with 100 % of the messages recorded.
 
-Run: ``python benchmarks/bench_graph.py`` (about 3 minutes), ``--window 10`` for shorter
+Run: ``python benchmarks/bench_graph.py [--robot jvrc1]`` (about 3 minutes), ``--window 10`` for shorter
 windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute),
 ``--compose`` for the graph as ``lfd launch --compose`` runs it (sim_bridge, the skill server,
 and the other nodes in one ``lfd_container`` process: one column for it).
@@ -102,8 +102,8 @@ class Launch:
     """``lfd launch DESCRIPTION`` as a child process; the node pids by name."""
 
     def __init__(self, description: Path, workdir: Path, sets: list[str],
-                 compose: bool = False) -> None:
-        argv = [sys.executable, '-m', 'lfd_ros.cli', 'launch', str(description),
+                 compose: bool = False, launch_args: tuple[str, ...] = ()) -> None:
+        argv = [sys.executable, '-m', 'lfd_ros.cli', 'launch', str(description), *launch_args,
                 '--log-dir', str(workdir / 'logs' / description.stem)]
         if compose:
             argv.append('--compose')
@@ -352,6 +352,8 @@ def main() -> int:
     ap.add_argument('--demos', type=int, default=1, help='scripted demonstrations recorded')
     ap.add_argument('--teleop', type=float, default=15.0, help='seconds of 50 Hz teleop')
     ap.add_argument('--rate', type=float, default=500.0, help="sim_bridge's state rate (Hz)")
+    ap.add_argument('--robot', default='default',
+                    help="the launch file's robot argument (and the teleoperator's robot)")
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='passed to lfd launch')
     ap.add_argument('--keep', action='store_true', help='keep the scratch directory')
@@ -366,7 +368,8 @@ def main() -> int:
     sets = [f'sim_bridge.rate={float(args.rate)!r}', f'feature_scorer.bag_roots={roots}',
             f'segmenter.bag_roots={roots}', *args.set]
     mode = ' --compose' if args.compose else ''
-    print(f'# bench_graph: {description.relative_to(ROOT)}{mode}, state rate {args.rate:g} Hz, '
+    print(f'# bench_graph: {description.relative_to(ROOT)}{mode}, robot {args.robot}, '
+          f'state rate {args.rate:g} Hz, '
           f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, scratch {work}')
     table: list[str] = []
 
@@ -377,7 +380,9 @@ def main() -> int:
                       if 'node' not in e or e['node'].get('name') == 'sim_bridge']
     alone = work / 'sim_alone.yaml'
     alone.write_text(yaml.safe_dump(data))
-    launch = Launch(alone, work, [s for s in sets if s.startswith('sim_bridge.')])
+    robot = (f'robot:={args.robot}',)
+    launch = Launch(alone, work, [s for s in sets if s.startswith('sim_bridge.')],
+                    launch_args=robot)
     try:
         pids = launch.wait_nodes(['sim_bridge'])
         time.sleep(5.0)
@@ -390,7 +395,7 @@ def main() -> int:
     # 2. the whole graph
     if args.compose:
         COLUMNS[:] = COMPOSED
-    launch = Launch(description, work, sets, compose=args.compose)
+    launch = Launch(description, work, sets, compose=args.compose, launch_args=robot)
     probe = Probe()
     teleop_res: dict[str, float] = {}
     try:
@@ -420,7 +425,7 @@ def main() -> int:
             log = (work / 'teleop_demonstrator.log').open('wb')
             demo = subprocess.Popen(
                 [sys.executable, '-m', 'lfd_ros.nodes.teleop_demonstrator', '--ros-args',
-                 '-r', '__node:=teleop_demonstrator', '-p', 'robot:=default',
+                 '-r', '__node:=teleop_demonstrator', '-p', f'robot:={args.robot}',
                  '-p', f'count:={args.demos}', '-p', 'seed:=0', '-p', 'task:=stick_grasp',
                  '-p', 'recorder:=always'], cwd=work, stdout=log, stderr=subprocess.STDOUT)
             both = dict(pids, teleop_demonstrator=demo.pid)
