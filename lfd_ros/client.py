@@ -74,21 +74,110 @@ def wait_for(predicate: Callable[[], T], timeout: float, *, spinner: Any = None,
             spin_once(spinner, step)
 
 
+#: services whose request can be sent twice without a second effect: reads, and writes that set
+#: a state (a second one sets the same state). :func:`call` re-sends these on its own; every
+#: other type only with ``resend=True``: StartRecording (a second start is refused, or begins
+#: another bag), StopRecording (a second stop is refused), LearnTask (learns again; with an
+#: empty task name the second is refused), ResetSim (resets the simulation again) and
+#: std_srvs/Trigger (an action of any kind)
+RESEND_SAFE = frozenset({
+    'lfd_msgs/srv/GetHealth', 'lfd_msgs/srv/ListSkills', 'lfd_msgs/srv/PlanSkill',
+    'lfd_msgs/srv/RecognizeTask', 'lfd_msgs/srv/ScoreFeatures', 'lfd_msgs/srv/SegmentBag',
+    'lfd_msgs/srv/ReportStatus', 'std_srvs/srv/SetBool',
+    'rcl_interfaces/srv/GetParameters', 'rcl_interfaces/srv/GetParameterTypes',
+    'rcl_interfaces/srv/DescribeParameters', 'rcl_interfaces/srv/ListParameters',
+    'rcl_interfaces/srv/SetParameters'})
+#: seconds without a reply after which :func:`call` looks for a server it has not sent to
+RESEND_AFTER_S = 1.0
+#: requests :func:`call` sends at most for one call (the first and its re-sends)
+MAX_ATTEMPTS = 4
+
+
+def srv_type_name(srv_type: Any) -> str:
+    """``'lfd_msgs/srv/GetHealth'`` for the service class ``GetHealth``."""
+    return f"{srv_type.__module__.split('.')[0]}/srv/{srv_type.__name__}"
+
+
+def server_endpoints(node: Any, client: Any) -> frozenset[bytes]:
+    """The request readers of ``client``'s service in ``node``'s view of the graph: one per
+    server (a killed server's stays until its DDS lease runs out), by endpoint GID; empty
+    without a node."""
+    if node is None:
+        return frozenset()
+    name = node.resolve_service_name(client.srv_name)
+    infos = node.get_subscriptions_info_by_topic(f'rq{name}Request', no_mangle=True)
+    return frozenset(bytes(info.endpoint_gid) for info in infos)
+
+
 def call(node: Any, client: Any, request: Any, timeout: float = 60.0, *,
-         spinner: Any = None, ready_timeout: float | None = None) -> Any:
-    """Call a service with ``client`` (created on ``node``): wait for a server, send, wait for
-    the reply; returns the response.
+         spinner: Any = None, ready_timeout: float | None = None, resend: bool | None = None,
+         resend_after: float = RESEND_AFTER_S, max_attempts: int = MAX_ATTEMPTS) -> Any:
+    """Call a service with ``client`` (created on ``node``; None: a node of the executor
+    ``spinner``): wait for a server, send, wait for the reply; returns the response.
+
+    A server killed and respawned leaves its endpoints in the graph until its DDS lease runs
+    out (Fast DDS: 20 s), so the client is "ready" with only the dead server matched: a
+    request sent before the new server is discovered goes to the dead one alone and is never
+    answered. So, when no reply came within ``resend_after`` seconds and a server is in the
+    graph now that was not when the request went out, the request is sent again (up to
+    ``max_attempts`` requests in all, within the one ``timeout``); the first reply to come
+    wins, and when several are there the earliest request's (a server answers in order: a
+    re-sent guarded write's refusal never hides the first one's success). A server that is
+    merely slow is never sent a second request: its endpoint has not changed.
+
+    ``resend``: None re-sends only the types of :data:`RESEND_SAFE` (reads and state-setting
+    writes); True re-sends any type (the caller accepts that a request may arrive twice,
+    e.g. a StartRecording to a respawned recorder whose predecessor died with the first);
+    False never re-sends.
 
     Raises:
         ClientTimeoutError: no server within ``ready_timeout`` (default ``timeout``), or no reply
-            within ``timeout``.
+            within ``timeout`` (the message says how many requests went out, and when a new
+            server appeared that a request was not re-sent to, why).
     """
     spinner = node if spinner is None else spinner
     wait_for(client.service_is_ready, timeout if ready_timeout is None else ready_timeout,
              spinner=spinner, what=f'a server of {client.srv_name}')
-    future = client.call_async(request)
-    wait_for(future.done, timeout, spinner=spinner, what=f'the reply of {client.srv_name}')
-    return future.result()
+    if node is None and hasattr(spinner, 'get_nodes'):     # an executor: its first node's view
+        node = next(iter(spinner.get_nodes()), None)
+    if resend is None:
+        resend = srv_type_name(client.srv_type) in RESEND_SAFE
+    sent_to = server_endpoints(node, client)
+    futures = [client.call_async(request)]
+    sent_at = time.monotonic()
+    deadline = sent_at + timeout
+    withheld = ''               # why a new server did not get the request (when one appeared)
+    next_look = sent_at + resend_after
+    try:
+        while True:
+            done = next((f for f in futures if f.done()), None)
+            if done is not None:
+                return done.result()
+            now = time.monotonic()
+            if now > deadline:
+                msg = (f'timed out after {timeout:.1f} s waiting for the reply of '
+                       f'{client.srv_name} ({len(futures)} request(s) sent){withheld}')
+                raise ClientTimeoutError(msg)
+            if now >= next_look and len(futures) < max_attempts:
+                next_look = now + 0.2
+                servers = server_endpoints(node, client)
+                if servers - sent_to and client.service_is_ready():
+                    if resend:
+                        futures.append(client.call_async(request))
+                        next_look = time.monotonic() + resend_after
+                    else:
+                        withheld = (f'; a new server appeared but the request was not re-sent '
+                                    f'to it ({srv_type_name(client.srv_type)} is not safe to '
+                                    'send twice: pass resend=True to allow it)' if
+                                    srv_type_name(client.srv_type) not in RESEND_SAFE else
+                                    '; a new server appeared but the request was not re-sent '
+                                    'to it (resend=False)')
+                    sent_to |= servers
+            spin_once(spinner, 0.02)
+    finally:
+        for future in futures:
+            if not future.done():
+                client.remove_pending_request(future)
 
 
 def send_goal(node: Any, client: Any, goal: Any, *, accept_timeout: float = 30.0,

@@ -309,24 +309,19 @@ class FaultGraph:
                          what=f'the graph healthy again after killing {name}')
 
     # ---------------------------------------------------------------- clients
-    def call(self, service: str, request: Any, *, timeout: float = 10.0,
-             tries: int = 6) -> Any:
-        """Call a service, again with a new client when no answer comes: a killed server
-        lingers in discovery, and a client of it may never reach the respawned server (Fast
-        DDS; ros2/ros2#502), while a new client matches the new server."""
-        for attempt in range(tries):
-            client = self._clients.get(service)
-            if client is None:
-                client = self._clients[service] = self.node.create_client(
-                    self._types[service], service)
-            try:
-                return call(self.node, client, request, timeout * load_factor(),
-                            spinner=self.executor)
-            except ClientTimeoutError:
-                self.node.destroy_client(self._clients.pop(service))
-                if attempt == tries - 1:
-                    raise
-        raise AssertionError('unreachable')
+    def call(self, service: str, request: Any, *, timeout: float = 30.0) -> Any:
+        """Call a service with this client's long-lived client of it. A killed server lingers
+        in discovery (until its DDS lease runs out) and a request sent before the respawned
+        server is discovered goes to the dead one alone: :func:`lfd_ros.client.call` re-sends
+        it once the new server is in the graph. The recorder's start and stop are re-sent too
+        (``resend=True``): a re-sent request goes only to a server the first one did not
+        reach, and of two replies the earliest request's wins."""
+        client = self._clients.get(service)
+        if client is None:
+            client = self._clients[service] = self.node.create_client(
+                self._types[service], service)
+        return call(self.node, client, request, timeout * load_factor(), spinner=self.executor,
+                    resend=True)
 
     def list_skills(self) -> list[tuple[str, tuple[str, ...]]]:
         from lfd_msgs.srv import ListSkills
