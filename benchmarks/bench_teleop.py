@@ -263,7 +263,7 @@ def main() -> None:
          '--set', f'feature_scorer.bag_roots=[{tmp / "bags"}]',
          '--set', f'skill_server.bag_roots=[{tmp / "bags"}]',
          '--set', f'skill_server.library={tmp / "library.sqlite"}'],
-        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        cwd=ROOT, stdout=(tmp / 'launch.log').open('wb'), stderr=subprocess.STDOUT)
     base = None
     if baseline_script is not None:
         base = subprocess.Popen(
@@ -289,7 +289,9 @@ def main() -> None:
                    and all(probe.joy[d].get_subscription_count() for d in devices)):
             if time.monotonic() > deadline or graph.poll() is not None or (
                     base is not None and base.poll() is not None):
-                sys.exit(f'the graph did not come up (logs in {tmp})')
+                # (lfd launch refuses a domain another lfd graph runs on: its one line says so)
+                tail = (tmp / 'launch.log').read_text(errors='replace').strip()[-2000:]
+                sys.exit(f'the graph did not come up (logs in {tmp}): {tail}')
             time.sleep(0.1)
         time.sleep(3.0)
         res = call(start, StartRecording.Request(task='bench_teleop'))

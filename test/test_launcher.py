@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -191,7 +192,6 @@ def test_ros2_launch_errors_name_the_entry(data: object, args: dict[str, str] | 
 
 def test_a_node_killed_is_respawned(tmp_path: Path, ros_node: object) -> None:
     """respawn: a node killed with SIGKILL is started again within 5 s and the graph runs on."""
-    import os
 
     path = tmp_path / 'respawn.launch.yaml'
     path.write_text(yaml.safe_dump({'launch': [{'node': {
@@ -310,3 +310,59 @@ def test_composed_nodes_run_in_one_process_and_stop_cleanly(tmp_path: Path,
     log = (tmp_path / 'logs2' / 'lfd_container.log').read_text()
     assert 'broken: invalid configuration' in log and 'period' in log, log
     assert 'exit status 2' in out2.read_text()
+
+
+def test_a_second_graph_on_the_domain_is_refused(tmp_path: Path, ros_node: object) -> None:
+    """``lfd launch`` and ``lfd demo`` refuse to start beside a running lfd graph on their
+    ROS_DOMAIN_ID (one line: the domain and the nodes found; exit 2, nothing started);
+    ``--allow-shared-domain`` starts anyway."""
+    domain = os.environ['ROS_DOMAIN_ID']
+    monitor = str(ROOT / 'launch' / 'monitor.launch.yaml')
+    out = tmp_path / 'first.out'
+    first = launch(monitor, '--log-dir', str(tmp_path / 'logs1'), log=out)
+    wait_for(publishing(ros_node), 60, what='the first graph running')
+
+    out2 = tmp_path / 'second.out'
+    second = launch(monitor, '--log-dir', str(tmp_path / 'logs2'), log=out2)
+    assert second.wait(60) == 2, out2.read_text()
+    lines = out2.read_text().strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith('lfd launch: error: another lfd graph runs on '
+                               f'ROS_DOMAIN_ID={domain} (lfd_monitor)'), lines
+    assert '--allow-shared-domain' in lines[0]
+    assert not (tmp_path / 'logs2').exists()          # no node was started
+
+    demo = subprocess.run([sys.executable, '-m', 'lfd_ros.cli', 'demo', '--out',  # noqa: S603
+                           str(tmp_path / 'demo'), '--count', '2'], capture_output=True,
+                          text=True, cwd=ROOT, timeout=120)
+    assert demo.returncode == 2, demo.stdout + demo.stderr
+    assert f'ROS_DOMAIN_ID={domain} (lfd_monitor)' in demo.stderr, demo.stderr
+    assert not (tmp_path / 'demo' / 'logs').exists()
+
+    out3 = tmp_path / 'third.out'
+    third = launch(monitor, '--allow-shared-domain', '--log-dir', str(tmp_path / 'logs3'),
+                   log=out3)
+    wait_for(lambda: 'started lfd_monitor' in out3.read_text() or third.poll() is not None,
+             60, what='the third launch starting its node')
+    assert third.poll() is None, out3.read_text()
+    for proc, text in ((third, out3), (first, out)):
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 0, text.read_text()
+
+
+def test_a_killed_graph_is_not_taken_for_a_running_one(start_node, ros_node: object) -> None:
+    """A node killed with SIGKILL stays in the ROS graph (DDS discovery) for seconds, but its
+    heartbeat is dead at once: the domain check does not count it."""
+    import rclpy
+
+    from lfd_ros.domain import find_lfd_nodes
+
+    name = f'ghost_{os.getpid()}'
+    node = start_node('lfd_ros.nodes.monitor', '--ros-args', '-r', f'__node:={name}')
+    wait_for(in_graph(ros_node, name), 60, what='the monitor in the graph')
+    assert find_lfd_nodes() == [name]
+    node.stop(signal.SIGKILL)
+    assert find_lfd_nodes() == []
+    rclpy.spin_once(ros_node, timeout_sec=0.05)
+    # (the point of the test: the killed node is usually still in the graph here)
+    print(f'killed node still in the graph: {name in ros_node.get_node_names()}')  # type: ignore

@@ -10,6 +10,7 @@ from typing import Any
 import yaml
 
 from lfd_ros.commands import CommandError
+from lfd_ros.domain import check_domain
 from lfd_ros.launcher import Graph, compose, load_description
 
 NAME = 'launch'
@@ -31,6 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'teleop_demonstrator and skill_server) in one process with one '
                              'executor, '
                              'as a ROS 2 component container does')
+    parser.add_argument('--allow-shared-domain', action='store_true',
+                        help='start even when another lfd graph runs on this ROS_DOMAIN_ID '
+                        '(by default the launch refuses: two graphs on one domain mix their '
+                        'topics)')
     parser.add_argument('--duration', type=float, default=0.0,
                         help='stop after this many seconds (default: run until Ctrl-C)')
 
@@ -69,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if args.compose is not None:
         names = [n for n in args.compose.split(',') if n] or None
         description = compose(description, names)
+    check_domain(allow_shared=args.allow_shared_domain, what='lfd launch')
     log_dir = args.log_dir or Path('log') / f'{description.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     graph = Graph(description, log_dir)
     graph.start()

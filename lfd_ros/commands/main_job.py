@@ -42,6 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default, what a person's recording has), or 'phases', the "
                         'ground-truth phases of the scripted demonstrations (an evaluation '
                         'option: privileged information, labelled so in the report)')
+    parser.add_argument('--allow-shared-domain', action='store_true',
+                        help='start even when another lfd graph runs on this ROS_DOMAIN_ID '
+                        '(by default the demo refuses: two graphs on one domain mix their '
+                        'topics)')
     parser.add_argument('--fresh', action='store_true',
                         help='delete OUT first (otherwise OUT must not hold a previous run)')
 
@@ -70,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     config = JobConfig(out=args.out, robot=args.robot, jvrc1_dir=args.jvrc1_dir,
                        count=args.count, inside=args.inside, outside=args.outside,
                        seed=args.seed, rtf=args.rtf, samples=args.samples,
-                       segmentation=args.segmentation, task=args.task)
+                       segmentation=args.segmentation, task=args.task,
+                       allow_shared_domain=args.allow_shared_domain)
     progress = Progress()
     job = MainJob(config, progress)
     results = job.run()

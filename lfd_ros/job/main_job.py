@@ -68,6 +68,7 @@ from lfd_msgs.srv import LearnTask, PlanSkill, ResetSim, ScoreFeatures, SegmentB
 from lfd_ros import topics
 from lfd_ros.client import latched_qos
 from lfd_ros.core.stream_features import absent_warning, samples_robot, selection_candidates
+from lfd_ros.domain import check_domain
 from lfd_ros.errors import LfdError
 from lfd_ros.launcher import Graph, LaunchDescription, NodeSpec, find_description, load_description
 from lfd_ros.nodes import conversions as conv
@@ -106,6 +107,8 @@ class JobConfig:
     # also reset the live segmenter at the recorder's start and stop; off: the segmenter
     # follows /lfd/recorder/status itself (its follow_recorder parameter, on by default)
     reset_segmenter: bool = False
+    # start even when another lfd graph runs on this ROS_DOMAIN_ID (lfd_ros.domain); off: refuse
+    allow_shared_domain: bool = False
 
 
 @dataclass
@@ -234,6 +237,7 @@ class MainJob:
         if self.task_dir.exists() and any(self.task_dir.iterdir()):
             msg = f'{self.task_dir} already holds demonstrations: remove {self.out} or pick --out'
             raise JobError(msg)
+        check_domain(allow_shared=self.cfg.allow_shared_domain, what='lfd demo')
         rclpy.init()
         self.node = Node('lfd_main_job')
         self.graph = Graph(self.description(), self.log_dir, say=lambda s: None)
