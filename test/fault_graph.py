@@ -22,8 +22,10 @@ import os
 import re
 import signal
 import sqlite3
+import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -82,6 +84,26 @@ def snapshot_library(path: Path) -> tuple[str, list[tuple[str, ...]]]:
     return str(check), [tuple(map(str, r)) for r in rows]
 
 
+def cdr_stamp(raw: bytes) -> float:
+    """The header stamp (s) of a serialized message that starts with a std_msgs/Header: the
+    CDR encapsulation (4 bytes, its second byte's low bit says little endian), then the
+    stamp's int32 sec and uint32 nanosec."""
+    sec, nanosec = struct.unpack_from('<iI' if raw[1] & 1 else '>iI', raw, 4)
+    return float(sec + nanosec * 1e-9)
+
+
+class _Sleeper:
+    """The ``spinner`` of :mod:`lfd_ros.client` waits here: the client's executor spins in
+    its own thread (:class:`FaultGraph`), so a wait only sleeps between polls."""
+
+    @staticmethod
+    def spin_once(timeout_sec: float) -> None:
+        time.sleep(min(timeout_sec, 0.01))
+
+
+_SLEEP = _Sleeper()
+
+
 class FaultGraph:
     """The launched graph and a client that watches it (module docstring)."""
 
@@ -109,17 +131,25 @@ class FaultGraph:
         self.alive: dict[str, bool] = {}
         self.events: list[tuple[float, str, bool]] = []       # (t, node, alive)
         self.statuses: list[tuple[float, dict[str, str]]] = []  # (t, node -> state)
-        self.q: np.ndarray | None = None        # the arm's latest joint positions
+        self._q_raw: bytes | None = None        # the latest joint state, serialized
         self.q_stamp = 0.0                      # its sim time
         self.q_received = 0.0                   # monotonic time it was taken
-        # (monotonic time, sim time, q) of each arm sample taken, recorded while a list
-        self.samples: list[tuple[float, float, np.ndarray]] | None = None
+        # (monotonic time, sim time, serialized joint state) of each sample taken, recorded
+        # while a list (:meth:`arm_samples` decodes them)
+        self.samples: list[tuple[float, float, bytes]] | None = None
         self.outcomes: list[tuple[float, Any]] = []
         self.recorder: Any = None
         self.feedback: list[tuple[float, Any]] = []
         self.kills: list[tuple[float, str]] = []
         self.down_at_kill: dict[float, bool] = {}   # kill time -> its heartbeat was not alive
         self._subscribe()
+        # the client's callbacks run in a thread of their own, all the time: a wait of the
+        # test (polling a condition, taking the samples, reading a bag) never holds them up,
+        # and each spin serves every ready callback, not one per poll of the test
+        self._spinning = True
+        self._spin_thread = threading.Thread(target=self._spin, name='fault_graph_spin',
+                                             daemon=True)
+        self._spin_thread.start()
 
     # ---------------------------------------------------------------- watching
     def _subscribe(self) -> None:
@@ -171,8 +201,10 @@ class FaultGraph:
 
     def take_samples(self) -> None:
         """Take every pending joint state: the latest one is :attr:`q` (taken now), each one
-        is kept in :attr:`samples` while it is a list."""
-        from rclpy.serialization import deserialize_message
+        is kept in :attr:`samples` while it is a list. Nothing is deserialized here (150 us a
+        sample on the loaded 2-core machine: 500 samples a second were more CPU than this
+        client at nice 19 got beside CPU-bound processes, and it fell minutes behind); the
+        sim time is read from the serialized header (:func:`cdr_stamp`)."""
         sub = self.sample_sub
         pending = []
         while True:
@@ -184,17 +216,33 @@ class FaultGraph:
         if not pending:
             return
         now = time.monotonic()
-        keep = pending if self.samples is not None else pending[-1:]
-        for raw in keep:
-            msg = deserialize_message(raw, self._joint_state_type)
-            pos = dict(zip(msg.name, msg.position, strict=False))
-            if not all(j in pos for j in self.arm):
-                continue
-            q = np.array([pos[j] for j in self.arm])
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            if self.samples is not None:
-                self.samples.append((now, stamp, q))
-            self.q, self.q_stamp, self.q_received = q, stamp, now
+        if self.samples is not None:
+            self.samples.extend((now, cdr_stamp(raw), raw) for raw in pending)
+        self._q_raw, self.q_stamp, self.q_received = pending[-1], cdr_stamp(pending[-1]), now
+
+    @property
+    def q(self) -> np.ndarray | None:
+        """The arm's joint positions in the latest joint state (None: none yet)."""
+        return None if self._q_raw is None else self.arm_q(self._q_raw)
+
+    def arm_q(self, raw: bytes) -> np.ndarray | None:
+        """The arm's joint positions in a serialized joint state (None: not all of them)."""
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(raw, self._joint_state_type)
+        pos = dict(zip(msg.name, msg.position, strict=False))
+        if not all(j in pos for j in self.arm):
+            return None
+        return np.array([pos[j] for j in self.arm])
+
+    def arm_samples(self, samples: list[tuple[float, float, bytes]]
+                    ) -> list[tuple[float, float, np.ndarray]]:
+        """(monotonic time, sim time, q) of each sample holding the arm's joints."""
+        out = []
+        for t, stamp, raw in samples:
+            q = self.arm_q(raw)
+            if q is not None:
+                out.append((t, stamp, q))
+        return out
 
     def start_samples(self) -> None:
         """Keep the arm samples from now on (those pending are dropped)."""
@@ -202,8 +250,14 @@ class FaultGraph:
         self.take_samples()
         self.samples = []
 
-    def spin(self) -> None:
-        self.executor.spin_once(timeout_sec=0.02)
+    def _spin(self) -> None:
+        """The client's callbacks, until :meth:`close` (the spin thread)."""
+        while self._spinning:
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - the context shut down under it (close)
+                if self._spinning:
+                    raise
 
     def wait(self, predicate: Callable[[], T], timeout: float, what: str) -> T:
         """Poll ``predicate`` (spinning the client) until truthy; ClientTimeoutError after
@@ -215,7 +269,7 @@ class FaultGraph:
             self.take_samples()
             return predicate()
         try:
-            return wait_for(taking, timeout, spinner=self.executor, what=what)
+            return wait_for(taking, timeout, what=what, step=0.01)
         except ClientTimeoutError:
             if self.proc.poll() is not None:
                 msg = f'the launcher exited ({self.proc.returncode}): {self.out.read_text()}'
@@ -320,7 +374,7 @@ class FaultGraph:
         if client is None:
             client = self._clients[service] = self.node.create_client(
                 self._types[service], service)
-        return call(self.node, client, request, timeout * load_factor(), spinner=self.executor,
+        return call(self.node, client, request, timeout * load_factor(), spinner=_SLEEP,
                     resend=True)
 
     def list_skills(self) -> list[tuple[str, tuple[str, ...]]]:
@@ -357,7 +411,7 @@ class FaultGraph:
         self.feedback = []
         for attempt in range(tries):
             try:
-                handle = send_goal(self.node, self.action, goal, spinner=self.executor,
+                handle = send_goal(self.node, self.action, goal, spinner=_SLEEP,
                                    accept_timeout=20.0,
                                    feedback=lambda m: self.feedback.append((time.monotonic(),
                                                                             m.feedback)))
@@ -379,6 +433,8 @@ class FaultGraph:
 
     def close(self) -> int:
         """Stop the graph (SIGINT to the launcher) and the client; the launcher's exit code."""
+        self._spinning = False
+        self._spin_thread.join(10)
         try:
             self.executor.shutdown(timeout_sec=0)
             self.node.destroy_node()
@@ -553,7 +609,8 @@ def kill_server_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0)
         end = sim_held + HOLD_SETTLE_S + 1.0
         g.wait(lambda: g.samples[-1][1] > end, 20, what='a second of the held arm')
     finally:
-        samples, g.samples = g.samples, None
+        raw, g.samples = g.samples, None
+    samples = g.arm_samples(raw or [])
     before = [q for t, _s, q in samples if t <= killed]
     at_hold = [q for _t, s, q in samples if s <= sim_held]
     settling = np.array([q for _t, s, q in samples

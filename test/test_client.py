@@ -97,7 +97,7 @@ def test_resend_off_leaves_the_request_with_the_dead_server(start_node, ros_node
     assert call(node, client, GetHealth.Request(), 60 * load_factor()).status.version
     server, before = _kill_and_restart(start, server, node, client)
     with pytest.raises(ClientTimeoutError, match='1 request') as err:
-        call(node, client, GetHealth.Request(), 20 * load_factor(), resend=False)
+        call(node, client, GetHealth.Request(), 12 * load_factor(), resend=False)
     # the new server was there before the timeout (else the test proved nothing)
     assert 'not re-sent to it (resend=False)' in str(err.value), str(err.value)
     # a new call goes to the new server
