@@ -400,27 +400,17 @@ class FaultGraph:
         return bool(s is not None and s.recording and Path(s.bag_path) == bag
                     and s.messages > more_than)
 
-    def execute(self, goal: Any, tries: int = 3) -> tuple[Any, Any]:
-        """Send an ExecuteTask goal (accepted); its handle and result future. Without an
-        answer, again with a new action client (a killed server lingers, see :meth:`call`)."""
-        from rclpy.action import ActionClient
-
-        from lfd_msgs.action import ExecuteTask
-
+    def execute(self, goal: Any) -> tuple[Any, Any]:
+        """Send an ExecuteTask goal (accepted); its handle and result future. Sent once, with a
+        deadline for a quiet machine times the load factor: a goal is not re-sent (an answer
+        that comes late would start a second execution), and the action client is kept (it is
+        spun by the client's thread: destroying it there raced with the spin)."""
         from lfd_ros.client import send_goal
         self.feedback = []
-        for attempt in range(tries):
-            try:
-                handle = send_goal(self.node, self.action, goal, spinner=_SLEEP,
-                                   accept_timeout=20.0,
-                                   feedback=lambda m: self.feedback.append((time.monotonic(),
-                                                                            m.feedback)))
-                break
-            except ClientTimeoutError:
-                if attempt == tries - 1:
-                    raise
-                self.action.destroy()
-                self.action = ActionClient(self.node, ExecuteTask, topics.EXECUTE_TASK)
+        handle = send_goal(self.node, self.action, goal, spinner=_SLEEP,
+                           accept_timeout=30.0 * load_factor(),
+                           feedback=lambda m: self.feedback.append((time.monotonic(),
+                                                                    m.feedback)))
         assert handle.accepted
         return handle, handle.get_result_async()
 

@@ -14,11 +14,23 @@ is aborted (never succeeded) with a message naming it, and a new one runs once s
 back; an execution whose skill_server dies leaves the arm held where it was (sim_bridge stops
 following the orphaned trajectory), within a small tolerance for a second.
 
-One graph for the module, the kills in sequence: 131 s at a load of about 22 on 2 cores (the
-machine shared), 4-10 minutes when the test (at nice 19) competes with CPU-bound processes at
-normal priority. Opt-in (below). Every wait of the harness has a deadline for a quiet
-machine times the load per core (:func:`fault_graph.load_factor`): on a loaded machine the
-graph's processes, and this client, run that many times slower.
+One graph for the module, the kills in sequence. Part of every ``make test`` (skip it with
+LFD_FAULT_TESTS=0). Every wait of the harness has a deadline for a quiet machine times the load
+per core (:func:`fault_graph.load_factor`): on a loaded machine the graph's processes, and this
+client, run that many times slower.
+
+Why it used to fail under load (3 of 5 runs passed at a load of 20-30, 1 of 8 with a CPU-bound
+competitor): the test's client fell minutes behind the graph. It deserialized every 500 Hz joint
+state in Python (150 us each on the loaded 2-core machine: more CPU than a nice-19 process got
+beside CPU-bound ones), and it ran its callbacks one per poll of a wait, in the test's thread, so
+an outcome or a reply queued behind the samples; and its service client kept sending to a
+killed server's lingering endpoint. Now the samples stay serialized (the sim time read from the
+CDR header, decoded only for the measurement), the callbacks spin in a thread of their own, and
+:func:`lfd_ros.client.call` re-sends a request once a respawned server is in the graph.
+Measured with it (issue 14, hardening branch): see the commit log and the helper's report; a
+pass took 60 s beside a shutdown soak at a load of 4-5, and 528 s at a load of 16-21 (a
+CPU-bound competitor at nice 0, the soak, and other sessions' test runs on the 2 cores), where
+this process got under 2 % of a core.
 """
 
 from __future__ import annotations
@@ -33,16 +45,8 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-# Still not reliable enough for every `make test` (issue 14, item 8): with the harness fixes
-# 3 of 5 runs passed at a load of 20-30 from other work on the 2 cores (no competitor of its
-# own), 1 of 8 with a `yes` at normal priority beside the niced test (over several harness
-# versions; the one pass had the `yes` for its first 8 of 10 minutes). The failures left: the
-# test's client falls minutes behind the graph (no outcome of sim_bridge's hold seen, though
-# sim_bridge logged it; a ListSkills reply not seen in 6 x 10 s). Run it with
-# LFD_FAULT_TESTS=1 (and benchmarks/bench_faults.py).
-if os.environ.get('LFD_FAULT_TESTS') != '1':
-    pytest.skip('fault injection is opt-in (LFD_FAULT_TESTS=1): not yet reliable under load',
-                allow_module_level=True)
+if os.environ.get('LFD_FAULT_TESTS') == '0':
+    pytest.skip('fault injection skipped (LFD_FAULT_TESTS=0)', allow_module_level=True)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fault_graph import (  # noqa: E402
