@@ -400,19 +400,30 @@ class FaultGraph:
         return bool(s is not None and s.recording and Path(s.bag_path) == bag
                     and s.messages > more_than)
 
+    def in_spin_thread(self, fn: Callable[[], T], what: str) -> T:
+        """``fn()`` run by the client's spin thread (its result): rclpy's ActionClient files a
+        request's sequence number after sending it, without a lock, so a send from another
+        thread loses an answer that the spin thread takes first ("Ignoring unexpected goal
+        response": seen on the loaded machine)."""
+        task = self.executor.create_task(fn)
+        self.wait(task.done, 30, what=what)
+        return task.result()  # type: ignore[no-any-return]
+
     def execute(self, goal: Any) -> tuple[Any, Any]:
-        """Send an ExecuteTask goal (accepted); its handle and result future. Sent once, with a
-        deadline for a quiet machine times the load factor: a goal is not re-sent (an answer
-        that comes late would start a second execution), and the action client is kept (it is
-        spun by the client's thread: destroying it there raced with the spin)."""
-        from lfd_ros.client import send_goal
+        """Send an ExecuteTask goal (accepted); its handle and result future. Sent once (an
+        answer that came late would start a second execution), from the spin thread
+        (:meth:`in_spin_thread`), with a deadline for a quiet machine times the load factor."""
         self.feedback = []
-        handle = send_goal(self.node, self.action, goal, spinner=_SLEEP,
-                           accept_timeout=30.0 * load_factor(),
-                           feedback=lambda m: self.feedback.append((time.monotonic(),
-                                                                    m.feedback)))
+
+        def keep(msg: Any) -> None:
+            self.feedback.append((time.monotonic(), msg.feedback))
+        self.wait(self.action.server_is_ready, 30, what='the action server')
+        future = self.in_spin_thread(
+            lambda: self.action.send_goal_async(goal, feedback_callback=keep), 'the goal sent')
+        handle = self.wait(lambda: future.done() and future.result(), 30,
+                           what='the goal to be accepted')
         assert handle.accepted
-        return handle, handle.get_result_async()
+        return handle, self.in_spin_thread(handle.get_result_async, 'the result requested')
 
     def fresh_q(self, after: float, timeout: float = 10.0) -> tuple[float, np.ndarray]:
         """The first arm sample taken after monotonic time ``after``: (its sim time, q)."""
