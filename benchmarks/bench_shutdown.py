@@ -167,6 +167,12 @@ def one_cycle(client: Client, node: str, phase: str, rng: random.Random, tmp: Pa
     appear in the graph (None when stopped before)."""
     cmd = [sys.executable, '-m', f'lfd_ros.nodes.{node}', *node_args(node, tmp)]
     name = f'bench_{node}'
+    # the previous cycle's node out of this client's graph first: else "in the graph" below
+    # is true at once (seen for feature_scorer: "in the graph after 0.00 s"), and the idle and
+    # busy phases stop a node that is still starting
+    gone = time.monotonic() + 30.0
+    while client.in_graph(name) and time.monotonic() < gone:
+        time.sleep(0.05)
     with log.open('wb') as fh:
         t0 = time.monotonic()
         proc = popen(cmd, stdout=fh, stderr=subprocess.STDOUT, cwd=ROOT,
