@@ -24,9 +24,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--requests', type=int, default=1000)
     ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--allow-shared-domain', action='store_true',
+                    help='run even when an lfd graph runs on this ROS_DOMAIN_ID')
     args = ap.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 230))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    from lfd_ros.domain import SharedDomainError, check_domain
+    try:
+        check_domain(allow_shared=args.allow_shared_domain, what='bench_fuzz')
+    except SharedDomainError as err:
+        print(f'bench_fuzz: {err}', file=sys.stderr)
+        return 2
     from fuzz_graph import FuzzGraph, run_fuzz
     with tempfile.TemporaryDirectory() as tmp:
         g = FuzzGraph(Path(tmp))

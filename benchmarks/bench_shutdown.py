@@ -257,6 +257,8 @@ def main() -> int:
     parser.add_argument('--cycles', type=int, default=100, help='start/stop cycles per node')
     parser.add_argument('--nodes', default=','.join(NODES), help='comma-separated node modules')
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--allow-shared-domain', action='store_true',
+                        help='run even when an lfd graph runs on this ROS_DOMAIN_ID')
     parser.add_argument('--keep', default='bench_shutdown_logs',
                         help='directory for the logs of cycles that did not exit cleanly')
     parser.add_argument('--json', default='', help='also write the figures to this file')
@@ -269,6 +271,12 @@ def main() -> int:
         return 2
     os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    from lfd_ros.domain import SharedDomainError, check_domain
+    try:
+        check_domain(allow_shared=args.allow_shared_domain, what='bench_shutdown')
+    except SharedDomainError as err:
+        print(f'bench_shutdown: {err}', file=sys.stderr)
+        return 2
     print(f'uptime: {subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()}')
     rng = random.Random(args.seed)
     client = Client()
