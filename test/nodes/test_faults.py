@@ -22,15 +22,18 @@ client, run that many times slower.
 Why it used to fail under load (3 of 5 runs passed at a load of 20-30, 1 of 8 with a CPU-bound
 competitor): the test's client fell minutes behind the graph. It deserialized every 500 Hz joint
 state in Python (150 us each on the loaded 2-core machine: more CPU than a nice-19 process got
-beside CPU-bound ones), and it ran its callbacks one per poll of a wait, in the test's thread, so
-an outcome or a reply queued behind the samples; and its service client kept sending to a
-killed server's lingering endpoint. Now the samples stay serialized (the sim time read from the
-CDR header, decoded only for the measurement), the callbacks spin in a thread of their own, and
-:func:`lfd_ros.client.call` re-sends a request once a respawned server is in the graph.
-Measured with it (issue 14, hardening branch): see the commit log and the helper's report; a
-pass took 60 s beside a shutdown soak at a load of 4-5, and 528 s at a load of 16-21 (a
-CPU-bound competitor at nice 0, the soak, and other sessions' test runs on the 2 cores), where
-this process got under 2 % of a core.
+beside CPU-bound ones), it ran its callbacks one per poll of a wait, in the test's thread, so an
+outcome or a reply queued behind the samples, its service client kept sending to a killed
+server's lingering endpoint, and it sent action goals from a thread other than the spinning one
+(rclpy's ActionClient files the request after sending it, without a lock: "Ignoring unexpected
+goal response", the goal never accepted). Now the samples stay serialized (the sim time read from
+the CDR header, decoded only for the measurement), the callbacks spin in a thread of their own
+that also sends the goals, and :func:`lfd_ros.client.call` re-sends a request once a respawned
+server is in the graph. Measured with all of it on the shared 2-core machine (2026-12-25): 4 of 4
+passed without a competitor (54-88 s, a load of 6-11 from other sessions and a shutdown soak),
+2 of 2 beside `sh -c 'while :; do :; done'` at nice 0 (309 s at a load of 14-16, where the
+test process got under 2 % of a core; 86 s at a load of 10-11); before the last fix, 1 of 2
+with the competitor (528 s; the other lost its goal's answer as above).
 """
 
 from __future__ import annotations
