@@ -109,26 +109,30 @@ def server_endpoints(node: Any, client: Any) -> frozenset[bytes]:
     return frozenset(bytes(info.endpoint_gid) for info in infos)
 
 
+def _withheld(client: Any) -> str:
+    """Why a request was not re-sent to a new server (for the timeout's message)."""
+    name = srv_type_name(client.srv_type)
+    why = ('resend=False' if name in RESEND_SAFE
+           else f'{name} is not safe to send twice: pass resend=True to allow it')
+    return f'; a new server appeared but the request was not re-sent to it ({why})'
+
+
 def call(node: Any, client: Any, request: Any, timeout: float = 60.0, *,
          spinner: Any = None, ready_timeout: float | None = None, resend: bool | None = None,
          resend_after: float = RESEND_AFTER_S, max_attempts: int = MAX_ATTEMPTS) -> Any:
     """Call a service with ``client`` (created on ``node``; None: a node of the executor
     ``spinner``): wait for a server, send, wait for the reply; returns the response.
 
-    A server killed and respawned leaves its endpoints in the graph until its DDS lease runs
-    out (Fast DDS: 20 s), so the client is "ready" with only the dead server matched: a
-    request sent before the new server is discovered goes to the dead one alone and is never
-    answered. So, when no reply came within ``resend_after`` seconds and a server is in the
-    graph now that was not when the request went out, the request is sent again (up to
-    ``max_attempts`` requests in all, within the one ``timeout``); the first reply to come
-    wins, and when several are there the earliest request's (a server answers in order: a
-    re-sent guarded write's refusal never hides the first one's success). A server that is
-    merely slow is never sent a second request: its endpoint has not changed.
+    A killed and respawned server leaves its endpoints in the graph until its DDS lease runs
+    out (Fast DDS: 20 s): a request sent before the new server is discovered goes to the dead
+    one alone. So, when no reply came within ``resend_after`` s and a server is in the graph
+    that was not when the request went out, it is sent again (``max_attempts`` requests at
+    most, within the one ``timeout``); the first reply wins, the earliest request's when
+    several are there (a server answers in order: a re-sent guarded write's refusal never
+    hides the first one's success). A merely slow server is never sent a second request.
 
-    ``resend``: None re-sends only the types of :data:`RESEND_SAFE` (reads and state-setting
-    writes); True re-sends any type (the caller accepts that a request may arrive twice,
-    e.g. a StartRecording to a respawned recorder whose predecessor died with the first);
-    False never re-sends.
+    ``resend``: None re-sends the types of :data:`RESEND_SAFE` only; True any type (the
+    caller accepts a request arriving twice); False none.
 
     Raises:
         ClientTimeoutError: no server within ``ready_timeout`` (default ``timeout``), or no reply
@@ -166,12 +170,7 @@ def call(node: Any, client: Any, request: Any, timeout: float = 60.0, *,
                         futures.append(client.call_async(request))
                         next_look = time.monotonic() + resend_after
                     else:
-                        withheld = (f'; a new server appeared but the request was not re-sent '
-                                    f'to it ({srv_type_name(client.srv_type)} is not safe to '
-                                    'send twice: pass resend=True to allow it)' if
-                                    srv_type_name(client.srv_type) not in RESEND_SAFE else
-                                    '; a new server appeared but the request was not re-sent '
-                                    'to it (resend=False)')
+                        withheld = _withheld(client)
                     sent_to |= servers
             spin_once(spinner, 0.02)
     finally:

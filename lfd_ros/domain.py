@@ -61,6 +61,16 @@ def load_scale() -> float:
     return min(MAX_LOAD_SCALE, max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1)))
 
 
+def _watch(node: Any, topic: str, changed: Any) -> None:
+    """Subscribe ``node`` to the heartbeat ``topic``, ``changed`` taking its liveliness events."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    from std_msgs.msg import Empty
+
+    from lfd_ros.nodes.heartbeat import QOS
+    node.create_subscription(Empty, topic, _ignore, QOS,
+                             event_callbacks=SubscriptionEventCallbacks(liveliness=changed))
+
+
 def find_lfd_nodes(window: float | None = None) -> list[str]:
     """The lfd nodes with a live heartbeat on this process's domain, seen within ``window``
     seconds (default :data:`DISCOVERY_WINDOW_S` times :func:`load_scale`; returns once one
@@ -70,12 +80,10 @@ def find_lfd_nodes(window: float | None = None) -> list[str]:
     the caller's own rclpy use.
     """
     import rclpy
-    from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from std_msgs.msg import Empty
 
-    from lfd_ros.nodes.heartbeat import LEASE_S, QOS
+    from lfd_ros.nodes.heartbeat import LEASE_S
     confirm_s = CONFIRM_LEASES * LEASE_S
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -104,11 +112,8 @@ def find_lfd_nodes(window: float | None = None) -> list[str]:
                 for topic, _types in node.get_topic_names_and_types():
                     if topic.startswith(HEARTBEAT_PREFIX) and topic not in watched:
                         watched[topic] = time.monotonic()
-                        name = topic[len(HEARTBEAT_PREFIX):]
-                        node.create_subscription(
-                            Empty, topic, _ignore, QOS,
-                            event_callbacks=SubscriptionEventCallbacks(
-                                liveliness=functools.partial(changed, name=name)))
+                        _watch(node, topic, functools.partial(changed,
+                                                              name=topic[len(HEARTBEAT_PREFIX):]))
                 now = time.monotonic()
                 found = confirmed(now)
                 # past the window: done unless a heartbeat is alive and not yet confirmed, or
