@@ -27,8 +27,9 @@ its CPU time from ``/proc/<pid>/stat`` (utime + stime + cutime + cstime: childre
 Targets (issue 12): idle total <= 60 % with each node other than sim_bridge <= 5 %; a recorded
 demonstration <= 100 % total with 100 % of the messages recorded.
 
-Run: ``python benchmarks/bench_graph.py [--robot jvrc1]`` (about 3 minutes), ``--window 10`` for shorter
-windows, ``--demos 2``, ``--idle-only`` for the first two rows alone (about a minute),
+Run: ``python benchmarks/bench_graph.py`` (about 3 minutes), ``--robot jvrc1`` for JVRC1,
+``--window 10`` for shorter windows, ``--demos 2``, ``--idle-only`` for the first two rows
+alone (about a minute),
 ``--compose`` for the graph as ``lfd launch --compose`` runs it (sim_bridge, the skill server,
 and the other nodes in one ``lfd_container`` process: one column for it).
 ``uptime`` is printed beside every table (the load is part of the figure).
