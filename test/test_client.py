@@ -62,7 +62,9 @@ def _kill_and_restart(start: Callable[[], NodeProcess], server: NodeProcess,
     return start(), before
 
 
-def test_a_request_to_a_killed_server_is_resent_to_its_respawn(start_node, ros_node) -> None:
+def _monitor(start_node: Any, node: Any) -> tuple[Callable[[], NodeProcess], Any, NodeProcess]:
+    """A monitor process (the GetHealth server), a client of it on ``node``, answered once;
+    the monitor's start function, the client and the process."""
     from lfd_msgs.srv import GetHealth
 
     from lfd_ros import topics
@@ -70,10 +72,17 @@ def test_a_request_to_a_killed_server_is_resent_to_its_respawn(start_node, ros_n
     def start() -> NodeProcess:
         return start_node('lfd_ros.nodes.monitor')
 
-    node = ros_node
     client = node.create_client(GetHealth, topics.HEALTH)
     server = start()
     assert call(node, client, GetHealth.Request(), 60 * load_factor()).status.version
+    return start, client, server
+
+
+def test_a_request_to_a_killed_server_is_resent_to_its_respawn(start_node, ros_node) -> None:
+    from lfd_msgs.srv import GetHealth
+
+    node = ros_node
+    start, client, server = _monitor(start_node, node)
     for _ in range(2):          # the second time two dead servers linger in the graph
         server, before = _kill_and_restart(start, server, node, client)
         # sent at once: only the dead server is in the graph (the new one still imports)
@@ -86,15 +95,8 @@ def test_a_request_to_a_killed_server_is_resent_to_its_respawn(start_node, ros_n
 def test_resend_off_leaves_the_request_with_the_dead_server(start_node, ros_node) -> None:
     from lfd_msgs.srv import GetHealth
 
-    from lfd_ros import topics
-
-    def start() -> NodeProcess:
-        return start_node('lfd_ros.nodes.monitor')
-
     node = ros_node
-    client = node.create_client(GetHealth, topics.HEALTH)
-    server = start()
-    assert call(node, client, GetHealth.Request(), 60 * load_factor()).status.version
+    start, client, server = _monitor(start_node, node)
     server, before = _kill_and_restart(start, server, node, client)
     with pytest.raises(ClientTimeoutError, match='1 request') as err:
         call(node, client, GetHealth.Request(), 12 * load_factor(), resend=False)
