@@ -33,9 +33,13 @@ HEARTBEAT_PREFIX = '/lfd/heartbeat/'
 #: :data:`MAX_LOAD_SCALE` times
 DISCOVERY_WINDOW_S = 2.5
 MAX_LOAD_SCALE = 3.0
-#: seconds a live heartbeat takes from its topic's discovery to its writer's match (a generous
-#: bound: ~0.3 s measured)
-MATCH_S = 1.0
+#: seconds a live heartbeat may take from its topic's discovery to its writer's match and first
+#: liveliness, on a quiet machine (~0.3 s measured), times :func:`load_scale`: the writer's
+#: process must take this reader's discovery first. 1.0 s missed a running graph twice in loaded
+#: full suites, and 2.0 s once in 6 runs with a CPU-bound competitor: the second ``lfd launch``
+#: started beside it.
+#: Only a topic whose writer never comes alive (a node killed moments ago) waits it out.
+MATCH_S = 4.0
 #: a heartbeat counts once alive this many of its leases (a dead writer matched late is never
 #: taken for a live one)
 CONFIRM_LEASES = 1.5
@@ -105,8 +109,10 @@ def find_lfd_nodes(window: float | None = None) -> list[str]:
             return sorted(n for n, t in alive_since.items() if now - t >= confirm_s)
 
         try:
+            scale = load_scale()
             if window is None:
-                window = DISCOVERY_WINDOW_S * load_scale()
+                window = DISCOVERY_WINDOW_S * scale
+            match_s = MATCH_S * scale
             deadline = time.monotonic() + window
             while True:
                 for topic, _types in node.get_topic_names_and_types():
@@ -118,10 +124,10 @@ def find_lfd_nodes(window: float | None = None) -> list[str]:
                 found = confirmed(now)
                 # past the window: done unless a heartbeat is alive and not yet confirmed, or
                 # one found late has not had the time to show it is alive
-                unsettled = alive_since or any(now - t < MATCH_S for t in watched.values())
+                unsettled = alive_since or any(now - t < match_s for t in watched.values())
                 if found or (now > deadline and not unsettled):
                     return found
-                if now > deadline + confirm_s + MATCH_S:
+                if now > deadline + confirm_s + match_s:
                     return confirmed(now)
                 executor.spin_once(timeout_sec=0.05)
         finally:

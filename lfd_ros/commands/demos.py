@@ -35,6 +35,13 @@ from lfd_ros.sim.continuous_operator import STYLES
 from lfd_ros.sim.errors import RobotConfigError
 from lfd_ros.sim.robots import available_robots, load_robot
 
+#: teleop_demonstrator's exit codes when its demonstrations are done, by the nodes' convention
+#: (:mod:`lfd_ros.nodes.runtime`, not imported here: it imports rclpy): ``EXIT_OK`` (0: every
+#: one succeeded, or it was stopped) and ``EXIT_FAILED`` (3: one failed its task, an outcome
+#: like the others; this command then exits 1). Any other code (1: a traceback, 2: a bad
+#: parameter) is the demonstrator's error.
+DEMONSTRATOR_DONE = (0, 3)
+
 NAME = 'demos'
 HELP = 'perform scripted stick-grasp demonstrations in simulation (one bag each with a recorder)'
 
@@ -213,7 +220,7 @@ def _follow(procs: list[subprocess.Popen[bytes]], demo_log: Path, log_dir: Path,
                   f'demonstrations; see {log_dir}'
             raise CommandError(msg)
         time.sleep(0.2)
-    if demo.returncode not in (0, 1) or seen < args.count:
+    if demo.returncode not in DEMONSTRATOR_DONE or seen < args.count:
         msg = (f'teleop_demonstrator exited with code {demo.returncode} after {seen} of '
                f'{args.count} demonstrations; see {demo_log}')
         raise CommandError(msg)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -55,3 +57,26 @@ def test_take_outcomes_prints_each_once_and_writes_the_truth(
     truth = json.loads(demos.truth_path(bag).read_text())
     assert truth['style'] == 'continuous' and truth['phases'] == [['approach', 0.5]]
     assert 'bag_path' not in truth
+
+
+def test_exit_codes_follow_the_nodes_convention() -> None:
+    runtime = pytest.importorskip('lfd_ros.nodes.runtime')
+    assert demos.DEMONSTRATOR_DONE == (runtime.EXIT_OK, runtime.EXIT_FAILED)
+
+
+@pytest.mark.parametrize(('code', 'done'), [(0, True), (3, True), (1, False), (2, False)])
+def test_a_failed_demonstration_is_an_outcome_an_error_is_not(
+        tmp_path: Path, code: int, done: bool) -> None:
+    """The demonstrator's exit 3 (a demonstration failed its task) gives the outcomes, as 0
+    does; 1 (a traceback) or 2 (a bad parameter) is refused with its code."""
+    log = tmp_path / 'teleop_demonstrator.log'
+    record = {'demo_id': 'demo_000', 'success': code == 0, 'message': 'x'}
+    script = (f'import json, sys, pathlib; pathlib.Path({str(log)!r}).write_text('
+              f'"lfd-outcome: " + json.dumps({record!r}) + "\\n"); sys.exit({code})')
+    demo = subprocess.Popen([sys.executable, '-c', script])
+    args = parse('--count', '1', '--timeout', '60')
+    if done:
+        assert demos._follow([demo], log, tmp_path, args) == [record]
+    else:
+        with pytest.raises(CommandError, match=f'exited with code {code} after 1 of 1'):
+            demos._follow([demo], log, tmp_path, args)
