@@ -36,7 +36,7 @@ MAX_LOAD_SCALE = 3.0
 #: seconds a live heartbeat may take from its topic's discovery to its writer's match and first
 #: liveliness, on a quiet machine (~0.3 s measured), times :func:`load_scale`: the writer's
 #: process must take this reader's discovery first. 1.0 s missed a running graph twice in loaded
-#: full suites, and 2.0 s once in 6 runs with a CPU-bound competitor: the second ``lfd launch``
+#: full suites, and 2.0 s in 2 of 6 runs with a CPU-bound competitor: the second ``lfd launch``
 #: started beside it.
 #: Only a topic whose writer never comes alive (a node killed moments ago) waits it out.
 MATCH_S = 4.0
