@@ -22,7 +22,6 @@ import os
 import re
 import signal
 import sqlite3
-import struct
 import subprocess
 import sys
 import threading
@@ -41,6 +40,7 @@ sys.path.insert(0, str(ROOT / 'test' / 'core' / 'skills'))
 
 from lfd_ros import topics  # noqa: E402
 from lfd_ros.client import ClientTimeoutError, call, latched_qos, wait_for  # noqa: E402
+from lfd_ros.nodes.segmenter_live import stamp_s  # noqa: E402
 
 #: every node of launch/graph.launch.yaml
 NODES = ('sim_bridge', 'recorder', 'segmenter', 'feature_scorer', 'skill_server', 'lfd_monitor')
@@ -82,14 +82,6 @@ def snapshot_library(path: Path) -> tuple[str, list[tuple[str, ...]]]:
     finally:
         con.close()
     return str(check), [tuple(map(str, r)) for r in rows]
-
-
-def cdr_stamp(raw: bytes) -> float:
-    """The header stamp (s) of a serialized message that starts with a std_msgs/Header: the
-    CDR encapsulation (4 bytes, its second byte's low bit says little endian), then the
-    stamp's int32 sec and uint32 nanosec."""
-    sec, nanosec = struct.unpack_from('<iI' if raw[1] & 1 else '>iI', raw, 4)
-    return float(sec + nanosec * 1e-9)
 
 
 class _Sleeper:
@@ -204,7 +196,8 @@ class FaultGraph:
         is kept in :attr:`samples` while it is a list. Nothing is deserialized here (150 us a
         sample on the loaded 2-core machine: 500 samples a second were more CPU than this
         client at nice 19 got beside CPU-bound processes, and it fell minutes behind); the
-        sim time is read from the serialized header (:func:`cdr_stamp`)."""
+        sim time is read from the serialized header
+        (:func:`lfd_ros.nodes.segmenter_live.stamp_s`)."""
         sub = self.sample_sub
         pending = []
         while True:
@@ -217,8 +210,8 @@ class FaultGraph:
             return
         now = time.monotonic()
         if self.samples is not None:
-            self.samples.extend((now, cdr_stamp(raw), raw) for raw in pending)
-        self._q_raw, self.q_stamp, self.q_received = pending[-1], cdr_stamp(pending[-1]), now
+            self.samples.extend((now, stamp_s(raw), raw) for raw in pending)
+        self._q_raw, self.q_stamp, self.q_received = pending[-1], stamp_s(pending[-1]), now
 
     @property
     def q(self) -> np.ndarray | None:
@@ -286,7 +279,7 @@ class FaultGraph:
                    f'{fb.progress:.2f} {now - self.feedback[-1][0]:.1f} s ago')
         events = ', '.join(f'{n} {"up" if a else "down"} {now - t:.1f} s ago'
                            for t, n, a in self.events[-6:])
-        age = 'never' if self.q is None else f'{now - self.q_received:.1f} s ago'
+        age = 'never' if self._q_raw is None else f'{now - self.q_received:.1f} s ago'
         return (f'alive {self.alive}; latest joint state {age} (sim {self.q_stamp:.2f}); '
                 f'samples {None if self.samples is None else len(self.samples)}; feedback '
                 f'{last_fb}; outcomes {len(self.outcomes)}; events: {events}; load '
@@ -427,10 +420,11 @@ class FaultGraph:
 
     def fresh_q(self, after: float, timeout: float = 10.0) -> tuple[float, np.ndarray]:
         """The first arm sample taken after monotonic time ``after``: (its sim time, q)."""
-        self.wait(lambda: self.q is not None and self.q_received > after, timeout,
+        self.wait(lambda: self.q_received > after and self.q is not None, timeout,
                   what='a joint state')
-        assert self.q is not None
-        return self.q_stamp, self.q
+        q = self.q
+        assert q is not None
+        return self.q_stamp, q
 
     def close(self) -> int:
         """Stop the graph (SIGINT to the launcher) and the client; the launcher's exit code."""

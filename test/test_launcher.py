@@ -192,7 +192,6 @@ def test_ros2_launch_errors_name_the_entry(data: object, args: dict[str, str] | 
 
 def test_a_node_killed_is_respawned(tmp_path: Path, ros_node: object) -> None:
     """respawn: a node killed with SIGKILL is started again within 5 s and the graph runs on."""
-
     path = tmp_path / 'respawn.launch.yaml'
     path.write_text(yaml.safe_dump({'launch': [{'node': {
         'pkg': 'lfd_ros', 'exec': 'lfd_monitor', 'name': 'mon', 'respawn': 'true'}}]}))
