@@ -2,9 +2,18 @@
 
 Two graphs on one DDS domain mix their topics and services silently (two ``/clock``\\ s, two
 recorders answering one ``/lfd/recorder/start``). ``lfd launch`` and ``lfd demo`` (and the
-benchmarks, which start graphs through ``lfd launch``) therefore look at the ROS graph for a
-short discovery window before they start a node, and refuse with one line naming the domain and
-the lfd nodes found (:class:`SharedDomainError`), unless told ``--allow-shared-domain``.
+benchmarks, which start graphs through ``lfd launch``) therefore refuse to start a node, with one
+line naming the domain and the lfd nodes found (:class:`SharedDomainError`), unless told
+``--allow-shared-domain``. Two checks, in this order:
+
+1. **This machine: a lock per domain** (:func:`claim_domain`). Each ``lfd launch`` / ``lfd demo``
+   holds an exclusive ``flock`` on ``<tmp>/lfd_ros-domain-<id>.lock`` for its whole life, with
+   its pid, its command and its nodes written in the file. The kernel drops the lock when the
+   process ends, SIGKILL included, so a stale file never blocks. This check cannot miss, at any
+   load: the timed DDS check below missed a running graph on this machine when loaded (once in a
+   fresh-clone CI run, with a window of 4 s x load).
+2. **The DDS graph**, for graphs on other machines of the network and nodes started some other
+   way (``ros2 launch``, a node run by hand): it looks for a short discovery window.
 
 An lfd node is one whose DDS heartbeat (``/lfd/heartbeat/<node>``, :mod:`lfd_ros.nodes.heartbeat`:
 every node run by :mod:`lfd_ros.nodes.runtime` has one) is alive: a live process. A node killed
@@ -17,9 +26,13 @@ yet).
 
 from __future__ import annotations
 
+import fcntl
 import functools
+import json
 import os
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 from lfd_ros.errors import LfdError
@@ -45,8 +58,72 @@ MATCH_S = 4.0
 CONFIRM_LEASES = 1.5
 
 
+#: where the per-domain locks live (shared by every user of the machine: ``/tmp``)
+LOCK_DIR = Path(tempfile.gettempdir())
+
+#: domain -> the descriptor of the lock this process holds (kept open until the process ends)
+_claims: dict[int, int] = {}
+
+
 class SharedDomainError(LfdError):
     """Another lfd graph runs on this process's ROS domain (the message names it)."""
+
+
+def lock_path(domain: int) -> Path:
+    """The lock file of ``domain`` on this machine."""
+    return LOCK_DIR / f'lfd_ros-domain-{domain}.lock'
+
+
+def _holder(fd: int) -> str:
+    """Who holds the lock, as its file says (``nodes, started by WHAT, pid N``)."""
+    try:
+        info = json.loads(os.pread(fd, 65536, 0).decode() or '{}')
+        nodes = ', '.join(str(n) for n in info.get('nodes', [])[:8]) or 'nodes starting'
+        return f"{nodes}; {info.get('what', 'lfd')}, pid {info.get('pid', '?')}"
+    except (OSError, ValueError, AttributeError):
+        return 'its lock file unreadable'
+
+
+def claim_domain(what: str, nodes: list[str], domain: int | None = None) -> str | None:
+    """Take this machine's lock on ``domain`` (default: this process's) for the rest of the
+    process's life, writing ``what`` and ``nodes`` in it; re-entrant within one process.
+
+    Returns:
+        None when this process holds the lock (or the lock directory cannot be written: then
+        only the DDS check guards); else the holder, as :func:`_holder` says it.
+    """
+    domain = domain_id() if domain is None else domain
+    if domain in _claims:
+        return None
+    path = lock_path(domain)
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        try:
+            fd = os.open(path, os.O_RDONLY)       # another user's lock: readable, lockable
+        except OSError:
+            return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = _holder(fd)
+        os.close(fd)
+        return holder
+    info = json.dumps({'pid': os.getpid(), 'what': what, 'nodes': list(nodes)}).encode()
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, info, 0)
+    except OSError:
+        pass                                    # read-only: locked all the same
+    _claims[domain] = fd
+    return None
+
+
+def release_domain(domain: int | None = None) -> None:
+    """Give this process's lock on ``domain`` back (when its graph has stopped)."""
+    fd = _claims.pop(domain_id() if domain is None else domain, None)
+    if fd is not None:
+        os.close(fd)                            # closing the descriptor drops the flock
 
 
 def domain_id() -> int:
@@ -137,20 +214,30 @@ def find_lfd_nodes(window: float | None = None) -> list[str]:
         rclpy.try_shutdown(context=context)
 
 
+def _refusal(shown: str, what: str) -> SharedDomainError:
+    return SharedDomainError(
+        f'another lfd graph runs on ROS_DOMAIN_ID={domain_id()} ({shown}); {what} would mix its '
+        'topics with it: stop it, set another ROS_DOMAIN_ID, or pass --allow-shared-domain')
+
+
 def check_domain(*, allow_shared: bool = False, window: float | None = None,
-                 what: str = 'lfd') -> list[str]:
-    """Refuse to start a graph on a domain where lfd nodes already run; returns the nodes
-    found (empty when none, or when ``allow_shared`` and some were found).
+                 what: str = 'lfd', nodes: list[str] | None = None) -> list[str]:
+    """Refuse to start a graph (of ``nodes``) on a domain where lfd nodes already run: this
+    machine's lock first (:func:`claim_domain`, held from here on), then the DDS graph
+    (:func:`find_lfd_nodes`). Returns the nodes found in the DDS graph (empty when none, or
+    when ``allow_shared`` and some were found).
 
     Raises:
-        SharedDomainError: lfd nodes found and not ``allow_shared``; the message (one line)
-            names the domain, the nodes and the ways out.
+        SharedDomainError: another graph found and not ``allow_shared``; the message (one line)
+            names the domain, the nodes (and the holder of the lock) and the ways out.
     """
+    holder = claim_domain(what, nodes or [])
+    if holder is not None and not allow_shared:
+        raise _refusal(holder, what)
     found = find_lfd_nodes(window)
     if found and not allow_shared:
+        if holder is None:
+            release_domain()
         shown = ', '.join(found[:8]) + (f' and {len(found) - 8} more' if len(found) > 8 else '')
-        msg = (f'another lfd graph runs on ROS_DOMAIN_ID={domain_id()} ({shown}); {what} would '
-               'mix its topics with it: stop it, set another ROS_DOMAIN_ID, or pass '
-               '--allow-shared-domain')
-        raise SharedDomainError(msg)
+        raise _refusal(shown, what)
     return found

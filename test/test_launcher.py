@@ -313,9 +313,10 @@ def test_composed_nodes_run_in_one_process_and_stop_cleanly(tmp_path: Path,
 
 def test_a_second_graph_on_the_domain_is_refused(tmp_path: Path, ros_node: object) -> None:
     """``lfd launch`` refuses to start beside a running lfd graph on its ROS_DOMAIN_ID (one
-    line: the domain and the nodes found; exit 2, nothing started); ``--allow-shared-domain``
-    starts anyway. (``lfd demo`` runs the same check, :func:`lfd_ros.domain.check_domain`; it
-    is not started here: when its check missed, a timed-out demo left its graph running.)"""
+    line: the domain, the nodes and the launch holding the domain's lock; exit 2, nothing
+    started); ``--allow-shared-domain`` starts anyway. (``lfd demo`` runs the same check,
+    :func:`lfd_ros.domain.check_domain`; it is not started here: when its check missed, a
+    timed-out demo left its graph running.)"""
     domain = os.environ['ROS_DOMAIN_ID']
     monitor = str(ROOT / 'launch' / 'monitor.launch.yaml')
     out = tmp_path / 'first.out'
@@ -328,7 +329,8 @@ def test_a_second_graph_on_the_domain_is_refused(tmp_path: Path, ros_node: objec
     lines = out2.read_text().strip().splitlines()
     assert len(lines) == 1, lines
     assert lines[0].startswith('lfd launch: error: another lfd graph runs on '
-                               f'ROS_DOMAIN_ID={domain} (lfd_monitor)'), lines
+                               f'ROS_DOMAIN_ID={domain} (lfd_monitor; lfd launch, '
+                               f'pid {first.pid})'), lines
     assert '--allow-shared-domain' in lines[0]
     assert not (tmp_path / 'logs2').exists()          # no node was started
 

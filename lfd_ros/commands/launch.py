@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     if args.compose is not None:
         names = [n for n in args.compose.split(',') if n] or None
         description = compose(description, names)
-    check_domain(allow_shared=args.allow_shared_domain, what='lfd launch')
+    check_domain(allow_shared=args.allow_shared_domain, what='lfd launch',
+                 nodes=[n.name for n in description.nodes])
     log_dir = args.log_dir or Path('log') / f'{description.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     graph = Graph(description, log_dir)
     graph.start()

@@ -237,7 +237,8 @@ class MainJob:
         if self.task_dir.exists() and any(self.task_dir.iterdir()):
             msg = f'{self.task_dir} already holds demonstrations: remove {self.out} or pick --out'
             raise JobError(msg)
-        check_domain(allow_shared=self.cfg.allow_shared_domain, what='lfd demo')
+        check_domain(allow_shared=self.cfg.allow_shared_domain, what='lfd demo',
+                     nodes=[n.name for n in self.description().nodes])
         rclpy.init()
         self.node = Node('lfd_main_job')
         self.graph = Graph(self.description(), self.log_dir, say=lambda s: None)
