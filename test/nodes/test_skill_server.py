@@ -279,6 +279,9 @@ def test_execute_sends_trajectories_feedback_and_cancels(server) -> None:  # typ
     out = run(xy, [])                                   # not refused: planned and sent
     assert 'give it or publish it' not in out.result.message, out.result.message
     assert received, out.result.message
+    # its trajectory and then, judged failed, the hold (arm joints only): the result can come
+    # before the hold is taken from the topic, so wait for both before the next execution
+    wait_for(lambda: len(received) >= 2, 10, step=spin, what='the xy trajectory and hold')
     received.clear()
     store.delete_task('stick_grasp_xy')
     out = run(goal, feedback)
