@@ -569,14 +569,17 @@ def kill_sim_while_executing(g: FaultGraph, goal: Any, timeout: float = 90.0) ->
 
 def start_execution(g: FaultGraph, goal: Any, tries: int = 20) -> Any:
     """Send ``goal`` until an execution runs (a server that has not yet seen a respawned
-    sim_bridge refuses it: 'not running'); its result future."""
+    sim_bridge refuses it: 'not running'; one that sees the respawn only after the goal came
+    aborts it before anything moved: 'died and started again ... while planning', seen with a
+    CPU-bound competitor); its result future."""
     for _attempt in range(tries):
         _handle, result = g.execute(goal)
         g.wait(lambda r=result: r.done() or g.feedback, 60, what='the execution to start')
         if not result.done():
             return result
         refused = result.result().result.message
-        assert 'not running' in refused or 'no sim_bridge' in refused, refused
+        late_respawn = 'started again' in refused and 'while planning' in refused
+        assert 'not running' in refused or 'no sim_bridge' in refused or late_respawn, refused
         pause = time.monotonic() + 0.5
         g.wait(lambda p=pause: time.monotonic() > p, 5, what='a moment')
     msg = f'no execution started in {tries} tries'

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
+import time
 
 import rclpy
 from conftest import wait_for
@@ -83,7 +85,24 @@ def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> No
         depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     rec.publish(RecorderStatus(recording=True, messages=900, dropped=3,
                                lost_topics=['/joint_states'], lost_counts=[3]))
-    node.create_timer(0.02, lambda: (fifty.publish(Float64()), slow.publish(Float64())))
+    stop = threading.Event()
+
+    def publish() -> None:
+        # 50 Hz by the clock, in a thread of its own: a timer of the test's node fired only
+        # between its polls (~45 Hz quiet; with a CPU-bound competitor no period came OK in
+        # 30 s). After a stall it catches up at most 0.1 s, so a 1 s period holds <= ~55.
+        due = time.monotonic()
+        while not stop.is_set():
+            due += 0.02
+            ahead = due - time.monotonic()
+            if ahead > 0:
+                stop.wait(ahead)
+            elif ahead < -0.1:
+                due = time.monotonic()
+            fifty.publish(Float64())
+            slow.publish(Float64())
+    publisher = threading.Thread(target=publish, name='fifty_hz', daemon=True)
+    publisher.start()
 
     def latest() -> dict[str, DiagnosticStatus]:
         rclpy.spin_once(node, timeout_sec=0.02)
@@ -97,7 +116,11 @@ def test_diagnostics_report_nodes_rates_and_recorder(start_node, ros_node) -> No
             return None         # (a stall of this test's publisher may give a period without)
         return got
 
-    got = wait_for(settled, 30, what='/t/fifty OK and /t/slow WARN on /diagnostics')
+    try:
+        got = wait_for(settled, 30, what='/t/fifty OK and /t/slow WARN on /diagnostics')
+    finally:
+        stop.set()
+        publisher.join(5)
     fast = got['lfd_ros/topics/t/fifty']
     achieved = float({kv.key: kv.value for kv in fast.values}['achieved_hz'])
     assert 40 < achieved < 60, fast
@@ -122,7 +145,6 @@ def test_bad_rate_topic_is_refused_with_its_name(start_node) -> None:
 def test_a_killed_node_is_reported_within_a_second(start_node, ros_node) -> None:
     """SIGKILL of a node: its heartbeat's lease runs out and /lfd/graph_status says so within
     1 s (DDS discovery alone keeps a killed participant for tens of seconds)."""
-    import time
 
     start_node('lfd_ros.nodes.monitor', '--ros-args', '-p', 'expected_nodes:=["victim"]')
     victim = start_node('lfd_ros.nodes.monitor', '--ros-args', '-r', '__node:=victim', '-p',
@@ -156,7 +178,6 @@ def test_rate_windows_hold_no_subscription_between_them(start_node, ros_node) ->
     /diagnostics and /lfd/health with its age between windows, and reports a publisher that
     stops sending, then one that leaves the graph."""
     import threading
-    import time
 
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from sensor_msgs.msg import JointState
