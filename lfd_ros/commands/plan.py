@@ -58,8 +58,8 @@ def table_parameters(robot: str, obj: list[float] | None, goal: list[float] | No
 
 def make_planner(robot_name: str, ready: bool) -> tuple[TaskPlanner, np.ndarray]:
     from lfd_ros.core.kinematics import Kinematics
-    from lfd_ros.core.skills.planner import TaskPlanner
     from lfd_ros.sim.demonstrator import ready_configuration
+    from lfd_ros.sim.description import robot_planner
     from lfd_ros.sim.robots import load_robot
     robot = load_robot(robot_name)
     kin = Kinematics.from_mjcf(str(robot.mjcf_path), ee_frames=dict(robot.ee_site),
@@ -68,7 +68,8 @@ def make_planner(robot_name: str, ready: bool) -> tuple[TaskPlanner, np.ndarray]
     hand = robot.grasp_hand
     if ready:
         q = ready_configuration(kin, q, hand, robot.arms[hand])
-    return TaskPlanner(kin, hand=hand, joints=robot.arms[hand]), q
+    planner: TaskPlanner = robot_planner(robot, kin, hand)
+    return planner, q
 
 
 def run(args: argparse.Namespace) -> int:

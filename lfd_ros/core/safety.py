@@ -5,6 +5,7 @@ A robot config (``lfd_ros/sim/robots/<name>.yaml``) may hold a ``safety`` sectio
     safety:
       workspace: {min: [x, y, z], max: [x, y, z]}   # m, world frame: the hand stays inside
       max_hand_speed: 1.0                          # m/s, the hand's Cartesian speed
+      self_collision_margin: 0.01                  # m, the arm's clearance from the body
 
 :func:`check_plan` refuses a planned hand path (poses ``(n, 7)`` at times ``t``) that leaves the
 box anywhere or whose speed between two samples,
@@ -16,6 +17,11 @@ box anywhere or whose speed between two samples,
 exceeds ``max_hand_speed``; the error names the sample, the value and the limit. The joint
 trajectory sent is the plan retimed to the joint limits, which only slows it, so the check on
 the Cartesian plan bounds the executed speed too.
+
+``self_collision_margin`` (default 0: contact only) is the clearance every plan keeps between the
+moving arm (hand and fingers included) and the rest of the robot; the planner checks it on the
+joint plan (:mod:`lfd_ros.core.self_collision`, :class:`~lfd_ros.core.skills.planner.TaskPlanner`)
+and moves or refuses a plan that comes closer.
 """
 
 from __future__ import annotations
@@ -41,6 +47,8 @@ class SafetyLimits:
     workspace_min: tuple[float, float, float] = (-math.inf, -math.inf, -math.inf)
     workspace_max: tuple[float, float, float] = (math.inf, math.inf, math.inf)
     max_hand_speed: float = math.inf
+    #: clearance (m) of the moving arm from the robot's own body, checked on every joint plan
+    self_collision_margin: float = 0.0
 
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
@@ -54,6 +62,10 @@ class SafetyLimits:
         if not self.max_hand_speed > 0:
             msg = f'max_hand_speed must be > 0 m/s, got {self.max_hand_speed}'
             raise SafetyError(msg)
+        if not (math.isfinite(self.self_collision_margin) and self.self_collision_margin >= 0):
+            msg = f'self_collision_margin must be a finite number >= 0 m, got ' \
+                  f'{self.self_collision_margin}'
+            raise SafetyError(msg)
 
     @classmethod
     def from_config(cls, section: Mapping[str, Any] | None) -> SafetyLimits:
@@ -64,23 +76,26 @@ class SafetyLimits:
         """
         if not section:
             return cls()
-        unknown = sorted(set(section) - {'workspace', 'max_hand_speed'})
+        unknown = sorted(set(section) - {'workspace', 'max_hand_speed', 'self_collision_margin'})
         if unknown:
-            msg = f'safety: unknown keys {unknown}; valid: workspace, max_hand_speed'
+            msg = f'safety: unknown keys {unknown}; valid: workspace, max_hand_speed, ' \
+                  'self_collision_margin'
             raise SafetyError(msg)
         box = section.get('workspace') or {}
         try:
             lo = tuple(float(v) for v in box.get('min', (-math.inf,) * 3))
             hi = tuple(float(v) for v in box.get('max', (math.inf,) * 3))
             speed = float(section.get('max_hand_speed', math.inf))
+            margin = float(section.get('self_collision_margin', 0.0))
         except (TypeError, ValueError, AttributeError) as err:
             msg = f'safety: not numbers: {err}'
             raise SafetyError(msg) from None
-        return cls(lo, hi, speed)  # type: ignore[arg-type]
+        return cls(lo, hi, speed, margin)  # type: ignore[arg-type]
 
     def describe(self) -> str:
         return (f'workspace {list(self.workspace_min)}..{list(self.workspace_max)} m, hand '
-                f'speed <= {self.max_hand_speed:g} m/s')
+                f'speed <= {self.max_hand_speed:g} m/s, self-collision margin '
+                f'{self.self_collision_margin:g} m')
 
 
 def check_plan(t: Sequence[float] | np.ndarray, poses: Any, limits: SafetyLimits,

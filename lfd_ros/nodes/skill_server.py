@@ -84,7 +84,7 @@ class SkillServerNode(Node):
         self.robot, self.hand, self.plan_dt = m.robot, m.hand, m.dt
         if p.robot_description:
             self.get_logger().info(f'model and limits from the robot_description parameter '
-                                   f'({m.kin.nq} joints)')
+                                   f'({m.kin.nq} joints); {m.planner.self_collision_note}')
         else:       # the robot's model until a URDF arrives on /robot_description
             from std_msgs.msg import String
 
@@ -160,7 +160,8 @@ class SkillServerNode(Node):
         except (LfdError, ValueError) as err:
             self.get_logger().error(f'ignoring /robot_description: {err}')
             return
-        self.get_logger().info(f'model and limits from /robot_description ({nq} joints)')
+        self.get_logger().info(f'model and limits from /robot_description ({nq} joints); '
+                               f'{self.model.planner.self_collision_note}')
 
     def selection_callback(self, msg: FeatureSelection) -> None:
         feats = tuple(str(f) for f in msg.features)

@@ -3,7 +3,9 @@
 ROS-free. The model and limits come from a URDF (the ``robot_description`` parameter or
 ``/robot_description``) or the robot config's own model; :meth:`RobotModel.use_urdf` replaces
 them at run time. Every plan is checked against the config's ``safety`` workspace box and
-``max_hand_speed`` (:mod:`lfd_ros.core.safety`).
+``max_hand_speed`` (:mod:`lfd_ros.core.safety`), and by the planner for self-collision with the
+collision geometry of the same URDF or MJCF (:mod:`lfd_ros.core.self_collision`,
+``safety.self_collision_margin``).
 """
 
 from __future__ import annotations
@@ -35,12 +37,15 @@ class RobotModel:
                                  f'{sorted(self.robot.arms)}, got {self.hand!r}')
         self.dt = dt
         self._lock = threading.Lock()
-        self.kin = robot_kinematics(self.robot, urdf=urdf or None)
-        self.planner = self._planner(self.kin, self.hand)
+        self._urdf = urdf or None
+        self.kin = robot_kinematics(self.robot, urdf=self._urdf)
+        self.planner = self._planner(self.kin, self.hand, self._urdf)
         self._planners: dict[tuple[str, int], TaskPlanner] = {}
 
-    def _planner(self, kin: Any, hand: str) -> TaskPlanner:
-        return TaskPlanner(kin, hand=hand, joints=self.robot.arms[hand], dt=self.dt)
+    def _planner(self, kin: Any, hand: str, urdf: str | None) -> TaskPlanner:
+        from lfd_ros.sim.description import robot_planner
+        planner: TaskPlanner = robot_planner(self.robot, kin, hand, urdf=urdf, dt=self.dt)
+        return planner
 
     def use_urdf(self, urdf: str) -> int:
         """Plan with the model and limits of ``urdf`` from now on; its joint count.
@@ -50,9 +55,9 @@ class RobotModel:
         """
         from lfd_ros.sim.description import robot_kinematics
         kin = robot_kinematics(self.robot, urdf=urdf)
-        planner = self._planner(kin, self.hand)
+        planner = self._planner(kin, self.hand, urdf)
         with self._lock:
-            self.kin, self.planner = kin, planner
+            self.kin, self.planner, self._urdf = kin, planner, urdf
         return int(kin.nq)
 
     def planner_for(self, hand: str) -> TaskPlanner:
@@ -71,8 +76,7 @@ class RobotModel:
                                    f'{self.robot.name} has {sorted(self.robot.arms)}')
         key = (hand, id(base.kin))
         if key not in self._planners:
-            self._planners[key] = TaskPlanner(base.kin, hand=hand, joints=self.robot.arms[hand],
-                                              dt=self.dt)
+            self._planners[key] = self._planner(base.kin, hand, self._urdf)
         return self._planners[key]
 
     def configuration(self, state: Mapping[str, float]) -> np.ndarray:

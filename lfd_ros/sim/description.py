@@ -6,12 +6,19 @@ built from the robot's URDF text when one is given (a real robot's ``/robot_desc
 ``robot_state_publisher`` publishes it), else from the MJCF the simulation loads; either way the
 joint limits are the URDF's ``<limit>`` when the robot has a URDF (the config says which kinds).
 The robot config adds what a URDF does not name: the hands' arm joints and end-effector sites
-(``extra_sites`` become frames of the URDF model).
+(``extra_sites`` become frames of the URDF model). The planner's self-collision model
+(:func:`robot_self_collision`) reads the collision geometry of the same source: the URDF's
+``<collision>`` elements, or the MJCF's geoms.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from lfd_ros.core.kinematics import Kinematics
+from lfd_ros.core.self_collision import SelfCollision, from_mjcf, from_urdf
 from lfd_ros.sim.robots import RobotConfig
 from lfd_ros.sim.scene import robot_xml
 
@@ -33,3 +40,31 @@ def robot_kinematics(robot: RobotConfig, *, urdf: str | None = None) -> Kinemati
                         source=f'URDF ({", ".join(robot.limit_kinds)})')
     return kin
 
+
+
+def robot_self_collision(robot: RobotConfig, kin: Kinematics, hand: str, *,
+                         urdf: str | None = None) -> SelfCollision | None:
+    """The self-collision model of ``hand``'s arm, from the geometry of the model ``kin`` was
+    built from: ``urdf`` (text or path) if given, else the robot's MJCF; None (logged) when that
+    model has no collision geometry."""
+    home = np.array([robot.home.get(n, 0.0) for n in kin.joint_names])
+    joints = list(robot.arms[hand])
+    if urdf is not None and urdf.strip():
+        from lfd_ros.core.limits import read_urdf
+        return from_urdf(read_urdf(urdf), joint_names=kin.joint_names, joints=joints,
+                         q_home=home)
+    return from_mjcf(robot_xml(robot), joint_names=kin.joint_names, joints=joints, q_home=home)
+
+
+def robot_planner(robot: RobotConfig, kin: Kinematics, hand: str, *, urdf: str | None = None,
+                  dt: float = 0.01, self_collision: Any = 'build') -> Any:
+    """A :class:`~lfd_ros.core.skills.planner.TaskPlanner` of ``hand`` with the robot's
+    self-collision model (:func:`robot_self_collision`, or ``self_collision`` when given: a model
+    or None) and the margin of its config's ``safety`` section."""
+    from lfd_ros.core.safety import SafetyLimits
+    from lfd_ros.core.skills.planner import TaskPlanner
+    model = robot_self_collision(robot, kin, hand, urdf=urdf) if self_collision == 'build' \
+        else self_collision
+    margin = SafetyLimits.from_config(robot.safety).self_collision_margin
+    return TaskPlanner(kin, hand=hand, joints=robot.arms[hand], dt=dt, self_collision=model,
+                       self_collision_margin=margin)

@@ -20,9 +20,13 @@ couplings, meshes); simulating it in MuJoCo needs what a URDF does not say, whic
   other, and the rest of the robot does not collide at all. The scene (:mod:`lfd_ros.sim.scene`)
   gives its geoms ``contype = 1``, the objects and the table ``conaffinity`` bit 2 (value 3)
   and the floor only bit 1, so the robot's contact geoms are ``contype = 2`` with
-  ``conaffinity = 0`` (scene) or ``1`` (floor too). MuJoCo then never tests the robot's link
-  pairs (self-collision is not simulated: an elbow can pass through the chest), which removes
-  most of the broad- and narrow-phase work of a 44-joint humanoid.
+  ``conaffinity = 0`` (scene) or ``1`` (floor too). MuJoCo then tests none of the robot's link
+  pairs, which removes most of the broad- and narrow-phase work of a 44-joint humanoid, except
+- self-contact: the links the config names as ``self_contact`` (the torso, waist, pelvis and
+  legs) get ``conaffinity`` 4 (the third bit) and the ``scene_contact`` links (the arms and hands)
+  that bit in ``contype`` as well (6), so that an arm collides with the body as the real robot
+  does (an elbow cannot pass through the waist), never with the other arm or the body with
+  itself; MuJoCo's parent filter leaves out the shoulder and the chest it is mounted on.
 
 The model is written once per input under ``$XDG_CACHE_HOME/lfd_ros/models`` (default
 ``~/.cache/lfd_ros/models``), in a folder named by the package version and a hash of the URDF,
@@ -76,6 +80,8 @@ class UrdfSource:
     scene_contact: tuple[str, ...] = ()
     #: links that collide with the floor too (the feet)
     floor_contact: tuple[str, ...] = ()
+    #: body links the ``scene_contact`` links (the arms) collide with (self-contact)
+    self_contact: tuple[str, ...] = ()
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], *, wrench_sensors: Mapping[str, Any],
@@ -98,6 +104,7 @@ class UrdfSource:
             box_collision=tuple(str(b) for b in raw.get('box_collision', [])),
             scene_contact=tuple(str(b) for b in raw.get('scene_contact', [])),
             floor_contact=tuple(str(b) for b in raw.get('floor_contact', [])),
+            self_contact=tuple(str(b) for b in raw.get('self_contact', [])),
         )
 
     def description(self) -> str:
@@ -467,9 +474,10 @@ def _contact_links(spec: Any, src: UrdfSource, urdf_path: Path) -> None:
     Raises:
         RobotConfigError: an unknown link or body is named.
     """
-    for link in (*src.scene_contact, *src.floor_contact):
+    for link in (*src.scene_contact, *src.floor_contact, *src.self_contact):
         if spec.body(link) is None:
-            msg = f'{urdf_path.name}: scene_contact/floor_contact names unknown link {link!r}'
+            msg = f'{urdf_path.name}: scene_contact/floor_contact/self_contact names unknown ' \
+                  f'link {link!r}'
             raise RobotConfigError(msg)
     for group in src.contact_exclude:
         for i, a in enumerate(group):
@@ -489,5 +497,7 @@ def _contact_bits(src: UrdfSource, geom: Any) -> tuple[int, int, int]:
     if body in src.floor_contact:
         return 2, 1, 3
     if body in src.scene_contact:
-        return 2, 0, 3
+        return (6 if src.self_contact else 2), 0, 3
+    if body in src.self_contact:
+        return 0, 4, 3
     return 0, 0, 3

@@ -9,3 +9,9 @@ class SkillError(CoreError):
 
 class UnreachableError(SkillError):
     """A planned pose cannot be reached by inverse kinematics, or the plan breaks a limit."""
+
+
+class SelfCollisionError(UnreachableError):
+    """A plan brings the moving arm within the self-collision margin of the robot's own body
+    (:mod:`lfd_ros.core.self_collision`); the message names the two links, the time and the
+    distance. An ``UnreachableError`` too, so the planner's goal fallbacks apply."""

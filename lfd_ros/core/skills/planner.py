@@ -9,6 +9,11 @@ re-plans the rest of a running skill when the task parameters change, with the g
 Eq. (10) of the paper (no velocity jump at the switch). Within a task, a skill whose end is
 only a way point (its gripper does nothing) and cannot be reached has its goal moved towards the
 next skill's goal, or, for the last skill, towards its start (:meth:`TaskPlanner.plan_in_task`).
+Every joint plan (re-plans and goal switches too) is checked for self-collision when the planner
+has a :class:`~lfd_ros.core.self_collision.SelfCollision` model: a plan whose arm comes within
+``self_collision_margin`` of the robot's body raises
+:class:`~lfd_ros.core.skills.errors.SelfCollisionError`, an ``UnreachableError``, so the same
+fallbacks (a flatter shape, a moved way-point goal) are tried before the plan is refused.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from numpy.typing import NDArray
 
 from lfd_ros.core.dmp import CartesianDMP, GoalSwitching
 from lfd_ros.core.dmp import quaternion as quat
-from lfd_ros.core.skills.errors import SkillError, UnreachableError
+from lfd_ros.core.skills.errors import SelfCollisionError, SkillError, UnreachableError
 from lfd_ros.core.skills.frames import check_pose, relative
 from lfd_ros.core.skills.generalize import (
     SHAPES,
@@ -82,14 +87,38 @@ class SkillPlan:
 
 
 class TaskPlanner:
-    """Plans skills for the ``hand`` of a robot (``kin``: lfd_ros.core.kinematics.Kinematics)."""
+    """Plans skills for the ``hand`` of a robot (``kin``: lfd_ros.core.kinematics.Kinematics).
+
+    ``self_collision`` (a :class:`~lfd_ros.core.self_collision.SelfCollision` of the same arm
+    joints, or None: not checked, as :attr:`self_collision_note` says) checks every plan against
+    ``self_collision_margin`` (m).
+
+    Raises:
+        SkillError: a self-collision model of other joints, or a negative margin.
+    """
 
     def __init__(self, kin: Any, *, hand: str, joints: Sequence[str], dt: float = 0.01,
                  settle: float = 0.2, goal_switching: GoalSwitching | None = None,
-                 gripper_ramp: float = 0.3) -> None:
+                 gripper_ramp: float = 0.3, self_collision: Any = None,
+                 self_collision_margin: float = 0.0) -> None:
         self.kin = kin
         self.hand = hand
         self.joints = list(joints)
+        if self_collision is not None and list(self_collision.joints) != self.joints:
+            msg = (f'the self-collision model is of the joints {list(self_collision.joints)}, '
+                   f'the planner drives {self.joints}')
+            raise SkillError(msg)
+        if not (np.isfinite(self_collision_margin) and self_collision_margin >= 0):
+            msg = f'self_collision_margin must be >= 0 m, got {self_collision_margin}'
+            raise SkillError(msg)
+        self.self_collision = self_collision
+        self.self_collision_margin = float(self_collision_margin)
+        #: what the planner checks of self-collision (logged once by whoever builds it)
+        self.self_collision_note = (
+            f'self-collision checked on every plan ({self_collision.source}, '
+            f'{self_collision.n_pairs} geometry pairs, margin '
+            f'{self_collision_margin * 1000:.0f} mm)' if self_collision is not None else
+            'no collision geometry: plans are not checked for self-collision')
         self.dt = dt
         self.settle = settle
         self.gripper_ramp = gripper_ramp
@@ -164,6 +193,7 @@ class TaskPlanner:
             t, poses = t[:max_samples], poses[:max_samples]
         jp = cartesian_to_joint(self.kin, self.hand, t, poses, q0, joints=self.joints,
                                 min_factor=min_factor)
+        self._check_self_collision(skill, jp, q0)
         q_end = q0.copy()
         q_end[self.kin.joint_indices(self.joints)] = jp.q[-1]
         g0, g1 = skill.gripper_start, skill.gripper_end
@@ -176,6 +206,20 @@ class TaskPlanner:
         return SkillPlan(skill=skill, t=jp.t, poses=poses, joints=jp, q_end=q_end,
                          gripper=grip, duration=tau * jp.retime_factor, goal=goal,
                          parameters=parameters, shape=shape)
+
+    def _check_self_collision(self, skill: Skill, jp: JointPlan, q0: FloatArray) -> None:
+        """Refuse a joint plan whose arm comes within the margin of the body.
+
+        Raises:
+            SelfCollisionError: the two links, the time (of the plan as sent) and the distance.
+        """
+        if self.self_collision is None:
+            return
+        hit = self.self_collision.check_path(jp.q, q_start=q0, t=jp.t,
+                                             margin=self.self_collision_margin)
+        if hit is not None:
+            msg = f'skill {skill.name!r}: self-collision: {hit.describe()}'
+            raise SelfCollisionError(msg)
 
     def plan_task(self, task: Task, q_start: Any, *, parameters: Parameters | None = None,
                   duration_scale: float = 1.0) -> list[SkillPlan]:

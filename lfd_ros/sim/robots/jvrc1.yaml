@@ -57,3 +57,4 @@ scene:
 safety:                  # enforced on every plan before it is sent (lfd_ros.core.safety)
   workspace: {min: [-0.4, -1.0, 0.5], max: [1.0, 1.0, 1.8]}   # m, world frame: the hand stays inside
   max_hand_speed: 1.5    # m/s, the hand's Cartesian speed
+  self_collision_margin: 0.01   # m, the arm's clearance from the body on every plan

@@ -95,6 +95,10 @@ urdf:
      L_SHOULDER_P_S, L_SHOULDER_R_S, L_SHOULDER_Y_S, L_ELBOW_P_S, L_ELBOW_Y_S, L_WRIST_R_S,
      L_WRIST_Y_S, L_UTHUMB_S, L_LTHUMB_S, L_UINDEX_S, L_LINDEX_S, L_ULITTLE_S, L_LLITTLE_S]
   floor_contact: [R_ANKLE_P_S, L_ANKLE_P_S]
+  # the arms collide with the torso, waist, pelvis and legs as the real robot's do (an elbow
+  # stops at the waist instead of passing through it; the planner keeps them 1 cm apart)
+  self_contact: [PELVIS_S, WAIST_Y_S, WAIST_R_S, R_HIP_R_S, R_HIP_Y_S, R_KNEE_S, L_HIP_R_S,
+                 L_HIP_Y_S, L_KNEE_S]
 base:
   body: PELVIS_S
   pose: [0.0, 0.0, 0.87, 1.0, 0.0, 0.0, 0.0]   # feet just above the floor
@@ -197,3 +201,4 @@ scene:
 safety:                  # enforced on every plan before it is sent (lfd_ros.core.safety)
   workspace: {min: [-0.4, -1.0, 0.5], max: [1.0, 1.0, 1.8]}   # m, world frame: the hand stays inside
   max_hand_speed: 1.5    # m/s, the hand's Cartesian speed
+  self_collision_margin: 0.01   # m, the arm's clearance from the body on every plan
