@@ -55,6 +55,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -195,7 +196,7 @@ class SelfCollision:
         return out
 
     def check_path(self, q_arm: Any, *, q_start: Any, t: Any, margin: float,
-                   start_slack: float = 1e-3, max_depth: int = 6) -> Contact | None:
+                   start_slack: float = 2e-3, max_depth: int = 6) -> Contact | None:
         """The first sample of the arm path ``q_arm`` (n, len(joints); the other joints at the
         full configuration ``q_start``) closer than ``margin`` (m), or None when the path is clear
         (module docstring: the samples, bisected where the bound between them is below the
@@ -350,12 +351,21 @@ def _build(model: pin.Model, geom: pin.GeometryModel, *, joint_names: Sequence[s
                      'checked for self-collision', source)
         return None
     for obj in geom.geometryObjects:
-        g = obj.geometry
-        if hasattr(g, 'buildConvexRepresentation'):   # a mesh: its convex hull
-            g.buildConvexRepresentation(False)
-            obj.geometry = g.convex
+        if isinstance(obj.geometry, coal.BVHModelBase):   # a mesh: its convex hull
+            obj.geometry = _hull(obj.geometry)
     return SelfCollision(model, geom, joint_names=joint_names, joints=joints, q_home=q_home,
                          source=source)
+
+
+def _hull(mesh: Any) -> Any:
+    """The convex hull of a mesh (qhull, with its triangles and vertex neighbours, which GJK's
+    hill-climbing support function and EPA need: ``BVHModel.buildConvexRepresentation`` gave
+    penetration depths that changed from call to call, -11 to -25 mm for one configuration
+    where this hull and MuJoCo both give -24.8 mm)."""
+    points = coal.StdVec_Vec3s()
+    for p in np.asarray(mesh.vertices(), dtype=float):
+        points.append(p)
+    return coal.Convex.convexHull(points, True, 'Qt')
 
 
 def _package_dirs(urdf: str) -> list[str]:
