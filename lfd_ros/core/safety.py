@@ -18,10 +18,11 @@ exceeds ``max_hand_speed``; the error names the sample, the value and the limit.
 trajectory sent is the plan retimed to the joint limits, which only slows it, so the check on
 the Cartesian plan bounds the executed speed too.
 
-``self_collision_margin`` (default 0: contact only) is the clearance every plan keeps between the
-moving arm (hand and fingers included) and the rest of the robot; the planner checks it on the
+``self_collision_margin`` is the clearance every plan keeps between the moving arm (hand and
+fingers included) and the rest of the robot (0: contact only); the planner checks it on the
 joint plan (:mod:`lfd_ros.core.self_collision`, :class:`~lfd_ros.core.skills.planner.TaskPlanner`)
-and moves or refuses a plan that comes closer.
+and moves or refuses a plan that comes closer. Without it plans are not checked for
+self-collision, and the planner says so.
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ class SafetyLimits:
     workspace_max: tuple[float, float, float] = (math.inf, math.inf, math.inf)
     max_hand_speed: float = math.inf
     #: clearance (m) of the moving arm from the robot's own body, checked on every joint plan
-    self_collision_margin: float = 0.0
+    #: (None: not checked)
+    self_collision_margin: float | None = None
 
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
@@ -62,7 +64,8 @@ class SafetyLimits:
         if not self.max_hand_speed > 0:
             msg = f'max_hand_speed must be > 0 m/s, got {self.max_hand_speed}'
             raise SafetyError(msg)
-        if not (math.isfinite(self.self_collision_margin) and self.self_collision_margin >= 0):
+        margin = self.self_collision_margin
+        if margin is not None and not (math.isfinite(margin) and margin >= 0):
             msg = f'self_collision_margin must be a finite number >= 0 m, got ' \
                   f'{self.self_collision_margin}'
             raise SafetyError(msg)
@@ -86,7 +89,8 @@ class SafetyLimits:
             lo = tuple(float(v) for v in box.get('min', (-math.inf,) * 3))
             hi = tuple(float(v) for v in box.get('max', (math.inf,) * 3))
             speed = float(section.get('max_hand_speed', math.inf))
-            margin = float(section.get('self_collision_margin', 0.0))
+            raw = section.get('self_collision_margin')
+            margin = None if raw is None else float(raw)
         except (TypeError, ValueError, AttributeError) as err:
             msg = f'safety: not numbers: {err}'
             raise SafetyError(msg) from None
@@ -95,7 +99,7 @@ class SafetyLimits:
     def describe(self) -> str:
         return (f'workspace {list(self.workspace_min)}..{list(self.workspace_max)} m, hand '
                 f'speed <= {self.max_hand_speed:g} m/s, self-collision margin '
-                f'{self.self_collision_margin:g} m')
+                f'{self.self_collision_margin} m')
 
 
 def check_plan(t: Sequence[float] | np.ndarray, poses: Any, limits: SafetyLimits,

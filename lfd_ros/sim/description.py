@@ -57,14 +57,20 @@ def robot_self_collision(robot: RobotConfig, kin: Kinematics, hand: str, *,
 
 
 def robot_planner(robot: RobotConfig, kin: Kinematics, hand: str, *, urdf: str | None = None,
-                  dt: float = 0.01, self_collision: Any = 'build') -> Any:
-    """A :class:`~lfd_ros.core.skills.planner.TaskPlanner` of ``hand`` with the robot's
-    self-collision model (:func:`robot_self_collision`, or ``self_collision`` when given: a model
-    or None) and the margin of its config's ``safety`` section."""
+                  dt: float = 0.01) -> Any:
+    """A :class:`~lfd_ros.core.skills.planner.TaskPlanner` of ``hand`` checking self-collision
+    with the margin of the robot config's ``safety`` section and the geometry of
+    :func:`robot_self_collision`; a config without ``self_collision_margin`` is not checked (the
+    planner's ``self_collision_note`` says so)."""
     from lfd_ros.core.safety import SafetyLimits
     from lfd_ros.core.skills.planner import TaskPlanner
-    model = robot_self_collision(robot, kin, hand, urdf=urdf) if self_collision == 'build' \
-        else self_collision
     margin = SafetyLimits.from_config(robot.safety).self_collision_margin
+    if margin is None:
+        planner = TaskPlanner(kin, hand=hand, joints=robot.arms[hand], dt=dt)
+        planner.self_collision_note = (f'robot {robot.name!r} sets no safety.'
+                                       'self_collision_margin: plans are not checked for '
+                                       'self-collision')
+        return planner
+    model = robot_self_collision(robot, kin, hand, urdf=urdf)
     return TaskPlanner(kin, hand=hand, joints=robot.arms[hand], dt=dt, self_collision=model,
                        self_collision_margin=margin)

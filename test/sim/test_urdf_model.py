@@ -313,3 +313,37 @@ def test_collision_only_where_the_config_says_contacts_happen(toy_package: UrdfS
     assert frozenset(('arm', 'obj')) in pairs
     with pytest.raises(RobotConfigError, match="unknown link 'hand'"):
         build_mjcf(replace(toy_package, scene_contact=('hand',)), name='toy')
+
+
+def test_the_converted_jvrc1_arm_collides_with_its_waist_not_at_home() -> None:
+    """Self-contact (``self_contact``): the right elbow bent into the waist touches it in MuJoCo
+    (as on the real robot and in jvrc_mj_description), the home pose has no contact, and the
+    arms never collide with each other."""
+    robot = load_robot('jvrc1_urdf')
+    m = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
+    d = mujoco.MjData(m)
+    for name, v in robot.home.items():
+        d.qpos[m.jnt_qposadr[m.joint(name).id]] = v
+    mujoco.mj_forward(m, d)
+
+    def pairs() -> set[tuple[str, str]]:
+        return {tuple(sorted((m.body(int(m.geom_bodyid[c.geom1])).name,     # type: ignore
+                              m.body(int(m.geom_bodyid[c.geom2])).name)))
+                for c in d.contact[:d.ncon]}
+
+    assert pairs() == set()
+    arm = ('R_SHOULDER_P', 'R_SHOULDER_R', 'R_SHOULDER_Y', 'R_ELBOW_P', 'R_ELBOW_Y',
+           'R_WRIST_R', 'R_WRIST_Y')
+    for name, v in zip(arm, (0.403, 0.175, 0.517, -1.455, -0.054, 0.3, -0.039), strict=True):
+        d.qpos[m.jnt_qposadr[m.joint(name).id]] = v
+    mujoco.mj_forward(m, d)
+    assert ('R_ELBOW_P_S', 'WAIST_Y_S') in pairs()
+    col = {m.body(int(m.geom_bodyid[g])).name: g for g in range(m.ngeom) if m.geom_group[g] == 3}
+
+    def can_touch(a: str, b: str) -> bool:
+        ga, gb = col[a], col[b]
+        return bool(m.geom_contype[ga] & m.geom_conaffinity[gb]
+                    or m.geom_contype[gb] & m.geom_conaffinity[ga])
+
+    assert can_touch('R_ELBOW_P_S', 'PELVIS_S') and can_touch('L_WRIST_Y_S', 'R_KNEE_S')
+    assert not can_touch('R_ELBOW_P_S', 'L_ELBOW_P_S') and not can_touch('PELVIS_S', 'R_KNEE_S')

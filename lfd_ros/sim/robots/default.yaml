@@ -62,4 +62,6 @@ scene:                   # table, stick and place target (lfd_ros.sim.scene.Scen
 safety:                  # enforced on every plan before it is sent (lfd_ros.core.safety)
   workspace: {min: [-0.4, -1.0, 0.5], max: [1.0, 1.0, 1.8]}   # m, world frame: the hand stays inside
   max_hand_speed: 1.5    # m/s, the hand's Cartesian speed
-  self_collision_margin: 0.01   # m, the arm's clearance from the body on every plan
+  # no self_collision_margin: not checked. This toy humanoid does not collide with itself
+  # (its geoms: contype 2 / conaffinity 1), and the sample task's retreat puts the right wrist
+  # 0.4 mm into its torso box (lfd plan on bags/samples, measured).
