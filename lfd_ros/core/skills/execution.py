@@ -364,8 +364,9 @@ class TaskExecution:
                      f'here; planned with {plan.shape:.0%} of the shape (same start, goal '
                      'and duration)')
         if plan.moved > 0:
-            self.log(f'{plan.skill.name}: its goal is not reachable here; the way point was '
-                     f'moved {plan.moved:.0%} of the way towards {plan.moved_towards}')
+            why = f' ({plan.moved_because})' if plan.moved_because else ''
+            self.log(f'{plan.skill.name}: its goal is not reachable here{why}; the way point '
+                     f'was moved {plan.moved:.0%} of the way towards {plan.moved_towards}')
 
     def _follow(self, running: _Running, progress: _Progress, i: int, n: int, stop: Stop,
                 feedback: Callable[[Feedback], None]) -> str | None:

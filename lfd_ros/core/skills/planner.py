@@ -80,6 +80,7 @@ class SkillPlan:
     shape: float = 1.0             # the fraction of the learned shape kept (generalize.SHAPES)
     moved: float = 0.0             # how far the goal was moved (plan_in_task); 0: not moved
     moved_towards: str = ''        # towards what: "the next skill's goal" or "its start"
+    moved_because: str = ''        # why: the unmoved goal's error (unreachable, self-collision)
 
     def phase(self, t: float) -> float:
         """DMP phase at time ``t`` (s) of the skill, Eq. (3): exp(-alpha_x t / tau)."""
@@ -280,7 +281,7 @@ class TaskPlanner:
                                        goal=blend_pose(goal, towards, f), duration=duration)
             except UnreachableError:
                 continue
-            return replace(plan, moved=f, moved_towards=what)
+            return replace(plan, moved=f, moved_towards=what, moved_because=str(first))
         raise first
 
     def switch_goal(self, plan: SkillPlan, q_start: Any, t_switch: float,

@@ -88,6 +88,7 @@ def test_a_last_way_point_into_the_waist_is_moved_towards_its_start(setup) -> No
     assert old.moved == 0.0 and _clearance(planner, old, start) < 0.0   # into the waist
     plan = planner.plan_in_task(way_task, last, start, parameters=_params(0.2, 0.0))
     assert plan.moved > 0.0 and plan.moved_towards == 'its start'
+    assert 'self-collision: R_' in plan.moved_because
     assert _clearance(planner, plan, start) >= MARGIN - 1e-4
 
 
