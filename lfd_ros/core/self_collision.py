@@ -35,7 +35,11 @@ the points' displacement, so on the joint-space segment between the samples
          \ge \tfrac12 (d_k + d_{k+1} - \delta_k).
 
 Where that bound falls below the margin the segment is bisected (the midpoint evaluated, up to
-``max_depth`` times), so a contact between samples is not missed. Pairs closer than the margin at
+``max_depth`` times), so a contact between samples is not missed. The same bound with
+:math:`\delta` summed over several samples lets most of a plan be checked at every
+``stride``-th sample only: a stretch between two of them is evaluated sample by sample only where
+its bound does not clear the margin (near the body); far from it (most of a plan) one sample in
+``stride`` is evaluated. Pairs closer than the margin at
 the path's *start* (the robot is where it is) must not come more than ``start_slack`` closer than
 they start, on the samples.
 
@@ -196,11 +200,14 @@ class SelfCollision:
         return out
 
     def check_path(self, q_arm: Any, *, q_start: Any, t: Any, margin: float,
-                   start_slack: float = 2e-3, max_depth: int = 6) -> Contact | None:
+                   start_slack: float = 2e-3, max_depth: int = 6,
+                   stride: int = 8) -> Contact | None:
         """The first sample of the arm path ``q_arm`` (n, len(joints); the other joints at the
         full configuration ``q_start``) closer than ``margin`` (m), or None when the path is clear
-        (module docstring: the samples, bisected where the bound between them is below the
-        margin; pairs closer than the margin at the start may not come ``start_slack`` closer).
+        (module docstring: every ``stride``-th sample, the samples between them where the bound
+        over the stretch is below the margin, bisected where the bound between two samples is;
+        pairs closer than the margin at the start may not come ``start_slack`` closer, checked at
+        every sample).
 
         Raises:
             KinematicsError: a path or start of the wrong size.
@@ -217,7 +224,7 @@ class SelfCollision:
         for k in near:
             self._gdata.deactivateCollisionPair(k)
         try:
-            hit = self._check_main(path, base, tt, margin, max_depth)
+            hit = self._check_main(path, base, tt, margin, max_depth, stride)
         finally:
             for k in near:
                 self._gdata.activateCollisionPair(k)
@@ -231,27 +238,44 @@ class SelfCollision:
                 if r.min_distance < margin}
 
     def _check_main(self, path: np.ndarray, base: np.ndarray, t: np.ndarray, margin: float,
-                    max_depth: int) -> Contact | None:
+                    max_depth: int, stride: int) -> Contact | None:
+        """Every ``stride``-th sample, and every sample of a stretch between two of them whose
+        bound (the arm's motion summed over the stretch) does not clear the margin; between
+        two samples whose bound does not, the segment is bisected."""
         q = base.copy()
         n = path.shape[0]
-        dist = np.empty(n)
-        for k in range(n):
-            q[self._arm_q] = path[k]
-            d, a, b = self._min(q)
-            if d < margin:
-                return Contact(a, b, k, float(t[k]), d, margin)
-            dist[k] = d
-        if n < 2:
-            return None
+        dist = np.full(n, np.nan)
+        pairs: list[tuple[str, str]] = [('', '')] * n
+
+        def at(k: int) -> float:
+            if np.isnan(dist[k]):
+                q[self._arm_q] = path[k]
+                d, a, b = self._min(q)
+                dist[k], pairs[k] = d, (a, b)
+            return float(dist[k])
+
+        def contact(k: int) -> Contact:
+            return Contact(pairs[k][0], pairs[k][1], k, float(t[k]), float(dist[k]), margin)
+
+        if at(0) < margin:
+            return contact(0)
         delta = np.abs(np.diff(path, axis=0)) @ self._radius
-        bound = 0.5 * (dist[:-1] + dist[1:] - delta)
-        for k_seg in np.flatnonzero(bound < margin):
-            i = int(k_seg)
-            hit = self._bisect(path[i], path[i + 1], dist[i], dist[i + 1], float(delta[i]),
-                               base, margin, max_depth)
-            if hit is not None:
-                d, a, b = hit
-                return Contact(a, b, i, float(t[i]), d, margin)
+        cum = np.concatenate([[0.0], np.cumsum(delta)])
+        coarse = [*range(0, n, max(1, stride))]
+        if coarse[-1] != n - 1:
+            coarse.append(n - 1)
+        for a, b in zip(coarse[:-1], coarse[1:], strict=True):
+            if at(b) >= margin and 0.5 * (dist[a] + dist[b] - (cum[b] - cum[a])) >= margin:
+                continue
+            for k in range(a + 1, b + 1):
+                if at(k) < margin:
+                    return contact(k)
+                if 0.5 * (dist[k - 1] + dist[k] - delta[k - 1]) >= margin:
+                    continue
+                hit = self._bisect(path[k - 1], path[k], float(dist[k - 1]), float(dist[k]),
+                                   float(delta[k - 1]), base, margin, max_depth)
+                if hit is not None:
+                    return Contact(hit[1], hit[2], k - 1, float(t[k - 1]), hit[0], margin)
         return None
 
     def _bisect(self, qa: np.ndarray, qb: np.ndarray, da: float, db: float, delta: float,

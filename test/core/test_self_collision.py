@@ -142,3 +142,26 @@ def test_planner_says_whether_it_checks(jvrc1) -> None:  # type: ignore
     checked = TaskPlanner(kin, hand='right', joints=list(ARM), self_collision=sc,
                           self_collision_margin=0.01)
     assert 'margin 10 mm' in checked.self_collision_note
+
+
+def test_the_strided_check_finds_what_checking_every_sample_finds(jvrc1) -> None:  # type: ignore
+    """Against the obvious reference (every sample, ``stride=1``): seeded random arm paths
+    around the waist, the same first sample within the margin (or none)."""
+    _, kin, home, bad, sc = jvrc1
+    idx = kin.joint_indices(list(ARM))
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 201)
+    found = 0
+    for _ in range(12):
+        a = home[idx] + rng.uniform(-0.3, 0.3, len(ARM))
+        b = bad[idx] + rng.uniform(-0.6, 0.6, len(ARM))
+        s = (0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, 201)))[:, None]
+        path = np.clip((1 - s) * a + s * b, kin.lower[idx], kin.upper[idx])
+        fast = sc.check_path(path, q_start=home, t=t, margin=0.01)
+        slow = sc.check_path(path, q_start=home, t=t, margin=0.01, stride=1)
+        assert (fast is None) == (slow is None)
+        if fast is not None and slow is not None:
+            found += 1
+            assert (fast.sample, fast.link_a, fast.link_b) == (slow.sample, slow.link_a,
+                                                               slow.link_b)
+    assert 0 < found < 12
