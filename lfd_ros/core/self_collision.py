@@ -39,9 +39,12 @@ Where that bound falls below the margin the segment is bisected (the midpoint ev
 :math:`\delta` summed over several samples lets most of a plan be checked at every
 ``stride``-th sample only: a stretch between two of them is evaluated sample by sample only where
 its bound does not clear the margin (near the body); far from it (most of a plan) one sample in
-``stride`` is evaluated. Pairs closer than the margin at
-the path's *start* (the robot is where it is) must not come more than ``start_slack`` closer than
-they start, on the samples.
+``stride`` is evaluated. Pairs closer than the margin at the path's *start* (the robot is where it
+is) must not come more than ``start_slack`` closer than they start, on the samples.
+
+Not checked: the arm against itself (the hand folded onto its own upper arm) and the fingers'
+motion during a plan (they are taken where they are at the plan's start). The model is not
+thread-safe (one Pinocchio data per model), as :class:`~lfd_ros.core.kinematics.Kinematics`.
 
 References
 ----------
@@ -82,13 +85,19 @@ class Contact(NamedTuple):
     t: float
     distance: float
     threshold: float
+    #: the pair's distance at the path's start when it started within the margin, else None
+    at_start: float | None = None
 
     def describe(self) -> str:
         what = (f'{-self.distance * 1000:.1f} mm into each other' if self.distance < 0 else
                 f'{self.distance * 1000:.1f} mm apart')
-        return (f'{self.link_a} and {self.link_b} come {what} at t = {self.t:.2f} s (sample '
-                f'{self.sample}), within the self-collision margin '
-                f'{self.threshold * 1000:.1f} mm')
+        where = f'{self.link_a} and {self.link_b} come {what} at t = {self.t:.2f} s (sample ' \
+                f'{self.sample}), '
+        if self.at_start is not None:
+            return where + (f'closer than the {self.at_start * 1000:.1f} mm they start at, '
+                            'already within the self-collision margin')
+        return where + f'within the self-collision margin {self.threshold * 1000:.1f} mm'
+
 
 
 @dataclass(frozen=True)
@@ -308,7 +317,7 @@ class SelfCollision:
                     if d < d0 - slack:
                         a, b = self._pairs[k]
                         return Contact(self._links[a], self._links[b], s, float(t[s]), d,
-                                       d0 - slack)
+                                       d0 - slack, d0)
         finally:
             for k in range(len(self._pairs)):
                 self._gdata.activateCollisionPair(k)

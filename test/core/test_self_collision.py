@@ -165,3 +165,15 @@ def test_the_strided_check_finds_what_checking_every_sample_finds(jvrc1) -> None
             assert (fast.sample, fast.link_a, fast.link_b) == (slow.sample, slow.link_a,
                                                                slow.link_b)
     assert 0 < found < 12
+
+
+def test_a_pair_that_starts_within_the_margin_is_named_as_such(jvrc1) -> None:  # type: ignore
+    _, kin, home, bad, sc = jvrc1
+    idx = kin.joint_indices(list(ARM))
+    deeper = bad.copy()
+    deeper[idx[3]] -= 0.2
+    s = np.linspace(0.0, 1.0, 11)[:, None]
+    hit = sc.check_path((1 - s) * bad[idx] + s * deeper[idx], q_start=bad,
+                        t=np.linspace(0.0, 1.0, 11), margin=0.01)
+    assert hit is not None and hit.at_start is not None
+    assert 'closer than the' in hit.describe() and 'they start at' in hit.describe()
