@@ -15,6 +15,10 @@
 4. With ``--execute``, both planners' tasks are executed in MuJoCo (:func:`run_execution`, what
    the skill server runs) and the last skill's end error is printed.
 
+``--from-run OUT`` plans instead the task an ``lfd demo`` run learned (``OUT/library.sqlite``)
+for the stick and goal poses of its executions (``OUT/report/metrics.json``): what the graph's
+skill server planned, measured without and with the check.
+
 Run: ``python benchmarks/bench_self_collision.py [--robot jvrc1] [--inside 5] [--outside 5]
 [--midline 5] [--execute]`` (set ``JVRC1_DIR`` for jvrc_mj_description).
 """
@@ -22,8 +26,10 @@ Run: ``python benchmarks/bench_self_collision.py [--robot jvrc1] [--inside 5] [-
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,9 +39,16 @@ from lfd_ros.core.errors import CoreError
 from lfd_ros.core.skills.learning import learn_task
 from lfd_ros.core.skills.planner import TaskPlanner
 from lfd_ros.errors import LfdError
+from lfd_ros.io.skill_store import SkillStore
 from lfd_ros.sim.description import robot_planner
 from lfd_ros.sim.runner import reset_world, run_execution
-from lfd_ros.sim.task import ConfigRanges, default_configs, outside_configs, random_configs
+from lfd_ros.sim.task import (
+    ConfigRanges,
+    TaskConfig,
+    default_configs,
+    outside_configs,
+    random_configs,
+)
 from lfd_ros.sim.world import SimWorld
 
 MIDLINE = ConfigRanges(y=(-0.22, -0.18), goal_dy=(0.15, 0.18))
@@ -69,6 +82,18 @@ def check_time(checked: TaskPlanner, plans: list[Any], q0: np.ndarray) -> float:
     return time.perf_counter() - t0
 
 
+def from_run(out: Path) -> tuple[Any, list[tuple[str, list[TaskConfig]]]]:
+    """The task an ``lfd demo`` run learned and its executions' poses, by kind."""
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    task = SkillStore(out / 'library.sqlite').load_task(str(metrics['task']))
+    sets: dict[str, list[TaskConfig]] = {}
+    for i, run in enumerate(metrics['execution']['runs']):
+        cfg = TaskConfig(f'execution_{i}', tuple(run['object_pose']), tuple(run['goal_pose']),
+                         i)
+        sets.setdefault(str(run['kind']), []).append(cfg)
+    return task, list(sets.items())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--robot', default='jvrc1')
@@ -77,25 +102,30 @@ def main() -> None:
     parser.add_argument('--midline', type=int, default=5)
     parser.add_argument('--seed', type=int, default=7)
     parser.add_argument('--execute', action='store_true')
+    parser.add_argument('--from-run', type=Path, default=None,
+                        help='an lfd demo output folder: its task and execution poses')
     args = parser.parse_args()
 
     world = SimWorld(args.robot)
     hand = world.robot.grasp_hand
     t0 = time.perf_counter()
-    demos = [record_demo(world, c)[0] for c in default_configs(world.scene, 9, seed=0)]
-    task = learn_task(demos, n_basis=30, hand=hand, segmentation='bocpd')
-    print(f'{world.robot.name} ({world.robot.mjcf_path}): 9 demonstrations recorded and learned '
-          f'in {time.perf_counter() - t0:.1f} s: {len(task.skills)} skills')
+    if args.from_run is not None:
+        task, sets = from_run(args.from_run)
+    else:
+        demos = [record_demo(world, c)[0] for c in default_configs(world.scene, 9, seed=0)]
+        task = learn_task(demos, n_basis=30, hand=hand, segmentation='bocpd')
+        sets = [('inside', random_configs(world.scene, args.inside, seed=args.seed)),
+                ('outside', outside_configs(world.scene, args.outside, ConfigRanges(),
+                                            seed=args.seed + 1)),
+                ('midline', random_configs(world.scene, args.midline, ranges=MIDLINE,
+                                           seed=args.seed + 2))]
+    print(f'{world.robot.name} ({world.robot.mjcf_path}): task of {len(task.skills)} skills '
+          f'in {time.perf_counter() - t0:.1f} s')
     unchecked = TaskPlanner(world.kin, hand=hand, joints=world.robot.arms[hand], dt=0.01)
     checked = robot_planner(world.robot, world.kin, hand)
     print(checked.self_collision_note)
     if checked.self_collision is None:
         return
-    sets = [('inside', random_configs(world.scene, args.inside, seed=args.seed)),
-            ('outside', outside_configs(world.scene, args.outside, ConfigRanges(),
-                                        seed=args.seed + 1)),
-            ('midline', random_configs(world.scene, args.midline, ranges=MIDLINE,
-                                       seed=args.seed + 2))]
     ik_ms: list[float] = []
     check_ms: list[float] = []
     counts = {'clear': 0, 'moved': 0, 'refused': 0, 'inside body': 0, 'within margin': 0}
