@@ -80,7 +80,8 @@ class SkillServerNode(Node):
         self.include_gripper = p.include_gripper
         self.roots = [Path(r).resolve() for r in p.bag_roots if r]
         self.store = SkillStore(p.library)
-        self.model = m = RobotModel(p.robot, hand=p.hand, urdf=p.robot_description, dt=p.dt)
+        self.model = m = RobotModel(p.robot, hand=p.hand, urdf=p.robot_description, dt=p.dt,
+                                    jvrc1_dir=p.jvrc1_dir)
         self.robot, self.hand, self.plan_dt = m.robot, m.hand, m.dt
         if p.robot_description:
             self.get_logger().info(f'model and limits from the robot_description parameter '

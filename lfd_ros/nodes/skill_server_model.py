@@ -22,14 +22,16 @@ from lfd_ros.nodes.errors import ParameterError
 
 
 class RobotModel:
-    """Robot config ``robot`` (a name or a YAML path), planning for ``hand`` (''; the robot's
-    grasping hand) at ``dt`` s, on the model of ``urdf`` ('': the config's)."""
+    """Robot config ``robot`` (a name or a YAML path; JVRC1 from ``jvrc1_dir`` when given, as
+    in the simulation), planning for ``hand`` (''; the robot's grasping hand) at ``dt`` s, on
+    the model of ``urdf`` ('': the config's)."""
 
-    def __init__(self, robot: str, *, hand: str, urdf: str, dt: float) -> None:
+    def __init__(self, robot: str, *, hand: str, urdf: str, dt: float,
+                 jvrc1_dir: str = '') -> None:
         from lfd_ros.core.safety import SafetyLimits
         from lfd_ros.sim.description import robot_kinematics
         from lfd_ros.sim.robots import load_robot
-        self.robot = load_robot(robot)
+        self.robot = load_robot(robot, jvrc1_dir=jvrc1_dir or None)
         self.safety = SafetyLimits.from_config(self.robot.safety)
         self.hand = hand or self.robot.grasp_hand
         if self.hand not in self.robot.arms:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -214,3 +215,19 @@ def test_execution_allowed(monkeypatch: pytest.MonkeyPatch) -> None:
     assert 'is false' in (allowed(_Server('false')) or '')          # type: ignore[arg-type]
     assert 'emergency stop' in (allowed(_Server(True, estop=True)) or '')  # type: ignore[arg-type]
     assert 'must be true, false or auto' in (allowed(_Server('maybe')) or '')  # type: ignore
+
+
+def test_robot_model_takes_the_jvrc1_checkout_it_is_given() -> None:
+    """``jvrc1_dir`` (the node's parameter, as sim_bridge's): the skill server plans on the
+    same JVRC1 model as the simulation. Without it, a tree with no ``../shared`` used the
+    converted model's config while sim_bridge ran the checkout: the gripper joints differed and
+    every execution failed at the grasp (``lfd demo --jvrc1-dir``, 0/15)."""
+    from lfd_ros.sim.robots import jvrc1_dir, load_robot
+    checkout = jvrc1_dir()
+    if checkout is None:
+        pytest.skip('no jvrc_mj_description checkout (JVRC1_DIR or ../shared)')
+    model = RobotModel('jvrc1', hand='', urdf='', dt=0.01, jvrc1_dir=str(checkout))
+    robot = load_robot('jvrc1', jvrc1_dir=checkout)
+    assert model.robot.source_mjcf_path == robot.source_mjcf_path
+    assert Path(model.robot.source_mjcf_path).is_relative_to(checkout)
+    assert model.robot.grippers == robot.grippers
