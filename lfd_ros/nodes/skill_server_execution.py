@@ -34,7 +34,13 @@ from lfd_ros import topics
 from lfd_ros.core import validation as val
 from lfd_ros.core.skills.frames import frame_parameter
 from lfd_ros.nodes import conversions as conv
-from lfd_ros.nodes.skill_server_robot import NodeRobot, StoppablePlanner, run_stoppable
+from lfd_ros.nodes.skill_server_robot import (
+    STALE_WAIT_S,
+    NodeRobot,
+    StoppablePlanner,
+    run_stoppable,
+    stale_state,
+)
 from lfd_ros.nodes.skill_server_services import load_task, request_parameters
 
 if TYPE_CHECKING:
@@ -164,7 +170,9 @@ def execute(server: SkillServerNode, goal_handle: Any) -> ExecuteTask.Result:
     stop_box.append(stop)
     # plan the whole task first (validates all before anything moves), in a thread so a
     # cancel (or the e-stop) is honoured while planning too (polled every 50 ms)
-    q_now = server.current_q()
+    q_now, stale = _measured_start(server, stop)
+    if stale:
+        return _failed(goal_handle, stale, cancelled=stale == 'cancelled while waiting')
 
     def planning() -> None:
         server.model.check_safety(run.plan(q_now))
@@ -176,6 +184,24 @@ def execute(server: SkillServerNode, goal_handle: Any) -> ExecuteTask.Result:
         return _failed(goal_handle, 'cancelled while planning' if reason == 'cancel' else
                        f'{reason} while planning', cancelled=reason == 'cancel')
     return _run(server, goal_handle, run, config, stop)
+
+
+def _measured_start(server: SkillServerNode, stop: ExecutionStop) -> tuple[Any, str | None]:
+    """The configuration to plan from, and why not (None: fresh). A joint state older than
+    ``STALE_START_S`` (a respawned robot node whose states have not reached this node yet) is
+    waited for up to ``STALE_WAIT_S``, the stop predicate polled every 50 ms."""
+    deadline = time.monotonic() + STALE_WAIT_S
+    while True:
+        q_now = server.current_q()
+        stale = stale_state(server.watch.robot_node, server.watch.last_joint_state(),
+                            time.monotonic())
+        if not stale or time.monotonic() > deadline:
+            return q_now, stale
+        reason = stop()
+        if reason:
+            return q_now, ('cancelled while waiting' if reason == 'cancel'
+                           else f'{reason} while waiting for a joint state')
+        time.sleep(0.05)
 
 
 def _run(server: SkillServerNode, goal_handle: Any, run: TaskExecution,

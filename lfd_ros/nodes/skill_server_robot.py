@@ -29,6 +29,23 @@ if TYPE_CHECKING:
     from lfd_ros.nodes.skill_server import SkillServerNode
 
 ROBOT_SILENT_S = 0.4    # s without a joint state that confirm a lost robot heartbeat
+#: s since the latest joint state (read just now) beyond which an execution is not planned: the
+#: state is not the robot's any more (a respawned sim_bridge whose heartbeat came back before
+#: its joint states reached this node: 3.7 s in a fault test, planned from the dead one's state)
+STALE_START_S = 1.0
+#: s an execution waits for a fresh joint state before it is refused as not running
+STALE_WAIT_S = 2.0
+
+
+def stale_state(robot_node: str, last: float, now: float,
+                limit: float = STALE_START_S) -> str | None:
+    """Why an execution must not start from the joint state measured at ``last`` (monotonic;
+    -inf: never, e.g. no robot in the graph: not judged here), else None."""
+    silent = now - last
+    if not robot_node or last == -math.inf or silent < limit:
+        return None
+    return (f'the robot node {robot_node} is not running (no joint state for '
+            f'{min(silent, 999):.1f} s): not planned from a stale state')
 
 
 class RobotWatch:

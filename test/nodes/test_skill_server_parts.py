@@ -3,6 +3,7 @@ the heartbeat watch, the stoppable worker and the execution permission."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from pathlib import Path
@@ -231,3 +232,16 @@ def test_robot_model_takes_the_jvrc1_checkout_it_is_given() -> None:
     assert model.robot.source_mjcf_path == robot.source_mjcf_path
     assert Path(model.robot.source_mjcf_path).is_relative_to(checkout)
     assert model.robot.grippers == robot.grippers
+
+
+def test_an_execution_is_not_planned_from_a_stale_joint_state() -> None:
+    """A joint state older than STALE_START_S (a respawned sim_bridge whose heartbeat came back
+    before its joint states reached the server: the fault test planned from the dead one's
+    state, 3.7 s old) is refused as 'not running'; never measured (no robot) and fresh pass."""
+    from lfd_ros.nodes.skill_server_robot import STALE_START_S, stale_state
+    now = 100.0
+    msg = stale_state('sim_bridge', now - 3.7, now)
+    assert msg is not None and 'sim_bridge is not running (no joint state for 3.7 s)' in msg
+    assert stale_state('sim_bridge', now - STALE_START_S / 2, now) is None
+    assert stale_state('sim_bridge', -math.inf, now) is None
+    assert stale_state('', now - 3.7, now) is None          # no robot node watched
