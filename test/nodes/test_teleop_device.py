@@ -102,6 +102,13 @@ def graph(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pad]:
         wait_for(lambda: pad.joy_pub.get_subscription_count() > 0
                  and pad.twist_pub.get_subscription_count() > 0, 60, step=pad.spin,
                  what='the teleop device node')
+        # ready when the device has the hand pose: until then a motion has nothing to start
+        # from (each tick tries again), and a loaded start-up was seen to lose the first
+        # ~0.7 s of the first motion. The deadman held with the sticks at rest gives a target
+        # at the hand's own pose (it does not move the hand).
+        wait_for(lambda: pad.targets > 0, 60, step=lambda: pad.joy(AXES0, DEADMAN, 0.05),
+                 what="the teleop device's first target")
+        pad.joy(AXES0, [0] * 8, 0.1)
         yield pad
     finally:
         pad.close()
@@ -116,10 +123,16 @@ DEADMAN = [0, 0, 0, 0, 1, 0, 0, 0]
 
 def test_joy_moves_the_hand_along_the_stick_and_deadman_stops_it(graph: Pad) -> None:
     pad = graph
-    pad.spin(0.3)
-    p0 = pad.now()
     forward = list(AXES0)
     forward[1] = 1.0                                  # left stick up: +x at 0.1 m/s
+    backward = list(AXES0)
+    backward[1] = -1.0
+    # the home pose is within ~5 cm of the workspace's reach sphere along +x (the target is
+    # clamped there): first 8 cm back, so that the forward motion has room for its 10 cm
+    pad.joy(backward, DEADMAN, 0.8)
+    pad.joy(AXES0, [0] * 8, 0.1)
+    pad.spin(0.3)
+    p0 = pad.now()
     pad.joy(forward, DEADMAN, 1.0)
     p1 = pad.now()
     d = p1 - p0
