@@ -172,7 +172,8 @@ def execute(server: SkillServerNode, goal_handle: Any) -> ExecuteTask.Result:
     # cancel (or the e-stop) is honoured while planning too (polled every 50 ms)
     q_now, stale = _measured_start(server, stop)
     if stale:
-        return _failed(goal_handle, stale, cancelled=stale == 'cancelled while waiting')
+        return _failed(goal_handle, 'cancelled while waiting for a joint state'
+                       if stale == 'cancel' else stale, cancelled=stale == 'cancel')
 
     def planning() -> None:
         server.model.check_safety(run.plan(q_now))
@@ -187,20 +188,21 @@ def execute(server: SkillServerNode, goal_handle: Any) -> ExecuteTask.Result:
 
 
 def _measured_start(server: SkillServerNode, stop: ExecutionStop) -> tuple[Any, str | None]:
-    """The configuration to plan from, and why not (None: fresh). A joint state older than
-    ``STALE_START_S`` (a respawned robot node whose states have not reached this node yet) is
-    waited for up to ``STALE_WAIT_S``, the stop predicate polled every 50 ms."""
+    """The configuration to plan from, and why not (None: fresh; 'cancel': cancelled while
+    waiting). A joint state older than ``STALE_START_S`` (a respawned robot node whose states
+    have not reached this node yet) is waited for up to ``STALE_WAIT_S``, the stop predicate
+    polled every 50 ms. The freshness is judged before the configuration is read, so the
+    configuration is never older than the state judged fresh."""
     deadline = time.monotonic() + STALE_WAIT_S
     while True:
-        q_now = server.current_q()
         stale = stale_state(server.watch.robot_node, server.watch.last_joint_state(),
                             time.monotonic())
         if not stale or time.monotonic() > deadline:
-            return q_now, stale
+            return server.current_q(), stale
         reason = stop()
         if reason:
-            return q_now, ('cancelled while waiting' if reason == 'cancel'
-                           else f'{reason} while waiting for a joint state')
+            return server.current_q(), ('cancel' if reason == 'cancel'
+                                        else f'{reason} while waiting for a joint state')
         time.sleep(0.05)
 
 
