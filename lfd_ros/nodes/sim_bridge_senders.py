@@ -20,6 +20,9 @@ from typing import Any
 
 from lfd_ros import topics
 
+#: the node name the ROS graph gives an endpoint whose node it has not discovered yet (rmw)
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+
 
 class SenderWatch:
     """The heartbeats of ``senders`` (node names), seen by ``node``; ``inbox`` queues work for
@@ -72,14 +75,17 @@ class SenderWatch:
         """The watched senders among the ``publishers()`` of the trajectory topic (all
         watched senders when the graph lists none yet: a trajectory arrived, so one
         publishes). With several publishers a trajectory is taken as every watched one's
-        (DDS does not say which writer sent a sample)."""
+        (DDS does not say which writer sent a sample). A publisher whose node the graph does
+        not name yet (``_NODE_NAME_UNKNOWN_``: its endpoint discovered before its node's
+        info, seen 2 s after a respawn) may be any watched sender: all are taken."""
         if not self.senders:
             return set()
         try:
             names = publishers()
         except Exception:  # noqa: BLE001 - a graph query failing must not drop the command
             names = set()
-        senders = names & set(self.senders) if names else set(self.senders)
+        unnamed = not names or any(not n or n == UNKNOWN_NODE for n in names)
+        senders = set(self.senders) if unnamed else names & set(self.senders)
         unseen = sorted(n for n in senders if not self._alive.get(n))
         if unseen:
             self._log.warning(

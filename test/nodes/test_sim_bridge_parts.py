@@ -144,6 +144,12 @@ def test_sender_watch_holds_the_trajectory_of_a_dead_sender() -> None:
     assert 'not seen yet' in log.lines[-1]
     watch.changed('skill_server', _event(1, 1))
     assert watch.senders_of_trajectory(lambda: {'skill_server', 'other'}) == {'skill_server'}
+    assert watch.senders_of_trajectory(lambda: {'other'}) == set()
+    # an endpoint the graph has not named yet (seen 2 s after a respawn: the trajectory was
+    # then not held when skill_server died) may be the watched sender
+    assert watch.senders_of_trajectory(lambda: {'_NODE_NAME_UNKNOWN_'}) == {'skill_server'}
+    assert watch.senders_of_trajectory(lambda: {'other', '_NODE_NAME_UNKNOWN_'}) == \
+        {'skill_server'}
     watch.trajectory_from = {'skill_server'}
     watch.changed('skill_server', _event(0, -1))     # lost ...
     inbox.run_pending()
